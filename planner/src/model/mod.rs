@@ -1,0 +1,4 @@
+//! Solver-independent world and agent models.
+pub mod camera;
+pub mod dynamics;
+pub mod geometry;
