@@ -4,5 +4,6 @@
 //! MILP and its HiGHS backend, the only module that knows HiGHS), `assessment` (P1), `search`
 //! (P2 formulations, guidance, warm start, the MPC), `simulate` (closed loop), `report` (CSV, SVG, summary).
 
+pub mod milp;
 pub mod model;
 pub mod scenario;

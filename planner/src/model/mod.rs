@@ -1,4 +1,5 @@
 //! Solver-independent world and agent models.
 pub mod camera;
+pub mod cuboids;
 pub mod dynamics;
 pub mod geometry;

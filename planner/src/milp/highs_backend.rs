@@ -1,0 +1,219 @@
+//! The only module that talks to HiGHS: turns a [`Milp`] into a HiGHS model, solves it with
+//! fixed, deterministic settings and maps the outcome to a [`SolveStatus`].
+
+use std::time::Instant;
+
+use highs::{HighsModelStatus, HighsSolutionStatus, RowProblem, Sense};
+
+use super::model::Milp;
+
+/// HiGHS settings applied to every solve. Each field maps to one HiGHS option.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverSettings {
+    /// `time_limit` [s].
+    pub time_limit_s: f64,
+    /// `mip_rel_gap`.
+    pub mip_rel_gap: f64,
+    /// `mip_abs_gap`.
+    pub mip_abs_gap: f64,
+    /// `threads`: HiGHS' worker pool size (fixed for determinism).
+    pub threads: u32,
+    /// `random_seed` (fixed for determinism).
+    pub random_seed: i32,
+    /// `presolve` ("choose", "on", "off").
+    pub presolve: &'static str,
+    /// `mip_heuristic_effort`.
+    pub mip_heuristic_effort: f64,
+    /// Further options passed verbatim: (name, value).
+    pub extra: Vec<(&'static str, OptionValue)>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum OptionValue {
+    Bool(bool),
+    Int(i32),
+    Float(f64),
+    Str(&'static str),
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            time_limit_s: 10.0,
+            mip_rel_gap: 1e-4,
+            mip_abs_gap: 1e-6,
+            threads: 1,
+            random_seed: 0,
+            presolve: "choose",
+            mip_heuristic_effort: 0.05,
+            extra: Vec::new(),
+        }
+    }
+}
+
+/// Outcome of a solve; none of these is an error of the program.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveStatus {
+    /// Solved to the requested gap.
+    Optimal,
+    /// Time limit reached with a feasible incumbent.
+    TimeLimited,
+    /// Time limit reached without any feasible point.
+    TimeLimitNoSolution,
+    /// Proven infeasible.
+    Infeasible,
+    /// HiGHS failed (numerical trouble, model error, ...).
+    SolverError,
+}
+
+impl SolveStatus {
+    pub fn has_solution(self) -> bool {
+        matches!(self, SolveStatus::Optimal | SolveStatus::TimeLimited)
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolveStatus::Optimal => "optimal",
+            SolveStatus::TimeLimited => "time_limited",
+            SolveStatus::TimeLimitNoSolution => "time_limit_no_solution",
+            SolveStatus::Infeasible => "infeasible",
+            SolveStatus::SolverError => "solver_error",
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct MilpSolution {
+    pub status: SolveStatus,
+    /// Column values (empty without a solution).
+    pub x: Vec<f64>,
+    pub objective: f64,
+    pub mip_gap: f64,
+    /// Branch-and-bound nodes explored.
+    pub nodes: i64,
+    /// Wall time of model transfer plus solve [s].
+    pub solve_s: f64,
+}
+
+/// Solves `milp`; `start`, when given, is offered to HiGHS as the initial incumbent.
+pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> MilpSolution {
+    let t0 = Instant::now();
+    let mut pb = RowProblem::default();
+    let cols: Vec<_> = (0..milp.num_cols())
+        .map(|i| {
+            let (c, lo, hi) = (milp.cost[i], milp.col_lo[i], milp.col_hi[i]);
+            if milp.integer[i] {
+                pb.add_integer_column(c, lo..=hi)
+            } else {
+                pb.add_column(c, lo..=hi)
+            }
+        })
+        .collect();
+    for r in 0..milp.num_rows() {
+        let terms: Vec<_> = milp.row(r).iter().map(|(v, k)| (cols[v.0], *k)).collect();
+        pb.add_row(milp.row_lo[r]..=milp.row_hi[r], terms);
+    }
+    let fail = |t0: Instant| MilpSolution {
+        status: SolveStatus::SolverError,
+        x: Vec::new(),
+        objective: f64::NAN,
+        mip_gap: f64::NAN,
+        nodes: 0,
+        solve_s: t0.elapsed().as_secs_f64(),
+    };
+    let Ok(mut model) = pb.try_optimise(Sense::Minimise) else { return fail(t0) };
+    model.make_quiet();
+    model.set_option("time_limit", settings.time_limit_s.max(1e-3));
+    model.set_option("mip_rel_gap", settings.mip_rel_gap);
+    model.set_option("mip_abs_gap", settings.mip_abs_gap);
+    model.set_option("threads", settings.threads.max(1) as i32);
+    model.set_option("random_seed", settings.random_seed);
+    model.set_option("presolve", settings.presolve);
+    model.set_option("mip_heuristic_effort", settings.mip_heuristic_effort);
+    for (name, value) in &settings.extra {
+        let ok = match value {
+            OptionValue::Bool(b) => model.try_set_option(*name, *b),
+            OptionValue::Int(i) => model.try_set_option(*name, *i),
+            OptionValue::Float(f) => model.try_set_option(*name, *f),
+            OptionValue::Str(s) => model.try_set_option(*name, *s),
+        };
+        if ok.is_err() {
+            return fail(t0);
+        }
+    }
+    if let Some(x) = start {
+        // A rejected start is not fatal: HiGHS then solves from scratch.
+        let _ = model.try_set_solution(Some(x), None, None, None);
+    }
+    let Ok(solved) = model.try_solve() else { return fail(t0) };
+    let has_point = solved.primal_solution_status() == HighsSolutionStatus::Feasible;
+    let status = match solved.status() {
+        HighsModelStatus::Optimal if has_point => SolveStatus::Optimal,
+        HighsModelStatus::ReachedTimeLimit
+        | HighsModelStatus::ReachedIterationLimit
+        | HighsModelStatus::ReachedSolutionLimit
+        | HighsModelStatus::ReachedInterrupt
+        | HighsModelStatus::ObjectiveBound
+        | HighsModelStatus::ObjectiveTarget => {
+            if has_point {
+                SolveStatus::TimeLimited
+            } else {
+                SolveStatus::TimeLimitNoSolution
+            }
+        }
+        HighsModelStatus::Infeasible | HighsModelStatus::UnboundedOrInfeasible => SolveStatus::Infeasible,
+        _ => SolveStatus::SolverError,
+    };
+    let nodes = int64_info(&solved, c"mip_node_count");
+    let (x, objective) = if status.has_solution() {
+        let x = solved.get_solution().columns().to_vec();
+        let obj = milp.objective(&x);
+        (x, obj)
+    } else {
+        (Vec::new(), f64::NAN)
+    };
+    let mip_gap = solved.double_info_value(c"mip_gap").unwrap_or(f64::NAN);
+    MilpSolution { status, x, objective, mip_gap, nodes, solve_s: t0.elapsed().as_secs_f64() }
+}
+
+fn int64_info(solved: &highs::SolvedModel, name: &std::ffi::CStr) -> i64 {
+    let mut v: i64 = 0;
+    // SAFETY: the pointer is HiGHS' own live instance; the name is NUL-terminated and the
+    // out-pointer is a valid i64 (HiGHS' int64 info type).
+    let status = unsafe { highs_sys::Highs_getInt64InfoValue(solved.as_ptr() as *mut _, name.as_ptr(), &mut v) };
+    if status == highs_sys::kHighsStatusOk as _ {
+        v
+    } else {
+        -1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_knapsack_is_solved_exactly() {
+        // max 5a + 4b + 3c  s.t. 2a + 3b + c <= 5, a,b,c binary  ->  a = 1, c = 1, (b = 0): 8 ... or a,b: 9 (2+3=5)
+        let mut m = Milp::new();
+        let a = m.add_binary(-5.0);
+        let b = m.add_binary(-4.0);
+        let c = m.add_binary(-3.0);
+        m.add_le(&[(a, 2.0), (b, 3.0), (c, 1.0)], 5.0);
+        let s = solve(&m, None, &SolverSettings::default());
+        assert_eq!(s.status, SolveStatus::Optimal);
+        assert!((s.objective + 9.0).abs() < 1e-9, "{}", s.objective);
+        assert!(m.max_violation(&s.x) < 1e-9);
+        // A feasible start is accepted and the answer does not change.
+        let s2 = solve(&m, Some(&[1.0, 0.0, 1.0]), &SolverSettings::default());
+        assert!((s2.objective + 9.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn infeasible_is_a_status_not_a_panic() {
+        let mut m = Milp::new();
+        let a = m.add_binary(1.0);
+        m.add_ge(&[(a, 1.0)], 2.0);
+        assert_eq!(solve(&m, None, &SolverSettings::default()).status, SolveStatus::Infeasible);
+    }
+}

@@ -1,0 +1,6 @@
+//! Mixed-integer programs: a solver-independent model and the HiGHS backend.
+pub mod highs_backend;
+pub mod model;
+
+pub use highs_backend::{solve, MilpSolution, OptionValue, SolveStatus, SolverSettings};
+pub use model::{Milp, Var};

@@ -1,0 +1,246 @@
+//! Search cuboid generation (Sec. VI-A) and the geometric coverage check.
+//!
+//! Each searched face of an object is split into cells of side at most `r(d)` (camera_model eq.);
+//! one search cuboid per cell is placed at camera distance `d` in front of it. Passing through a
+//! cuboid images its cell. See `docs/formulation.md` for the two sizing modes.
+
+use serde::Serialize;
+
+use super::camera::footprint_side;
+use super::geometry::{Aabb, Vec3};
+use crate::scenario::{CuboidMode, Face, ObjectOfInterest};
+
+/// Smallest lateral tolerance a `guaranteed` cuboid is given [m]; faces are split one cell finer
+/// than the paper's count when needed to keep it.
+pub const MIN_LATERAL_TOLERANCE: f64 = 0.25;
+
+/// One search cuboid `C_n`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SearchCuboid {
+    /// Index of the object of interest.
+    pub object: usize,
+    pub face: Face,
+    /// The face cell this cuboid images (flat along the face normal).
+    pub cell: Aabb,
+    /// The cuboid itself.
+    pub bounds: Aabb,
+    /// Camera distance range `[lo, hi]` from the face plane covered by the cuboid.
+    pub depth_range: [f64; 2],
+}
+
+impl SearchCuboid {
+    /// `x*` of (mission_objective) when this is the nearest unvisited cuboid.
+    pub fn centroid(&self) -> Vec3 {
+        self.bounds.centre()
+    }
+}
+
+/// The two axes spanning a face, in a fixed order.
+pub fn lateral_axes(axis: usize) -> (usize, usize) {
+    match axis {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    }
+}
+
+/// The face rectangle of `bounds` (a box flat along the face's axis).
+pub fn face_rect(bounds: &Aabb, face: Face) -> Aabb {
+    let k = face.axis();
+    let plane = if face.sign() > 0.0 { bounds.max[k] } else { bounds.min[k] };
+    let mut r = *bounds;
+    r.min[k] = plane;
+    r.max[k] = plane;
+    r
+}
+
+/// Cells per lateral side: the paper's `ceil(L / r(d))`, and in `guaranteed` mode at least
+/// enough that each cell is narrower than the footprint by twice [`MIN_LATERAL_TOLERANCE`].
+fn cells_along(length: f64, footprint: f64, mode: CuboidMode) -> usize {
+    let usable = match mode {
+        CuboidMode::Paper => footprint,
+        CuboidMode::Guaranteed => footprint - 2.0 * MIN_LATERAL_TOLERANCE,
+    };
+    // A hair of slack so that 60 m / 30 m exactly stays 2 cells.
+    ((length / usable) - 1e-9).ceil().max(1.0) as usize
+}
+
+/// All search cuboids of all objects, in object, face, cell order.
+pub fn search_cuboids(objects: &[ObjectOfInterest], fov_deg: f64, mode: CuboidMode, depth: f64) -> Vec<SearchCuboid> {
+    let mut out = Vec::new();
+    for (oi, obj) in objects.iter().enumerate() {
+        let r = footprint_side(obj.distance, fov_deg); // (camera_model)
+        for &face in &obj.faces {
+            let k = face.axis();
+            let (i, j) = lateral_axes(k);
+            let size = obj.bounds.size();
+            let (ni, nj) = (cells_along(size[i], r, mode), cells_along(size[j], r, mode));
+            let (si, sj) = (size[i] / ni as f64, size[j] / nj as f64);
+            let rect = face_rect(&obj.bounds, face);
+            let plane = rect.min[k];
+            let (lo, hi) = match mode {
+                // Never closer than `d`: the footprint is smallest at the near side.
+                CuboidMode::Guaranteed => (obj.distance, obj.distance + depth),
+                CuboidMode::Paper => (obj.distance - 0.5 * depth, obj.distance + 0.5 * depth),
+            };
+            for a in 0..ni {
+                for b in 0..nj {
+                    let mut cell = rect;
+                    cell.min[i] = obj.bounds.min[i] + a as f64 * si;
+                    cell.max[i] = cell.min[i] + si;
+                    cell.min[j] = obj.bounds.min[j] + b as f64 * sj;
+                    cell.max[j] = cell.min[j] + sj;
+                    let mut cub = cell;
+                    let (n0, n1) = (plane + face.sign() * lo, plane + face.sign() * hi);
+                    cub.min[k] = n0.min(n1);
+                    cub.max[k] = n0.max(n1);
+                    if mode == CuboidMode::Guaranteed {
+                        // Footprint at distance lo is r(lo) >= cell side; the camera centre may move
+                        // laterally by (r(lo) - s)/2 and the footprint still contains the cell.
+                        let r_lo = footprint_side(lo, fov_deg);
+                        let (wi, wj) = (0.5 * (r_lo - si), 0.5 * (r_lo - sj));
+                        let (ci, cj) = (0.5 * (cell.min[i] + cell.max[i]), 0.5 * (cell.min[j] + cell.max[j]));
+                        cub.min[i] = ci - wi;
+                        cub.max[i] = ci + wi;
+                        cub.min[j] = cj - wj;
+                        cub.max[j] = cj + wj;
+                    }
+                    out.push(SearchCuboid { object: oi, face, cell, bounds: cub, depth_range: [lo, hi] });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Area of the union of axis-aligned rectangles `[x0, x1] x [y0, y1]` (coordinate compression).
+pub fn union_area(rects: &[[f64; 4]]) -> f64 {
+    if rects.is_empty() {
+        return 0.0;
+    }
+    let mut xs: Vec<f64> = rects.iter().flat_map(|r| [r[0], r[1]]).collect();
+    let mut ys: Vec<f64> = rects.iter().flat_map(|r| [r[2], r[3]]).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    ys.sort_by(f64::total_cmp);
+    ys.dedup();
+    let mut area = 0.0;
+    for xw in xs.windows(2) {
+        let xm = 0.5 * (xw[0] + xw[1]);
+        for yw in ys.windows(2) {
+            let ym = 0.5 * (yw[0] + yw[1]);
+            if rects.iter().any(|r| xm > r[0] && xm < r[1] && ym > r[2] && ym < r[3]) {
+                area += (xw[1] - xw[0]) * (yw[1] - yw[0]);
+            }
+        }
+    }
+    area
+}
+
+/// Coverage of the searched faces by the camera footprints of the given positions.
+#[derive(Clone, Debug, Serialize)]
+pub struct Coverage {
+    /// Imaged fraction of all searched face area, in [0, 1].
+    pub fraction: f64,
+    /// Per object and face: (object, face, imaged fraction).
+    pub per_face: Vec<(usize, Face, f64)>,
+}
+
+/// Fraction of the searched face area imaged from `positions`, computed geometrically.
+///
+/// A position images a face when it lies inside one of that face's search cuboids (there the
+/// camera is aligned with the face normal, Sec. IV-B); it then sees the square of side
+/// `r(delta)` centred on its projection, `delta` its distance to the face plane (camera_model).
+pub fn coverage(objects: &[ObjectOfInterest], cuboids: &[SearchCuboid], fov_deg: f64, positions: &[Vec3]) -> Coverage {
+    let mut per_face = Vec::new();
+    let (mut covered, mut total) = (0.0, 0.0);
+    for (oi, obj) in objects.iter().enumerate() {
+        for &face in &obj.faces {
+            let k = face.axis();
+            let (i, j) = lateral_axes(k);
+            let rect = face_rect(&obj.bounds, face);
+            let plane = rect.min[k];
+            let face_area = (rect.max[i] - rect.min[i]) * (rect.max[j] - rect.min[j]);
+            let mut prints = Vec::new();
+            for p in positions {
+                let inside = cuboids.iter().any(|c| c.object == oi && c.face == face && c.bounds.contains(p, 1e-6));
+                let delta = face.sign() * (p[k] - plane);
+                if !inside || delta <= 0.0 {
+                    continue;
+                }
+                let half = 0.5 * footprint_side(delta, fov_deg);
+                let clip = [
+                    (p[i] - half).max(rect.min[i]),
+                    (p[i] + half).min(rect.max[i]),
+                    (p[j] - half).max(rect.min[j]),
+                    (p[j] + half).min(rect.max[j]),
+                ];
+                if clip[0] < clip[1] && clip[2] < clip[3] {
+                    prints.push(clip);
+                }
+            }
+            let a = union_area(&prints);
+            per_face.push((oi, face, a / face_area));
+            covered += a;
+            total += face_area;
+        }
+    }
+    Coverage { fraction: if total > 0.0 { covered / total } else { 1.0 }, per_face }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(min: Vec3, side: f64, d: f64, faces: Vec<Face>) -> ObjectOfInterest {
+        ObjectOfInterest { bounds: Aabb::new(min, min.map(|v| v + side)), distance: d, faces }
+    }
+
+    #[test]
+    fn paper_fig5_has_sixteen_cuboids_in_both_modes() {
+        let o = cube([225.0, 180.0, 0.0], 60.0, 27.0, vec![Face::MinusX, Face::PlusY, Face::PlusX, Face::MinusY]);
+        for mode in [CuboidMode::Paper, CuboidMode::Guaranteed] {
+            let c = search_cuboids(std::slice::from_ref(&o), 60.0, mode, 2.0);
+            assert_eq!(c.len(), 16, "{mode:?}");
+            // 30 m cells, cuboids 27 m in front of their face.
+            assert!(c.iter().all(|c| (c.cell.size().iter().fold(0.0_f64, |m, v| m.max(*v)) - 30.0).abs() < 1e-9));
+        }
+    }
+
+    #[test]
+    fn paper_fig6_has_four_plus_sixteen() {
+        let lateral = vec![Face::MinusX, Face::PlusY, Face::PlusX, Face::MinusY];
+        let objs = [cube([0.0; 3], 60.0, 53.0, lateral.clone()), cube([300.0, 0.0, 0.0], 60.0, 27.0, lateral)];
+        let c = search_cuboids(&objs, 60.0, CuboidMode::Guaranteed, 2.0);
+        assert_eq!(c.iter().filter(|c| c.object == 0).count(), 4);
+        assert_eq!(c.iter().filter(|c| c.object == 1).count(), 16);
+    }
+
+    #[test]
+    fn any_point_of_a_guaranteed_cuboid_images_its_whole_cell() {
+        let o = cube([0.0; 3], 60.0, 27.0, vec![Face::PlusX]);
+        let cubs = search_cuboids(std::slice::from_ref(&o), 60.0, CuboidMode::Guaranteed, 2.0);
+        for c in &cubs {
+            let k = c.face.axis();
+            let (i, j) = lateral_axes(k);
+            // Corners of the cuboid are the worst positions: the footprint must contain the cell.
+            for corner in 0..8 {
+                let p = [0, 1, 2].map(|a| if corner >> a & 1 == 1 { c.bounds.max[a] } else { c.bounds.min[a] });
+                let delta = p[k] - o.bounds.max[k];
+                assert!(delta >= 27.0 - 1e-9);
+                let half = 0.5 * footprint_side(delta, 60.0);
+                for a in [i, j] {
+                    assert!(p[a] - half <= c.cell.min[a] + 1e-9 && p[a] + half >= c.cell.max[a] - 1e-9, "corner {corner}");
+                }
+            }
+        }
+        let centres: Vec<Vec3> = cubs.iter().map(|c| c.bounds.min).collect();
+        assert!((coverage(&[o], &cubs, 60.0, &centres).fraction - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn union_area_counts_overlap_once() {
+        let a = union_area(&[[0.0, 2.0, 0.0, 2.0], [1.0, 3.0, 1.0, 3.0]]);
+        assert!((a - 7.0).abs() < 1e-12);
+    }
+}
