@@ -6,4 +6,6 @@
 
 pub mod milp;
 pub mod model;
+pub mod report;
 pub mod scenario;
+pub mod search;

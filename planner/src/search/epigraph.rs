@@ -1,0 +1,78 @@
+//! Bounded-error linear treatment of the squared terms of (mission_objective).
+//!
+//! HiGHS cannot solve MIQPs, so each scalar square `s^2` becomes an epigraph variable `e` with
+//! tangent planes `e >= 2 g s - g^2` at points `g`. The epigraph under-estimates `s^2`; between
+//! neighbouring tangent points `g_i < g_{i+1}` the gap is at most `(g_{i+1} - g_i)^2 / 4` (at the
+//! midpoint), so the error of every term is bounded by the widest spacing inside the range the
+//! variable can take. The points are spaced geometrically (dense near 0, where the planner
+//! needs precision to enter a cuboid, wide far away, where only the direction matters).
+
+/// Tangent points covering `[lo, hi]`: 0, then +-`first`, doubling outwards until past the range.
+pub fn tangent_points(lo: f64, hi: f64, first: f64) -> Vec<f64> {
+    let mut pts = vec![0.0];
+    let mut g = first;
+    // Positive side, up to the first point beyond `hi`.
+    while hi > 0.0 {
+        pts.push(g);
+        if g >= hi {
+            break;
+        }
+        g *= 2.0;
+    }
+    let mut g = first;
+    while lo < 0.0 {
+        pts.push(-g);
+        if -g <= lo {
+            break;
+        }
+        g *= 2.0;
+    }
+    pts.sort_by(f64::total_cmp);
+    pts
+}
+
+/// Largest under-estimate of `s^2` by the tangents `pts` for `s` in `[lo, hi]`.
+pub fn max_error(pts: &[f64], lo: f64, hi: f64) -> f64 {
+    let mut err: f64 = 0.0;
+    for w in pts.windows(2) {
+        // Only intervals that meet [lo, hi] matter.
+        if w[1] < lo || w[0] > hi {
+            continue;
+        }
+        let a = w[0].max(lo);
+        let b = w[1].min(hi);
+        // Gap s^2 - max(tangent_a, tangent_b) peaks at the crossing (w0 + w1)/2, clipped to [a, b].
+        let s = (0.5 * (w[0] + w[1])).clamp(a, b);
+        let t = (2.0 * w[0] * s - w[0] * w[0]).max(2.0 * w[1] * s - w[1] * w[1]);
+        err = err.max(s * s - t);
+    }
+    // Beyond the outermost points the single tangent diverges; the points always cover the range.
+    err
+}
+
+/// Epigraph value for `s`: the largest tangent (what the LP sets `e` to at the optimum).
+pub fn epigraph_value(pts: &[f64], s: f64) -> f64 {
+    pts.iter().map(|g| 2.0 * g * s - g * g).fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_bound_holds_on_a_grid() {
+        let pts = tangent_points(-37.0, 150.0, 0.25);
+        let bound = max_error(&pts, -37.0, 150.0);
+        let mut worst: f64 = 0.0;
+        for i in 0..=18700 {
+            let s = -37.0 + i as f64 * 0.01;
+            let gap = s * s - epigraph_value(&pts, s);
+            assert!(gap >= -1e-9);
+            worst = worst.max(gap);
+        }
+        assert!(worst <= bound + 1e-9, "{worst} > {bound}");
+        // Near zero the estimate is tight: any |s| <= 0.125 costs nothing more than s = 0.
+        assert!(epigraph_value(&pts, 0.1) - epigraph_value(&pts, 0.0) < 1e-12);
+        assert!((epigraph_value(&pts, 0.25) - 0.0625).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,530 @@
+//! (P2) as a [`Milp`]: the paper's formulation as written, and the compact, pruned one.
+//!
+//! Both share the dynamics (P2_1), (P2_8), limits (P2_9), (P2_10), the linearised objective
+//! (mission_objective, see `epigraph`) and the ground / surveillance bounds. They differ in how
+//! "the agent is inside cuboid n at step tau" and "the agent is outside obstacle psi" are encoded.
+//! `docs/formulation.md` argues why the compact encoding is equivalent.
+
+use serde::Serialize;
+
+use super::epigraph::{epigraph_value, max_error, tangent_points};
+use crate::milp::{Milp, Var};
+use crate::model::dynamics::{AgentModel, AgentState};
+use crate::model::geometry::{Aabb, Vec3};
+
+/// Which encoding of (P2) to build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Formulation {
+    /// (P2) as written: `b_{tau,n,l}`, `b~_{tau,n}`, `b^_n`, `y_n`, `z_{tau,psi,l}`, one blind big-M.
+    Paper,
+    /// One binary per (step, cuboid) and per (step, obstacle, separating face), per-face big-M.
+    #[default]
+    Compact,
+}
+
+/// Tunable parts of the P2 model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct P2Options {
+    pub formulation: Formulation,
+    /// Only create binaries for (step, cuboid) and (step, obstacle) pairs the reachable boxes
+    /// allow, with big-M from the same boxes.
+    pub prune: bool,
+    /// Keep the segment between consecutive samples out of obstacles (the paper checks samples).
+    pub segment_avoidance: bool,
+    /// Extra distance beyond the inflated obstacle face that makes `>=` stand in for `>` (P2_5) [m].
+    pub strict_margin: f64,
+    /// First tangent point of the distance epigraph [m]; spacing doubles outwards.
+    pub distance_resolution: f64,
+    /// First tangent point of the control-change epigraph [N].
+    pub control_resolution: f64,
+}
+
+impl Default for P2Options {
+    fn default() -> Self {
+        Self {
+            formulation: Formulation::Compact,
+            prune: true,
+            segment_avoidance: true,
+            strict_margin: 1e-3,
+            distance_resolution: 0.25,
+            control_resolution: 2.5,
+        }
+    }
+}
+
+/// Everything one P2 solve depends on.
+#[derive(Clone, Debug)]
+pub struct P2Problem<'a> {
+    pub model: &'a AgentModel,
+    /// `x_{t|t}` (P2_8): the measured state.
+    pub x0: AgentState,
+    pub horizon: usize,
+    /// Search cuboids `C_n`.
+    pub cuboids: &'a [Aabb],
+    /// `V(n)`.
+    pub visited: &'a [bool],
+    /// Boxes to avoid, already grown by the safety margin.
+    pub keep_out: &'a [Aabb],
+    /// Surveillance bounds (ground `z >= 0` at least; other sides may be infinite).
+    pub bounds: Aabb,
+    /// The distance target `x*` of (mission_objective).
+    pub target: Vec3,
+    /// `(a, b, c)`.
+    pub weights: [f64; 3],
+}
+
+/// Where every variable of the built model lives, for warm starts and decoding.
+#[derive(Clone, Debug)]
+pub struct P2Model {
+    pub milp: Milp,
+    pub formulation: Formulation,
+    pub horizon: usize,
+    pub u: Vec<[Var; 3]>,
+    pub p: Vec<[Var; 3]>,
+    pub v: Vec<[Var; 3]>,
+    dist_epi: Vec<([Var; 3], [Vec<f64>; 3])>,
+    du_epi: Vec<([Var; 3], Vec<f64>)>,
+    /// Compact: (tau, n, w). Paper: (tau, n, b~).
+    pub visit: Vec<(usize, usize, Var)>,
+    /// Paper only: (tau, n, face, b).
+    paper_faces: Vec<(usize, usize, usize, Var)>,
+    /// Paper only: (n, b^).
+    paper_hat: Vec<(usize, Var)>,
+    /// (n, y).
+    pub reward: Vec<(usize, Var)>,
+    /// (tau, obstacle, face, binary, sense): compact `s` (1 = this face separates), paper `z`
+    /// (1 = this face is relaxed).
+    obstacle_faces: Vec<(usize, usize, usize, Var)>,
+    /// Obstacle pairs whose separation is forced to one face without a binary.
+    pub forced_pairs: usize,
+    /// True when some obstacle cannot be avoided at some step within the reachable boxes.
+    pub trivially_infeasible: bool,
+    /// Bound on the objective error of the linearisation (mission_objective units).
+    pub objective_error_bound: f64,
+    /// Per-step reachable boxes used for pruning and big-M.
+    pub reach: Vec<Aabb>,
+}
+
+/// Sign convention for the obstacle binaries of the two formulations.
+fn sample_outside(face_sign: f64, axis: usize, offset: f64, p: &Vec3, eps: f64) -> bool {
+    face_sign * p[axis] >= offset + eps - 1e-9
+}
+
+impl P2Model {
+    pub fn build(pb: &P2Problem, opt: &P2Options) -> Self {
+        let t_len = pb.horizon;
+        let m = pb.model;
+        let mut milp = Milp::new();
+        let [wa, wb, wc] = pb.weights;
+
+        // Reachable boxes, clipped to the bounds (a feasible trajectory satisfies both).
+        let reach: Vec<Aabb> = m
+            .reachable_boxes(&pb.x0, t_len)
+            .into_iter()
+            .map(|r| r.intersection(&pb.bounds).unwrap_or(r))
+            .collect();
+        // A finite box around everything, for the big-M of the unpruned models.
+        let mut world = reach.iter().fold(Aabb::new(pb.x0.position, pb.x0.position), |acc, r| hull(&acc, r));
+        for c in pb.cuboids.iter().chain(pb.keep_out.iter()) {
+            world = hull(&world, c);
+        }
+        world = world.inflated(10.0);
+        let region = |tau: usize| if opt.prune { reach[tau] } else { world };
+
+        // (P2_1), (P2_8): x_{t+tau+1} = Phi x_{t+tau} + Gamma u_{t+tau}, x_{t|t} measured.
+        let mut u = Vec::with_capacity(t_len);
+        let mut p = Vec::with_capacity(t_len);
+        let mut v = Vec::with_capacity(t_len);
+        for _ in 0..t_len {
+            // (P2_10) |u| <= u_max, (P2_9) |v| <= v_max, ground / surveillance bounds on p.
+            u.push([0; 3].map(|_| milp.add_col(0.0, -m.u_max, m.u_max)));
+            v.push([0; 3].map(|_| milp.add_col(0.0, -m.v_max, m.v_max)));
+            let pk = [0, 1, 2].map(|k| milp.add_col(0.0, pb.bounds.min[k], pb.bounds.max[k]));
+            p.push(pk);
+        }
+        for tau in 0..t_len {
+            for k in 0..3 {
+                if tau == 0 {
+                    // p_1 = p_0 + dT v_0 ; v_1 = phi v_0 + gamma u_0
+                    milp.add_eq(&[(p[0][k], 1.0)], pb.x0.position[k] + m.dt * pb.x0.velocity[k]);
+                    milp.add_eq(&[(v[0][k], 1.0), (u[0][k], -m.gamma)], m.phi * pb.x0.velocity[k]);
+                } else {
+                    milp.add_eq(&[(p[tau][k], 1.0), (p[tau - 1][k], -1.0), (v[tau - 1][k], -m.dt)], 0.0);
+                    milp.add_eq(&[(v[tau][k], 1.0), (v[tau - 1][k], -m.phi), (u[tau][k], -m.gamma)], 0.0);
+                }
+            }
+        }
+
+        // (mission_objective), first term: a ||H x_{t+tau+1} - x*||^2, applied at every tau and
+        // averaged (our reading of tau*, see docs/formulation.md), as tangent-plane epigraphs.
+        let mut error_bound = 0.0;
+        let mut dist_epi = Vec::new();
+        if wa > 0.0 {
+            let w = wa / t_len as f64;
+            for tau in 0..t_len {
+                let r = reach[tau];
+                let mut vars = [Var(0); 3];
+                let mut pts: [Vec<f64>; 3] = Default::default();
+                for k in 0..3 {
+                    let (lo, hi) = (r.min[k] - pb.target[k], r.max[k] - pb.target[k]);
+                    pts[k] = tangent_points(lo, hi, opt.distance_resolution);
+                    error_bound += w * max_error(&pts[k], lo, hi);
+                    let e = milp.add_col(w, 0.0, f64::INFINITY);
+                    for g in &pts[k] {
+                        // e >= 2 g (p - x*) - g^2
+                        milp.add_ge(&[(e, 1.0), (p[tau][k], -2.0 * g)], -2.0 * g * pb.target[k] - g * g);
+                    }
+                    vars[k] = e;
+                }
+                dist_epi.push((vars, pts));
+            }
+        }
+        // Second term: b sum_{tau=1}^{T-1} ||u_{t+tau} - u_{t+tau-1}||^2.
+        let mut du_epi = Vec::new();
+        if wb > 0.0 {
+            let span = 2.0 * m.u_max;
+            let pts = tangent_points(-span, span, opt.control_resolution);
+            for tau in 1..t_len {
+                let mut vars = [Var(0); 3];
+                for k in 0..3 {
+                    let e = milp.add_col(wb, 0.0, f64::INFINITY);
+                    for g in &pts {
+                        milp.add_ge(&[(e, 1.0), (u[tau][k], -2.0 * g), (u[tau - 1][k], 2.0 * g)], -g * g);
+                    }
+                    vars[k] = e;
+                }
+                error_bound += 3.0 * wb * max_error(&pts, -span, span);
+                du_epi.push((vars, pts.clone()));
+            }
+        }
+
+        let mut model = P2Model {
+            milp,
+            formulation: opt.formulation,
+            horizon: t_len,
+            u,
+            p,
+            v,
+            dist_epi,
+            du_epi,
+            visit: Vec::new(),
+            paper_faces: Vec::new(),
+            paper_hat: Vec::new(),
+            reward: Vec::new(),
+            obstacle_faces: Vec::new(),
+            forced_pairs: 0,
+            trivially_infeasible: false,
+            objective_error_bound: error_bound,
+            reach: reach.clone(),
+        };
+        match opt.formulation {
+            Formulation::Paper => model.add_paper_search(pb, &world, wc),
+            Formulation::Compact => model.add_compact_search(pb, opt, &region, wc),
+        }
+        match opt.formulation {
+            Formulation::Paper => model.add_paper_avoidance(pb, opt, &world),
+            Formulation::Compact => model.add_compact_avoidance(pb, opt, &region),
+        }
+        model
+    }
+
+    /// (P2_2)-(P2_4) and (P2_11) as written, with one big-M valid over the whole `world`.
+    fn add_paper_search(&mut self, pb: &P2Problem, world: &Aabb, wc: f64) {
+        let big_m = world.min.iter().chain(world.max.iter()).fold(0.0_f64, |a, v| a.max(v.abs())) + 1.0;
+        let faces = 6.0;
+        for (n, c) in pb.cuboids.iter().enumerate() {
+            let hs = c.halfspaces();
+            let mut tildes = Vec::with_capacity(self.horizon);
+            for tau in 0..self.horizon {
+                let mut sum = Vec::with_capacity(7);
+                for (l, h) in hs.iter().enumerate() {
+                    let b = self.milp.add_binary(0.0);
+                    // (P2_2): A_{n,l} H x + (M - B_{n,l}) b <= M
+                    self.milp.add_le(&[(self.p[tau][h.axis], h.sign), (b, big_m - h.offset)], big_m);
+                    self.paper_faces.push((tau, n, l, b));
+                    sum.push((b, -1.0));
+                }
+                let bt = self.milp.add_binary(0.0);
+                // (P2_3): L b~ - sum_l b <= 0
+                sum.push((bt, faces));
+                self.milp.add_le(&sum, 0.0);
+                self.visit.push((tau, n, bt));
+                tildes.push(bt);
+            }
+            let hat = self.milp.add_binary(0.0);
+            // (P2_11): b^_n <= sum_tau b~_{tau,n}
+            let mut row: Vec<(Var, f64)> = tildes.iter().map(|b| (*b, -1.0)).collect();
+            row.push((hat, 1.0));
+            self.milp.add_le(&row, 0.0);
+            self.paper_hat.push((n, hat));
+            let y = self.milp.add_binary(-wc);
+            // (P2_4) as printed: y_n <= b^_n + V(n). For visited cuboids this rewards a constant
+            // c (decisions unchanged); we report the objective without that constant.
+            let visited = if pb.visited[n] { 1.0 } else { 0.0 };
+            self.milp.add_le(&[(y, 1.0), (hat, -1.0)], visited);
+            if pb.visited[n] {
+                self.milp.objective_offset += wc;
+            }
+            self.reward.push((n, y));
+        }
+    }
+
+    /// One binary `w_{tau,n}` per reachable (step, unvisited cuboid), per-face big-M from the
+    /// reachable box; `y_n` continuous (integral at the optimum, see docs/formulation.md).
+    fn add_compact_search(&mut self, pb: &P2Problem, opt: &P2Options, region: &dyn Fn(usize) -> Aabb, wc: f64) {
+        for (n, c) in pb.cuboids.iter().enumerate() {
+            if pb.visited[n] {
+                continue; // (P2_4): no reward for visited cuboids, so no binaries either.
+            }
+            let mut ws = Vec::new();
+            for tau in 0..self.horizon {
+                let r = region(tau);
+                if opt.prune && !r.intersects(c) {
+                    continue;
+                }
+                let w = self.milp.add_binary(0.0);
+                for h in c.halfspaces() {
+                    // w = 1  =>  A_{n,l} p <= B_{n,l}   (P2_2, P2_3 merged)
+                    let big_m = support(&r, h.axis, h.sign) - h.offset;
+                    if big_m > 0.0 {
+                        self.milp.add_le(&[(self.p[tau][h.axis], h.sign), (w, big_m)], h.offset + big_m);
+                    }
+                }
+                self.visit.push((tau, n, w));
+                ws.push(w);
+            }
+            if ws.is_empty() {
+                continue;
+            }
+            let y = self.milp.add_col(-wc, 0.0, 1.0);
+            // (P2_11)+(P2_4): y_n <= sum_tau w_{tau,n}; at most one counted visit per cuboid.
+            let mut row: Vec<(Var, f64)> = ws.iter().map(|w| (*w, -1.0)).collect();
+            row.push((y, 1.0));
+            self.milp.add_le(&row, 0.0);
+            let once: Vec<(Var, f64)> = ws.iter().map(|w| (*w, 1.0)).collect();
+            self.milp.add_le(&once, 1.0);
+            self.reward.push((n, y));
+        }
+    }
+
+    /// (P2_5)-(P2_6) with `>=` plus a margin, for every step, obstacle and face, one big-M.
+    fn add_paper_avoidance(&mut self, pb: &P2Problem, opt: &P2Options, world: &Aabb) {
+        let eps = opt.strict_margin;
+        for (psi, o) in pb.keep_out.iter().enumerate() {
+            let hs = o.halfspaces();
+            for tau in 0..self.horizon {
+                let mut row = Vec::with_capacity(6);
+                for (l, h) in hs.iter().enumerate() {
+                    // Relaxed (z = 1) the row must hold anywhere in the world: M = B + eps - min A p.
+                    let big_m = h.offset + eps + support(world, h.axis, -h.sign);
+                    let z = self.milp.add_binary(0.0);
+                    // (P2_5): A_{psi,l} H x >= B_{psi,l} + eps - M z
+                    self.milp.add_ge(&[(self.p[tau][h.axis], h.sign), (z, big_m)], h.offset + eps);
+                    if opt.segment_avoidance {
+                        if tau == 0 {
+                            if !sample_outside(h.sign, h.axis, h.offset, &pb.x0.position, eps) {
+                                self.milp.col_lo[z.0] = 1.0;
+                            }
+                        } else {
+                            self.milp.add_ge(&[(self.p[tau - 1][h.axis], h.sign), (z, big_m)], h.offset + eps);
+                        }
+                    }
+                    self.obstacle_faces.push((tau, psi, l, z));
+                    row.push((z, 1.0));
+                }
+                // (P2_6): sum_l z <= L - 1
+                self.milp.add_le(&row, 5.0);
+                if opt.segment_avoidance && tau == 0 && row.iter().all(|(z, _)| self.milp.col_lo[z.0] == 1.0) {
+                    // The measured position is inside the grown box: keep only the sample check.
+                    for (z, _) in &row {
+                        self.milp.col_lo[z.0] = 0.0;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Binaries only where an obstacle is reachable and only for faces that can separate.
+    fn add_compact_avoidance(&mut self, pb: &P2Problem, opt: &P2Options, region: &dyn Fn(usize) -> Aabb) {
+        let eps = opt.strict_margin;
+        for (psi, o) in pb.keep_out.iter().enumerate() {
+            for tau in 0..self.horizon {
+                let here = region(tau);
+                // The segment p_tau -> p_{tau+1} lies in the hull of the two boxes.
+                let prev = if tau == 0 { Aabb::new(pb.x0.position, pb.x0.position) } else { region(tau - 1) };
+                let swept = if opt.segment_avoidance { hull(&here, &prev) } else { here };
+                if opt.prune && !swept.overlaps_open(o) {
+                    continue;
+                }
+                let mut use_prev = opt.segment_avoidance;
+                let feasible_faces = |use_prev: bool| -> Vec<usize> {
+                    o.halfspaces()
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, h)| {
+                            // Face l can separate iff the farthest reachable point lies beyond it.
+                            let ok_here = support(&here, h.axis, h.sign) >= h.offset + eps;
+                            let ok_prev = !use_prev
+                                || if tau == 0 {
+                                    sample_outside(h.sign, h.axis, h.offset, &pb.x0.position, eps)
+                                } else {
+                                    support(&prev, h.axis, h.sign) >= h.offset + eps
+                                };
+                            ok_here && ok_prev
+                        })
+                        .map(|(l, _)| l)
+                        .collect()
+                };
+                let mut faces = feasible_faces(use_prev);
+                if faces.is_empty() && tau == 0 && use_prev {
+                    // The measured position is inside the grown box: keep only the sample check.
+                    use_prev = false;
+                    faces = feasible_faces(false);
+                }
+                if faces.is_empty() {
+                    self.trivially_infeasible = true;
+                    continue;
+                }
+                let hs = o.halfspaces();
+                let forced = faces.len() == 1;
+                let mut pick = Vec::new();
+                for &l in &faces {
+                    let h = hs[l];
+                    let s = if forced { None } else { Some(self.milp.add_binary(0.0)) };
+                    let mut rows = vec![(tau, here)];
+                    if use_prev && tau > 0 {
+                        rows.push((tau - 1, prev));
+                    }
+                    for (step, r) in rows {
+                        // s = 1  =>  A_{psi,l} p >= B_{psi,l} + eps   (P2_5 with s = 1 - z)
+                        // Tight big-M: M = B + eps - min_{p in reach} A p.
+                        let big_m = (h.offset + eps + support(&r, h.axis, -h.sign)).max(0.0);
+                        match s {
+                            Some(s) => self.milp.add_ge(
+                                &[(self.p[step][h.axis], h.sign), (s, -big_m)],
+                                h.offset + eps - big_m,
+                            ),
+                            None => self.milp.add_ge(&[(self.p[step][h.axis], h.sign)], h.offset + eps),
+                        }
+                    }
+                    if let Some(s) = s {
+                        self.obstacle_faces.push((tau, psi, l, s));
+                        pick.push((s, 1.0));
+                    }
+                }
+                if forced {
+                    self.forced_pairs += 1;
+                } else {
+                    // (P2_6) with s = 1 - z: at least one face separates.
+                    self.milp.add_ge(&pick, 1.0);
+                }
+            }
+        }
+    }
+
+    /// A full column vector for the rollout of `controls` from `x0`, binaries derived from it.
+    pub fn start_vector(&self, pb: &P2Problem, opt: &P2Options, controls: &[Vec3]) -> Vec<f64> {
+        let mut x = vec![0.0; self.milp.num_cols()];
+        let traj = pb.model.rollout(&pb.x0, controls);
+        for tau in 0..self.horizon {
+            for k in 0..3 {
+                x[self.u[tau][k].0] = controls[tau][k];
+                x[self.p[tau][k].0] = traj[tau].position[k];
+                x[self.v[tau][k].0] = traj[tau].velocity[k];
+            }
+        }
+        for (tau, (vars, pts)) in self.dist_epi.iter().enumerate() {
+            for k in 0..3 {
+                x[vars[k].0] = epigraph_value(&pts[k], traj[tau].position[k] - pb.target[k]).max(0.0);
+            }
+        }
+        for (i, (vars, pts)) in self.du_epi.iter().enumerate() {
+            let tau = i + 1;
+            for k in 0..3 {
+                x[vars[k].0] = epigraph_value(pts, controls[tau][k] - controls[tau - 1][k]).max(0.0);
+            }
+        }
+        let inside = |tau: usize, n: usize| pb.cuboids[n].contains(&traj[tau].position, -1e-9);
+        let mut counted = vec![false; pb.cuboids.len()];
+        for &(tau, n, var) in &self.visit {
+            let hit = inside(tau, n) && (self.formulation == Formulation::Paper || !counted[n]);
+            if hit {
+                counted[n] = true;
+            }
+            x[var.0] = if hit { 1.0 } else { 0.0 };
+        }
+        for &(tau, n, l, var) in &self.paper_faces {
+            let h = pb.cuboids[n].halfspaces()[l];
+            x[var.0] = if h.lhs(&traj[tau].position) <= h.offset - 1e-9 { 1.0 } else { 0.0 };
+        }
+        for &(n, var) in &self.paper_hat {
+            x[var.0] = if counted[n] { 1.0 } else { 0.0 };
+        }
+        for &(n, var) in &self.reward {
+            let credit = counted[n] || (self.formulation == Formulation::Paper && pb.visited[n]);
+            x[var.0] = if credit { 1.0 } else { 0.0 };
+        }
+        // Obstacles: pick, per (tau, psi), the first face that separates the sample (and segment).
+        let eps = opt.strict_margin + 1e-7;
+        let mut chosen: std::collections::HashMap<(usize, usize), usize> = Default::default();
+        for &(tau, psi, l, _) in &self.obstacle_faces {
+            if chosen.contains_key(&(tau, psi)) {
+                continue;
+            }
+            let h = pb.keep_out[psi].halfspaces()[l];
+            let here = sample_outside(h.sign, h.axis, h.offset, &traj[tau].position, eps);
+            let before = if tau == 0 { pb.x0.position } else { traj[tau - 1].position };
+            let prev = !opt.segment_avoidance || sample_outside(h.sign, h.axis, h.offset, &before, eps);
+            let lo_ok = self.obstacle_faces.iter().any(|&(t2, p2, l2, var)| {
+                t2 == tau && p2 == psi && l2 == l && self.milp.col_hi[var.0] >= 0.5 && self.milp.col_lo[var.0] <= 0.5
+            });
+            if here && prev && lo_ok {
+                chosen.insert((tau, psi), l);
+            }
+        }
+        for &(tau, psi, l, var) in &self.obstacle_faces {
+            let picked = chosen.get(&(tau, psi)) == Some(&l);
+            x[var.0] = match (self.formulation, picked) {
+                (Formulation::Compact, true) => 1.0,
+                (Formulation::Compact, false) => 0.0,
+                (Formulation::Paper, true) => 0.0,
+                (Formulation::Paper, false) => 1.0,
+            };
+        }
+        x
+    }
+
+    /// Controls `u_{t+tau|t}` of a solution.
+    pub fn controls(&self, x: &[f64]) -> Vec<Vec3> {
+        self.u.iter().map(|u| u.map(|v| x[v.0])).collect()
+    }
+
+    /// Cuboids the solution plans to visit, with the step.
+    pub fn planned_visits(&self, x: &[f64]) -> Vec<(usize, usize)> {
+        self.visit.iter().filter(|(_, _, v)| x[v.0] > 0.5).map(|(t, n, _)| (*t, *n)).collect()
+    }
+
+    pub fn num_binaries(&self) -> usize {
+        self.milp.num_binaries()
+    }
+}
+
+/// `max_{p in r} sign * p[axis]`.
+fn support(r: &Aabb, axis: usize, sign: f64) -> f64 {
+    if sign > 0.0 {
+        r.max[axis]
+    } else {
+        -r.min[axis]
+    }
+}
+
+fn hull(a: &Aabb, b: &Aabb) -> Aabb {
+    Aabb::new([0, 1, 2].map(|k| a.min[k].min(b.min[k])), [0, 1, 2].map(|k| a.max[k].max(b.max[k])))
+}
+
+/// The paper's binary count `2 N |J| + T [N |J| (L + 1) + |Psi| L]` (Sec. VII-B).
+pub fn paper_binary_count(cuboids_per_object: usize, objects: usize, horizon: usize, obstacles: usize) -> usize {
+    let l = 6;
+    2 * cuboids_per_object * objects + horizon * (cuboids_per_object * objects * (l + 1) + obstacles * l)
+}

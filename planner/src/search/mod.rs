@@ -1,0 +1,8 @@
+//! Search planning (P2): formulations, linearised objective, guidance and the MPC loop.
+pub mod epigraph;
+pub mod formulation;
+pub mod guidance;
+pub mod mpc;
+
+pub use formulation::{Formulation, P2Model, P2Options, P2Problem};
+pub use mpc::{Mpc, MpcSettings, Plan, PlanSource};

@@ -1,0 +1,304 @@
+//! The rolling-horizon search planner (Sec. VI-B): one (P2) solve per tick, first control applied.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::formulation::{P2Model, P2Options, P2Problem};
+use super::guidance::Guidance;
+use crate::milp::{solve, SolveStatus, SolverSettings};
+use crate::model::dynamics::{AgentModel, AgentState};
+use crate::model::geometry::{Aabb, Vec3};
+
+/// Settings of the search MPC.
+#[derive(Clone, Debug)]
+pub struct MpcSettings {
+    /// Horizon `T` [steps].
+    pub horizon: usize,
+    /// `(a, b, c)` of (mission_objective).
+    pub weights: [f64; 3],
+    pub p2: P2Options,
+    /// Offer HiGHS the shifted previous solution as a start.
+    pub warm_start: bool,
+    pub solver: SolverSettings,
+    /// Grid cell of the guidance distance fields [m].
+    pub guidance_cell: f64,
+}
+
+/// Where a tick's first control came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanSource {
+    Optimal,
+    TimeLimited,
+    /// No usable solution: the previous plan shifted by one step, checked safe.
+    FallbackShifted,
+    /// No usable solution and no safe shifted plan: brake.
+    FallbackBraking,
+    /// Nothing left to search.
+    Done,
+}
+
+impl PlanSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlanSource::Optimal => "optimal",
+            PlanSource::TimeLimited => "time_limited",
+            PlanSource::FallbackShifted => "fallback_shifted",
+            PlanSource::FallbackBraking => "fallback_braking",
+            PlanSource::Done => "done",
+        }
+    }
+    pub fn is_fallback(self) -> bool {
+        matches!(self, PlanSource::FallbackShifted | PlanSource::FallbackBraking)
+    }
+}
+
+/// The outcome of one tick.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// `u_{t+tau|t}`, `tau < T`; the first is applied.
+    pub controls: Vec<Vec3>,
+    /// Predicted states `x_{t+tau+1|t}`.
+    pub states: Vec<AgentState>,
+    pub source: PlanSource,
+    /// The raw solver outcome (also when a fallback was used).
+    pub solve_status: Option<SolveStatus>,
+    pub binaries: usize,
+    pub nodes: i64,
+    /// Model build time [ms].
+    pub build_ms: f64,
+    /// HiGHS time [ms].
+    pub solve_ms: f64,
+    /// Guidance (target choice) time [ms].
+    pub guidance_ms: f64,
+    pub warm_start_offered: bool,
+    pub warm_start_accepted: bool,
+    /// Cuboid whose centroid (or path towards it) was the distance target.
+    pub target_cuboid: Option<usize>,
+    pub target: Vec3,
+    /// Bound on the objective error of the linearised squares.
+    pub objective_error_bound: f64,
+}
+
+impl Plan {
+    /// Model build plus solve wall time [ms].
+    pub fn tick_ms(&self) -> f64 {
+        self.build_ms + self.solve_ms + self.guidance_ms
+    }
+}
+
+/// The search MPC: a plain struct, no IO; `step` is one tick.
+pub struct Mpc {
+    pub agent: AgentModel,
+    pub settings: MpcSettings,
+    cuboids: Vec<Aabb>,
+    visited: Vec<bool>,
+    keep_out: Vec<Aabb>,
+    bounds: Aabb,
+    guidance: Guidance,
+    previous: Option<Vec<Vec3>>,
+}
+
+impl Mpc {
+    /// `keep_out` must already be grown by the safety margin; `area` bounds the guidance grid.
+    pub fn new(agent: AgentModel, settings: MpcSettings, cuboids: Vec<Aabb>, keep_out: Vec<Aabb>, bounds: Aabb, area: Aabb) -> Self {
+        let centroids: Vec<Vec3> = cuboids.iter().map(|c| c.centre()).collect();
+        let guidance = Guidance::new(area, &keep_out, &centroids, settings.guidance_cell);
+        let n = cuboids.len();
+        Self { agent, settings, cuboids, visited: vec![false; n], keep_out, bounds, guidance, previous: None }
+    }
+
+    pub fn visited(&self) -> &[bool] {
+        &self.visited
+    }
+
+    /// Marks cuboids visited (`V(n)`), e.g. restored from a checkpoint.
+    pub fn set_visited(&mut self, n: usize) {
+        self.visited[n] = true;
+    }
+
+    pub fn visited_count(&self) -> usize {
+        self.visited.iter().filter(|v| **v).count()
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.visited.iter().all(|v| *v)
+    }
+
+    /// `V(n) = 1` for every cuboid containing the measured position.
+    pub fn observe(&mut self, x: &AgentState) {
+        for (n, c) in self.cuboids.iter().enumerate() {
+            if c.contains(&x.position, 1e-9) {
+                self.visited[n] = true;
+            }
+        }
+    }
+
+    /// One tick: observe `x`, solve (P2), return the plan whose first control is to be applied.
+    pub fn step(&mut self, x: &AgentState) -> Plan {
+        self.observe(x);
+        let t_len = self.settings.horizon;
+        let g0 = Instant::now();
+        // Nearest unvisited cuboid along collision-free paths (see guidance.rs).
+        let target_cuboid = (0..self.cuboids.len())
+            .filter(|&n| !self.visited[n])
+            .map(|n| (n, self.guidance.path_length(n, &x.position)))
+            .filter(|(_, d)| d.is_finite())
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(n, _)| n);
+        let target = match target_cuboid {
+            Some(n) => self.guidance.target_point(n, &x.position),
+            None => x.position,
+        };
+        let guidance_ms = g0.elapsed().as_secs_f64() * 1e3;
+        if target_cuboid.is_none() {
+            let u = self.agent.braking_control(x);
+            let controls = vec![u; t_len];
+            let states = self.rollout_clipped(x, &controls).1;
+            self.previous = None;
+            return Plan {
+                controls,
+                states,
+                source: PlanSource::Done,
+                solve_status: None,
+                binaries: 0,
+                nodes: 0,
+                build_ms: 0.0,
+                solve_ms: 0.0,
+                guidance_ms,
+                warm_start_offered: false,
+                warm_start_accepted: false,
+                target_cuboid,
+                target,
+                objective_error_bound: 0.0,
+            };
+        }
+        let b0 = Instant::now();
+        let pb = P2Problem {
+            model: &self.agent,
+            x0: *x,
+            horizon: t_len,
+            cuboids: &self.cuboids,
+            visited: &self.visited,
+            keep_out: &self.keep_out,
+            bounds: self.bounds,
+            target,
+            weights: self.settings.weights,
+        };
+        let model = P2Model::build(&pb, &self.settings.p2);
+        // Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll out
+        // from the measured state, clip to the limits, derive the binaries.
+        let shifted = self.shifted_controls(x);
+        let mut start = None;
+        let mut accepted = false;
+        if self.settings.warm_start {
+            if let Some(controls) = &shifted {
+                let s = model.start_vector(&pb, &self.settings.p2, controls);
+                accepted = model.milp.max_violation(&s) <= 1e-7;
+                if accepted {
+                    start = Some(s);
+                }
+            }
+        }
+        let build_ms = b0.elapsed().as_secs_f64() * 1e3;
+        let sol = solve(&model.milp, start.as_deref(), &self.settings.solver);
+        let solve_ms = sol.solve_s * 1e3;
+        let mut plan = Plan {
+            controls: Vec::new(),
+            states: Vec::new(),
+            source: PlanSource::Optimal,
+            solve_status: Some(sol.status),
+            binaries: model.num_binaries(),
+            nodes: sol.nodes,
+            build_ms,
+            solve_ms,
+            guidance_ms,
+            warm_start_offered: start.is_some(),
+            warm_start_accepted: accepted,
+            target_cuboid,
+            target,
+            objective_error_bound: model.objective_error_bound,
+        };
+        let solved = if sol.status.has_solution() {
+            let (controls, states) = self.rollout_clipped(x, &model.controls(&sol.x));
+            self.is_safe(x, &states).then_some((controls, states))
+        } else {
+            None
+        };
+        match solved {
+            Some((controls, states)) => {
+                plan.source = if sol.status == SolveStatus::Optimal { PlanSource::Optimal } else { PlanSource::TimeLimited };
+                plan.controls = controls;
+                plan.states = states;
+            }
+            None => self.fallback(x, shifted, &mut plan),
+        }
+        self.previous = Some(plan.controls.clone());
+        plan
+    }
+
+    /// The previous plan shifted one step with a braking terminal control.
+    fn shifted_controls(&self, x: &AgentState) -> Option<Vec<Vec3>> {
+        let prev = self.previous.as_ref()?;
+        let mut controls: Vec<Vec3> = prev.iter().skip(1).copied().collect();
+        controls.truncate(self.settings.horizon);
+        while controls.len() < self.settings.horizon {
+            // Terminal control: brake from the end of the shifted plan.
+            let (_, states) = self.rollout_clipped(x, &controls);
+            let last = states.last().copied().unwrap_or(*x);
+            controls.push(self.agent.braking_control(&last));
+        }
+        Some(self.rollout_clipped(x, &controls).0)
+    }
+
+    /// Rolls `controls` out from `x`, clipping each to the force and speed limits on the way.
+    fn rollout_clipped(&self, x: &AgentState, controls: &[Vec3]) -> (Vec<Vec3>, Vec<AgentState>) {
+        let mut state = *x;
+        let mut out_u = Vec::with_capacity(controls.len());
+        let mut out_x = Vec::with_capacity(controls.len());
+        for u in controls {
+            let u = self.agent.clip_control(&state, u);
+            state = self.agent.step(&state, &u);
+            out_u.push(u);
+            out_x.push(state);
+        }
+        (out_u, out_x)
+    }
+
+    /// Samples and segments clear of every grown keep-out box (with float slack), inside bounds.
+    fn is_safe(&self, x: &AgentState, states: &[AgentState]) -> bool {
+        let mut prev = x.position;
+        for s in states {
+            let p = s.position;
+            if !self.bounds.contains(&p, 1e-6) {
+                return false;
+            }
+            for o in &self.keep_out {
+                let core = o.inflated(-1e-4);
+                if core.contains_strictly(&p, 0.0) || (self.settings.p2.segment_avoidance && core.segment_intersects(&prev, &p)) {
+                    return false;
+                }
+            }
+            prev = p;
+        }
+        true
+    }
+
+    fn fallback(&self, x: &AgentState, shifted: Option<Vec<Vec3>>, plan: &mut Plan) {
+        if let Some(controls) = shifted {
+            let (controls, states) = self.rollout_clipped(x, &controls);
+            if self.is_safe(x, &states) {
+                plan.source = PlanSource::FallbackShifted;
+                plan.controls = controls;
+                plan.states = states;
+                return;
+            }
+        }
+        let u = self.agent.braking_control(x);
+        let (controls, states) = self.rollout_clipped(x, &vec![u; self.settings.horizon]);
+        plan.source = PlanSource::FallbackBraking;
+        plan.controls = controls;
+        plan.states = states;
+    }
+}
