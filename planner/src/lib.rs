@@ -4,8 +4,10 @@
 //! MILP and its HiGHS backend, the only module that knows HiGHS), `assessment` (P1), `search`
 //! (P2 formulations, guidance, warm start, the MPC), `simulate` (closed loop), `report` (CSV, SVG, summary).
 
+pub mod assessment;
 pub mod milp;
 pub mod model;
 pub mod report;
 pub mod scenario;
 pub mod search;
+pub mod simulate;

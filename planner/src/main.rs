@@ -1,1 +1,125 @@
-fn main(){}
+//! `planner`: the search planner's command line.
+//!
+//! `planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
+//!  [--sample-avoidance] [--max-steps N] [--out DIR] [--summary-json FILE] [--quiet]`
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use planner::report::{csv::write_trajectory_csv, svg::write_plots};
+use planner::scenario::Scenario;
+use planner::search::Formulation;
+use planner::simulate::{simulate, SimOptions};
+
+const USAGE: &str = "usage:
+  planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
+                   [--sample-avoidance] [--max-steps N] [--out DIR] [--summary-json FILE] [--quiet]";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("simulate") => run_simulate(&args[1..]),
+        Some("-h") | Some("--help") => {
+            println!("{USAGE}");
+            ExitCode::SUCCESS
+        }
+        _ => usage_error("expected a command"),
+    }
+}
+
+fn usage_error(msg: &str) -> ExitCode {
+    eprintln!("error: {msg}\n{USAGE}");
+    ExitCode::from(2)
+}
+
+fn run_simulate(args: &[String]) -> ExitCode {
+    let mut opt = SimOptions { progress: true, ..Default::default() };
+    let mut scenario: Option<PathBuf> = None;
+    let mut out: Option<PathBuf> = None;
+    let mut summary_json: Option<PathBuf> = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--formulation" => match it.next().map(String::as_str) {
+                Some("paper") => opt.formulation = Formulation::Paper,
+                Some("compact") => opt.formulation = Formulation::Compact,
+                other => return usage_error(&format!("--formulation: expected paper or compact, got {other:?}")),
+            },
+            "--no-prune" => opt.prune = false,
+            "--no-warm-start" => opt.warm_start = false,
+            "--sample-avoidance" => opt.segment_avoidance = false,
+            "--quiet" => opt.progress = false,
+            "--max-steps" => match it.next().and_then(|v| v.parse().ok()) {
+                Some(n) => opt.max_steps = Some(n),
+                None => return usage_error("--max-steps: expected a number"),
+            },
+            "--out" => match it.next() {
+                Some(d) => out = Some(d.into()),
+                None => return usage_error("--out: expected a directory"),
+            },
+            "--summary-json" => match it.next() {
+                Some(f) => summary_json = Some(f.into()),
+                None => return usage_error("--summary-json: expected a file"),
+            },
+            s if s.starts_with('-') => return usage_error(&format!("unknown flag {s}")),
+            s => {
+                if scenario.replace(s.into()).is_some() {
+                    return usage_error("more than one scenario file given");
+                }
+            }
+        }
+    }
+    let Some(path) = scenario else { return usage_error("simulate: missing SCENARIO.toml") };
+    let scn = match Scenario::load(&path) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = simulate(&scn, &opt);
+    let s = &result.summary;
+    eprintln!(
+        "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, tick p50 {:.1} ms p99 {:.1} ms, binaries max {}",
+        s.scenario, s.status, s.assessment_steps, s.search_steps, s.cuboids_visited, s.cuboids_total, s.coverage,
+        s.min_clearance_m, s.tick_ms.p50, s.tick_ms.p99, s.binaries.max
+    );
+    if let Some(dir) = &out {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!("error: {}: cannot create: {e}", dir.display());
+            return ExitCode::FAILURE;
+        }
+        if let Err(e) = write_trajectory_csv(&dir.join("trajectory.csv"), &result.ticks) {
+            eprintln!("error: {}: cannot write trajectory.csv: {e}", dir.display());
+            return ExitCode::FAILURE;
+        }
+        match write_plots(dir, &result.log) {
+            Ok(files) => {
+                eprintln!("[out] {}", dir.join("trajectory.csv").display());
+                for f in files {
+                    eprintln!("[out] {}", f.display());
+                }
+            }
+            Err(e) => {
+                eprintln!("error: {}: cannot write plots: {e}", dir.display());
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    let json = serde_json::to_string_pretty(s).expect("summary serialises");
+    match &summary_json {
+        Some(f) => {
+            if let Some(parent) = f.parent().filter(|p| !p.as_os_str().is_empty()) {
+                let _ = std::fs::create_dir_all(parent);
+            }
+            let tmp = f.with_extension("json.tmp");
+            if let Err(e) = std::fs::write(&tmp, json + "\n").and_then(|_| std::fs::rename(&tmp, f)) {
+                eprintln!("error: {}: cannot write summary: {e}", f.display());
+                return ExitCode::FAILURE;
+            }
+            eprintln!("[out] {}", f.display());
+        }
+        None => println!("{json}"),
+    }
+    ExitCode::SUCCESS
+}

@@ -98,6 +98,9 @@ pub struct Mpc {
     bounds: Aabb,
     guidance: Guidance,
     previous: Option<Vec<Vec3>>,
+    /// The cuboid the distance term currently pulls towards; kept until visited so that two
+    /// nearly equidistant cuboids cannot make the target (and the UAV) flip every tick.
+    committed: Option<usize>,
 }
 
 impl Mpc {
@@ -106,7 +109,7 @@ impl Mpc {
         let centroids: Vec<Vec3> = cuboids.iter().map(|c| c.centre()).collect();
         let guidance = Guidance::new(area, &keep_out, &centroids, settings.guidance_cell);
         let n = cuboids.len();
-        Self { agent, settings, cuboids, visited: vec![false; n], keep_out, bounds, guidance, previous: None }
+        Self { agent, settings, cuboids, visited: vec![false; n], keep_out, bounds, guidance, previous: None, committed: None }
     }
 
     pub fn visited(&self) -> &[bool] {
@@ -140,13 +143,15 @@ impl Mpc {
         self.observe(x);
         let t_len = self.settings.horizon;
         let g0 = Instant::now();
-        // Nearest unvisited cuboid along collision-free paths (see guidance.rs).
-        let target_cuboid = (0..self.cuboids.len())
+        // Nearest unvisited cuboid along collision-free paths (see guidance.rs), kept until visited.
+        let keep = self.committed.filter(|&n| !self.visited[n] && self.guidance.path_length(n, &x.position).is_finite());
+        let target_cuboid = keep.or_else(|| (0..self.cuboids.len())
             .filter(|&n| !self.visited[n])
             .map(|n| (n, self.guidance.path_length(n, &x.position)))
             .filter(|(_, d)| d.is_finite())
             .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(n, _)| n);
+            .map(|(n, _)| n));
+        self.committed = target_cuboid;
         let target = match target_cuboid {
             Some(n) => self.guidance.target_point(n, &x.position),
             None => x.position,

@@ -1,0 +1,153 @@
+//! Assessment planning (P1, Sec. V): fly past one waypoint per object of interest.
+
+use serde::Serialize;
+
+use crate::milp::{solve, Milp, SolveStatus, SolverSettings, Var};
+use crate::model::dynamics::{AgentModel, AgentState};
+use crate::model::geometry::{Aabb, Vec3};
+
+/// The solved assessment plan.
+#[derive(Clone, Debug, Serialize)]
+pub struct AssessmentPlan {
+    pub status: SolveStatus,
+    /// `u_{0:T-1}`.
+    pub controls: Vec<Vec3>,
+    /// `x_{1:T}`.
+    #[serde(skip)]
+    pub states: Vec<AgentState>,
+    /// Per waypoint: the step `t` (1-based, `x_t`) with `b_{t,j} = 1`.
+    pub visit_times: Vec<usize>,
+    /// Per waypoint: `|H x_t - w_j|_1` at its visit time [m].
+    pub visit_l1: Vec<f64>,
+    pub objective: f64,
+    pub mip_gap: f64,
+    pub nodes: i64,
+    pub binaries: usize,
+    pub solve_ms: f64,
+    pub build_ms: f64,
+}
+
+/// Builds and solves (P1) from `x0` over `horizon` steps.
+pub fn plan_assessment(
+    agent: &AgentModel,
+    x0: &AgentState,
+    waypoints: &[Vec3],
+    horizon: usize,
+    bounds: &Aabb,
+    solver: &SolverSettings,
+) -> AssessmentPlan {
+    let t0 = std::time::Instant::now();
+    let (milp, vars) = build(agent, x0, waypoints, horizon, bounds);
+    let build_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let sol = solve(&milp, None, solver);
+    let mut plan = AssessmentPlan {
+        status: sol.status,
+        controls: Vec::new(),
+        states: Vec::new(),
+        visit_times: Vec::new(),
+        visit_l1: Vec::new(),
+        objective: sol.objective,
+        mip_gap: sol.mip_gap,
+        nodes: sol.nodes,
+        binaries: milp.num_binaries(),
+        solve_ms: sol.solve_s * 1e3,
+        build_ms,
+    };
+    if !sol.status.has_solution() {
+        return plan;
+    }
+    let controls: Vec<Vec3> = vars.u.iter().map(|u| u.map(|v| sol.x[v.0])).collect();
+    // Re-roll with the exact model: the executed trajectory is the model's, not the LP's rounding.
+    let controls: Vec<Vec3> = {
+        let mut s = *x0;
+        controls
+            .iter()
+            .map(|u| {
+                let u = agent.clip_control(&s, u);
+                s = agent.step(&s, &u);
+                u
+            })
+            .collect()
+    };
+    plan.states = agent.rollout(x0, &controls);
+    plan.controls = controls;
+    for (j, w) in waypoints.iter().enumerate() {
+        let t = (0..horizon).max_by(|a, b| sol.x[vars.b[*a][j].0].total_cmp(&sol.x[vars.b[*b][j].0])).unwrap_or(0);
+        let p = plan.states[t].position;
+        plan.visit_times.push(t + 1);
+        plan.visit_l1.push((0..3).map(|k| (p[k] - w[k]).abs()).sum());
+    }
+    plan
+}
+
+struct P1Vars {
+    u: Vec<[Var; 3]>,
+    /// `b[t][j]` for `x_{t+1}`.
+    b: Vec<Vec<Var>>,
+}
+
+fn build(agent: &AgentModel, x0: &AgentState, waypoints: &[Vec3], horizon: usize, bounds: &Aabb) -> (Milp, P1Vars) {
+    let mut milp = Milp::new();
+    let reach: Vec<Aabb> = agent
+        .reachable_boxes(x0, horizon)
+        .into_iter()
+        .map(|r| r.intersection(bounds).unwrap_or(r))
+        .collect();
+    let mut u = Vec::with_capacity(horizon);
+    let mut p = Vec::with_capacity(horizon);
+    let mut v = Vec::with_capacity(horizon);
+    for _ in 0..horizon {
+        u.push([0; 3].map(|_| milp.add_col(0.0, -agent.u_max, agent.u_max)));
+        v.push([0; 3].map(|_| milp.add_col(0.0, -agent.v_max, agent.v_max)));
+        p.push([0, 1, 2].map(|k| milp.add_col(0.0, bounds.min[k], bounds.max[k])));
+    }
+    // (P1_0) written recursively, x_t = Phi x_{t-1} + Gamma u_{t-1}: the same set as the paper's
+    // closed form, sparser.
+    for t in 0..horizon {
+        for k in 0..3 {
+            if t == 0 {
+                milp.add_eq(&[(p[0][k], 1.0)], x0.position[k] + agent.dt * x0.velocity[k]);
+                milp.add_eq(&[(v[0][k], 1.0), (u[0][k], -agent.gamma)], agent.phi * x0.velocity[k]);
+            } else {
+                milp.add_eq(&[(p[t][k], 1.0), (p[t - 1][k], -1.0), (v[t - 1][k], -agent.dt)], 0.0);
+                milp.add_eq(&[(v[t][k], 1.0), (v[t - 1][k], -agent.phi), (u[t][k], -agent.gamma)], 0.0);
+            }
+        }
+    }
+    let mut b = vec![Vec::with_capacity(waypoints.len()); horizon];
+    for t in 0..horizon {
+        let r = reach[t];
+        for w in waypoints {
+            // Tightest valid big-M: the largest L1 distance from w_j to any reachable x_t.
+            let big_m: f64 = (0..3).map(|k| (r.max[k] - w[k]).abs().max((r.min[k] - w[k]).abs())).sum::<f64>() + 1e-6;
+            let mut xw = Vec::with_capacity(6);
+            for k in 0..3 {
+                let plus = milp.add_col(0.0, 0.0, (r.max[k] - w[k]).max(0.0) + 1e-6);
+                let minus = milp.add_col(0.0, 0.0, (w[k] - r.min[k]).max(0.0) + 1e-6);
+                // (P1_1): xw+ - xw- = H x_t - w_j
+                milp.add_eq(&[(plus, 1.0), (minus, -1.0), (p[t][k], -1.0)], -w[k]);
+                xw.push((plus, 1.0));
+                xw.push((minus, 1.0));
+            }
+            let zeta = milp.add_col(1.0, 0.0, big_m); // (P1_6), objective (P1)
+            let bin = milp.add_binary(0.0);
+            // (P1_3): zeta <= M b
+            milp.add_le(&[(zeta, 1.0), (bin, -big_m)], 0.0);
+            // (P1_4): zeta <= xw+ + xw-
+            let mut row = vec![(zeta, 1.0)];
+            row.extend(xw.iter().map(|(c, _)| (*c, -1.0)));
+            milp.add_le(&row, 0.0);
+            // (P1_5): zeta >= xw+ + xw- - M (1 - b)
+            let mut row = vec![(zeta, 1.0), (bin, -big_m)];
+            row.extend(xw.iter().map(|(c, _)| (*c, -1.0)));
+            milp.add_ge(&row, -big_m);
+            b[t].push(bin);
+        }
+    }
+    // (P1_2): each waypoint visited exactly once.
+    for j in 0..waypoints.len() {
+        let row: Vec<(Var, f64)> = (0..horizon).map(|t| (b[t][j], 1.0)).collect();
+        milp.add_eq(&row, 1.0);
+    }
+    (milp, P1Vars { u, b })
+}
