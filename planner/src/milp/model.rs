@@ -105,4 +105,15 @@ impl Milp {
         }
         worst
     }
+
+    /// The worst-violated row: (row index, violation, its terms with values), for diagnostics.
+    pub fn worst_row(&self, x: &[f64]) -> Option<(usize, f64, Vec<(usize, f64, f64)>)> {
+        (0..self.num_rows())
+            .map(|r| {
+                let a: f64 = self.row(r).iter().map(|(c, k)| k * x[c.0]).sum();
+                (r, (self.row_lo[r] - a).max(a - self.row_hi[r]))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(r, v)| (r, v, self.row(r).iter().map(|(c, k)| (c.0, *k, x[c.0])).collect()))
+    }
 }

@@ -164,11 +164,23 @@ impl<'a> Scene<'a> {
         add(has(Kind::Obstacle), "obstacle", Swatch::Fill(OBSTACLE));
         add(has(Kind::Cuboid { visited: true }), "cuboid, visited", Swatch::Outline(VISITED));
         add(has(Kind::Cuboid { visited: false }), "cuboid, unvisited", Swatch::Outline(UNVISITED));
-        add(any_assess, "assessment path", Swatch::Line { colour: ASSESS_PATH, dashed: false, marker: Some(Marker::Diamond) });
-        add(any_search, "search path", Swatch::Line { colour: SEARCH_PATH, dashed: false, marker: Some(Marker::Diamond) });
+        add(
+            any_assess,
+            "assessment path",
+            Swatch::Line { colour: ASSESS_PATH, dashed: false, marker: Some(Marker::Diamond) },
+        );
+        add(
+            any_search,
+            "search path",
+            Swatch::Line { colour: SEARCH_PATH, dashed: false, marker: Some(Marker::Diamond) },
+        );
         add(is_finite3(&log.start), "start", Swatch::Marker(Marker::Square, START));
         add(n > 0, "final position", Swatch::Marker(Marker::Diamond, FINAL));
-        add(!log.last_plan.is_empty(), "last plan", Swatch::Line { colour: PLAN, dashed: true, marker: Some(Marker::Circle) });
+        add(
+            !log.last_plan.is_empty(),
+            "last plan",
+            Swatch::Line { colour: PLAN, dashed: true, marker: Some(Marker::Circle) },
+        );
         add(!log.waypoints.is_empty(), "waypoints", Swatch::Marker(Marker::Ring, WAYPOINT));
         e
     }
@@ -232,7 +244,9 @@ fn corners(b: &Aabb) -> [Vec3; 8] {
 /// The 12 edges of a box, as pairs of corners that differ in one coordinate.
 fn edges(b: &Aabb) -> Vec<(Vec3, Vec3)> {
     let c = corners(b);
-    (0..8).flat_map(|i| [1, 2, 4].into_iter().filter(move |bit| i & bit == 0).map(move |bit| (c[i], c[i | bit]))).collect()
+    (0..8)
+        .flat_map(|i| [1, 2, 4].into_iter().filter(move |bit| i & bit == 0).map(move |bit| (c[i], c[i | bit])))
+        .collect()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -250,12 +264,16 @@ fn nice_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     }
     let raw = (hi - lo) / n as f64;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * mag).find(|s| *s >= raw * (1.0 - 1e-9)).unwrap_or(10.0 * mag);
+    let step =
+        [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * mag).find(|s| *s >= raw * (1.0 - 1e-9)).unwrap_or(10.0 * mag);
     // The small slack keeps a tick sitting exactly on `lo` or `hi` despite rounding (0.3 / 0.1 > 3).
     let first = (lo / step - 1e-9).ceil();
     let last = (hi / step + 1e-9).floor();
     let count = (last - first).max(-1.0) as i64 + 1;
-    (0..count.min(1000)).map(|i| (first + i as f64) * step).map(|t| if t.abs() < step * 1e-9 { 0.0 } else { t }).collect()
+    (0..count.min(1000))
+        .map(|i| (first + i as f64) * step)
+        .map(|t| if t.abs() < step * 1e-9 { 0.0 } else { t })
+        .collect()
 }
 
 /// Labels for `ticks` with as many decimals as their spacing needs, the same for all of them.
@@ -367,7 +385,11 @@ impl Svg {
 
     fn line(&mut self, a: Px, b: Px, style: &str) {
         if finite(&[a, b]) {
-            let _ = writeln!(self.out, r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" {style}/>"#, a.0, a.1, b.0, b.1);
+            let _ = writeln!(
+                self.out,
+                r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" {style}/>"#,
+                a.0, a.1, b.0, b.1
+            );
         }
     }
 
@@ -442,7 +464,9 @@ impl Svg {
                 &format!(r#"fill="{colour}" stroke="{edge}" stroke-width="0.8""#),
             ),
             Marker::Circle => self.circle(c, r, &format!(r#"fill="{colour}" stroke="{edge}" stroke-width="0.8""#)),
-            Marker::Ring => self.circle(c, r, &format!(r#"fill="white" fill-opacity="0.6" stroke="{colour}" stroke-width="2""#)),
+            Marker::Ring => {
+                self.circle(c, r, &format!(r#"fill="white" fill-opacity="0.6" stroke="{colour}" stroke-width="2""#))
+            }
         }
     }
 }
@@ -570,7 +594,10 @@ impl Canvas {
 
     fn map(&self, x: f64, y: f64) -> Px {
         let a = &self.area;
-        (a.left + (x - self.x.0) / (self.x.1 - self.x.0) * a.width(), a.bottom - (y - self.y.0) / (self.y.1 - self.y.0) * a.height())
+        (
+            a.left + (x - self.x.0) / (self.x.1 - self.x.0) * a.width(),
+            a.bottom - (y - self.y.0) / (self.y.1 - self.y.0) * a.height(),
+        )
     }
 
     fn x_ticks(&self) -> Vec<f64> {
@@ -615,7 +642,11 @@ impl Canvas {
         }
         svg.text((0.5 * (a.left + a.right), a.bottom + 40.0), x_label, r#"text-anchor="middle" font-size="13""#);
         let (lx, ly) = (a.left - 52.0, 0.5 * (a.top + a.bottom));
-        svg.text((lx, ly), y_label, &format!(r#"text-anchor="middle" font-size="13" transform="rotate(-90 {lx:.2} {ly:.2})""#));
+        svg.text(
+            (lx, ly),
+            y_label,
+            &format!(r#"text-anchor="middle" font-size="13" transform="rotate(-90 {lx:.2} {ly:.2})""#),
+        );
     }
 }
 
@@ -673,7 +704,8 @@ fn render_ortho(scene: &Scene, view: &OrthoView) -> String {
 
     canvas.draw_axes(&mut svg, AXIS_NAMES[h], AXIS_NAMES[v]);
     svg.title(PLOT_W, &title(scene.log, view.name));
-    draw_legend(&mut svg, canvas.area.right + 15.0, PLOT_AREA.top, PLOT_H - PLOT_AREA.top - 20.0, &scene.legend());
+    let legend_top = canvas.area.top.min(PLOT_H - 40.0 - LEGEND_ROW * scene.legend().len() as f64).max(PLOT_AREA.top);
+    draw_legend(&mut svg, canvas.area.right + 15.0, legend_top, PLOT_H - legend_top - 20.0, &scene.legend());
     svg.finish()
 }
 
@@ -700,7 +732,11 @@ fn draw_flight(svg: &mut Svg, scene: &Scene, at: &dyn Fn(&Vec3) -> Px) {
     for (j, w) in log.waypoints.iter().enumerate() {
         let p = at(w);
         svg.marker(Marker::Ring, p, 6.0, WAYPOINT);
-        svg.text((p.0 + 8.0, p.1 - 8.0), &format!("w{}", j + 1), &format!(r#"fill="{}" font-size="11""#, WAYPOINT.scaled(0.7)));
+        svg.text(
+            (p.0 + 8.0, p.1 - 8.0),
+            &format!("w{}", j + 1),
+            &format!(r#"fill="{}" font-size="11""#, WAYPOINT.scaled(0.7)),
+        );
     }
     svg.marker(Marker::Square, at(&log.start), 5.5, START);
     if let Some(last) = log.positions.last() {
@@ -906,7 +942,12 @@ fn draw_panes(svg: &mut Svg, cam: &Camera, e: &Aabb, far: &Vec3, ticks: &[Vec<f6
             cam.project(&p)
         };
         svg.polygon(
-            &[point(e.min[a], e.min[b]), point(e.max[a], e.min[b]), point(e.max[a], e.max[b]), point(e.min[a], e.max[b])],
+            &[
+                point(e.min[a], e.min[b]),
+                point(e.max[a], e.min[b]),
+                point(e.max[a], e.max[b]),
+                point(e.min[a], e.max[b]),
+            ],
             &pane_style,
         );
         let mut segs = Vec::new();
@@ -939,7 +980,11 @@ fn draw_solid_3d(svg: &mut Svg, cam: &Camera, b: &Aabb, colour: Rgb) {
             .collect();
         svg.polygon(
             &face,
-            &format!(r#"fill="{}" stroke="{}" stroke-width="0.8" stroke-linejoin="round""#, colour.scaled(SHADE[k]), colour.scaled(0.5)),
+            &format!(
+                r#"fill="{}" stroke="{}" stroke-width="0.8" stroke-linejoin="round""#,
+                colour.scaled(SHADE[k]),
+                colour.scaled(0.5)
+            ),
         );
     }
 }
@@ -983,12 +1028,14 @@ fn draw_axes_3d(svg: &mut Svg, cam: &Camera, e: &Aabb, far: &Vec3, near: &Vec3, 
             }
             svg.text((p.0 + 12.0 * dir.0, p.1 + 12.0 * dir.1), &label, &label_attrs);
         }
-        let mid = cam.project(&at(0.5 * (e.min[k] + e.max[k])));
-        svg.text(
-            (mid.0 + 42.0 * dir.0, mid.1 + 42.0 * dir.1),
-            AXIS_NAMES[k],
-            &format!(r#"text-anchor="middle" dominant-baseline="central" font-size="13" font-weight="bold""#),
-        );
+        let name_attrs = r#"text-anchor="middle" dominant-baseline="central" font-size="13" font-weight="bold""#;
+        if k == 2 {
+            // Beside the vertical axis the name would collide with the tick labels; put it on top.
+            svg.text((b.0, b.1 - 16.0), AXIS_NAMES[k], name_attrs);
+        } else {
+            let mid = cam.project(&at(0.5 * (e.min[k] + e.max[k])));
+            svg.text((mid.0 + 42.0 * dir.0, mid.1 + 42.0 * dir.1), AXIS_NAMES[k], name_attrs);
+        }
     }
 }
 
@@ -1009,7 +1056,10 @@ mod tests {
             bounds: Some(Aabb::new([f64::NEG_INFINITY, -5.0, 0.0], [f64::INFINITY, f64::INFINITY, f64::INFINITY])),
             objects: vec![Aabb::new([4.0, 4.0, 0.0], [6.0, 6.0, 3.0])],
             obstacles: vec![Aabb::new([8.0, 0.0, 0.0], [9.0, 2.0, f64::INFINITY])],
-            cuboids: vec![(Aabb::new([3.0, 3.0, 0.0], [5.0, 7.0, 4.0]), true), (Aabb::new([5.0, 3.0, 0.0], [7.0, 7.0, 4.0]), false)],
+            cuboids: vec![
+                (Aabb::new([3.0, 3.0, 0.0], [5.0, 7.0, 4.0]), true),
+                (Aabb::new([5.0, 3.0, 0.0], [7.0, 7.0, 4.0]), false),
+            ],
             start: [0.0, 0.0, 2.0],
             positions: vec![[1.0, 0.5, 2.5], [2.0, 1.0, 3.0], [3.0, 2.0, 4.0], [4.0, 2.5, 4.5], [f64::NAN, 3.0, 5.0]],
             phases: vec!["assessment", "assessment", "assessment", "search", "search"],

@@ -1,0 +1,147 @@
+//! (P2) model structure: the paper's binary count and the soundness of reachability pruning.
+
+use planner::model::cuboids::search_cuboids;
+use planner::model::dynamics::{AgentModel, AgentState};
+use planner::model::geometry::{Aabb, Vec3};
+use planner::scenario::Scenario;
+use planner::search::formulation::paper_binary_count;
+use planner::search::{Formulation, P2Model, P2Options, P2Problem};
+use proptest::prelude::*;
+
+fn fig5() -> Scenario {
+    Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).unwrap()
+}
+
+fn paper_model(scn: &Scenario, keep_out: &[Aabb], cuboids: &[Aabb], visited: &[bool]) -> usize {
+    let agent = scn.agent_model();
+    let pb = P2Problem {
+        model: &agent,
+        x0: AgentState { position: scn.agent.start, velocity: [0.0; 3] },
+        horizon: scn.search.horizon,
+        cuboids,
+        visited,
+        keep_out,
+        bounds: scn.bounds,
+        target: cuboids[0].centre(),
+        weights: scn.search.weights,
+    };
+    let opt = P2Options { formulation: Formulation::Paper, prune: false, ..Default::default() };
+    P2Model::build(&pb, &opt).num_binaries()
+}
+
+#[test]
+fn paper_formulation_has_the_papers_binary_count() {
+    let scn = fig5();
+    let cubs: Vec<Aabb> = search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth)
+        .iter()
+        .map(|c| c.bounds)
+        .collect();
+    assert_eq!(cubs.len(), 16);
+    let visited = vec![false; 16];
+    // Sec. VII-B: N = 16, T = 10, |Psi| = 0 -> 1152.
+    assert_eq!(paper_binary_count(16, 1, 10, 0), 1152);
+    assert_eq!(paper_model(&scn, &[], &cubs, &visited), 1152);
+    // With the object of interest as the one obstacle: + T |Psi| L = 60.
+    let obstacle = [scn.objects[0].bounds.inflated(1.0)];
+    assert_eq!(paper_model(&scn, &obstacle, &cubs, &visited), paper_binary_count(16, 1, 10, 1));
+    assert_eq!(paper_binary_count(16, 1, 10, 1), 1212);
+}
+
+fn agent() -> AgentModel {
+    AgentModel::new(1.0, 3.35, 0.2, 15.0, 20.0)
+}
+
+/// A feasible control sequence: random forces, clipped to the force and speed limits on the way.
+fn feasible_rollout(m: &AgentModel, x0: &AgentState, raw: &[Vec3]) -> (Vec<Vec3>, Vec<AgentState>) {
+    let mut x = *x0;
+    let mut us = Vec::new();
+    let mut xs = Vec::new();
+    for u in raw {
+        let u = m.clip_control(&x, u);
+        x = m.step(&x, &u);
+        us.push(u);
+        xs.push(x);
+    }
+    (us, xs)
+}
+
+fn common_separating_face(o: &Aabb, a: &Vec3, b: &Vec3, margin: f64) -> bool {
+    o.halfspaces().iter().any(|h| h.lhs(a) >= h.offset + margin && h.lhs(b) >= h.offset + margin)
+}
+
+fn vec3(lo: f64, hi: f64) -> impl Strategy<Value = Vec3> {
+    [lo..hi, lo..hi, lo..hi]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+
+    /// No cuboid entry or obstacle separation reachable by a feasible control sequence is pruned:
+    /// every reachable position lies in its step's box, every (step, cuboid) entry of the rollout
+    /// has its binary, and the rollout with binaries derived from it satisfies every row of the
+    /// pruned, tightened model.
+    #[test]
+    fn pruning_never_removes_a_reachable_entry(
+        v0 in vec3(-15.0, 15.0),
+        raw in proptest::collection::vec(vec3(-40.0, 40.0), 8),
+        cub_offsets in proptest::collection::vec((vec3(-60.0, 60.0), vec3(1.0, 30.0)), 1..12),
+        obs_offsets in proptest::collection::vec((vec3(-80.0, 80.0), vec3(2.0, 40.0)), 0..4),
+        aim_at_rollout in proptest::bool::ANY,
+    ) {
+        let m = agent();
+        let x0 = AgentState { position: [0.0, 0.0, 500.0], velocity: v0 };
+        let horizon = raw.len();
+        let (controls, states) = feasible_rollout(&m, &x0, &raw);
+        let reach = m.reachable_boxes(&x0, horizon);
+        for (s, r) in states.iter().zip(&reach) {
+            prop_assert!(r.contains(&s.position, 1e-9), "{:?} outside {:?}", s.position, r);
+        }
+        // Cuboids: random ones, and (half the time) some placed around the rollout's samples.
+        let mut cuboids: Vec<Aabb> = cub_offsets
+            .iter()
+            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
+            .collect();
+        if aim_at_rollout {
+            for (i, s) in states.iter().enumerate().step_by(3) {
+                let h = 0.5 + i as f64 * 0.1;
+                cuboids.push(Aabb::new(s.position.map(|v| v - h), s.position.map(|v| v + h)));
+            }
+        }
+        // Obstacles: random ones the rollout happens to avoid the way the model requires: each
+        // segment entirely beyond one face (a segment may also pass a corner diagonally; the
+        // segment encoding excludes that conservatively, so such obstacles are not a fair test).
+        let mut path = vec![x0.position];
+        path.extend(states.iter().map(|s| s.position));
+        let keep_out: Vec<Aabb> = obs_offsets
+            .iter()
+            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
+            .filter(|o| path.windows(2).all(|w| common_separating_face(o, &w[0], &w[1], 2e-3)))
+            .collect();
+        let visited = vec![false; cuboids.len()];
+        let pb = P2Problem {
+            model: &m,
+            x0,
+            horizon,
+            cuboids: &cuboids,
+            visited: &visited,
+            keep_out: &keep_out,
+            bounds: Aabb::new([f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0], [f64::INFINITY; 3]),
+            target: [10.0, 10.0, 490.0],
+            weights: [0.3, 0.001, 1.5],
+        };
+        let opt = P2Options::default();
+        prop_assert!(opt.prune);
+        let model = P2Model::build(&pb, &opt);
+        prop_assert!(!model.trivially_infeasible);
+        for (tau, s) in states.iter().enumerate() {
+            for (n, c) in cuboids.iter().enumerate() {
+                if c.contains(&s.position, 0.0) {
+                    prop_assert!(model.visit.iter().any(|&(t, k, _)| t == tau && k == n), "entry (step {tau}, cuboid {n}) pruned");
+                }
+            }
+        }
+        let start = model.start_vector(&pb, &opt, &controls);
+        let violation = model.milp.max_violation(&start);
+        prop_assert!(violation <= 1e-6, "feasible rollout violates the pruned model by {violation}: worst row {:?}", model.milp.worst_row(&start));
+    }
+}
