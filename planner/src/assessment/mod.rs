@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use crate::milp::trajectory::{add_trajectory, clipped_reach, TrajectoryVars};
 use crate::milp::{solve, Milp, SolveStatus, SolverSettings, Var};
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
@@ -88,32 +89,9 @@ struct P1Vars {
 
 fn build(agent: &AgentModel, x0: &AgentState, waypoints: &[Vec3], horizon: usize, bounds: &Aabb) -> (Milp, P1Vars) {
     let mut milp = Milp::new();
-    let reach: Vec<Aabb> = agent
-        .reachable_boxes(x0, horizon)
-        .into_iter()
-        .map(|r| r.intersection(bounds).unwrap_or(r))
-        .collect();
-    let mut u = Vec::with_capacity(horizon);
-    let mut p = Vec::with_capacity(horizon);
-    let mut v = Vec::with_capacity(horizon);
-    for _ in 0..horizon {
-        u.push([0; 3].map(|_| milp.add_col(0.0, -agent.u_max, agent.u_max)));
-        v.push([0; 3].map(|_| milp.add_col(0.0, -agent.v_max, agent.v_max)));
-        p.push([0, 1, 2].map(|k| milp.add_col(0.0, bounds.min[k], bounds.max[k])));
-    }
-    // (P1_0) written recursively, x_t = Phi x_{t-1} + Gamma u_{t-1}: the same set as the paper's
-    // closed form, sparser.
-    for t in 0..horizon {
-        for k in 0..3 {
-            if t == 0 {
-                milp.add_eq(&[(p[0][k], 1.0)], x0.position[k] + agent.dt * x0.velocity[k]);
-                milp.add_eq(&[(v[0][k], 1.0), (u[0][k], -agent.gamma)], agent.phi * x0.velocity[k]);
-            } else {
-                milp.add_eq(&[(p[t][k], 1.0), (p[t - 1][k], -1.0), (v[t - 1][k], -agent.dt)], 0.0);
-                milp.add_eq(&[(v[t][k], 1.0), (v[t - 1][k], -agent.phi), (u[t][k], -agent.gamma)], 0.0);
-            }
-        }
-    }
+    let reach = clipped_reach(agent, x0, horizon, bounds);
+    // (P1_0), recursively.
+    let TrajectoryVars { u, p, .. } = add_trajectory(&mut milp, agent, x0, horizon, bounds);
     let mut b = vec![Vec::with_capacity(waypoints.len()); horizon];
     for t in 0..horizon {
         let r = reach[t];

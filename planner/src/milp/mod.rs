@@ -1,6 +1,7 @@
 //! Mixed-integer programs: a solver-independent model and the HiGHS backend.
 pub mod highs_backend;
 pub mod model;
+pub mod trajectory;
 
 pub use highs_backend::{solve, MilpSolution, OptionValue, SolveStatus, SolverSettings};
 pub use model::{Milp, Var};

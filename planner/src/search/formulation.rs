@@ -8,6 +8,7 @@
 use serde::Serialize;
 
 use super::epigraph::{epigraph_value, max_error, tangent_points};
+use crate::milp::trajectory::{add_trajectory, clipped_reach, TrajectoryVars};
 use crate::milp::{Milp, Var};
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
@@ -118,12 +119,7 @@ impl P2Model {
         let mut milp = Milp::new();
         let [wa, wb, wc] = pb.weights;
 
-        // Reachable boxes, clipped to the bounds (a feasible trajectory satisfies both).
-        let reach: Vec<Aabb> = m
-            .reachable_boxes(&pb.x0, t_len)
-            .into_iter()
-            .map(|r| r.intersection(&pb.bounds).unwrap_or(r))
-            .collect();
+        let reach = clipped_reach(m, &pb.x0, t_len, &pb.bounds);
         // A finite box around everything, for the big-M of the unpruned models.
         let mut world = reach.iter().fold(Aabb::new(pb.x0.position, pb.x0.position), |acc, r| hull(&acc, r));
         for c in pb.cuboids.iter().chain(pb.keep_out.iter()) {
@@ -132,29 +128,8 @@ impl P2Model {
         world = world.inflated(10.0);
         let region = |tau: usize| if opt.prune { reach[tau] } else { world };
 
-        // (P2_1), (P2_8): x_{t+tau+1} = Phi x_{t+tau} + Gamma u_{t+tau}, x_{t|t} measured.
-        let mut u = Vec::with_capacity(t_len);
-        let mut p = Vec::with_capacity(t_len);
-        let mut v = Vec::with_capacity(t_len);
-        for _ in 0..t_len {
-            // (P2_10) |u| <= u_max, (P2_9) |v| <= v_max, ground / surveillance bounds on p.
-            u.push([0; 3].map(|_| milp.add_col(0.0, -m.u_max, m.u_max)));
-            v.push([0; 3].map(|_| milp.add_col(0.0, -m.v_max, m.v_max)));
-            let pk = [0, 1, 2].map(|k| milp.add_col(0.0, pb.bounds.min[k], pb.bounds.max[k]));
-            p.push(pk);
-        }
-        for tau in 0..t_len {
-            for k in 0..3 {
-                if tau == 0 {
-                    // p_1 = p_0 + dT v_0 ; v_1 = phi v_0 + gamma u_0
-                    milp.add_eq(&[(p[0][k], 1.0)], pb.x0.position[k] + m.dt * pb.x0.velocity[k]);
-                    milp.add_eq(&[(v[0][k], 1.0), (u[0][k], -m.gamma)], m.phi * pb.x0.velocity[k]);
-                } else {
-                    milp.add_eq(&[(p[tau][k], 1.0), (p[tau - 1][k], -1.0), (v[tau - 1][k], -m.dt)], 0.0);
-                    milp.add_eq(&[(v[tau][k], 1.0), (v[tau - 1][k], -m.phi), (u[tau][k], -m.gamma)], 0.0);
-                }
-            }
-        }
+        // (P2_1), (P2_8), (P2_9), (P2_10) and the ground / surveillance bounds.
+        let TrajectoryVars { u, p, v } = add_trajectory(&mut milp, m, &pb.x0, t_len, &pb.bounds);
 
         // (mission_objective), first term: a ||H x_{t+tau+1} - x*||^2, applied at every tau and
         // averaged (our reading of tau*, see docs/formulation.md), as tangent-plane epigraphs.
