@@ -1,7 +1,7 @@
 //! `planner`: the search planner's command line.
 //!
 //! `planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
-//!  [--sample-avoidance] [--max-steps N] [--out DIR] [--summary-json FILE] [--quiet]`
+//!  [--sample-avoidance] [--max-steps N] [--highs NAME=VALUE]... [--out DIR] [--summary-json FILE] [--quiet]`
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -13,7 +13,8 @@ use planner::simulate::{simulate, SimOptions};
 
 const USAGE: &str = "usage:
   planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
-                   [--sample-avoidance] [--max-steps N] [--out DIR] [--summary-json FILE] [--quiet]";
+                   [--sample-avoidance] [--max-steps N] [--highs NAME=VALUE]... [--out DIR]
+                   [--summary-json FILE] [--quiet]";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -49,6 +50,10 @@ fn run_simulate(args: &[String]) -> ExitCode {
             "--no-warm-start" => opt.warm_start = false,
             "--sample-avoidance" => opt.segment_avoidance = false,
             "--quiet" => opt.progress = false,
+            "--highs" => match it.next().and_then(|kv| kv.split_once('=')) {
+                Some((k, v)) => opt.highs_options.push((k.to_string(), planner::milp::OptionValue::parse(v))),
+                None => return usage_error("--highs: expected NAME=VALUE (a HiGHS option)"),
+            },
             "--max-steps" => match it.next().and_then(|v| v.parse().ok()) {
                 Some(n) => opt.max_steps = Some(n),
                 None => return usage_error("--max-steps: expected a number"),

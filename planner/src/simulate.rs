@@ -28,6 +28,8 @@ pub struct SimOptions {
     pub max_steps: Option<usize>,
     /// HiGHS settings of the P2 solves (time limit from the scenario unless overridden).
     pub solver: Option<SolverSettings>,
+    /// Extra HiGHS options for the P2 solves, applied after the defaults.
+    pub highs_options: Vec<(String, crate::milp::OptionValue)>,
 }
 
 impl Default for SimOptions {
@@ -40,6 +42,7 @@ impl Default for SimOptions {
             progress: false,
             max_steps: None,
             solver: None,
+            highs_options: Vec::new(),
         }
     }
 }
@@ -125,6 +128,19 @@ pub struct SimResult {
     pub visited: Vec<bool>,
     pub assessment: Option<AssessmentPlan>,
     pub log: FlightLog,
+    /// Per search tick: where the time went (for benchmarks).
+    pub tick_stats: Vec<TickStats>,
+}
+
+/// Timing and size of one search tick.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TickStats {
+    pub guidance_ms: f64,
+    pub build_ms: f64,
+    pub solve_ms: f64,
+    pub nodes: i64,
+    pub binaries: usize,
+    pub warm_start_accepted: bool,
 }
 
 /// Boxes the agent must keep out of, grown by the safety margin.
@@ -156,6 +172,7 @@ pub fn mpc_settings(scn: &Scenario, opt: &SimOptions) -> MpcSettings {
     if opt.solver.is_none() {
         solver.time_limit_s = scn.search.time_limit_s;
     }
+    solver.extra.extend(opt.highs_options.iter().cloned());
     MpcSettings {
         horizon: scn.search.horizon,
         weights: scn.search.weights,
@@ -253,6 +270,7 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
     );
     let max_steps = opt.max_steps.unwrap_or(scn.search.max_steps);
     let mut tick_ms = Vec::new();
+    let mut tick_stats = Vec::new();
     let mut binaries = Vec::new();
     let (mut fallbacks, mut accepted, mut err_bound) = (0, 0, 0.0_f64);
     let mut last_plan = Vec::new();
@@ -268,6 +286,14 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
         x = agent.step(&x, &u);
         mpc.observe(&x);
         tick_ms.push(plan.tick_ms());
+        tick_stats.push(TickStats {
+            guidance_ms: plan.guidance_ms,
+            build_ms: plan.build_ms,
+            solve_ms: plan.solve_ms,
+            nodes: plan.nodes,
+            binaries: plan.binaries,
+            warm_start_accepted: plan.warm_start_accepted,
+        });
         binaries.push(plan.binaries as f64);
         fallbacks += plan.source.is_fallback() as usize;
         accepted += plan.warm_start_accepted as usize;
@@ -352,5 +378,5 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
         waypoints: if scn.assessment.is_some() { scn.assessment_waypoints() } else { Vec::new() },
         last_plan,
     };
-    SimResult { summary, ticks, cuboids, visited, assessment, log }
+    SimResult { summary, ticks, cuboids, visited, assessment, log, tick_stats }
 }

@@ -25,7 +25,7 @@ pub struct SolverSettings {
     /// `mip_heuristic_effort`.
     pub mip_heuristic_effort: f64,
     /// Further options passed verbatim: (name, value).
-    pub extra: Vec<(&'static str, OptionValue)>,
+    pub extra: Vec<(String, OptionValue)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -33,7 +33,22 @@ pub enum OptionValue {
     Bool(bool),
     Int(i32),
     Float(f64),
-    Str(&'static str),
+    Str(String),
+}
+
+impl OptionValue {
+    /// Parses a command-line value: `true`/`false`, an integer, a float, else a string.
+    pub fn parse(text: &str) -> Self {
+        match text {
+            "true" => OptionValue::Bool(true),
+            "false" => OptionValue::Bool(false),
+            _ => text
+                .parse::<i32>()
+                .map(OptionValue::Int)
+                .or_else(|_| text.parse::<f64>().map(OptionValue::Float))
+                .unwrap_or_else(|_| OptionValue::Str(text.to_string())),
+        }
+    }
 }
 
 impl Default for SolverSettings {
@@ -132,10 +147,10 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
     model.set_option("mip_heuristic_effort", settings.mip_heuristic_effort);
     for (name, value) in &settings.extra {
         let ok = match value {
-            OptionValue::Bool(b) => model.try_set_option(*name, *b),
-            OptionValue::Int(i) => model.try_set_option(*name, *i),
-            OptionValue::Float(f) => model.try_set_option(*name, *f),
-            OptionValue::Str(s) => model.try_set_option(*name, *s),
+            OptionValue::Bool(b) => model.try_set_option(name.as_str(), *b),
+            OptionValue::Int(i) => model.try_set_option(name.as_str(), *i),
+            OptionValue::Float(f) => model.try_set_option(name.as_str(), *f),
+            OptionValue::Str(s) => model.try_set_option(name.as_str(), s.as_str()),
         };
         if ok.is_err() {
             return fail(t0);
