@@ -5,6 +5,7 @@
 //! (P2 formulations, guidance, warm start, the MPC), `simulate` (closed loop), `report` (CSV, SVG, summary).
 
 pub mod assessment;
+pub mod bench;
 pub mod milp;
 pub mod model;
 pub mod report;

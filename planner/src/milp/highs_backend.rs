@@ -196,7 +196,7 @@ fn int64_info(solved: &highs::SolvedModel, name: &std::ffi::CStr) -> i64 {
     // SAFETY: the pointer is HiGHS' own live instance; the name is NUL-terminated and the
     // out-pointer is a valid i64 (HiGHS' int64 info type).
     let status = unsafe { highs_sys::Highs_getInt64InfoValue(solved.as_ptr() as *mut _, name.as_ptr(), &mut v) };
-    if status == highs_sys::kHighsStatusOk as _ {
+    if status == highs_sys::kHighsStatusOk as highs_sys::HighsInt {
         v
     } else {
         -1

@@ -1,0 +1,142 @@
+//! `bench p2`: the closed loop of `simulate` once per configuration, side by side.
+
+use serde::Serialize;
+
+use super::Quantiles;
+use crate::scenario::Scenario;
+use crate::search::Formulation;
+use crate::simulate::{simulate, SimOptions};
+
+/// The four configurations, from the paper as written to the default.
+pub const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "compact+prune+warm"];
+
+pub fn options_for(name: &str) -> SimOptions {
+    let (formulation, prune, warm_start) = match name {
+        "paper" => (Formulation::Paper, false, false),
+        "compact" => (Formulation::Compact, false, false),
+        "compact+prune" => (Formulation::Compact, true, false),
+        _ => (Formulation::Compact, true, true),
+    };
+    SimOptions { formulation, prune, warm_start, ..Default::default() }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct NodeStats {
+    pub p50: f64,
+    pub max: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BinaryStats {
+    pub max: usize,
+    pub mean: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ConfigurationResult {
+    pub name: String,
+    /// Search tick wall time (guidance + model build + solve) [ms].
+    pub tick_ms: Quantiles,
+    /// Share of tick time spent building the model (guidance included).
+    pub build_share: f64,
+    pub nodes: NodeStats,
+    pub binaries: BinaryStats,
+    pub warm_start_accepted: usize,
+    pub steps: usize,
+    pub coverage: f64,
+    pub min_clearance_m: f64,
+    pub status: String,
+    pub fallbacks: usize,
+    /// This configuration's p99 over the `paper` configuration's p99 (same run).
+    pub p99_ratio_to_paper: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct P2Bench {
+    pub scenario: String,
+    pub pinned_cpu: Option<usize>,
+    pub configurations: Vec<ConfigurationResult>,
+}
+
+/// Runs every configuration in `names` on `scn` (optionally capped at `max_steps`).
+pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: bool) -> P2Bench {
+    let pinned = super::pin_current_thread(0).then_some(0);
+    let mut configurations = Vec::new();
+    for name in names {
+        if progress {
+            eprintln!("[bench p2] {}: {name} ...", scn.name);
+        }
+        let mut opt = options_for(name);
+        opt.max_steps = max_steps;
+        let t0 = std::time::Instant::now();
+        let r = simulate(scn, &opt);
+        let ticks: Vec<f64> = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms + t.solve_ms).collect();
+        let build: f64 = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms).sum();
+        let total: f64 = ticks.iter().sum();
+        let nodes: Vec<f64> = r.tick_stats.iter().map(|t| t.nodes as f64).collect();
+        let nq = Quantiles::of(&nodes);
+        let s = &r.summary;
+        if progress {
+            eprintln!(
+                "[bench p2] {}: {name}: {} in {} steps, tick p99 {:.1} ms ({:.1} s)",
+                scn.name,
+                s.status,
+                s.search_steps,
+                Quantiles::of(&ticks).p99,
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        configurations.push(ConfigurationResult {
+            name: name.to_string(),
+            tick_ms: Quantiles::of(&ticks),
+            build_share: if total > 0.0 { build / total } else { 0.0 },
+            nodes: NodeStats { p50: nq.p50, max: nq.max },
+            binaries: BinaryStats { max: s.binaries.max, mean: s.binaries.mean },
+            warm_start_accepted: s.warm_start_accepted,
+            steps: s.search_steps,
+            coverage: s.coverage,
+            min_clearance_m: s.min_clearance_m,
+            status: s.status.clone(),
+            fallbacks: s.fallbacks,
+            p99_ratio_to_paper: f64::NAN,
+        });
+    }
+    if let Some(paper) = configurations.iter().find(|c| c.name == "paper").map(|c| c.tick_ms.p99) {
+        for c in &mut configurations {
+            c.p99_ratio_to_paper = if paper > 0.0 { c.tick_ms.p99 / paper } else { f64::NAN };
+        }
+    }
+    P2Bench { scenario: scn.name.clone(), pinned_cpu: pinned, configurations }
+}
+
+pub fn markdown(b: &P2Bench) -> String {
+    let mut s = format!(
+        "### bench p2: {} (planner thread {})\n\n",
+        b.scenario,
+        b.pinned_cpu.map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}"))
+    );
+    s += "| configuration | tick p50 ms | p95 | p99 | max | build share | nodes p50/max | binaries max/mean | warm starts | steps | coverage | min clearance m | p99 / paper |\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for c in &b.configurations {
+        s += &format!(
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} % | {:.0}/{:.0} | {}/{:.1} | {} | {}{} | {:.4} | {:.2} | {:.3} |\n",
+            c.name,
+            c.tick_ms.p50,
+            c.tick_ms.p95,
+            c.tick_ms.p99,
+            c.tick_ms.max,
+            100.0 * c.build_share,
+            c.nodes.p50,
+            c.nodes.max,
+            c.binaries.max,
+            c.binaries.mean,
+            c.warm_start_accepted,
+            c.steps,
+            if c.status == "complete" { "" } else { " (incomplete)" },
+            c.coverage,
+            c.min_clearance_m,
+            c.p99_ratio_to_paper
+        );
+    }
+    s
+}
