@@ -28,8 +28,10 @@ pub struct SimOptions {
     pub max_steps: Option<usize>,
     /// HiGHS settings of the P2 solves (time limit from the scenario unless overridden).
     pub solver: Option<SolverSettings>,
-    /// Extra HiGHS options for the P2 solves, applied after the defaults.
+    /// Extra HiGHS options for the P2 solves, applied after the profile's.
     pub highs_options: Vec<(String, crate::milp::OptionValue)>,
+    /// Base HiGHS settings of the P2 solves.
+    pub solver_profile: crate::milp::SolverProfile,
 }
 
 impl Default for SimOptions {
@@ -43,6 +45,7 @@ impl Default for SimOptions {
             max_steps: None,
             solver: None,
             highs_options: Vec::new(),
+            solver_profile: crate::milp::SolverProfile::RealTime,
         }
     }
 }
@@ -168,7 +171,7 @@ pub fn guidance_area(scn: &Scenario, cuboids: &[SearchCuboid]) -> Aabb {
 }
 
 pub fn mpc_settings(scn: &Scenario, opt: &SimOptions) -> MpcSettings {
-    let mut solver = opt.solver.clone().unwrap_or_default();
+    let mut solver = opt.solver.clone().unwrap_or_else(|| opt.solver_profile.settings());
     if opt.solver.is_none() {
         solver.time_limit_s = scn.search.time_limit_s;
     }

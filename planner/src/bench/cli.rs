@@ -7,6 +7,7 @@ use crate::scenario::Scenario;
 
 pub const USAGE: &str = "usage:
   planner bench p2 --scenario S.toml [--configs paper,compact,compact+prune,compact+prune+warm]
+                   (also: paper+tuned-highs, compact+prune+warm+highs-defaults)
                    [--max-steps N] [--json FILE]
   planner bench p1 [--trials N] [--waypoints 2..10] [--horizon T] [--time-limit S] [--seed N]
                    [--json FILE] [--svg FILE] [--fig4 scenarios/paper-fig4.toml]";
@@ -45,7 +46,8 @@ fn p2(args: &[String]) -> ExitCode {
             },
             ("--configs", Some(v)) => {
                 configs = v.split(',').map(str::to_string).collect();
-                if let Some(bad) = configs.iter().find(|c| !super::p2::CONFIGURATIONS.contains(&c.as_str())) {
+                let known = |c: &str| super::p2::CONFIGURATIONS.contains(&c) || super::p2::EXTRA_CONFIGURATIONS.contains(&c);
+                if let Some(bad) = configs.iter().find(|c| !known(c.as_str())) {
                     return usage(&format!("--configs: unknown configuration {bad}"));
                 }
             }

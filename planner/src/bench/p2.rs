@@ -4,20 +4,28 @@ use serde::Serialize;
 
 use super::Quantiles;
 use crate::scenario::Scenario;
+use crate::milp::SolverProfile;
 use crate::search::Formulation;
 use crate::simulate::{simulate, SimOptions};
 
 /// The four configurations, from the paper as written to the default.
 pub const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "compact+prune+warm"];
 
+/// Extra configurations that separate the effect of the HiGHS settings from the formulation.
+pub const EXTRA_CONFIGURATIONS: [&str; 2] = ["paper+tuned-highs", "compact+prune+warm+highs-defaults"];
+
+/// `paper` is the paper's model solved off the shelf (HiGHS defaults, one thread); the others use
+/// the real-time HiGHS settings unless their name says otherwise.
 pub fn options_for(name: &str) -> SimOptions {
-    let (formulation, prune, warm_start) = match name {
-        "paper" => (Formulation::Paper, false, false),
-        "compact" => (Formulation::Compact, false, false),
-        "compact+prune" => (Formulation::Compact, true, false),
-        _ => (Formulation::Compact, true, true),
+    let (formulation, prune, warm_start, profile) = match name {
+        "paper" => (Formulation::Paper, false, false, SolverProfile::HighsDefaults),
+        "paper+tuned-highs" => (Formulation::Paper, false, false, SolverProfile::RealTime),
+        "compact" => (Formulation::Compact, false, false, SolverProfile::RealTime),
+        "compact+prune" => (Formulation::Compact, true, false, SolverProfile::RealTime),
+        "compact+prune+warm+highs-defaults" => (Formulation::Compact, true, true, SolverProfile::HighsDefaults),
+        _ => (Formulation::Compact, true, true, SolverProfile::RealTime),
     };
-    SimOptions { formulation, prune, warm_start, ..Default::default() }
+    SimOptions { formulation, prune, warm_start, solver_profile: profile, ..Default::default() }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -35,6 +43,7 @@ pub struct BinaryStats {
 #[derive(Clone, Debug, Serialize)]
 pub struct ConfigurationResult {
     pub name: String,
+    pub highs_settings: SolverProfile,
     /// Search tick wall time (guidance + model build + solve) [ms].
     pub tick_ms: Quantiles,
     /// Share of tick time spent building the model (guidance included).
@@ -88,6 +97,7 @@ pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: b
         }
         configurations.push(ConfigurationResult {
             name: name.to_string(),
+            highs_settings: opt.solver_profile,
             tick_ms: Quantiles::of(&ticks),
             build_share: if total > 0.0 { build / total } else { 0.0 },
             nodes: NodeStats { p50: nq.p50, max: nq.max },
@@ -115,12 +125,16 @@ pub fn markdown(b: &P2Bench) -> String {
         b.scenario,
         b.pinned_cpu.map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}"))
     );
-    s += "| configuration | tick p50 ms | p95 | p99 | max | build share | nodes p50/max | binaries max/mean | warm starts | steps | coverage | min clearance m | p99 / paper |\n";
-    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "| configuration | HiGHS settings | tick p50 ms | p95 | p99 | max | build share | nodes p50/max | binaries max/mean | warm starts | steps | coverage | min clearance m | p99 / paper |\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for c in &b.configurations {
         s += &format!(
-            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} % | {:.0}/{:.0} | {}/{:.1} | {} | {}{} | {:.4} | {:.2} | {:.3} |\n",
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} % | {:.0}/{:.0} | {}/{:.1} | {} | {}{} | {:.4} | {:.2} | {:.3} |\n",
             c.name,
+            match c.highs_settings {
+                SolverProfile::HighsDefaults => "defaults",
+                SolverProfile::RealTime => "real-time",
+            },
             c.tick_ms.p50,
             c.tick_ms.p95,
             c.tick_ms.p99,

@@ -51,6 +51,56 @@ impl OptionValue {
     }
 }
 
+impl SolverSettings {
+    /// The settings of the per-tick P2 solves, tuned on this machine (docs/performance.md has the
+    /// measurements behind each line). With a feasible warm start there is always an incumbent,
+    /// so HiGHS' own primal heuristics and sub-MIPs mostly spend time re-finding it, and the
+    /// problems are small enough that restarts, probing and reliability strong branching cost
+    /// more than they prune.
+    pub fn real_time() -> Self {
+        let off = |name: &str| (name.to_string(), OptionValue::Bool(false));
+        Self {
+            mip_heuristic_effort: 0.0,
+            extra: vec![
+                off("mip_heuristic_run_rins"),
+                off("mip_heuristic_run_rens"),
+                off("mip_heuristic_run_feasibility_jump"),
+                off("mip_heuristic_run_root_reduced_cost"),
+                off("mip_heuristic_run_zi_round"),
+                off("mip_heuristic_run_shifting"),
+                off("mip_allow_restart"),
+                off("mip_allow_cut_separation_at_nodes"),
+                // Presolve rule 15 (probing).
+                ("presolve_rule_off".to_string(), OptionValue::Int(1 << 15)),
+                // Pseudocost branching from the first node instead of strong branching.
+                ("mip_pscost_minreliable".to_string(), OptionValue::Int(0)),
+                ("mip_pool_soft_limit".to_string(), OptionValue::Int(50)),
+                ("mip_lp_age_limit".to_string(), OptionValue::Int(3)),
+            ],
+            ..Self::default()
+        }
+    }
+}
+
+/// Which HiGHS settings a P2 solve uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverProfile {
+    /// HiGHS' defaults (deterministic: one thread, fixed seed): the model solved off the shelf.
+    HighsDefaults,
+    /// [`SolverSettings::real_time`].
+    RealTime,
+}
+
+impl SolverProfile {
+    pub fn settings(self) -> SolverSettings {
+        match self {
+            SolverProfile::HighsDefaults => SolverSettings::default(),
+            SolverProfile::RealTime => SolverSettings::real_time(),
+        }
+    }
+}
+
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {

@@ -49,7 +49,7 @@ impl Default for P2Options {
             segment_avoidance: true,
             strict_margin: 1e-3,
             distance_resolution: 0.25,
-            control_resolution: 2.5,
+            control_resolution: 10.0,
         }
     }
 }

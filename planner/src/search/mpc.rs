@@ -198,12 +198,24 @@ impl Mpc {
         let mut start = None;
         let mut accepted = false;
         if self.settings.warm_start {
-            if let Some(controls) = &shifted {
+            // Two candidate starts: the shifted previous plan (the paper's rolling horizon), and a
+            // straight pursuit of the target, which is the better incumbent right after the
+            // target changed (a cuboid was just visited). The feasible one with the lower
+            // objective is offered.
+            let pursuit = self.pursuit_controls(x, &target);
+            let mut best: Option<(f64, Vec<f64>)> = None;
+            for controls in shifted.iter().chain(std::iter::once(&pursuit)) {
                 let s = model.start_vector(&pb, &self.settings.p2, controls);
-                accepted = model.milp.max_violation(&s) <= 1e-7;
-                if accepted {
-                    start = Some(s);
+                if model.milp.max_violation(&s) <= 1e-7 {
+                    let obj = model.milp.objective(&s);
+                    if best.as_ref().is_none_or(|(b, _)| obj < *b) {
+                        best = Some((obj, s));
+                    }
                 }
+            }
+            if let Some((_, s)) = best {
+                accepted = true;
+                start = Some(s);
             }
         }
         let build_ms = b0.elapsed().as_secs_f64() * 1e3;
@@ -255,6 +267,27 @@ impl Mpc {
             controls.push(self.agent.braking_control(&last));
         }
         Some(self.rollout_clipped(x, &controls).0)
+    }
+
+    /// A straight pursuit of `target` (per axis: the speed that closes the gap in two steps,
+    /// within the limits), used as a second warm-start candidate.
+    fn pursuit_controls(&self, x: &AgentState, target: &Vec3) -> Vec<Vec3> {
+        let a = &self.agent;
+        let mut state = *x;
+        let mut out = Vec::with_capacity(self.settings.horizon);
+        for _ in 0..self.settings.horizon {
+            let mut u = [0.0; 3];
+            for k in 0..3 {
+                // Position after the next step is p + dT v; aim the velocity after it at the target.
+                let gap = target[k] - (state.position[k] + a.dt * state.velocity[k]);
+                let v_want = (gap / (2.0 * a.dt)).clamp(-a.v_max, a.v_max);
+                u[k] = (v_want - a.phi * state.velocity[k]) / a.gamma;
+            }
+            let u = a.clip_control(&state, &u);
+            state = a.step(&state, &u);
+            out.push(u);
+        }
+        out
     }
 
     /// Rolls `controls` out from `x`, clipping each to the force and speed limits on the way.
