@@ -7,8 +7,10 @@
 //! variable can take. The points are spaced geometrically (dense near 0, where the planner
 //! needs precision to enter a cuboid, wide far away, where only the direction matters).
 
-/// Tangent points covering `[lo, hi]`: 0, then +-`first`, doubling outwards until past the range.
-pub fn tangent_points(lo: f64, hi: f64, first: f64) -> Vec<f64> {
+/// Tangent points covering `[lo, hi]`: 0, then +-`first`, growing by `growth` outwards until past
+/// the range. Between `g` and `growth * g` the under-estimate is at most `((growth - 1) g)^2 / 4`,
+/// a fraction `(growth - 1)^2 / (growth + 1)^2` of `s^2` at the midpoint (1/9 for 2, 1/4 for 3).
+pub fn tangent_points(lo: f64, hi: f64, first: f64, growth: f64) -> Vec<f64> {
     let mut pts = vec![0.0];
     let mut g = first;
     // Positive side, up to the first point beyond `hi`.
@@ -17,7 +19,7 @@ pub fn tangent_points(lo: f64, hi: f64, first: f64) -> Vec<f64> {
         if g >= hi {
             break;
         }
-        g *= 2.0;
+        g *= growth;
     }
     let mut g = first;
     while lo < 0.0 {
@@ -25,7 +27,7 @@ pub fn tangent_points(lo: f64, hi: f64, first: f64) -> Vec<f64> {
         if -g <= lo {
             break;
         }
-        g *= 2.0;
+        g *= growth;
     }
     pts.sort_by(f64::total_cmp);
     pts
@@ -61,7 +63,7 @@ mod tests {
 
     #[test]
     fn error_bound_holds_on_a_grid() {
-        let pts = tangent_points(-37.0, 150.0, 0.25);
+        let pts = tangent_points(-37.0, 150.0, 0.25, 2.0);
         let bound = max_error(&pts, -37.0, 150.0);
         let mut worst: f64 = 0.0;
         for i in 0..=18700 {

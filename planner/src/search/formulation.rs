@@ -39,6 +39,8 @@ pub struct P2Options {
     pub distance_resolution: f64,
     /// First tangent point of the control-change epigraph [N].
     pub control_resolution: f64,
+    /// Ratio between consecutive tangent points (see `epigraph::tangent_points`).
+    pub tangent_growth: f64,
 }
 
 impl Default for P2Options {
@@ -50,6 +52,7 @@ impl Default for P2Options {
             strict_margin: 1e-3,
             distance_resolution: 0.25,
             control_resolution: 10.0,
+            tangent_growth: 2.0,
         }
     }
 }
@@ -143,7 +146,7 @@ impl P2Model {
                 let mut pts: [Vec<f64>; 3] = Default::default();
                 for k in 0..3 {
                     let (lo, hi) = (r.min[k] - pb.target[k], r.max[k] - pb.target[k]);
-                    pts[k] = tangent_points(lo, hi, opt.distance_resolution);
+                    pts[k] = tangent_points(lo, hi, opt.distance_resolution, opt.tangent_growth);
                     error_bound += w * max_error(&pts[k], lo, hi);
                     let e = milp.add_col(w, 0.0, f64::INFINITY);
                     for g in &pts[k] {
@@ -159,7 +162,7 @@ impl P2Model {
         let mut du_epi = Vec::new();
         if wb > 0.0 {
             let span = 2.0 * m.u_max;
-            let pts = tangent_points(-span, span, opt.control_resolution);
+            let pts = tangent_points(-span, span, opt.control_resolution, opt.tangent_growth);
             for tau in 1..t_len {
                 let mut vars = [Var(0); 3];
                 for k in 0..3 {
