@@ -20,6 +20,8 @@ pub struct SimOptions {
     pub formulation: Formulation,
     pub prune: bool,
     pub warm_start: bool,
+    /// Offer a straight pursuit of the target as a second warm-start candidate.
+    pub pursuit_start: bool,
     /// Keep segments between samples out of obstacles (default) or only samples (paper).
     pub segment_avoidance: bool,
     /// Print progress to stderr.
@@ -40,6 +42,7 @@ impl Default for SimOptions {
             formulation: Formulation::Compact,
             prune: true,
             warm_start: true,
+            pursuit_start: true,
             segment_avoidance: true,
             progress: false,
             max_steps: None,
@@ -109,6 +112,29 @@ pub struct Summary {
     /// Largest bound on the objective error of the linearised squares over all ticks.
     pub objective_error_bound: f64,
     pub assessment: Option<AssessmentSummary>,
+    /// Cuboids that could not be searched, each with the reason.
+    pub unreachable: Vec<UnreachableCuboid>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct UnreachableCuboid {
+    pub cuboid: usize,
+    pub object: usize,
+    pub face: &'static str,
+    pub reason: String,
+}
+
+/// Names of the boxes of [`grown_keep_out`], in its order, for messages.
+pub fn keep_out_labels(scn: &Scenario) -> Vec<String> {
+    (0..scn.obstacles.len()).map(|i| format!("obstacle[{i}]")).chain((0..scn.objects.len()).map(|i| format!("object[{i}]"))).collect()
+}
+
+/// The unreachable list of `mpc` with object and face names.
+pub fn unreachable_report(mpc: &Mpc, cuboids: &[SearchCuboid]) -> Vec<UnreachableCuboid> {
+    mpc.unreachable()
+        .into_iter()
+        .map(|(n, reason)| UnreachableCuboid { cuboid: n, object: cuboids[n].object, face: cuboids[n].face.name(), reason })
+        .collect()
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -181,8 +207,10 @@ pub fn mpc_settings(scn: &Scenario, opt: &SimOptions) -> MpcSettings {
         weights: scn.search.weights,
         p2: P2Options { formulation: opt.formulation, prune: opt.prune, segment_avoidance: opt.segment_avoidance, ..Default::default() },
         warm_start: opt.warm_start,
+        pursuit_start: opt.pursuit_start,
         solver,
         guidance_cell: 5.0,
+        stall_ticks: 60,
     }
 }
 
@@ -271,6 +299,7 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
         scn.bounds,
         guidance_area(scn, &cuboids),
     );
+    mpc.set_keep_out_labels(keep_out_labels(scn));
     let max_steps = opt.max_steps.unwrap_or(scn.search.max_steps);
     let mut tick_ms = Vec::new();
     let mut tick_stats = Vec::new();
@@ -337,13 +366,23 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
     imaged.extend(search_positions.iter().copied());
     let cov = coverage(&scn.objects, &cuboids, scn.camera.fov_deg, &imaged);
     let clearance = min_clearance(&scn.agent.start, &positions, &scn.keep_out_boxes());
+    let unreachable = unreachable_report(&mpc, &cuboids);
     let done = visited.iter().all(|v| *v);
     let bin_max = binaries.iter().fold(0.0_f64, |a, b| a.max(*b)) as usize;
     let bin_mean = if binaries.is_empty() { 0.0 } else { binaries.iter().sum::<f64>() / binaries.len() as f64 };
     let summary = Summary {
         scenario: scn.name.clone(),
         status: if done { "complete" } else { "incomplete" }.into(),
-        reason: (!done).then(|| format!("max_steps {max_steps} reached with {} of {} cuboids visited", visited.iter().filter(|v| **v).count(), visited.len())),
+        reason: (!done).then(|| {
+            let seen = visited.iter().filter(|v| **v).count();
+            if unreachable.is_empty() {
+                format!("max_steps {max_steps} reached with {seen} of {} cuboids visited", visited.len())
+            } else {
+                let list: Vec<String> =
+                    unreachable.iter().map(|u| format!("cuboid {} (object[{}] {}): {}", u.cuboid, u.object, u.face, u.reason)).collect();
+                format!("{seen} of {} cuboids visited; {} unreachable: {}", visited.len(), unreachable.len(), list.join("; "))
+            }
+        }),
         formulation: opt.formulation,
         prune: opt.prune,
         warm_start: opt.warm_start,
@@ -368,6 +407,7 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
             nodes: a.nodes,
             binaries: a.binaries,
         }),
+        unreachable,
     };
     let log = FlightLog {
         scenario: scn.name.clone(),

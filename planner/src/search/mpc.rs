@@ -20,9 +20,14 @@ pub struct MpcSettings {
     pub p2: P2Options,
     /// Offer HiGHS the shifted previous solution as a start.
     pub warm_start: bool,
+    /// Also try a straight pursuit of the target as a warm start (see `step`).
+    pub pursuit_start: bool,
     pub solver: SolverSettings,
     /// Grid cell of the guidance distance fields [m].
     pub guidance_cell: f64,
+    /// A target cuboid whose path length has not shrunk by a metre for this many ticks is
+    /// declared unreachable (the search goes on with the others).
+    pub stall_ticks: usize,
 }
 
 /// Where a tick's first control came from.
@@ -101,15 +106,65 @@ pub struct Mpc {
     /// The cuboid the distance term currently pulls towards; kept until visited so that two
     /// nearly equidistant cuboids cannot make the target (and the UAV) flip every tick.
     committed: Option<usize>,
+    /// Per cuboid: why it cannot be searched (None while it can).
+    unreachable: Vec<Option<String>>,
+    keep_out_labels: Vec<String>,
+    /// Progress on the committed target: (best path length so far, ticks since it improved).
+    progress: (f64, usize),
 }
 
 impl Mpc {
     /// `keep_out` must already be grown by the safety margin; `area` bounds the guidance grid.
     pub fn new(agent: AgentModel, settings: MpcSettings, cuboids: Vec<Aabb>, keep_out: Vec<Aabb>, bounds: Aabb, area: Aabb) -> Self {
-        let centroids: Vec<Vec3> = cuboids.iter().map(|c| c.centre()).collect();
-        let guidance = Guidance::new(area, &keep_out, &centroids, settings.guidance_cell);
         let n = cuboids.len();
-        Self { agent, settings, cuboids, visited: vec![false; n], keep_out, bounds, guidance, previous: None, committed: None }
+        let labels: Vec<String> = (0..keep_out.len()).map(|i| format!("keep-out box {i}")).collect();
+        let mut unreachable = vec![None; n];
+        let mut search_points = Vec::with_capacity(n);
+        for (i, c) in cuboids.iter().enumerate() {
+            match search_point(c, &keep_out, &bounds) {
+                Ok(p) => search_points.push(p),
+                Err(why) => {
+                    search_points.push(c.centre());
+                    unreachable[i] = Some(why);
+                }
+            }
+        }
+        let guidance = Guidance::new(area, &keep_out, &search_points, settings.guidance_cell);
+        Self {
+            agent,
+            settings,
+            cuboids,
+            visited: vec![false; n],
+            keep_out,
+            bounds,
+            guidance,
+            previous: None,
+            committed: None,
+            unreachable,
+            keep_out_labels: labels,
+            progress: (f64::INFINITY, 0),
+        }
+    }
+
+    /// Names of the keep-out boxes used in unreachability reasons (e.g. "obstacle[2]").
+    pub fn set_keep_out_labels(&mut self, labels: Vec<String>) {
+        if labels.len() == self.keep_out.len() {
+            for r in self.unreachable.iter_mut().flatten() {
+                for (i, l) in labels.iter().enumerate().rev() {
+                    *r = r.replace(&format!("keep-out box {i}"), l);
+                }
+            }
+            self.keep_out_labels = labels;
+        }
+    }
+
+    /// Cuboids that cannot be searched, with the reason.
+    pub fn unreachable(&self) -> Vec<(usize, String)> {
+        self.unreachable.iter().enumerate().filter_map(|(i, r)| r.clone().map(|r| (i, r))).collect()
+    }
+
+    fn searchable(&self, n: usize) -> bool {
+        !self.visited[n] && self.unreachable[n].is_none()
     }
 
     pub fn visited(&self) -> &[bool] {
@@ -125,8 +180,9 @@ impl Mpc {
         self.visited.iter().filter(|v| **v).count()
     }
 
+    /// Every cuboid is visited or declared unreachable.
     pub fn is_done(&self) -> bool {
-        self.visited.iter().all(|v| *v)
+        (0..self.cuboids.len()).all(|n| !self.searchable(n))
     }
 
     /// `V(n) = 1` for every cuboid containing the measured position.
@@ -143,15 +199,41 @@ impl Mpc {
         self.observe(x);
         let t_len = self.settings.horizon;
         let g0 = Instant::now();
-        // Nearest unvisited cuboid along collision-free paths (see guidance.rs), kept until visited.
-        let keep = self.committed.filter(|&n| !self.visited[n] && self.guidance.path_length(n, &x.position).is_finite());
-        let target_cuboid = keep.or_else(|| (0..self.cuboids.len())
-            .filter(|&n| !self.visited[n])
-            .map(|n| (n, self.guidance.path_length(n, &x.position)))
-            .filter(|(_, d)| d.is_finite())
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(n, _)| n));
+        // Nearest unvisited cuboid along collision-free paths (see guidance.rs), kept until
+        // visited; cuboids without any collision-free path are declared unreachable.
+        for n in 0..self.cuboids.len() {
+            if self.searchable(n) && !self.guidance.path_length(n, &x.position).is_finite() {
+                self.unreachable[n] = Some("no collision-free path from the UAV's position".into());
+            }
+        }
+        let keep = self.committed.filter(|&n| self.searchable(n));
+        let target_cuboid = keep.or_else(|| {
+            (0..self.cuboids.len())
+                .filter(|&n| self.searchable(n))
+                .map(|n| (n, self.guidance.path_length(n, &x.position)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(n, _)| n)
+        });
+        if target_cuboid != self.committed {
+            self.progress = (f64::INFINITY, 0);
+        }
         self.committed = target_cuboid;
+        if let Some(n) = target_cuboid {
+            // Stall detection: no metre of progress along the path for `stall_ticks` ticks.
+            let d = self.guidance.path_length(n, &x.position);
+            if d < self.progress.0 - 1.0 {
+                self.progress = (d, 0);
+            } else {
+                self.progress.1 += 1;
+                if self.progress.1 > self.settings.stall_ticks {
+                    self.unreachable[n] =
+                        Some(format!("not reached: no progress towards it for {} ticks", self.settings.stall_ticks));
+                    self.committed = None;
+                    self.progress = (f64::INFINITY, 0);
+                    return self.step(x);
+                }
+            }
+        }
         let target = match target_cuboid {
             Some(n) => self.guidance.target_point(n, &x.position),
             None => x.position,
@@ -180,13 +262,27 @@ impl Mpc {
             };
         }
         let b0 = Instant::now();
+        // A measured position inside a grown box (a gust, noise) would make every plan infeasible;
+        // for this tick that box is shrunk to just exclude the position, so the plan moves out.
+        let keep_out: Vec<Aabb> = self
+            .keep_out
+            .iter()
+            .map(|o| {
+                let depth = -o.signed_distance(&x.position);
+                if depth >= 0.0 {
+                    o.inflated(-(depth + 0.01))
+                } else {
+                    *o
+                }
+            })
+            .collect();
         let pb = P2Problem {
             model: &self.agent,
             x0: *x,
             horizon: t_len,
             cuboids: &self.cuboids,
             visited: &self.visited,
-            keep_out: &self.keep_out,
+            keep_out: &keep_out,
             bounds: self.bounds,
             target,
             weights: self.settings.weights,
@@ -202,9 +298,9 @@ impl Mpc {
             // straight pursuit of the target, which is the better incumbent right after the
             // target changed (a cuboid was just visited). The feasible one with the lower
             // objective is offered.
-            let pursuit = self.pursuit_controls(x, &target);
+            let pursuit = self.settings.pursuit_start.then(|| self.pursuit_controls(x, &target));
             let mut best: Option<(f64, Vec<f64>)> = None;
-            for controls in shifted.iter().chain(std::iter::once(&pursuit)) {
+            for controls in shifted.iter().chain(pursuit.iter()) {
                 let s = model.start_vector(&pb, &self.settings.p2, controls);
                 if model.milp.max_violation(&s) <= 1e-7 {
                     let obj = model.milp.objective(&s);
@@ -239,7 +335,7 @@ impl Mpc {
         };
         let solved = if sol.status.has_solution() {
             let (controls, states) = self.rollout_clipped(x, &model.controls(&sol.x));
-            self.is_safe(x, &states).then_some((controls, states))
+            self.is_safe(x, &states, &keep_out).then_some((controls, states))
         } else {
             None
         };
@@ -249,7 +345,7 @@ impl Mpc {
                 plan.controls = controls;
                 plan.states = states;
             }
-            None => self.fallback(x, shifted, &mut plan),
+            None => self.fallback(x, shifted, &mut plan, &keep_out),
         }
         self.previous = Some(plan.controls.clone());
         plan
@@ -305,14 +401,14 @@ impl Mpc {
     }
 
     /// Samples and segments clear of every grown keep-out box (with float slack), inside bounds.
-    fn is_safe(&self, x: &AgentState, states: &[AgentState]) -> bool {
+    fn is_safe(&self, x: &AgentState, states: &[AgentState], keep_out: &[Aabb]) -> bool {
         let mut prev = x.position;
         for s in states {
             let p = s.position;
             if !self.bounds.contains(&p, 1e-6) {
                 return false;
             }
-            for o in &self.keep_out {
+            for o in keep_out {
                 let core = o.inflated(-1e-4);
                 if core.contains_strictly(&p, 0.0) || (self.settings.p2.segment_avoidance && core.segment_intersects(&prev, &p)) {
                     return false;
@@ -323,10 +419,10 @@ impl Mpc {
         true
     }
 
-    fn fallback(&self, x: &AgentState, shifted: Option<Vec<Vec3>>, plan: &mut Plan) {
+    fn fallback(&self, x: &AgentState, shifted: Option<Vec<Vec3>>, plan: &mut Plan, keep_out: &[Aabb]) {
         if let Some(controls) = shifted {
             let (controls, states) = self.rollout_clipped(x, &controls);
-            if self.is_safe(x, &states) {
+            if self.is_safe(x, &states, keep_out) {
                 plan.source = PlanSource::FallbackShifted;
                 plan.controls = controls;
                 plan.states = states;
@@ -338,5 +434,41 @@ impl Mpc {
         plan.source = PlanSource::FallbackBraking;
         plan.controls = controls;
         plan.states = states;
+    }
+}
+
+/// A point of cuboid `c` outside every grown keep-out box and inside `bounds`, nearest its
+/// centroid (the centroid itself when free); else why the cuboid cannot be searched.
+fn search_point(c: &Aabb, keep_out: &[Aabb], bounds: &Aabb) -> Result<Vec3, String> {
+    let free = |p: &Vec3| bounds.contains(p, 0.0) && !keep_out.iter().any(|o| o.contains(p, 1e-6));
+    let centre = c.centre();
+    if free(&centre) {
+        return Ok(centre);
+    }
+    let steps = 6;
+    let mut best: Option<(f64, Vec3)> = None;
+    for i in 0..=steps {
+        for j in 0..=steps {
+            for k in 0..=steps {
+                let f = [i, j, k].map(|v| v as f64 / steps as f64);
+                let p = [0, 1, 2].map(|a| c.min[a] + f[a] * (c.max[a] - c.min[a]));
+                if free(&p) {
+                    let d = crate::model::geometry::dist(&p, &centre);
+                    if best.is_none_or(|(bd, _)| d < bd) {
+                        best = Some((d, p));
+                    }
+                }
+            }
+        }
+    }
+    if let Some((_, p)) = best {
+        return Ok(p);
+    }
+    if !bounds.intersects(c) {
+        return Err("outside the surveillance area (or below the ground)".into());
+    }
+    match keep_out.iter().position(|o| o.contains(&centre, 1e-6)) {
+        Some(i) => Err(format!("inside keep-out box {i} (grown by the safety margin)")),
+        None => Err("covered by keep-out boxes".into()),
     }
 }
