@@ -1,10 +1,198 @@
-//! `controller_stub`: stands in for the real flight controller in the
-//! three-process pipeline over iceoryx2. Not built yet: the pipeline is the next milestone, so this
-//! binary says so and exits with an error instead of pretending to run.
+//! `controller_stub`: stands in for the flight controller. For every state it expects the command
+//! answering that state before the state's deadline (`deadline_fraction * tick_ms` after the
+//! state's timestamp) and forwards its force to the plant as an `ActuationSample`. If no fresh
+//! command has arrived by the deadline it holds (brakes to hover from the measured state) and
+//! counts a deadline miss. It measures the per-hop latencies it sees (estimator -> controller,
+//! planner -> controller) and state publication -> command reception.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
+use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
+use planner::model::dynamics::AgentState;
+use planner::pipeline::run_report::{add_rejections, write_json, ControllerReport, ControllerTick};
+use planner::pipeline::{args, Timing};
+use planner::scenario::Scenario;
+
+const USAGE: &str = "usage: controller_stub --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
+       [--rt-priority N (0: none)]";
 
 fn main() -> ExitCode {
-    eprintln!("controller_stub: not implemented yet; the iceoryx2 pipeline is the next milestone (use `planner simulate`)");
-    ExitCode::FAILURE
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let a = match args::parse(&argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority"], &[]) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&a) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[controller] error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The state being answered.
+struct Current {
+    sequence: u64,
+    state: AgentState,
+    deadline_ns: u64,
+    answered: bool,
+}
+
+fn run(a: &args::Args) -> Result<(), String> {
+    let scenario_path: PathBuf = a.required::<String>("--scenario")?.into();
+    let scn = Scenario::load(&scenario_path).map_err(|e| e.to_string())?;
+    let prefix: String = a.required("--prefix")?;
+    let timing = Timing { tick_ms: a.required("--tick-ms")?, deadline_fraction: a.get("--deadline-fraction", 0.8)? };
+    let report_path: Option<PathBuf> = a.opt::<String>("--report")?.map(Into::into);
+    let agent = scn.agent_model();
+
+    let node = services::create_node("controller", &prefix).map_err(|e| e.to_string())?;
+    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
+    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
+    let actuation_topic = services::actuation(&node).map_err(|e| e.to_string())?;
+    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
+    let command_rx = command_topic.receiver().map_err(|e| e.to_string())?;
+    let actuation_tx = actuation_topic.sender().map_err(|e| e.to_string())?;
+    let waitset = services::waitset().map_err(|e| e.to_string())?;
+    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g2 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
+
+    planner::pipeline::realtime::apply("controller", a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
+    let mut report = ControllerReport::default();
+    let (mut state_rejects, mut command_rejects) = (RejectCounters::default(), RejectCounters::default());
+    let (mut state_seq, mut command_seq) = (SequenceCheck::default(), SequenceCheck::default());
+    let mut current: Option<Current> = None;
+    // The newest command received and when.
+    let mut latest_command: Option<(CommandSample, u64)> = None;
+    let mut phase = Phase::Hold;
+    let mut actuation_sequence = 0u64;
+
+    let mut send = |cur: &Current, force: [f64; 3], source: ActuationSource, command_sequence: u64, phase: Phase, report: &mut ControllerReport| -> Result<(), String> {
+        actuation_sequence += 1;
+        let act = ActuationSample {
+            layout_version: LAYOUT_VERSION,
+            source: source as u32,
+            sequence: actuation_sequence,
+            state_sequence: cur.sequence,
+            command_sequence,
+            monotonic_ns: monotonic_ns(),
+            force,
+            phase: phase as u32,
+            reserved: 0,
+        };
+        report.ticks.push(ControllerTick {
+            state_sequence: cur.sequence,
+            source: if source == ActuationSource::Hold { "hold" } else { "command" }.into(),
+            force,
+        });
+        actuation_tx.send(&act).map_err(|e| e.to_string())
+    };
+
+    let mut new_states = Vec::with_capacity(interfaces::services::QOS.subscriber_max_buffer_size);
+    eprintln!("[controller] ready (prefix {prefix}, deadline {:.0} ms after each state)", timing.deadline_offset_ns() as f64 * 1e-6);
+    loop {
+        let now = monotonic_ns();
+        let timeout = match &current {
+            Some(c) if !c.answered => Duration::from_nanos(c.deadline_ns.saturating_sub(now)),
+            _ => Duration::from_secs(1),
+        };
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
+            Ok(_) => {}
+            Err(e) => return Err(format!("waitset: {e:?}")),
+        }
+        command_rx
+            .drain(|c| {
+                let now = monotonic_ns();
+                match validate_command(&c, now).and_then(|_| command_seq.accept(c.sequence)) {
+                    Ok(()) => {
+                        report.commands_received += 1;
+                        report.command_latency_us.push(now.saturating_sub(c.monotonic_ns) as f64 * 1e-3);
+                        report.state_to_command_us.push(now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-3);
+                        latest_command = Some((c, now));
+                    }
+                    Err(r) => command_rejects.record("controller", "command", r),
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        new_states.clear();
+        state_rx
+            .drain(|s| {
+                let now = monotonic_ns();
+                match validate_state(&s, now).and_then(|_| state_seq.accept(s.sequence)) {
+                    Ok(()) => {
+                        report.states_received += 1;
+                        report.state_latency_us.push(now.saturating_sub(s.monotonic_ns) as f64 * 1e-3);
+                        new_states.push(s);
+                    }
+                    Err(r) => state_rejects.record("controller", "state", r),
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        // A command for the state being answered is applied first (it may have arrived with the
+        // next state in one wake-up).
+        let mut apply = |cur: &mut Current, latest: &mut Option<(CommandSample, u64)>, phase: &mut Phase, report: &mut ControllerReport| -> Result<(), String> {
+            if let Some((c, received)) = *latest {
+                if c.state_sequence == cur.sequence && !cur.answered {
+                    *latest = None;
+                    if received <= cur.deadline_ns {
+                        *phase = Phase::from_wire(c.phase).unwrap_or(*phase);
+                        cur.answered = true;
+                        report.commands_applied += 1;
+                        send(cur, c.force, ActuationSource::Command, c.sequence, *phase, report)?;
+                    } else {
+                        report.late_commands += 1;
+                    }
+                } else if c.state_sequence < cur.sequence || (c.state_sequence == cur.sequence && cur.answered) {
+                    *latest = None;
+                    report.stale_commands += 1;
+                }
+            }
+            Ok(())
+        };
+        for s in new_states.drain(..) {
+            if let Some(cur) = current.as_mut() {
+                apply(cur, &mut latest_command, &mut phase, &mut report)?;
+                if !cur.answered {
+                    // The next state came before any command: this one was missed.
+                    report.deadline_misses += 1;
+                }
+            }
+            current = Some(Current {
+                sequence: s.sequence,
+                state: AgentState { position: s.position, velocity: s.velocity },
+                deadline_ns: s.monotonic_ns + timing.deadline_offset_ns(),
+                answered: false,
+            });
+        }
+        if let Some(cur) = current.as_mut() {
+            apply(cur, &mut latest_command, &mut phase, &mut report)?;
+            if !cur.answered && monotonic_ns() >= cur.deadline_ns {
+                // No fresh command by the deadline: brake to hover.
+                cur.answered = true;
+                report.deadline_misses += 1;
+                let u = agent.braking_control(&cur.state);
+                send(cur, u, ActuationSource::Hold, 0, phase, &mut report)?;
+            }
+        }
+    }
+    add_rejections(&mut report.rejected, "state", &state_rejects);
+    add_rejections(&mut report.rejected, "command", &command_rejects);
+    if let Some(path) = &report_path {
+        write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    eprintln!(
+        "[controller] stopped: {} states, {} commands applied, {} deadline misses, {} late commands",
+        report.states_received, report.commands_applied, report.deadline_misses, report.late_commands
+    );
+    Ok(())
 }

@@ -1,10 +1,326 @@
-//! `estimator_stub`: stands in for the real state estimator (it will own the simulated plant) in the
-//! three-process pipeline over iceoryx2. Not built yet: the pipeline is the next milestone, so this
-//! binary says so and exits with an error instead of pretending to run.
+//! `estimator_stub`: stands in for the state estimator and the vehicle. It owns the simulated
+//! plant (the paper's discrete model, optional process and measurement noise with a seed); every
+//! `tick_ms` of wall time it advances the plant one `dT` with the latest actuation answering the
+//! previous state and publishes a `StateSample`. It also stands in for the assessment phase's 3D
+//! mapping: while the mission is in its hold or assessment phase it reveals objects of interest
+//! and obstacles of the scenario (the ground truth) as the vehicle comes within `--sensing-range`
+//! of them, publishing a new `MapSample` version each time; a scenario without an assessment
+//! section is revealed whole at start (the map is known, as in the paper's Figs. 5-6).
+//!
+//! `--load F` burns the fraction F of one core on a second thread (duty cycle of 10 ms), standing in
+//! for a real estimator's CPU use.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
+use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, Phase, StateSample, LAYOUT_VERSION};
+use planner::model::dynamics::{AgentModel, AgentState};
+use planner::pipeline::args;
+use planner::pipeline::run_report::{add_rejections, write_json, EstimatorReport, EstimatorTick};
+use planner::scenario::Scenario;
+
+const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
+       [--process-noise SIGMA_V] [--measurement-noise SIGMA_P] [--sensing-range M] [--report FILE]
+       [--wait-subscribers N] [--startup-timeout-s S] [--max-ticks N] [--rt-priority N (0: none)]";
 
 fn main() -> ExitCode {
-    eprintln!("estimator_stub: not implemented yet; the iceoryx2 pipeline is the next milestone (use `planner simulate`)");
-    ExitCode::FAILURE
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let flags = [
+        "--scenario", "--prefix", "--tick-ms", "--load", "--seed", "--process-noise", "--measurement-noise", "--sensing-range", "--report",
+        "--wait-subscribers", "--startup-timeout-s", "--max-ticks", "--rt-priority",
+    ];
+    let a = match args::parse(&argv, &flags, &[]) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&a) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[estimator] error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// SplitMix64 with Box-Muller: reproducible Gaussian noise without a dependency.
+struct Noise {
+    state: u64,
+}
+
+impl Noise {
+    fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn gaussian(&mut self, sigma: f64) -> f64 {
+        if sigma <= 0.0 {
+            return 0.0;
+        }
+        let (u1, u2) = (self.uniform(), self.uniform());
+        sigma * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// The simulated vehicle: `x_t = Phi x_{t-1} + Gamma u_{t-1}` plus optional noise.
+struct Plant {
+    agent: AgentModel,
+    x: AgentState,
+    noise: Noise,
+    process_sigma_v: f64,
+    measurement_sigma_p: f64,
+}
+
+impl Plant {
+    fn advance(&mut self, u: &[f64; 3]) {
+        self.x = self.agent.step(&self.x, u);
+        for k in 0..3 {
+            self.x.velocity[k] += self.noise.gaussian(self.process_sigma_v);
+        }
+    }
+    fn measured(&mut self) -> AgentState {
+        let mut m = self.x;
+        for k in 0..3 {
+            m.position[k] += self.noise.gaussian(self.measurement_sigma_p);
+        }
+        m
+    }
+}
+
+/// Burns `fraction` of one core until `stop`: spin for `fraction * 10 ms`, sleep the rest.
+fn spawn_load(fraction: f64, stop: Arc<AtomicBool>) -> Option<std::thread::JoinHandle<()>> {
+    if fraction <= 0.0 {
+        return None;
+    }
+    let period = Duration::from_millis(10);
+    let busy = period.mul_f64(fraction.min(1.0));
+    std::thread::Builder::new()
+        .name("load".into())
+        .spawn(move || {
+            planner::pipeline::realtime::normal_current_thread();
+            let mut acc = 0u64;
+            while !stop.load(Ordering::Relaxed) {
+                let t0 = Instant::now();
+                while t0.elapsed() < busy {
+                    for i in 0..1000u64 {
+                        acc = std::hint::black_box(acc.wrapping_mul(6364136223846793005).wrapping_add(i));
+                    }
+                }
+                if let Some(rest) = period.checked_sub(t0.elapsed()) {
+                    std::thread::sleep(rest);
+                }
+            }
+        })
+        .ok()
+}
+
+fn run(a: &args::Args) -> Result<(), String> {
+    let scenario_path: PathBuf = a.required::<String>("--scenario")?.into();
+    let scn = Scenario::load(&scenario_path).map_err(|e| e.to_string())?;
+    let prefix: String = a.required("--prefix")?;
+    let tick_ms: f64 = a.required("--tick-ms")?;
+    let load: f64 = a.get("--load", 0.0)?;
+    let seed: u64 = a.get("--seed", 1)?;
+    let sensing_range: f64 = a.get("--sensing-range", 100.0)?;
+    let report_path: Option<PathBuf> = a.opt::<String>("--report")?.map(Into::into);
+    let wait_subscribers: usize = a.get("--wait-subscribers", 2)?;
+    let startup_timeout = Duration::from_secs_f64(a.get("--startup-timeout-s", 30.0)?);
+    let max_ticks: u64 = a.get("--max-ticks", u64::MAX)?;
+    if !(tick_ms > 0.0) || !(0.0..=1.0).contains(&load) || !(sensing_range > 0.0) {
+        return Err("--tick-ms and --sensing-range must be > 0, --load within [0, 1]".into());
+    }
+    let tick = Duration::from_secs_f64(tick_ms * 1e-3);
+
+    let node = services::create_node("estimator", &prefix).map_err(|e| e.to_string())?;
+    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
+    let map_topic = services::map(&node).map_err(|e| e.to_string())?;
+    let actuation_topic = services::actuation(&node).map_err(|e| e.to_string())?;
+    let state_tx = state_topic.sender().map_err(|e| e.to_string())?;
+    let map_tx = map_topic.sender().map_err(|e| e.to_string())?;
+    let actuation_rx = actuation_topic.receiver().map_err(|e| e.to_string())?;
+    let waitset = services::waitset().map_err(|e| e.to_string())?;
+    let _guard = waitset.attach_notification(actuation_rx.listener()).map_err(|e| format!("{e:?}"))?;
+
+    // Start the clock only once the planner and the controller listen (no state is lost).
+    let t0 = Instant::now();
+    while state_topic.subscriber_count() < wait_subscribers || map_topic.subscriber_count() < 1 {
+        if t0.elapsed() > startup_timeout {
+            return Err(format!("{} of {wait_subscribers} state subscribers after {startup_timeout:?}", state_topic.subscriber_count()));
+        }
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(10)) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => return Ok(()),
+            _ => {}
+        }
+        let _ = actuation_rx.drain(|_| {});
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let load_thread = spawn_load(load, stop.clone());
+    // After spawning the load thread: it must not inherit the real-time policy.
+    planner::pipeline::realtime::apply("estimator", a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
+    let mut plant = Plant {
+        agent: scn.agent_model(),
+        x: AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity },
+        noise: Noise { state: seed },
+        process_sigma_v: a.get("--process-noise", 0.0)?,
+        measurement_sigma_p: a.get("--measurement-noise", 0.0)?,
+    };
+    let reveal_gradually = scn.assessment.is_some();
+    let mut objects_seen = vec![!reveal_gradually; scn.objects.len()];
+    let mut obstacles_seen = vec![!reveal_gradually; scn.obstacles.len()];
+    let mut report = EstimatorReport { load_fraction: load, ..Default::default() };
+    let mut rejects = RejectCounters::default();
+    let mut seq_check = SequenceCheck::default();
+    let mut latest: Option<ActuationSample> = None;
+    let mut phase = Phase::Hold;
+    let mut map_version = 0u32;
+    let mut sequence = 0u64;
+
+    let publish_state = |plant: &mut Plant, sequence: u64, report: &mut EstimatorReport, applied: ([f64; 3], &str)| -> Result<(), String> {
+        let m = plant.measured();
+        let s = StateSample {
+            layout_version: LAYOUT_VERSION,
+            valid: 1,
+            sequence,
+            monotonic_ns: monotonic_ns(),
+            sim_time_s: sequence as f64 * plant.agent.dt,
+            position: m.position,
+            velocity: m.velocity,
+        };
+        state_tx.send(&s).map_err(|e| e.to_string())?;
+        report.states_published += 1;
+        report.ticks.push(EstimatorTick {
+            sequence,
+            sim_time_s: s.sim_time_s,
+            position: plant.x.position,
+            velocity: plant.x.velocity,
+            applied_force: applied.0,
+            applied_source: applied.1.into(),
+        });
+        Ok(())
+    };
+    let mut reveal = |position: &[f64; 3], phase: Phase, map_version: &mut u32, report: &mut EstimatorReport| -> Result<(), String> {
+        let mapping = !reveal_gradually || matches!(phase, Phase::Hold | Phase::Assessment);
+        let mut changed = *map_version == 0;
+        if mapping {
+            for (seen, o) in objects_seen.iter_mut().zip(&scn.objects) {
+                if !*seen && o.bounds.distance_to_point(position) <= sensing_range {
+                    *seen = true;
+                    changed = true;
+                }
+            }
+            for (seen, b) in obstacles_seen.iter_mut().zip(&scn.obstacles) {
+                if !*seen && b.distance_to_point(position) <= sensing_range {
+                    *seen = true;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            return Ok(());
+        }
+        *map_version += 1;
+        let objects: Vec<_> = scn.objects.iter().zip(&objects_seen).filter(|(_, s)| **s).map(|(o, _)| o).collect();
+        let obstacles: Vec<_> = scn.obstacles.iter().zip(&obstacles_seen).filter(|(_, s)| **s).map(|(o, _)| o).collect();
+        let mut m = planner::pipeline::map_sample(&objects, &obstacles, *map_version);
+        m.monotonic_ns = monotonic_ns();
+        map_tx.send(&m).map_err(|e| e.to_string())?;
+        report.maps_published += 1;
+        report.map_version = *map_version;
+        report.objects_revealed = objects.len();
+        report.obstacles_revealed = obstacles.len();
+        eprintln!("[estimator] map v{}: {} of {} objects, {} of {} obstacles", *map_version, objects.len(), scn.objects.len(), obstacles.len(), scn.obstacles.len());
+        Ok(())
+    };
+
+    eprintln!("[estimator] running (prefix {prefix}, tick {tick_ms} ms, dT {} s, load {load})", plant.agent.dt);
+    let start = plant.x.position;
+    reveal(&start, phase, &mut map_version, &mut report)?;
+    publish_state(&mut plant, 0, &mut report, ([0.0; 3], "none"))?;
+    let mut next_tick = Instant::now() + tick;
+    let mut result = Ok(());
+    while sequence < max_ticks {
+        let timeout = next_tick.saturating_duration_since(Instant::now());
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
+            Ok(_) => {}
+            Err(e) => {
+                result = Err(format!("waitset: {e:?}"));
+                break;
+            }
+        }
+        let drained = actuation_rx.drain(|act| {
+            let now = monotonic_ns();
+            match validate_actuation(&act, now).and_then(|_| seq_check.accept(act.sequence)) {
+                Ok(()) => {
+                    report.actuation_latency_us.push(now.saturating_sub(act.monotonic_ns) as f64 * 1e-3);
+                    if act.state_sequence == sequence {
+                        latest = Some(act);
+                    }
+                }
+                Err(r) => rejects.record("estimator", "actuation", r),
+            }
+        });
+        if let Err(e) = drained {
+            result = Err(e.to_string());
+            break;
+        }
+        let now = Instant::now();
+        if now < next_tick {
+            continue;
+        }
+        report.tick_jitter_us.push(now.duration_since(next_tick).as_secs_f64() * 1e6);
+        // Keep the schedule; after a long stall (more than a tick behind) restart it from now.
+        next_tick += tick;
+        if next_tick < now {
+            next_tick = now + tick;
+        }
+        let applied = match latest.take() {
+            Some(act) if act.state_sequence == sequence => {
+                phase = Phase::from_wire(act.phase).unwrap_or(phase);
+                let source = if act.source == ActuationSource::Hold as u32 { "hold" } else { "command" };
+                (act.force, source)
+            }
+            _ => {
+                // No actuation for this step: the vehicle's own failsafe brakes to hover.
+                report.missing_actuations += 1;
+                (plant.agent.braking_control(&plant.x), "missing")
+            }
+        };
+        plant.advance(&applied.0);
+        sequence += 1;
+        if let Err(e) = publish_state(&mut plant, sequence, &mut report, applied) {
+            result = Err(e);
+            break;
+        }
+        let position = plant.x.position;
+        if let Err(e) = reveal(&position, phase, &mut map_version, &mut report) {
+            result = Err(e);
+            break;
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    if let Some(t) = load_thread {
+        let _ = t.join();
+    }
+    add_rejections(&mut report.rejected, "actuation", &rejects);
+    if let Some(path) = &report_path {
+        write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    eprintln!("[estimator] stopped after {} states, {} missing actuations", report.states_published, report.missing_actuations);
+    result
 }

@@ -3,14 +3,28 @@
 //! Every sample is `#[repr(C)]`, `Copy`, of fixed size and free of pointers, so it can be placed
 //! in iceoryx2 shared memory and read in place by another process (zero-copy). Units are SI,
 //! positions and velocities are in the local world frame **ENU** (x east, y north, z up, metres,
-//! origin at the scenario's origin); see `docs/interfaces.md` for rates and the timing contract.
+//! origin at the scenario's origin); times are `CLOCK_MONOTONIC` nanoseconds ([`monotonic_ns`]),
+//! which all processes on one machine share. See `docs/interfaces.md` for rates and the timing
+//! contract.
+//!
+//! - [`services`]: the service names and their one set of QoS settings (every process builds its
+//!   ports there, so two processes can never disagree).
+//! - [`validate`]: the checks every receiver applies to every sample, with a [`validate::RejectReason`].
 //!
 //! A real driver (for example a PX4 offboard bridge) is written against this crate alone.
+//!
+//! # Safety (the `ZeroCopySend` contract)
+//! Each type here is self-contained: no pointers, references or heap handles, `#[repr(C)]` so that
+//! every process compiled from this crate agrees on the layout, and only fields for which any bit
+//! pattern is a valid value (numbers; enums travel as `u32` and are decoded with `from_wire`).
+
+pub mod services;
+pub mod validate;
 
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the layout of any sample changes; receivers reject other versions.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 /// Objects of interest a [`MapSample`] can carry.
 pub const MAX_OBJECTS: usize = 32;
 /// Obstacles a [`MapSample`] can carry.
@@ -18,27 +32,40 @@ pub const MAX_OBSTACLES: usize = 64;
 /// Longest planning horizon a [`CommandSample`] can carry.
 pub const MAX_HORIZON: usize = 32;
 
-/// An axis-aligned box `min <= p <= max` [m, ENU].
+/// `CLOCK_MONOTONIC` now [ns]: the time base of every timestamp on the wire.
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// An axis-aligned box `min <= p <= max` [m, ENU]; valid only with `min < max` on every axis.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct WireBox {
+    /// Lower corner [m, ENU].
     pub min: [f64; 3],
+    /// Upper corner [m, ENU].
     pub max: [f64; 3],
 }
 
-/// The estimator's state of the vehicle, published once per tick.
+/// The estimator's state of the vehicle, published once per tick (every `tick_ms` of wall time,
+/// one `dT` of simulated time).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct StateSample {
     /// Must equal [`LAYOUT_VERSION`].
     pub layout_version: u32,
-    /// 1 when the estimate can be planned on, 0 when the estimator has lost it.
+    /// 1 when the estimate can be planned on, 0 when the estimator has lost it (the planner then
+    /// holds). Any other value is rejected.
     pub valid: u32,
-    /// Strictly increasing per estimator run.
+    /// Strictly increasing per estimator run, starting at 0; the command answering this state
+    /// carries it back as [`CommandSample::state_sequence`].
     pub sequence: u64,
-    /// `CLOCK_MONOTONIC` time at publication [ns].
+    /// `CLOCK_MONOTONIC` time at publication [ns]; the tick's deadline is measured from it.
     pub monotonic_ns: u64,
-    /// Simulation (or mission) time of the estimate [s].
+    /// Simulation (mission) time of the estimate [s]: `sequence * dT` for the stub.
     pub sim_time_s: f64,
     /// Position [m, ENU].
     pub position: [f64; 3],
@@ -46,28 +73,45 @@ pub struct StateSample {
     pub velocity: [f64; 3],
 }
 
+/// Faces of a box in wire order (bit `i` of [`WireObject::face_mask`]): `-x +x -y +y -z +z`.
+pub const FACE_NAMES: [&str; 6] = ["-x", "+x", "-y", "+y", "-z", "+z"];
+
 /// An object of interest: its box, the camera distance and which faces to search.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
 pub struct WireObject {
+    /// The object's box [m, ENU]; the planner also keeps out of it.
     pub bounds: WireBox,
-    /// Camera distance `d` from each searched face [m].
+    /// Camera distance `d` from each searched face [m], > 0.
     pub search_distance: f64,
-    /// Bit mask of faces to search: bit 0 `-x`, 1 `+x`, 2 `-y`, 3 `+y`, 4 `-z`, 5 `+z`.
+    /// Bit mask of faces to search: bit 0 `-x`, 1 `+x`, 2 `-y`, 3 `+y`, 4 `-z`, 5 `+z`
+    /// ([`FACE_NAMES`]); no other bit may be set.
     pub face_mask: u32,
-    pub _pad: u32,
+    /// Bit mask of faces already searched (e.g. by another vehicle); the planner marks their
+    /// cuboids visited. Subset of `face_mask`.
+    pub searched_mask: u32,
 }
 
-/// The map the planner plans on (the assessment phase's 3D map as boxes).
+/// The map the planner plans on (the assessment phase's 3D map as boxes). Published by the
+/// estimator (the mapping stand-in) whenever its content changes; the planner plans (P2) on the
+/// latest valid one it has received.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 pub struct MapSample {
+    /// Must equal [`LAYOUT_VERSION`].
     pub layout_version: u32,
-    /// Increases whenever the content changes.
+    /// Increases whenever the content changes (1 for the first map); a receiver ignores a version
+    /// it already has.
     pub version: u32,
+    /// Entries of `objects` in use, `<= MAX_OBJECTS`.
     pub object_count: u32,
+    /// Entries of `obstacles` in use, `<= MAX_OBSTACLES`.
     pub obstacle_count: u32,
+    /// `CLOCK_MONOTONIC` time at publication [ns].
+    pub monotonic_ns: u64,
+    /// Objects of interest (searched and avoided); entries past `object_count` are ignored.
     pub objects: [WireObject; MAX_OBJECTS],
+    /// Obstacles (avoided) [m, ENU]; entries past `obstacle_count` are ignored.
     pub obstacles: [WireBox; MAX_OBSTACLES],
 }
 
@@ -78,76 +122,115 @@ impl Default for MapSample {
             version: 0,
             object_count: 0,
             obstacle_count: 0,
+            monotonic_ns: 0,
             objects: [WireObject::default(); MAX_OBJECTS],
             obstacles: [WireBox::default(); MAX_OBSTACLES],
         }
     }
 }
 
-/// Mission phase carried by a command.
-///
-/// Carried on the wire as a `u32` ([`CommandSample::phase`]) so that an unknown value read from
-/// shared memory is a rejected sample, never an invalid enum.
+/// Mission phase carried by a command ([`CommandSample::phase`], as `u32`, so that an unknown value
+/// read from shared memory is a rejected sample, never an invalid enum).
 #[repr(u32)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Phase {
+    /// Not flying the mission yet (waiting for a state or a map, or solving P1): brake to hover.
     #[default]
     Hold = 0,
+    /// Flying the assessment plan (P1), open loop.
     Assessment = 1,
+    /// Searching (P2), one solve per tick.
     Search = 2,
+    /// Mission over (every cuboid visited, or the step limit): brake to hover.
     Done = 3,
 }
 
-/// How the command was obtained.
-/// Carried on the wire as a `u32` ([`CommandSample::status`]).
+/// How the command's force was obtained ([`CommandSample::status`], as `u32`).
 #[repr(u32)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum PlannerStatus {
-    /// Solved to the configured gap.
+    /// Solved to the configured gap (or the P1 plan, solved to its gap).
     #[default]
     Optimal = 0,
     /// Time limit hit with a feasible incumbent.
     TimeLimited = 1,
-    /// No usable solution; the previous plan shifted by one step.
+    /// No usable solution in time; the latest plan shifted to this state, checked safe.
     FallbackShifted = 2,
-    /// No usable solution and the shifted plan was unsafe; braking.
+    /// No usable solution in time and no safe shifted plan: braking.
     FallbackBraking = 3,
-    /// Not planning (stale or missing state, mission done).
+    /// Not planning (waiting for a state or map, P1 or the search model being prepared, mission
+    /// done): braking.
     Hold = 4,
 }
 
-/// The planner's answer to one [`StateSample`].
+/// Why a command is a fallback or a hold ([`CommandSample::fallback_cause`], as `u32`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FallbackCause {
+    /// Not a fallback.
+    #[default]
+    None = 0,
+    /// The solve for this state was still running at the deadline.
+    SolveLate = 1,
+    /// The solver was still busy with an earlier state, so this state was never solved.
+    SolverBusy = 2,
+    /// The solve finished in time without a usable (safe) plan.
+    NoSolution = 3,
+    /// P1, the search model or a new map is being prepared; nothing to fly yet.
+    Preparing = 4,
+    /// The state was marked invalid by the estimator.
+    InvalidState = 5,
+    /// The mission is over.
+    MissionDone = 6,
+}
+
+/// The planner's answer to one [`StateSample`], published before that state's deadline.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
 pub struct CommandSample {
+    /// Must equal [`LAYOUT_VERSION`].
     pub layout_version: u32,
     /// A [`Phase`] as `u32`.
     pub phase: u32,
     /// A [`PlannerStatus`] as `u32`.
     pub status: u32,
-    /// Planned steps in `planned_positions` / `planned_velocities`.
+    /// Planned steps in `planned_positions` / `planned_velocities`, `<= MAX_HORIZON`.
     pub horizon: u32,
+    /// Strictly increasing per planner run.
     pub sequence: u64,
     /// `sequence` of the state this command answers.
     pub state_sequence: u64,
-    /// `CLOCK_MONOTONIC` time by which the controller needs it [ns].
+    /// `monotonic_ns` of the state this command answers [ns].
+    pub state_monotonic_ns: u64,
+    /// `CLOCK_MONOTONIC` time by which the controller needs it [ns]:
+    /// `state_monotonic_ns + deadline_fraction * tick`.
     pub deadline_ns: u64,
-    /// `CLOCK_MONOTONIC` time at publication [ns].
+    /// `CLOCK_MONOTONIC` time at publication [ns] (before `deadline_ns` unless late).
     pub monotonic_ns: u64,
-    /// Force to apply over the next step `u_{t|t}` [N, ENU].
+    /// Force to apply over the next step `u_{t|t}` [N, ENU], `|u_i| <= u_max` per axis.
     pub force: [f64; 3],
-    /// `p_{t+k+1|t}` for `k < horizon` [m, ENU].
+    /// `p_{t+k+1|t}` for `k < horizon` [m, ENU]: entry 0 is where the vehicle should be one `dT`
+    /// after the answered state.
     pub planned_positions: [[f64; 3]; MAX_HORIZON],
     /// `v_{t+k+1|t}` for `k < horizon` [m/s, ENU].
     pub planned_velocities: [[f64; 3]; MAX_HORIZON],
-    /// Model build plus solve time of this tick [us].
+    /// Guidance + model build + solve wall time of the plan this command comes from [us]
+    /// (0 for holds and for shifted plans computed earlier).
     pub solve_us: u64,
-    /// Binary variables in this tick's model.
+    /// Branch-and-bound nodes of that solve.
+    pub nodes: u64,
+    /// Binary variables in that solve's model.
     pub binaries: u32,
-    /// Cuboids visited so far.
+    /// Cuboids visited so far (planner's view, on its map).
     pub cuboids_visited: u32,
+    /// Cuboids on the planner's map.
     pub cuboids_total: u32,
-    pub _pad: u32,
+    /// A [`FallbackCause`] as `u32`.
+    pub fallback_cause: u32,
+    /// 1 when the solve's warm start was feasible and handed to the solver, else 0.
+    pub warm_start_accepted: u32,
+    /// `version` of the [`MapSample`] the plan was made on (0: none yet).
+    pub map_version: u32,
 }
 
 impl Default for CommandSample {
@@ -159,30 +242,79 @@ impl Default for CommandSample {
             horizon: 0,
             sequence: 0,
             state_sequence: 0,
+            state_monotonic_ns: 0,
             deadline_ns: 0,
             monotonic_ns: 0,
             force: [0.0; 3],
             planned_positions: [[0.0; 3]; MAX_HORIZON],
             planned_velocities: [[0.0; 3]; MAX_HORIZON],
             solve_us: 0,
+            nodes: 0,
             binaries: 0,
             cuboids_visited: 0,
             cuboids_total: 0,
-            _pad: 0,
+            fallback_cause: FallbackCause::None as u32,
+            warm_start_accepted: 0,
+            map_version: 0,
         }
     }
+}
+
+/// Where an actuation's force came from ([`ActuationSample::source`], as `u32`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ActuationSource {
+    /// The force of the command answering this state, received before its deadline.
+    #[default]
+    Command = 0,
+    /// No fresh command by the deadline: braking to hover (a deadline miss).
+    Hold = 1,
+}
+
+/// What the controller sends to the plant once per state: the force to apply over the next `dT`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct ActuationSample {
+    /// Must equal [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// An [`ActuationSource`] as `u32`.
+    pub source: u32,
+    /// Strictly increasing per controller run.
+    pub sequence: u64,
+    /// `sequence` of the state this actuation answers (the plant applies it from that state).
+    pub state_sequence: u64,
+    /// `sequence` of the command applied (meaningless for a hold).
+    pub command_sequence: u64,
+    /// `CLOCK_MONOTONIC` time at publication [ns].
+    pub monotonic_ns: u64,
+    /// Force [N, ENU].
+    pub force: [f64; 3],
+    /// The command's [`Phase`] as `u32` (the last known phase for a hold).
+    pub phase: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
 }
 
 // Compile-time size checks: a layout change must bump LAYOUT_VERSION and these numbers together.
 const _: () = assert!(core::mem::size_of::<WireBox>() == 48);
 const _: () = assert!(core::mem::size_of::<StateSample>() == 80);
 const _: () = assert!(core::mem::size_of::<WireObject>() == 64);
-const _: () = assert!(core::mem::size_of::<MapSample>() == 16 + 64 * MAX_OBJECTS + 48 * MAX_OBSTACLES);
-const _: () = assert!(core::mem::size_of::<CommandSample>() == 48 + 24 + 2 * 24 * MAX_HORIZON + 24);
+const _: () = assert!(core::mem::size_of::<MapSample>() == 24 + 64 * MAX_OBJECTS + 48 * MAX_OBSTACLES);
+const _: () = assert!(core::mem::size_of::<CommandSample>() == 16 + 40 + 24 + 2 * 24 * MAX_HORIZON + 16 + 24);
+const _: () = assert!(core::mem::size_of::<ActuationSample>() == 8 + 32 + 24 + 8);
+const _: () = assert!(MAX_OBJECTS >= 32 && MAX_OBSTACLES >= 64);
 
 impl Phase {
     pub fn from_wire(v: u32) -> Option<Self> {
         [Phase::Hold, Phase::Assessment, Phase::Search, Phase::Done].into_iter().find(|p| *p as u32 == v)
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Phase::Hold => "hold",
+            Phase::Assessment => "assessment",
+            Phase::Search => "search",
+            Phase::Done => "done",
+        }
     }
 }
 
@@ -201,5 +333,39 @@ impl PlannerStatus {
 
     pub fn is_fallback(self) -> bool {
         matches!(self, PlannerStatus::FallbackShifted | PlannerStatus::FallbackBraking)
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlannerStatus::Optimal => "optimal",
+            PlannerStatus::TimeLimited => "time_limited",
+            PlannerStatus::FallbackShifted => "fallback_shifted",
+            PlannerStatus::FallbackBraking => "fallback_braking",
+            PlannerStatus::Hold => "hold",
+        }
+    }
+}
+
+impl FallbackCause {
+    pub fn from_wire(v: u32) -> Option<Self> {
+        use FallbackCause::*;
+        [None, SolveLate, SolverBusy, NoSolution, Preparing, InvalidState, MissionDone].into_iter().find(|p| *p as u32 == v)
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FallbackCause::None => "none",
+            FallbackCause::SolveLate => "solve_late",
+            FallbackCause::SolverBusy => "solver_busy",
+            FallbackCause::NoSolution => "no_solution",
+            FallbackCause::Preparing => "preparing",
+            FallbackCause::InvalidState => "invalid_state",
+            FallbackCause::MissionDone => "mission_done",
+        }
+    }
+}
+
+impl ActuationSource {
+    pub fn from_wire(v: u32) -> Option<Self> {
+        [ActuationSource::Command, ActuationSource::Hold].into_iter().find(|p| *p as u32 == v)
     }
 }

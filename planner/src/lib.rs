@@ -12,3 +12,4 @@ pub mod report;
 pub mod scenario;
 pub mod search;
 pub mod simulate;
+pub mod pipeline;

@@ -14,13 +14,18 @@ use planner::simulate::{simulate, SimOptions};
 const USAGE: &str = "usage:
   planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
                    [--sample-avoidance] [--max-steps N] [--highs NAME=VALUE]... [--out DIR]
-                   [--summary-json FILE] [--quiet]";
+                   [--summary-json FILE] [--quiet]
+  planner launch SCENARIO.toml [--tick-ms N] [--out DIR] [--summary-json FILE] [--load F] ...
+                   (the three-process pipeline over iceoryx2; `planner launch --help` lists every flag)
+  planner node --scenario FILE --prefix P --tick-ms N ... (the planner process; started by launch)";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("simulate") => run_simulate(&args[1..]),
         Some("bench") => planner::bench::cli::main(&args[1..]),
+        Some("launch") => planner::pipeline::launcher::run(&args[1..]),
+        Some("node") => planner::pipeline::planner_node::run(&args[1..]),
         Some("-h") | Some("--help") => {
             println!("{USAGE}");
             ExitCode::SUCCESS

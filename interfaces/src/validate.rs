@@ -1,0 +1,316 @@
+//! Checks every receiver applies to every sample before using it.
+//!
+//! A sample read from shared memory was written by another process, possibly a driver written
+//! against an older layout or a buggy one: nothing in it is trusted. Each `validate_*` function
+//! returns the first [`RejectReason`]; receivers count rejections per reason in
+//! [`RejectCounters`] and log them (rate-limited by [`RejectCounters::record`]).
+
+use crate::{
+    ActuationSample, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, WireBox,
+    LAYOUT_VERSION, MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
+};
+
+/// Why a sample was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RejectReason {
+    /// `layout_version` is not [`LAYOUT_VERSION`].
+    #[error("layout version differs from {LAYOUT_VERSION}")]
+    LayoutVersion,
+    /// A number that must be finite is NaN or infinite.
+    #[error("non-finite number")]
+    NonFinite,
+    /// A count exceeds the sample's capacity.
+    #[error("count exceeds capacity")]
+    Capacity,
+    /// A box has `min >= max` on some axis.
+    #[error("box with min >= max")]
+    EmptyBox,
+    /// A search distance is not positive.
+    #[error("search distance <= 0")]
+    NonPositiveDistance,
+    /// A face mask has bits outside the six faces, is empty, or `searched_mask` is not a subset.
+    #[error("bad face mask")]
+    FaceMask,
+    /// An enum field (`valid`, `phase`, `status`, `source`, `fallback_cause`) has an unknown value.
+    #[error("unknown enum value")]
+    UnknownEnum,
+    /// `sequence` (or map `version`) did not increase.
+    #[error("sequence did not increase")]
+    OutOfOrder,
+    /// The timestamp is zero or in the future.
+    #[error("bad timestamp")]
+    Timestamp,
+}
+
+impl RejectReason {
+    pub const ALL: [RejectReason; 9] = [
+        RejectReason::LayoutVersion,
+        RejectReason::NonFinite,
+        RejectReason::Capacity,
+        RejectReason::EmptyBox,
+        RejectReason::NonPositiveDistance,
+        RejectReason::FaceMask,
+        RejectReason::UnknownEnum,
+        RejectReason::OutOfOrder,
+        RejectReason::Timestamp,
+    ];
+
+    /// snake_case name, for logs and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RejectReason::LayoutVersion => "layout_version",
+            RejectReason::NonFinite => "non_finite",
+            RejectReason::Capacity => "capacity",
+            RejectReason::EmptyBox => "empty_box",
+            RejectReason::NonPositiveDistance => "non_positive_distance",
+            RejectReason::FaceMask => "face_mask",
+            RejectReason::UnknownEnum => "unknown_enum",
+            RejectReason::OutOfOrder => "out_of_order",
+            RejectReason::Timestamp => "timestamp",
+        }
+    }
+
+    fn index(self) -> usize {
+        RejectReason::ALL.iter().position(|r| *r == self).unwrap_or(0)
+    }
+}
+
+/// Rejections counted per reason (fixed size, no allocation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RejectCounters {
+    counts: [u64; RejectReason::ALL.len()],
+}
+
+impl RejectCounters {
+    /// Counts a rejection and logs it to stderr: the first 10 of each reason, then every 1000th.
+    pub fn record(&mut self, process: &str, sample: &str, reason: RejectReason) {
+        let c = &mut self.counts[reason.index()];
+        *c += 1;
+        if *c <= 10 || *c % 1000 == 0 {
+            eprintln!("[{process}] rejected {sample} sample: {reason} ({}; {} so far)", reason.as_str(), *c);
+        }
+    }
+
+    pub fn count(&self, reason: RejectReason) -> u64 {
+        self.counts[reason.index()]
+    }
+
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+
+    /// `(reason, count)` for every reason with a non-zero count.
+    pub fn nonzero(&self) -> impl Iterator<Item = (RejectReason, u64)> + '_ {
+        RejectReason::ALL.iter().map(|r| (*r, self.count(*r))).filter(|(_, c)| *c > 0)
+    }
+}
+
+fn finite(values: &[f64]) -> Result<(), RejectReason> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(RejectReason::NonFinite)
+    }
+}
+
+fn check_version(v: u32) -> Result<(), RejectReason> {
+    if v == LAYOUT_VERSION {
+        Ok(())
+    } else {
+        Err(RejectReason::LayoutVersion)
+    }
+}
+
+/// Timestamps must be set and not lie in the receiver's future (`now_ns` plus 1 s of slack for
+/// clock reads on different cores).
+fn check_time(t: u64, now_ns: u64) -> Result<(), RejectReason> {
+    if t == 0 || t > now_ns.saturating_add(1_000_000_000) {
+        Err(RejectReason::Timestamp)
+    } else {
+        Ok(())
+    }
+}
+
+/// A valid box: finite corners with `min < max` on every axis.
+pub fn validate_box(b: &WireBox) -> Result<(), RejectReason> {
+    finite(&b.min)?;
+    finite(&b.max)?;
+    if (0..3).all(|k| b.min[k] < b.max[k]) {
+        Ok(())
+    } else {
+        Err(RejectReason::EmptyBox)
+    }
+}
+
+pub fn validate_state(s: &StateSample, now_ns: u64) -> Result<(), RejectReason> {
+    check_version(s.layout_version)?;
+    if s.valid > 1 {
+        return Err(RejectReason::UnknownEnum);
+    }
+    check_time(s.monotonic_ns, now_ns)?;
+    finite(&[s.sim_time_s])?;
+    finite(&s.position)?;
+    finite(&s.velocity)
+}
+
+pub fn validate_map(m: &MapSample, now_ns: u64) -> Result<(), RejectReason> {
+    check_version(m.layout_version)?;
+    check_time(m.monotonic_ns, now_ns)?;
+    if m.object_count as usize > MAX_OBJECTS || m.obstacle_count as usize > MAX_OBSTACLES {
+        return Err(RejectReason::Capacity);
+    }
+    for o in &m.objects[..m.object_count as usize] {
+        validate_box(&o.bounds)?;
+        finite(&[o.search_distance])?;
+        if o.search_distance <= 0.0 {
+            return Err(RejectReason::NonPositiveDistance);
+        }
+        if o.face_mask == 0 || o.face_mask >= 1 << 6 || o.searched_mask & !o.face_mask != 0 {
+            return Err(RejectReason::FaceMask);
+        }
+    }
+    for b in &m.obstacles[..m.obstacle_count as usize] {
+        validate_box(b)?;
+    }
+    Ok(())
+}
+
+pub fn validate_command(c: &CommandSample, now_ns: u64) -> Result<(), RejectReason> {
+    check_version(c.layout_version)?;
+    if Phase::from_wire(c.phase).is_none()
+        || PlannerStatus::from_wire(c.status).is_none()
+        || FallbackCause::from_wire(c.fallback_cause).is_none()
+        || c.warm_start_accepted > 1
+    {
+        return Err(RejectReason::UnknownEnum);
+    }
+    if c.horizon as usize > MAX_HORIZON {
+        return Err(RejectReason::Capacity);
+    }
+    check_time(c.monotonic_ns, now_ns)?;
+    check_time(c.state_monotonic_ns, now_ns)?;
+    finite(&c.force)?;
+    let n = c.horizon as usize;
+    for k in 0..n {
+        finite(&c.planned_positions[k])?;
+        finite(&c.planned_velocities[k])?;
+    }
+    Ok(())
+}
+
+pub fn validate_actuation(a: &ActuationSample, now_ns: u64) -> Result<(), RejectReason> {
+    check_version(a.layout_version)?;
+    if ActuationSource::from_wire(a.source).is_none() || Phase::from_wire(a.phase).is_none() {
+        return Err(RejectReason::UnknownEnum);
+    }
+    check_time(a.monotonic_ns, now_ns)?;
+    finite(&a.force)
+}
+
+/// Rejects a `sequence` that does not increase (a restarted or duplicated publisher).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SequenceCheck {
+    last: Option<u64>,
+}
+
+impl SequenceCheck {
+    pub fn accept(&mut self, sequence: u64) -> Result<(), RejectReason> {
+        match self.last {
+            Some(l) if sequence <= l => Err(RejectReason::OutOfOrder),
+            _ => {
+                self.last = Some(sequence);
+                Ok(())
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::WireObject;
+
+    const NOW: u64 = 10_000_000_000;
+
+    fn state() -> StateSample {
+        StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence: 3, monotonic_ns: NOW - 1000, sim_time_s: 3.0, position: [1.0, 2.0, 3.0], velocity: [0.0; 3] }
+    }
+
+    fn map() -> MapSample {
+        let mut m = MapSample { version: 1, object_count: 1, obstacle_count: 1, monotonic_ns: NOW, ..Default::default() };
+        m.objects[0] = WireObject { bounds: WireBox { min: [0.0; 3], max: [1.0; 3] }, search_distance: 27.0, face_mask: 0b1111, searched_mask: 0 };
+        m.obstacles[0] = WireBox { min: [5.0; 3], max: [6.0; 3] };
+        m
+    }
+
+    #[test]
+    fn good_samples_pass() {
+        assert_eq!(validate_state(&state(), NOW), Ok(()));
+        assert_eq!(validate_map(&map(), NOW), Ok(()));
+        let c = CommandSample { monotonic_ns: NOW, state_monotonic_ns: NOW - 5, horizon: 12, ..Default::default() };
+        assert_eq!(validate_command(&c, NOW), Ok(()));
+        let a = ActuationSample { layout_version: LAYOUT_VERSION, monotonic_ns: NOW, ..Default::default() };
+        assert_eq!(validate_actuation(&a, NOW), Ok(()));
+    }
+
+    #[test]
+    fn each_defect_is_named() {
+        let mut s = state();
+        s.position[1] = f64::NAN;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::NonFinite));
+        let mut s = state();
+        s.layout_version = 1;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::LayoutVersion));
+        let mut s = state();
+        s.valid = 7;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::UnknownEnum));
+        let mut s = state();
+        s.monotonic_ns = NOW + 5_000_000_000;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::Timestamp));
+
+        let mut m = map();
+        m.object_count = MAX_OBJECTS as u32 + 1;
+        assert_eq!(validate_map(&m, NOW), Err(RejectReason::Capacity));
+        let mut m = map();
+        m.obstacles[0].max[2] = 5.0;
+        assert_eq!(validate_map(&m, NOW), Err(RejectReason::EmptyBox));
+        let mut m = map();
+        m.objects[0].search_distance = 0.0;
+        assert_eq!(validate_map(&m, NOW), Err(RejectReason::NonPositiveDistance));
+        let mut m = map();
+        m.objects[0].face_mask = 1 << 6;
+        assert_eq!(validate_map(&m, NOW), Err(RejectReason::FaceMask));
+        let mut m = map();
+        m.objects[0].searched_mask = 0b10000;
+        assert_eq!(validate_map(&m, NOW), Err(RejectReason::FaceMask));
+        // Entries past the counts are not looked at.
+        let mut m = map();
+        m.obstacles[5].min[0] = f64::INFINITY;
+        assert_eq!(validate_map(&m, NOW), Ok(()));
+
+        let mut c = CommandSample { monotonic_ns: NOW, state_monotonic_ns: NOW, horizon: 2, ..Default::default() };
+        c.planned_positions[1][0] = f64::NAN;
+        assert_eq!(validate_command(&c, NOW), Err(RejectReason::NonFinite));
+        c.planned_positions[1][0] = 0.0;
+        c.horizon = MAX_HORIZON as u32 + 1;
+        assert_eq!(validate_command(&c, NOW), Err(RejectReason::Capacity));
+        c.horizon = 2;
+        c.status = 99;
+        assert_eq!(validate_command(&c, NOW), Err(RejectReason::UnknownEnum));
+    }
+
+    #[test]
+    fn sequences_must_increase_and_rejections_are_counted() {
+        let mut seq = SequenceCheck::default();
+        assert!(seq.accept(0).is_ok());
+        assert!(seq.accept(1).is_ok());
+        assert_eq!(seq.accept(1), Err(RejectReason::OutOfOrder));
+        let mut counters = RejectCounters::default();
+        counters.record("test", "state", RejectReason::OutOfOrder);
+        counters.record("test", "state", RejectReason::NonFinite);
+        counters.record("test", "state", RejectReason::NonFinite);
+        assert_eq!(counters.count(RejectReason::NonFinite), 2);
+        assert_eq!(counters.total(), 3);
+        assert_eq!(counters.nonzero().count(), 2);
+    }
+}

@@ -1,0 +1,606 @@
+//! `planner launch SCENARIO.toml ...`: spawns the planner (`planner node`), the controller stub and
+//! the estimator stub with one iceoryx2 prefix, shows mission progress from the command stream,
+//! stops them when the mission is over (or on Ctrl-C, a dead child, the timeout), and merges their
+//! reports into the trajectory CSV, the plots and the summary JSON (the `simulate` fields plus the
+//! pipeline's timing).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use interfaces::validate::{validate_command, RejectCounters};
+use interfaces::{monotonic_ns, services, Phase, PlannerStatus};
+use serde::Serialize;
+
+use super::args;
+use super::run_report::{read_json, ControllerReport, EstimatorReport, PlannerReport, Rejections};
+use crate::model::cuboids::{coverage, search_cuboids};
+use crate::model::geometry::{Aabb, Vec3};
+use crate::report::csv::write_trajectory_csv;
+use crate::report::svg::write_plots;
+use crate::report::{FlightLog, TickRecord};
+use crate::scenario::Scenario;
+use crate::search::Formulation;
+use crate::simulate::{min_clearance, AssessmentSummary, BinaryStats, Percentiles, Summary};
+
+const USAGE: &str = "usage: planner launch SCENARIO.toml [--tick-ms N] [--deadline-fraction F] [--out DIR] [--summary-json FILE]
+                       [--load F] [--prefix P] [--cpus LIST] [--seed S] [--process-noise SIGMA_V]
+                       [--measurement-noise SIGMA_P] [--sensing-range M] [--max-steps N] [--timeout-s S]
+                       [--solve-delay-ms N] [--rt-priority N] [--quiet]";
+
+/// The pipeline's timing and counts, beside the `simulate` fields.
+#[derive(Clone, Debug, Serialize)]
+pub struct PipelineStats {
+    pub prefix: String,
+    pub tick_ms_setting: f64,
+    pub deadline_fraction: f64,
+    pub load: f64,
+    pub wall_s: f64,
+    pub states_published: u64,
+    pub states_answered: u64,
+    pub commands_published: u64,
+    pub commands_applied: u64,
+    /// Commands the planner published after their deadline.
+    pub late_publications: u64,
+    /// Commands that reached the controller after their deadline.
+    pub late_commands: u64,
+    /// Steps the plant took without an actuation (its failsafe braked).
+    pub missing_actuations: u64,
+    pub holds: u64,
+    /// Published commands per fallback cause (search phase and holds).
+    pub fallback_causes: BTreeMap<String, u64>,
+    pub solves_started: u64,
+    /// Solves that came back after their deadline (their state got a fallback).
+    pub solves_late: u64,
+    pub rejected_samples: Rejections,
+    /// Estimator tick lateness against its schedule [us].
+    pub estimator_tick_jitter_us: Percentiles,
+    /// The planner's own view at the end (on the map it was given).
+    pub planner_cuboids_visited: usize,
+    pub planner_cuboids_total: usize,
+    pub map_version: u32,
+    pub objects_revealed: usize,
+    pub obstacles_revealed: usize,
+    /// iceoryx2 files of this prefix left after shutdown (0 on a clean stop).
+    pub leftover_iceoryx2_files: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LaunchSummary {
+    #[serde(flatten)]
+    pub base: Summary,
+    /// States for which the controller had no fresh command by the deadline (it held).
+    pub deadline_misses: u64,
+    /// Per hop: receive time - publication time [us].
+    pub ipc_latency_us: BTreeMap<String, Percentiles>,
+    /// State publication -> command received by the controller [us].
+    pub state_to_command_us: Percentiles,
+    pub pipeline: PipelineStats,
+}
+
+struct Options {
+    scenario_path: PathBuf,
+    tick_ms: f64,
+    deadline_fraction: f64,
+    out: Option<PathBuf>,
+    summary_json: Option<PathBuf>,
+    load: f64,
+    prefix: String,
+    cpus: Option<Vec<usize>>,
+    timeout: Option<Duration>,
+    quiet: bool,
+    passthrough_estimator: Vec<String>,
+    passthrough_planner: Vec<String>,
+    rt_priority: i32,
+}
+
+fn parse(argv: &[String]) -> Result<Options, String> {
+    let value_flags = [
+        "--tick-ms", "--deadline-fraction", "--out", "--summary-json", "--load", "--prefix", "--cpus", "--seed", "--process-noise",
+        "--measurement-noise", "--sensing-range", "--max-steps", "--timeout-s", "--solve-delay-ms", "--rt-priority",
+    ];
+    let a = args::parse(argv, &value_flags, &["--quiet"])?;
+    let scenario_path: PathBuf = match a.positional.as_slice() {
+        [one] => one.into(),
+        [] => return Err("launch: missing SCENARIO.toml".into()),
+        _ => return Err("launch: more than one scenario file given".into()),
+    };
+    let tick_ms: f64 = a.get("--tick-ms", 100.0)?;
+    let deadline_fraction: f64 = a.get("--deadline-fraction", 0.8)?;
+    let load: f64 = a.get("--load", 0.0)?;
+    if !(tick_ms >= 1.0) || !(deadline_fraction > 0.0 && deadline_fraction < 1.0) || !(0.0..=1.0).contains(&load) {
+        return Err("--tick-ms must be >= 1, --deadline-fraction within (0, 1), --load within [0, 1]".into());
+    }
+    let cpus = match a.opt::<String>("--cpus")? {
+        None => None,
+        Some(list) => Some(list.split(',').map(|c| c.trim().parse::<usize>().map_err(|_| format!("--cpus: bad list {list:?}"))).collect::<Result<Vec<_>, _>>()?),
+    };
+    let mut est = Vec::new();
+    for flag in ["--seed", "--process-noise", "--measurement-noise", "--sensing-range"] {
+        if let Some(v) = a.opt::<String>(flag)? {
+            est.extend([flag.to_string(), v]);
+        }
+    }
+    let mut pln = Vec::new();
+    for flag in ["--max-steps", "--solve-delay-ms"] {
+        if let Some(v) = a.opt::<String>(flag)? {
+            pln.extend([flag.to_string(), v]);
+        }
+    }
+    Ok(Options {
+        scenario_path,
+        tick_ms,
+        deadline_fraction,
+        out: a.opt::<String>("--out")?.map(Into::into),
+        summary_json: a.opt::<String>("--summary-json")?.map(Into::into),
+        load,
+        // One default prefix, so that a run cleans up what a crashed earlier run left behind.
+        prefix: a.get("--prefix", "sar_".to_string())?,
+        rt_priority: a.get("--rt-priority", super::realtime::IPC_PRIORITY)?,
+        cpus,
+        timeout: a.opt::<f64>("--timeout-s")?.map(Duration::from_secs_f64),
+        quiet: a.has("--quiet"),
+        passthrough_estimator: est,
+        passthrough_planner: pln,
+    })
+}
+
+pub fn run(argv: &[String]) -> ExitCode {
+    if argv.iter().any(|a| a == "-h" || a == "--help") {
+        println!("{USAGE}");
+        return ExitCode::SUCCESS;
+    }
+    let opt = match parse(argv) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    let scn = match Scenario::load(&opt.scenario_path) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match launch(&opt, &scn) {
+        Ok(summary) => {
+            if summary.base.status == "aborted" {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("[launch] error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn pin_to(cpus: &[usize]) -> Result<(), String> {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays within it (checked < CPU_SETSIZE).
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for &c in cpus {
+            if c >= libc::CPU_SETSIZE as usize {
+                return Err(format!("--cpus: {c} out of range"));
+            }
+            libc::CPU_SET(c, &mut set);
+        }
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(format!("--cpus: sched_setaffinity failed: {}", std::io::Error::last_os_error()));
+        }
+    }
+    Ok(())
+}
+
+fn signal(child: &Child, sig: i32) {
+    // SAFETY: kill(2) on the pid of a child we spawned and have not reaped.
+    unsafe {
+        libc::kill(child.id() as i32, sig);
+    }
+}
+
+/// SIGTERM, then SIGKILL after `grace`; returns whether it exited by itself.
+fn stop_child(name: &str, child: &mut Child, grace: Duration) -> bool {
+    if let Ok(Some(_)) = child.try_wait() {
+        return true;
+    }
+    signal(child, libc::SIGTERM);
+    let t0 = Instant::now();
+    while t0.elapsed() < grace {
+        if let Ok(Some(_)) = child.try_wait() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    eprintln!("[launch] {name} did not stop within {grace:?}: killed");
+    let _ = child.kill();
+    let _ = child.wait();
+    false
+}
+
+struct Progress {
+    phase: Phase,
+    visited: u32,
+    total: u32,
+    last_tick_ms: f64,
+    commands: u64,
+    fallbacks: u64,
+    last_print: Instant,
+}
+
+fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
+    if let Some(cpus) = &opt.cpus {
+        pin_to(cpus)?;
+    }
+    let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
+    let bin_dir = exe.parent().ok_or("no binary directory")?.to_path_buf();
+    let run_dir = match &opt.out {
+        Some(d) => d.clone(),
+        None => std::env::temp_dir().join(format!("sar-launch-{}", opt.prefix.trim_end_matches('_'))),
+    };
+    std::fs::create_dir_all(&run_dir).map_err(|e| format!("{}: {e}", run_dir.display()))?;
+    let reports = (run_dir.join("planner_report.json"), run_dir.join("controller_report.json"), run_dir.join("estimator_report.json"));
+    for r in [&reports.0, &reports.1, &reports.2] {
+        let _ = std::fs::remove_file(r);
+    }
+    let scenario = opt.scenario_path.to_string_lossy().to_string();
+    let tick = format!("{}", opt.tick_ms);
+    let df = format!("{}", opt.deadline_fraction);
+    let rt = format!("{}", opt.rt_priority);
+    let common = ["--scenario", &scenario, "--prefix", &opt.prefix, "--tick-ms", &tick, "--rt-priority", &rt];
+
+    // The monitor's node first: it also removes what dead processes of this prefix left behind.
+    let node = services::create_node("launcher", &opt.prefix).map_err(|e| e.to_string())?;
+    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
+    let command_rx = command_topic.receiver().map_err(|e| e.to_string())?;
+    {
+        let state_topic = services::state(&node).map_err(|e| e.to_string())?;
+        if state_topic.publisher_count() > 0 || command_topic.publisher_count() > 0 {
+            return Err(format!("iceoryx2 prefix {} is in use by a live run; pass another --prefix", opt.prefix));
+        }
+    }
+    let waitset = services::waitset().map_err(|e| e.to_string())?;
+    let _g1 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g2 = waitset.attach_interval(Duration::from_millis(250)).map_err(|e| format!("{e:?}"))?;
+
+    let spawn = |name: &str, program: &Path, extra: &[&str], more: &[String]| -> Result<Child, String> {
+        let mut cmd = Command::new(program);
+        cmd.args(extra).args(common).args(more);
+        cmd.spawn().map_err(|e| format!("cannot start {name} ({}): {e}", program.display()))
+    };
+    let planner_report = reports.0.to_string_lossy().to_string();
+    let controller_report = reports.1.to_string_lossy().to_string();
+    let estimator_report = reports.2.to_string_lossy().to_string();
+    let load = format!("{}", opt.load);
+    let mut children: Vec<(&str, Child)> = Vec::new();
+    let started = (|| -> Result<(), String> {
+        children.push(("planner", spawn("planner", &exe, &["node", "--deadline-fraction", &df, "--report", &planner_report], &opt.passthrough_planner)?));
+        children.push(("controller", spawn("controller", &bin_dir.join("controller_stub"), &["--deadline-fraction", &df, "--report", &controller_report], &[])?));
+        children.push(("estimator", spawn("estimator", &bin_dir.join("estimator_stub"), &["--load", &load, "--report", &estimator_report], &opt.passthrough_estimator)?));
+        Ok(())
+    })();
+    let t0 = Instant::now();
+    let mut progress = Progress { phase: Phase::Hold, visited: 0, total: 0, last_tick_ms: 0.0, commands: 0, fallbacks: 0, last_print: Instant::now() };
+    let mut rejects = RejectCounters::default();
+    let mut abort_reason: Option<String> = started.err();
+    if !opt.quiet && abort_reason.is_none() {
+        eprintln!("[launch] {} at {} ms per tick (deadline {:.0} %), load {}, prefix {}", scn.name, opt.tick_ms, opt.deadline_fraction * 100.0, opt.load, opt.prefix);
+    }
+    while abort_reason.is_none() {
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_secs(1)) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
+                abort_reason = Some("interrupted (SIGINT/SIGTERM)".into());
+                break;
+            }
+            Ok(_) => {}
+            Err(e) => {
+                abort_reason = Some(format!("waitset: {e:?}"));
+                break;
+            }
+        }
+        let mut done = false;
+        let _ = command_rx.drain(|c| match validate_command(&c, monotonic_ns()) {
+            Ok(()) => {
+                progress.commands += 1;
+                let phase = Phase::from_wire(c.phase).unwrap_or(Phase::Hold);
+                if PlannerStatus::from_wire(c.status).is_some_and(|s| s.is_fallback()) {
+                    progress.fallbacks += 1;
+                }
+                if phase != progress.phase && !opt.quiet {
+                    eprintln!("[launch] {:>6.1} s  phase {} (state {})", t0.elapsed().as_secs_f64(), phase.as_str(), c.state_sequence);
+                }
+                progress.phase = phase;
+                progress.visited = c.cuboids_visited;
+                progress.total = c.cuboids_total;
+                if c.solve_us > 0 {
+                    progress.last_tick_ms = c.solve_us as f64 * 1e-3;
+                }
+                done |= phase == Phase::Done;
+            }
+            Err(r) => rejects.record("launcher", "command", r),
+        });
+        if !opt.quiet && progress.last_print.elapsed() >= Duration::from_secs(2) {
+            progress.last_print = Instant::now();
+            eprintln!(
+                "[launch] {:>6.1} s  {:<10}  cuboids {:>3}/{:<3}  commands {:>5}  fallbacks {:>4}  last solve {:>6.1} ms",
+                t0.elapsed().as_secs_f64(),
+                progress.phase.as_str(),
+                progress.visited,
+                progress.total,
+                progress.commands,
+                progress.fallbacks,
+                progress.last_tick_ms
+            );
+        }
+        if done {
+            break;
+        }
+        for (name, child) in children.iter_mut() {
+            if let Ok(Some(status)) = child.try_wait() {
+                abort_reason = Some(format!("{name} exited early ({status})"));
+            }
+        }
+        if opt.timeout.is_some_and(|t| t0.elapsed() > t) {
+            abort_reason = Some(format!("timeout after {:?}", opt.timeout.unwrap_or_default()));
+        }
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    // Stop the clock first (no new states), then the planner and the controller.
+    for (name, child) in children.iter_mut().rev() {
+        stop_child(name, child, Duration::from_secs(5));
+    }
+    drop(_g1);
+    drop(_g2);
+    drop(waitset);
+    drop(command_rx);
+    drop(command_topic);
+    drop(node);
+    if children.iter_mut().all(|(_, c)| matches!(c.try_wait(), Ok(Some(_)))) {
+        // SAFETY: every process of this prefix that this launcher started has exited, and the
+        // prefix was checked free at start-up.
+        if let Err(e) = unsafe { services::remove_domain_segment(&opt.prefix) } {
+            eprintln!("[launch] warning: {e}");
+        }
+    }
+    let leftovers = services::leftover_files(&opt.prefix);
+    if !leftovers.is_empty() {
+        eprintln!("[launch] warning: {} iceoryx2 files of prefix {} left, e.g. {}", leftovers.len(), opt.prefix, leftovers[0].display());
+    }
+    if let Some(r) = &abort_reason {
+        eprintln!("[launch] aborted: {r}");
+    }
+    let planner: PlannerReport = read_json(&reports.0)?;
+    let controller: ControllerReport = read_json(&reports.1)?;
+    let estimator: EstimatorReport = read_json(&reports.2)?;
+    let merged = merge(scn, opt, &planner, &controller, &estimator, abort_reason, wall_s, leftovers.len());
+    write_outputs(opt, &merged)?;
+    let s = &merged.summary;
+    eprintln!(
+        "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, deadline misses {}, fallbacks {}, state->command p99 {:.0} us",
+        s.base.scenario, s.base.status, s.base.assessment_steps, s.base.search_steps, s.base.cuboids_visited, s.base.cuboids_total, s.base.coverage,
+        s.base.min_clearance_m, s.deadline_misses, s.base.fallbacks, s.state_to_command_us.p99
+    );
+    Ok(merged.summary)
+}
+
+struct Merged {
+    summary: LaunchSummary,
+    ticks: Vec<TickRecord>,
+    log: FlightLog,
+}
+
+fn phase_name(p: &str) -> &'static str {
+    match p {
+        "assessment" => "assessment",
+        "search" => "search",
+        "done" => "done",
+        _ => "hold",
+    }
+}
+
+fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &ControllerReport, est: &EstimatorReport, abort: Option<String>, wall_s: f64, leftovers: usize) -> Merged {
+    let by_state: BTreeMap<u64, &super::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
+    let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
+    let mut visited = vec![false; cuboids.len()];
+    let mut ticks = Vec::new();
+    let mut positions = Vec::new();
+    let mut phases = Vec::new();
+    let mut imaged: Vec<Vec3> = Vec::new();
+    let (mut assessment_steps, mut search_steps, mut fallbacks, mut holds) = (0, 0, 0, 0);
+    let mut causes: BTreeMap<String, u64> = BTreeMap::new();
+    let has_assessment = scn.assessment.is_some();
+    for w in est.ticks.windows(2) {
+        let (from, to) = (&w[0], &w[1]);
+        let pt = by_state.get(&from.sequence);
+        let phase = pt.map_or("hold", |t| phase_name(&t.phase));
+        match phase {
+            "assessment" => assessment_steps += 1,
+            "search" => {
+                search_steps += 1;
+                if imaged.is_empty() {
+                    imaged.push(from.position);
+                }
+                imaged.push(to.position);
+                for (c, v) in cuboids.iter().zip(visited.iter_mut()) {
+                    if c.bounds.contains(&to.position, 1e-9) {
+                        *v = true;
+                    }
+                }
+            }
+            _ => {}
+        }
+        if let Some(t) = pt {
+            if phase == "search" && (t.status == "fallback_shifted" || t.status == "fallback_braking") {
+                fallbacks += 1;
+            }
+            if t.status == "hold" {
+                holds += 1;
+            }
+            if t.cause != "none" {
+                *causes.entry(t.cause.clone()).or_default() += 1;
+            }
+        }
+        positions.push(to.position);
+        // The plots know two phases: holding before P1 is drawn with the assessment.
+        phases.push(match phase {
+            "assessment" => "assessment",
+            "hold" if has_assessment && search_steps == 0 => "assessment",
+            _ => "search",
+        });
+        ticks.push(TickRecord {
+            step: ticks.len(),
+            phase,
+            position: to.position,
+            velocity: to.velocity,
+            control: to.applied_force,
+            visited: visited.iter().filter(|v| **v).count(),
+            tick_ms: pt.map_or(0.0, |t| t.tick_ms),
+            binaries: pt.map_or(0, |t| t.binaries as usize),
+            status: match to.applied_source.as_str() {
+                "command" => pt.map_or("unknown".to_string(), |t| t.status.clone()),
+                other => format!("controller_{other}"),
+            },
+            warm_start_accepted: pt.is_some_and(|t| t.warm_start_accepted),
+            nodes: pt.map_or(0, |t| t.nodes as i64),
+        });
+    }
+    let start = est.ticks.first().map_or(scn.agent.start, |t| t.position);
+    let all_visited = visited.iter().all(|v| *v);
+    let cov = if imaged.is_empty() { 0.0 } else { coverage(&scn.objects, &cuboids, scn.camera.fov_deg, &imaged).fraction };
+    let keep_out = scn.keep_out_boxes();
+    let clearance = min_clearance(&start, &positions, &keep_out);
+    let solve_ms: Vec<f64> = planner.solves.iter().map(|s| s.tick_ms).collect();
+    let bins: Vec<f64> = planner.solves.iter().map(|s| s.binaries as f64).collect();
+    let (status, reason) = match (&abort, all_visited) {
+        (Some(r), _) => ("aborted", Some(r.clone())),
+        (None, true) => ("complete", None),
+        (None, false) => (
+            "incomplete",
+            Some(format!(
+                "{} of {} cuboids visited (planner: {}, on its map of {} cuboids)",
+                visited.iter().filter(|v| **v).count(),
+                visited.len(),
+                planner.end,
+                planner.cuboids.len()
+            )),
+        ),
+    };
+    let base = Summary {
+        scenario: scn.name.clone(),
+        status: status.into(),
+        reason,
+        formulation: Formulation::Compact,
+        prune: true,
+        warm_start: true,
+        assessment_steps,
+        search_steps,
+        cuboids_total: cuboids.len(),
+        cuboids_visited: visited.iter().filter(|v| **v).count(),
+        coverage: cov,
+        min_clearance_m: clearance,
+        tick_ms: Percentiles::of(&solve_ms),
+        binaries: BinaryStats { max: bins.iter().fold(0.0_f64, |a, b| a.max(*b)) as usize, mean: if bins.is_empty() { 0.0 } else { bins.iter().sum::<f64>() / bins.len() as f64 } },
+        fallbacks,
+        warm_start_accepted: planner.solves.iter().filter(|s| s.warm_start_accepted).count(),
+        objective_error_bound: planner.solves.iter().map(|s| s.objective_error_bound).fold(0.0, f64::max),
+        assessment: planner.p1.as_ref().map(|p| AssessmentSummary {
+            status: p.status.clone(),
+            visit_times: p.visit_times.clone(),
+            visit_l1_m: p.visit_l1_m.clone(),
+            objective: p.objective,
+            mip_gap: p.mip_gap,
+            solve_ms: p.solve_ms,
+            nodes: p.nodes,
+            binaries: p.binaries,
+        }),
+        unreachable: Vec::new(),
+    };
+    let mut ipc = BTreeMap::new();
+    ipc.insert("state_estimator_to_planner".to_string(), Percentiles::of(&planner.state_latency_us));
+    ipc.insert("state_estimator_to_controller".to_string(), Percentiles::of(&controller.state_latency_us));
+    ipc.insert("map_estimator_to_planner".to_string(), Percentiles::of(&planner.map_latency_us));
+    ipc.insert("command_planner_to_controller".to_string(), Percentiles::of(&controller.command_latency_us));
+    ipc.insert("actuation_controller_to_estimator".to_string(), Percentiles::of(&est.actuation_latency_us));
+    let mut rejected = planner.rejected.clone();
+    for (topic, reasons) in controller.rejected.iter().chain(&est.rejected) {
+        for (r, n) in reasons {
+            *rejected.entry(topic.clone()).or_default().entry(r.clone()).or_default() += n;
+        }
+    }
+    let pipeline = PipelineStats {
+        prefix: opt.prefix.clone(),
+        tick_ms_setting: opt.tick_ms,
+        deadline_fraction: opt.deadline_fraction,
+        load: opt.load,
+        wall_s,
+        states_published: est.states_published,
+        states_answered: planner.ticks.len() as u64,
+        commands_published: planner.commands_published,
+        commands_applied: controller.commands_applied,
+        late_publications: planner.late_publications,
+        late_commands: controller.late_commands,
+        missing_actuations: est.missing_actuations,
+        holds,
+        fallback_causes: causes,
+        solves_started: planner.solves_started,
+        solves_late: planner.solves_late,
+        rejected_samples: rejected,
+        estimator_tick_jitter_us: Percentiles::of(&est.tick_jitter_us),
+        planner_cuboids_visited: planner.cuboids.iter().filter(|c| c.2).count(),
+        planner_cuboids_total: planner.cuboids.len(),
+        map_version: planner.map_version,
+        objects_revealed: est.objects_revealed,
+        obstacles_revealed: est.obstacles_revealed,
+        leftover_iceoryx2_files: leftovers,
+    };
+    let summary = LaunchSummary {
+        base,
+        deadline_misses: controller.deadline_misses,
+        ipc_latency_us: ipc,
+        state_to_command_us: Percentiles::of(&controller.state_to_command_us),
+        pipeline,
+    };
+    let log = FlightLog {
+        scenario: scn.name.clone(),
+        bounds: Some(scn.bounds),
+        objects: scn.objects.iter().map(|o| o.bounds).collect(),
+        obstacles: scn.obstacles.clone(),
+        cuboids: cuboids.iter().zip(&visited).map(|(c, v)| (c.bounds, *v)).collect::<Vec<(Aabb, bool)>>(),
+        start,
+        positions,
+        phases,
+        waypoints: if has_assessment { scn.assessment_waypoints() } else { Vec::new() },
+        last_plan: planner.last_plan.clone(),
+    };
+    Merged { summary, ticks, log }
+}
+
+fn write_outputs(opt: &Options, m: &Merged) -> Result<(), String> {
+    if let Some(dir) = &opt.out {
+        write_trajectory_csv(&dir.join("trajectory.csv"), &m.ticks).map_err(|e| format!("{}: {e}", dir.display()))?;
+        eprintln!("[out] {}", dir.join("trajectory.csv").display());
+        for f in write_plots(dir, &m.log).map_err(|e| format!("{}: cannot write plots: {e}", dir.display()))? {
+            eprintln!("[out] {}", f.display());
+        }
+    }
+    let json = serde_json::to_string_pretty(&m.summary).map_err(|e| e.to_string())?;
+    match &opt.summary_json {
+        Some(f) => {
+            if let Some(parent) = f.parent().filter(|p| !p.as_os_str().is_empty()) {
+                let _ = std::fs::create_dir_all(parent);
+            }
+            let tmp = f.with_extension("json.tmp");
+            std::fs::write(&tmp, json + "\n").and_then(|_| std::fs::rename(&tmp, f)).map_err(|e| format!("{}: {e}", f.display()))?;
+            eprintln!("[out] {}", f.display());
+        }
+        None => println!("{json}"),
+    }
+    Ok(())
+}

@@ -1,0 +1,625 @@
+//! The planner process: a thin IPC loop ([`run`]) around [`PlannerNode`], the plain decision
+//! logic (the clock is passed in, so it is tested without sleeping or shared memory).
+//!
+//! Per state sample: the command answering it is published before `deadline = state time +
+//! deadline_fraction * tick`. Mission: hold while P1 solves (on the solver thread), fly the P1
+//! plan open loop up to its last waypoint visit, then one P2 solve per state on the latest map
+//! received (the solver thread rebuilds the model whenever a new map version arrives). A solve
+//! gets the HiGHS time limit that is left before the deadline; when it is not back by
+//! `deadline - margin`, the IPC thread publishes its own fallback ([`super::fallback`]), flagged.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use crossbeam::channel::{unbounded, Sender};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use interfaces::validate::{validate_map, validate_state, RejectCounters, SequenceCheck};
+use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, MAX_HORIZON};
+
+use super::fallback::{FallbackPlanner, HeldPlan, Trajectory};
+use super::run_report::{add_rejections, write_json, P1Report, PlannerReport, PlannerTick, SolveRecord};
+use super::solver::{self, Job, Outcome, SolverConfig};
+use super::wake::wake_pair;
+use super::{args, Timing};
+use crate::assessment::AssessmentPlan;
+use crate::milp::SolveStatus;
+use crate::model::dynamics::AgentState;
+use crate::model::geometry::Aabb;
+use crate::scenario::Scenario;
+use crate::search::{Plan, PlanSource};
+use crate::simulate::SimOptions;
+
+/// Settings of the planner node.
+#[derive(Clone, Debug)]
+pub struct NodeSettings {
+    pub timing: Timing,
+    /// A fallback is published this long before the deadline, so that it arrives in time [ns].
+    pub publish_margin_ns: u64,
+    /// Below this HiGHS time limit a solve is not started [s].
+    pub min_time_limit_s: f64,
+    /// Upper bound of the HiGHS time limit (the scenario's `search.time_limit_s`) [s].
+    pub max_time_limit_s: f64,
+    /// Search steps before the mission is declared incomplete.
+    pub max_steps: usize,
+}
+
+impl NodeSettings {
+    pub fn new(timing: Timing, scenario: &Scenario) -> Self {
+        // A tenth of the budget, within [2 ms, 10 ms]: covers the WaitSet's 1 ms timer rounding and
+        // the scheduling delay of the controller's wake-up on a loaded machine.
+        let margin = (0.1 * timing.deadline_offset_ns() as f64).clamp(2e6, 10e6).min(0.5 * timing.deadline_offset_ns() as f64) as u64;
+        Self { timing, publish_margin_ns: margin, min_time_limit_s: 1e-3, max_time_limit_s: scenario.search.time_limit_s, max_steps: scenario.search.max_steps }
+    }
+}
+
+enum Mission {
+    Start,
+    Assessing,
+    FlyingAssessment { plan: Box<AssessmentPlan>, first_sequence: u64, steps: usize },
+    Searching,
+    Done,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    sequence: u64,
+    state: AgentState,
+    state_ns: u64,
+    deadline_ns: u64,
+    answered: bool,
+    solve_sent: bool,
+}
+
+/// The planner's decisions, free of IPC: feed it states, maps and solver outcomes with the time
+/// they were seen; take the commands to publish from [`PlannerNode::poll`].
+pub struct PlannerNode {
+    settings: NodeSettings,
+    scenario: Scenario,
+    jobs: Sender<Job>,
+    solver_busy: bool,
+    mission: Mission,
+    latest_map: Option<Box<MapSample>>,
+    map_dirty: bool,
+    model_version: u32,
+    cuboids: Vec<Aabb>,
+    visited: Vec<bool>,
+    fallback: FallbackPlanner,
+    held: Option<HeldPlan>,
+    pending: Option<Pending>,
+    outbox: VecDeque<(CommandSample, PlannerTick)>,
+    /// Running estimate of guidance + model build time, taken off the HiGHS time limit [ms].
+    build_estimate_ms: f64,
+    search_steps: usize,
+    last_time_limit_ms: f64,
+    pub report: PlannerReport,
+}
+
+impl PlannerNode {
+    pub fn new(settings: NodeSettings, scenario: Scenario, jobs: Sender<Job>) -> Self {
+        let fallback = FallbackPlanner {
+            agent: scenario.agent_model(),
+            horizon: scenario.search.horizon.min(MAX_HORIZON),
+            keep_out: Vec::new(),
+            bounds: scenario.bounds,
+            segment_avoidance: true,
+        };
+        Self {
+            settings,
+            scenario,
+            jobs,
+            solver_busy: false,
+            mission: Mission::Start,
+            latest_map: None,
+            map_dirty: false,
+            model_version: 0,
+            cuboids: Vec::new(),
+            visited: Vec::new(),
+            fallback,
+            held: None,
+            pending: None,
+            outbox: VecDeque::with_capacity(4),
+            build_estimate_ms: 10.0,
+            search_steps: 0,
+            last_time_limit_ms: 0.0,
+            report: PlannerReport::default(),
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        match self.mission {
+            Mission::Start | Mission::Assessing => Phase::Hold,
+            Mission::FlyingAssessment { .. } => Phase::Assessment,
+            Mission::Searching => Phase::Search,
+            Mission::Done => Phase::Done,
+        }
+    }
+
+    pub fn is_done(&self) -> bool {
+        matches!(self.mission, Mission::Done)
+    }
+
+    fn send(&mut self, job: Job) {
+        if self.jobs.send(job).is_ok() {
+            self.solver_busy = true;
+        }
+    }
+
+    /// A validated map sample.
+    pub fn on_map(&mut self, map: &MapSample, now_ns: u64) {
+        let have = self.latest_map.as_ref().map_or(0, |m| m.version);
+        if map.version <= have {
+            return;
+        }
+        self.report.maps_received += 1;
+        self.latest_map = Some(Box::new(*map));
+        self.map_dirty = true;
+        self.dispatch(now_ns);
+    }
+
+    /// A validated state sample.
+    pub fn on_state(&mut self, s: &StateSample, now_ns: u64) {
+        self.report.states_received += 1;
+        // A state still unanswered when the next arrives is answered at once (it is late).
+        if self.pending.is_some_and(|p| !p.answered) {
+            self.answer_with_fallback(now_ns, FallbackCause::SolverBusy);
+        }
+        let deadline_ns = s.monotonic_ns + self.settings.timing.deadline_offset_ns();
+        if now_ns >= deadline_ns {
+            self.report.stale_states += 1;
+        }
+        let state = AgentState { position: s.position, velocity: s.velocity };
+        self.pending = Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
+        if s.valid == 0 {
+            let t = self.fallback.braking(&state);
+            self.answer(PlannerStatus::Hold, FallbackCause::InvalidState, &t, None);
+            return;
+        }
+        if matches!(self.mission, Mission::Start) {
+            let has_p1 = self.scenario.assessment.is_some() && !self.scenario.assessment_waypoints().is_empty();
+            if has_p1 {
+                self.send(Job::Assess { sequence: s.sequence, state });
+                self.mission = Mission::Assessing;
+            } else {
+                self.mission = Mission::Searching;
+            }
+        }
+        if let Mission::FlyingAssessment { first_sequence, steps, .. } = &self.mission {
+            if s.sequence >= first_sequence + *steps as u64 {
+                self.mission = Mission::Searching;
+            }
+        }
+        match &self.mission {
+            Mission::Start | Mission::Assessing => {
+                let t = self.fallback.braking(&state);
+                self.answer(PlannerStatus::Hold, FallbackCause::Preparing, &t, None);
+            }
+            Mission::FlyingAssessment { .. } => self.answer_assessment(),
+            Mission::Searching => self.search_state(now_ns),
+            Mission::Done => self.answer_done(),
+        }
+    }
+
+    fn search_state(&mut self, now_ns: u64) {
+        let Some(p) = self.pending else { return };
+        let model_ready = self.model_version > 0;
+        if model_ready {
+            // V(n) = 1 for every cuboid containing the measured position.
+            for (n, c) in self.cuboids.iter().enumerate() {
+                if c.contains(&p.state.position, 1e-9) {
+                    self.visited[n] = true;
+                }
+            }
+            if self.visited.iter().all(|v| *v) {
+                self.report.end = "complete".into();
+                self.mission = Mission::Done;
+                return self.answer_done();
+            }
+        }
+        if self.search_steps >= self.settings.max_steps {
+            self.report.end = "max_steps".into();
+            self.mission = Mission::Done;
+            return self.answer_done();
+        }
+        self.search_steps += 1;
+        if !model_ready {
+            let (t, status) = self.fallback.fallback(&p.state, p.sequence, self.held.as_ref());
+            let status = if status == PlannerStatus::FallbackBraking { PlannerStatus::Hold } else { status };
+            return self.answer(status, FallbackCause::Preparing, &t, None);
+        }
+        self.dispatch(now_ns);
+    }
+
+    /// Starts the next solver job if the solver is idle: a new map first, else the pending state.
+    fn dispatch(&mut self, now_ns: u64) {
+        if self.solver_busy {
+            return;
+        }
+        if self.map_dirty {
+            if let Some(map) = &self.latest_map {
+                let map = map.clone();
+                self.map_dirty = false;
+                self.send(Job::SetMap(map));
+                return;
+            }
+        }
+        let Some(p) = self.pending else { return };
+        if p.answered || p.solve_sent || !matches!(self.mission, Mission::Searching) || self.model_version == 0 {
+            return;
+        }
+        let publish_at = p.deadline_ns.saturating_sub(self.settings.publish_margin_ns);
+        let left_s = publish_at.saturating_sub(now_ns) as f64 * 1e-9 - self.build_estimate_ms * 1e-3;
+        let time_limit_s = left_s.min(self.settings.max_time_limit_s);
+        if time_limit_s < self.settings.min_time_limit_s {
+            return;
+        }
+        self.report.solves_started += 1;
+        if let Some(pp) = self.pending.as_mut() {
+            pp.solve_sent = true;
+        }
+        self.last_time_limit_ms = time_limit_s * 1e3;
+        self.send(Job::Step { sequence: p.sequence, state: p.state, time_limit_s, visited: self.visited.clone() });
+    }
+
+    pub fn on_outcome(&mut self, outcome: Outcome, now_ns: u64) {
+        self.solver_busy = false;
+        match outcome {
+            Outcome::Assessed { sequence, plan } => self.on_assessed(sequence, plan),
+            Outcome::MapReady { version, cuboids, preset_visited, keep_out, .. } => {
+                // Cuboids of the old map that reappear keep their visited flag.
+                let visited: Vec<bool> = cuboids
+                    .iter()
+                    .zip(&preset_visited)
+                    .map(|(c, pre)| *pre || self.cuboids.iter().zip(&self.visited).any(|(o, v)| *v && o == c))
+                    .collect();
+                self.cuboids = cuboids;
+                self.visited = visited;
+                self.fallback.keep_out = keep_out;
+                self.model_version = version;
+                self.report.map_version = version;
+            }
+            Outcome::Stepped { sequence, plan, .. } => self.on_stepped(sequence, plan, now_ns),
+            Outcome::Skipped { .. } => {}
+        }
+        self.dispatch(now_ns);
+    }
+
+    fn on_assessed(&mut self, sequence: u64, plan: Box<AssessmentPlan>) {
+        let steps = plan.visit_times.iter().copied().max().unwrap_or(0).min(plan.controls.len());
+        let pending_open = self.pending.filter(|p| !p.answered);
+        let first_sequence = match (pending_open, self.pending) {
+            (Some(p), _) => p.sequence,
+            (None, Some(p)) => p.sequence + 1,
+            (None, None) => sequence + 1,
+        };
+        self.report.p1 = Some(P1Report {
+            status: plan.status.as_str().into(),
+            visit_times: plan.visit_times.clone(),
+            visit_l1_m: plan.visit_l1.clone(),
+            objective: plan.objective,
+            mip_gap: plan.mip_gap,
+            solve_ms: plan.solve_ms,
+            nodes: plan.nodes,
+            binaries: plan.binaries,
+            first_sequence,
+        });
+        if !plan.status.has_solution() || steps == 0 {
+            eprintln!("[planner] P1 {}: no plan to fly, searching on the map as it is", plan.status.as_str());
+            self.mission = Mission::Searching;
+            return;
+        }
+        eprintln!("[planner] P1 {} in {:.0} ms: {} steps to the last waypoint", plan.status.as_str(), plan.solve_ms, steps);
+        self.mission = Mission::FlyingAssessment { plan, first_sequence, steps };
+        if pending_open.is_some() {
+            self.answer_assessment();
+        }
+    }
+
+    fn answer_assessment(&mut self) {
+        let Some(p) = self.pending else { return };
+        let Mission::FlyingAssessment { plan, first_sequence, .. } = &self.mission else { return };
+        let i = (p.sequence - first_sequence) as usize;
+        let mut t = Trajectory { len: (plan.controls.len() - i).min(MAX_HORIZON), ..Default::default() };
+        for k in 0..t.len {
+            t.controls[k] = plan.controls[i + k];
+            t.states[k] = plan.states[i + k];
+        }
+        let status = if plan.status == SolveStatus::Optimal { PlannerStatus::Optimal } else { PlannerStatus::TimeLimited };
+        let (binaries, nodes, solve_us) = (plan.binaries as u32, plan.nodes.max(0) as u64, if i == 0 { (plan.solve_ms * 1e3) as u64 } else { 0 });
+        self.answer(status, FallbackCause::None, &t, None);
+        if let Some((cmd, tick)) = self.outbox.back_mut() {
+            cmd.binaries = binaries;
+            cmd.nodes = nodes;
+            cmd.solve_us = solve_us;
+            tick.binaries = binaries;
+            tick.nodes = nodes;
+            tick.tick_ms = solve_us as f64 * 1e-3;
+        }
+    }
+
+    fn answer_done(&mut self) {
+        let Some(p) = self.pending else { return };
+        let t = self.fallback.braking(&p.state);
+        self.answer(PlannerStatus::Hold, FallbackCause::MissionDone, &t, None);
+    }
+
+    fn on_stepped(&mut self, sequence: u64, plan: Box<Plan>, now_ns: u64) {
+        let guidance_build = plan.guidance_ms + plan.build_ms;
+        // Slowly forgetting maximum: a spike is remembered for a few ticks.
+        self.build_estimate_ms = guidance_build.max(0.9 * self.build_estimate_ms + 0.1 * guidance_build).max(2.0);
+        if plan.source == PlanSource::Done {
+            return;
+        }
+        let on_time = self.pending.is_some_and(|p| p.sequence == sequence && !p.answered && now_ns < p.deadline_ns);
+        self.report.solves.push(SolveRecord {
+            state_sequence: sequence,
+            tick_ms: plan.tick_ms(),
+            binaries: plan.binaries,
+            warm_start_accepted: plan.warm_start_accepted,
+            objective_error_bound: plan.objective_error_bound,
+            source: plan.source.as_str().into(),
+            time_limit_ms: self.last_time_limit_ms,
+            on_time,
+        });
+        let mut held = HeldPlan { first_sequence: sequence, len: plan.controls.len().min(MAX_HORIZON), controls: [[0.0; 3]; MAX_HORIZON] };
+        held.controls[..held.len].copy_from_slice(&plan.controls[..held.len]);
+        if self.held.is_none_or(|h| h.first_sequence <= sequence) {
+            self.held = Some(held);
+        }
+        self.report.last_plan = plan.states.iter().map(|s| s.position).collect();
+        let Some(p) = self.pending else { return };
+        if p.sequence != sequence || p.answered {
+            self.report.solves_late += 1;
+            return;
+        }
+        if now_ns >= p.deadline_ns {
+            // Too late even to publish: poll() publishes the fallback now.
+            self.report.solves_late += 1;
+            return;
+        }
+        let mut t = Trajectory { len: plan.controls.len().min(MAX_HORIZON), ..Default::default() };
+        t.controls[..t.len].copy_from_slice(&plan.controls[..t.len]);
+        t.states[..t.len].copy_from_slice(&plan.states[..t.len]);
+        let (status, cause) = match plan.source {
+            PlanSource::Optimal => (PlannerStatus::Optimal, FallbackCause::None),
+            PlanSource::TimeLimited => (PlannerStatus::TimeLimited, FallbackCause::None),
+            PlanSource::FallbackShifted => (PlannerStatus::FallbackShifted, FallbackCause::NoSolution),
+            PlanSource::FallbackBraking | PlanSource::Done => (PlannerStatus::FallbackBraking, FallbackCause::NoSolution),
+        };
+        self.answer(status, cause, &t, Some(&plan));
+    }
+
+    fn answer_with_fallback(&mut self, _now_ns: u64, cause: FallbackCause) {
+        let Some(p) = self.pending else { return };
+        let (t, status) = self.fallback.fallback(&p.state, p.sequence, self.held.as_ref());
+        self.answer(status, cause, &t, None);
+    }
+
+    /// Queues the command answering the pending state.
+    fn answer(&mut self, status: PlannerStatus, cause: FallbackCause, t: &Trajectory, plan: Option<&Plan>) {
+        let Some(p) = self.pending.as_mut() else { return };
+        if p.answered {
+            return;
+        }
+        p.answered = true;
+        let p = *p;
+        let mut c = CommandSample {
+            phase: self.phase() as u32,
+            status: status as u32,
+            horizon: t.len as u32,
+            state_sequence: p.sequence,
+            state_monotonic_ns: p.state_ns,
+            deadline_ns: p.deadline_ns,
+            force: if t.len > 0 { t.controls[0] } else { [0.0; 3] },
+            cuboids_visited: self.visited.iter().filter(|v| **v).count() as u32,
+            cuboids_total: self.cuboids.len() as u32,
+            fallback_cause: cause as u32,
+            map_version: self.model_version,
+            ..Default::default()
+        };
+        for k in 0..t.len {
+            c.planned_positions[k] = t.states[k].position;
+            c.planned_velocities[k] = t.states[k].velocity;
+        }
+        let mut tick = PlannerTick {
+            state_sequence: p.sequence,
+            phase: self.phase().as_str().into(),
+            status: status.as_str().into(),
+            cause: cause.as_str().into(),
+            cuboids_visited: c.cuboids_visited,
+            cuboids_total: c.cuboids_total,
+            map_version: c.map_version,
+            ..Default::default()
+        };
+        if let Some(plan) = plan {
+            c.solve_us = (plan.tick_ms() * 1e3) as u64;
+            c.nodes = plan.nodes.max(0) as u64;
+            c.binaries = plan.binaries as u32;
+            c.warm_start_accepted = plan.warm_start_accepted as u32;
+            tick.tick_ms = plan.tick_ms();
+            tick.binaries = c.binaries;
+            tick.nodes = c.nodes;
+            tick.warm_start_accepted = plan.warm_start_accepted;
+            tick.objective_error_bound = plan.objective_error_bound;
+        }
+        self.outbox.push_back((c, tick));
+    }
+
+    /// The next command to publish now, if any: queued answers first, then the fallback for a
+    /// pending state whose `deadline - margin` has come.
+    pub fn poll(&mut self, now_ns: u64) -> Option<(CommandSample, PlannerTick)> {
+        if let Some(x) = self.outbox.pop_front() {
+            return Some(x);
+        }
+        let p = self.pending?;
+        if p.answered || now_ns + self.settings.publish_margin_ns < p.deadline_ns {
+            return None;
+        }
+        let cause = if p.solve_sent { FallbackCause::SolveLate } else { FallbackCause::SolverBusy };
+        self.answer_with_fallback(now_ns, cause);
+        self.outbox.pop_front()
+    }
+
+    /// How long the IPC thread may sleep before it must call [`PlannerNode::poll`] again.
+    pub fn next_wake(&self, now_ns: u64) -> Duration {
+        if !self.outbox.is_empty() {
+            return Duration::ZERO;
+        }
+        match self.pending {
+            Some(p) if !p.answered => Duration::from_nanos(p.deadline_ns.saturating_sub(self.settings.publish_margin_ns).saturating_sub(now_ns)),
+            _ => Duration::from_secs(1),
+        }
+    }
+
+    /// Records a publication (the command carries its publication time).
+    pub fn published(&mut self, cmd: &CommandSample, mut tick: PlannerTick) {
+        self.report.commands_published += 1;
+        tick.slack_us = (cmd.deadline_ns as f64 - cmd.monotonic_ns as f64) * 1e-3;
+        if cmd.monotonic_ns > cmd.deadline_ns {
+            self.report.late_publications += 1;
+        }
+        self.report.ticks.push(tick);
+    }
+
+    /// Final bookkeeping for the report.
+    pub fn finish(&mut self) {
+        self.report.cuboids = self.cuboids.iter().zip(&self.visited).map(|(c, v)| (c.min, c.max, *v)).collect();
+        if self.report.end.is_empty() {
+            self.report.end = "interrupted".into();
+        }
+    }
+}
+
+const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
+                    [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]";
+
+/// `planner node ...`: the planner process.
+pub fn run(argv: &[String]) -> ExitCode {
+    let a = match args::parse(argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority"], &[]) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    match run_node(&a) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[planner] error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run_node(a: &args::Args) -> Result<(), String> {
+    let scenario_path: PathBuf = a.required::<String>("--scenario")?.into();
+    let scenario = Scenario::load(&scenario_path).map_err(|e| e.to_string())?;
+    let prefix: String = a.required("--prefix")?;
+    let timing = Timing { tick_ms: a.required("--tick-ms")?, deadline_fraction: a.get("--deadline-fraction", 0.8)? };
+    let report_path: Option<PathBuf> = a.opt::<String>("--report")?.map(Into::into);
+    let mut settings = NodeSettings::new(timing, &scenario);
+    if let Some(n) = a.opt("--max-steps")? {
+        settings.max_steps = n;
+    }
+    let solve_delay_ms = a.get("--solve-delay-ms", 0u64)?;
+
+    let node = services::create_node("planner", &prefix).map_err(|e| e.to_string())?;
+    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
+    let map_topic = services::map(&node).map_err(|e| e.to_string())?;
+    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
+    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
+    let map_rx = map_topic.receiver().map_err(|e| e.to_string())?;
+    let command_tx = command_topic.sender().map_err(|e| e.to_string())?;
+
+    let (job_tx, job_rx) = unbounded();
+    let (outcome_tx, outcome_rx) = unbounded();
+    let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
+    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms };
+    let solver_thread = solver::spawn(solver_config, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
+    let mut planner = PlannerNode::new(settings, scenario, job_tx.clone());
+    // After spawning the solver thread: it must not inherit the real-time policy.
+    super::realtime::apply("planner", a.get("--rt-priority", super::realtime::IPC_PRIORITY)?);
+
+    let waitset = services::waitset().map_err(|e| e.to_string())?;
+    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| format!("{e:?}"))?;
+    let (mut state_rejects, mut map_rejects) = (RejectCounters::default(), RejectCounters::default());
+    let mut state_seq = SequenceCheck::default();
+    let mut command_sequence = 0u64;
+    eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
+    loop {
+        let timeout = planner.next_wake(monotonic_ns());
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
+            Ok(_) => {}
+            Err(e) => return Err(format!("waitset: {e:?}")),
+        }
+        wake_rx.drain();
+        let now = monotonic_ns();
+        while let Ok(o) = outcome_rx.try_recv() {
+            planner.on_outcome(o, now);
+        }
+        map_rx
+            .drain(|m| {
+                let now = monotonic_ns();
+                match validate_map(&m, now) {
+                    Ok(()) => {
+                        planner.report.map_latency_us.push(now.saturating_sub(m.monotonic_ns) as f64 * 1e-3);
+                        planner.on_map(&m, now);
+                    }
+                    Err(r) => map_rejects.record("planner", "map", r),
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        let mut publish_error = None;
+        let mut publish = |planner: &mut PlannerNode| {
+            while let Some((mut cmd, tick)) = planner.poll(monotonic_ns()) {
+                command_sequence += 1;
+                cmd.sequence = command_sequence;
+                cmd.monotonic_ns = monotonic_ns();
+                if let Err(e) = command_tx.send(&cmd) {
+                    publish_error = Some(e.to_string());
+                }
+                planner.published(&cmd, tick);
+            }
+        };
+        state_rx
+            .drain(|s| {
+                let now = monotonic_ns();
+                match validate_state(&s, now).and_then(|_| state_seq.accept(s.sequence)) {
+                    Ok(()) => {
+                        planner.report.state_latency_us.push(now.saturating_sub(s.monotonic_ns) as f64 * 1e-3);
+                        planner.on_state(&s, now);
+                        publish(&mut planner);
+                    }
+                    Err(r) => state_rejects.record("planner", "state", r),
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        publish(&mut planner);
+        if let Some(e) = publish_error {
+            eprintln!("[planner] {e}");
+        }
+    }
+    planner.finish();
+    add_rejections(&mut planner.report.rejected, "state", &state_rejects);
+    add_rejections(&mut planner.report.rejected, "map", &map_rejects);
+    let _ = job_tx.send(Job::Stop);
+    if let Some(path) = &report_path {
+        write_json(path, &planner.report).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    eprintln!(
+        "[planner] stopped: {} states, {} commands ({} late), {} solves ({} late)",
+        planner.report.states_received, planner.report.commands_published, planner.report.late_publications, planner.report.solves_started, planner.report.solves_late
+    );
+    // A long P1 or P2 solve may still be running: it holds no iceoryx2 resources, so it is not
+    // waited for beyond a moment (the ports and the node are dropped when this function returns).
+    let deadline = std::time::Instant::now() + Duration::from_millis(500);
+    while !solver_thread.is_finished() && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Ok(())
+}

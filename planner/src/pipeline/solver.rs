@@ -1,0 +1,159 @@
+//! The solver thread: owns the search MPC and runs P1, model builds and P2 solves; receives jobs
+//! and returns outcomes as plain data over crossbeam channels (iceoryx2 ports stay on the IPC
+//! thread), then wakes the IPC thread through [`WakeSender`].
+
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crossbeam::channel::{Receiver, Sender};
+use interfaces::MapSample;
+
+use super::scenario_on_map;
+use super::wake::WakeSender;
+use crate::assessment::{plan_assessment, AssessmentPlan};
+use crate::milp::SolverSettings;
+use crate::model::cuboids::search_cuboids;
+use crate::model::dynamics::AgentState;
+use crate::model::geometry::Aabb;
+use crate::scenario::Scenario;
+use crate::search::{Mpc, Plan};
+use crate::simulate::{grown_keep_out, guidance_area, mpc_settings, SimOptions};
+
+pub enum Job {
+    /// Solve P1 from this state over the scenario's waypoints.
+    Assess { sequence: u64, state: AgentState },
+    /// Build the search MPC on this map (cuboids, guidance fields).
+    SetMap(Box<MapSample>),
+    /// One P2 tick: `visited` is the IPC thread's record (cuboids of the current map).
+    Step { sequence: u64, state: AgentState, time_limit_s: f64, visited: Vec<bool> },
+    Stop,
+}
+
+pub enum Outcome {
+    Assessed { sequence: u64, plan: Box<AssessmentPlan> },
+    MapReady { version: u32, cuboids: Vec<Aabb>, preset_visited: Vec<bool>, keep_out: Vec<Aabb>, build_ms: f64 },
+    Stepped { sequence: u64, map_version: u32, plan: Box<Plan>, wall_ms: f64 },
+    /// The job could not run (no assessment section, no model yet); the solver is idle again.
+    Skipped { sequence: u64 },
+}
+
+pub struct SolverConfig {
+    pub scenario: Scenario,
+    pub options: SimOptions,
+    /// Test hook: sleep this long before every P2 solve (a slow solver) [ms].
+    pub solve_delay_ms: u64,
+}
+
+pub fn spawn(config: SolverConfig, jobs: Receiver<Job>, outcomes: Sender<Outcome>, mut wake: WakeSender) -> std::io::Result<JoinHandle<()>> {
+    std::thread::Builder::new().name("solver".into()).spawn(move || {
+        block_termination_signals();
+        super::realtime::normal_current_thread();
+        let mut worker = Worker { config, mpc: None, map_version: 0 };
+        while let Ok(job) = jobs.recv() {
+            let Some(outcome) = worker.run(job) else { break };
+            if outcomes.send(outcome).is_err() {
+                break;
+            }
+            wake.wake();
+        }
+    })
+}
+
+/// SIGINT / SIGTERM go to the IPC thread, whose WaitSet turns them into a clean stop.
+fn block_termination_signals() {
+    // SAFETY: plain libc calls on a local, initialised signal set.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        libc::sigaddset(&mut set, libc::SIGINT);
+        libc::sigaddset(&mut set, libc::SIGTERM);
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+    }
+}
+
+struct Worker {
+    config: SolverConfig,
+    mpc: Option<Mpc>,
+    map_version: u32,
+}
+
+impl Worker {
+    fn run(&mut self, job: Job) -> Option<Outcome> {
+        match job {
+            Job::Stop => None,
+            Job::Assess { sequence, state } => {
+                let scn = &self.config.scenario;
+                let Some(asm) = scn.assessment.as_ref() else { return Some(Outcome::Skipped { sequence }) };
+                let solver = SolverSettings {
+                    time_limit_s: asm.time_limit_s,
+                    mip_rel_gap: asm.mip_rel_gap,
+                    mip_abs_gap: 0.5,
+                    threads: 1,
+                    mip_heuristic_effort: 0.2,
+                    ..Default::default()
+                };
+                // P1 does not avoid obstacles (as in the paper), and between visits its path is any
+                // feasible one (it may dive to the ground). The pipeline flies it no lower than the
+                // start and every waypoint: a scenario that starts above the tallest obstacle
+                // (integrated-fig6) is then clear of everything during the assessment.
+                let waypoints = scn.assessment_waypoints();
+                let mut bounds = scn.bounds;
+                let floor = waypoints.iter().map(|w| w[2]).fold(state.position[2], f64::min);
+                bounds.min[2] = bounds.min[2].max(floor);
+                let plan = plan_assessment(&scn.agent_model(), &state, &waypoints, asm.horizon, &bounds, &solver);
+                Some(Outcome::Assessed { sequence, plan: Box::new(plan) })
+            }
+            Job::SetMap(map) => {
+                let t0 = Instant::now();
+                let scn = scenario_on_map(&self.config.scenario, &map);
+                let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
+                // Faces the map marks as searched: their cuboids start visited.
+                let preset_visited: Vec<bool> = cuboids
+                    .iter()
+                    .map(|c| {
+                        let bit = crate::scenario::Face::ALL.iter().position(|f| *f == c.face).unwrap_or(0);
+                        map.objects[c.object].searched_mask & (1 << bit) != 0
+                    })
+                    .collect();
+                let keep_out = grown_keep_out(&scn);
+                let mut mpc = Mpc::new(
+                    scn.agent_model(),
+                    mpc_settings(&scn, &self.config.options),
+                    cuboids.iter().map(|c| c.bounds).collect(),
+                    keep_out.clone(),
+                    scn.bounds,
+                    guidance_area(&scn, &cuboids),
+                );
+                for (n, v) in preset_visited.iter().enumerate() {
+                    if *v {
+                        mpc.set_visited(n);
+                    }
+                }
+                self.mpc = Some(mpc);
+                self.map_version = map.version;
+                Some(Outcome::MapReady {
+                    version: map.version,
+                    cuboids: cuboids.iter().map(|c| c.bounds).collect(),
+                    preset_visited,
+                    keep_out,
+                    build_ms: t0.elapsed().as_secs_f64() * 1e3,
+                })
+            }
+            Job::Step { sequence, state, time_limit_s, visited } => {
+                let t0 = Instant::now();
+                if self.config.solve_delay_ms > 0 {
+                    std::thread::sleep(Duration::from_millis(self.config.solve_delay_ms));
+                }
+                let Some(mpc) = self.mpc.as_mut() else { return Some(Outcome::Skipped { sequence }) };
+                for (n, v) in visited.iter().enumerate() {
+                    if *v && n < mpc.visited().len() {
+                        mpc.set_visited(n);
+                    }
+                }
+                mpc.settings.solver.time_limit_s = time_limit_s;
+                let plan = mpc.step(&state);
+                Some(Outcome::Stepped { sequence, map_version: self.map_version, plan: Box::new(plan), wall_ms: t0.elapsed().as_secs_f64() * 1e3 })
+            }
+        }
+    }
+}
