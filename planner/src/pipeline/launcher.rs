@@ -352,9 +352,13 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
         }
     }
     let wall_s = t0.elapsed().as_secs_f64();
-    // Stop the clock first (no new states), then the planner and the controller.
-    for (name, child) in children.iter_mut().rev() {
+    // Stop the clock first (no new states), give the last state its tick to be answered, then
+    // stop the planner and the controller.
+    for (i, (name, child)) in children.iter_mut().enumerate().rev() {
         stop_child(name, child, Duration::from_secs(5));
+        if i == 2 {
+            std::thread::sleep(Duration::from_secs_f64(opt.tick_ms * 1e-3));
+        }
     }
     drop(_g1);
     drop(_g2);
