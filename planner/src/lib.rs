@@ -12,4 +12,5 @@ pub mod report;
 pub mod scenario;
 pub mod search;
 pub mod simulate;
+pub mod world_gen;
 pub mod pipeline;

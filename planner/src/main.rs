@@ -24,6 +24,7 @@ fn main() -> ExitCode {
     match args.first().map(String::as_str) {
         Some("simulate") => run_simulate(&args[1..]),
         Some("bench") => planner::bench::cli::main(&args[1..]),
+        Some("gen-world") => planner::world_gen::cli(&args[1..]),
         Some("launch") => planner::pipeline::launcher::run(&args[1..]),
         Some("node") => planner::pipeline::planner_node::run(&args[1..]),
         Some("-h") | Some("--help") => {
@@ -54,6 +55,12 @@ fn run_simulate(args: &[String]) -> ExitCode {
             },
             "--no-prune" => opt.prune = false,
             "--no-warm-start" => opt.warm_start = false,
+            "--no-pursuit-start" => opt.pursuit_start = false,
+            "--highs-profile" => match it.next().map(String::as_str) {
+                Some("defaults") => opt.solver_profile = planner::milp::SolverProfile::HighsDefaults,
+                Some("real-time") => opt.solver_profile = planner::milp::SolverProfile::RealTime,
+                other => return usage_error(&format!("--highs-profile: expected defaults or real-time, got {other:?}")),
+            },
             "--sample-avoidance" => opt.segment_avoidance = false,
             "--quiet" => opt.progress = false,
             "--highs" => match it.next().and_then(|kv| kv.split_once('=')) {

@@ -268,7 +268,9 @@ impl Mpc {
             .keep_out
             .iter()
             .map(|o| {
-                let depth = -o.signed_distance(&x.position);
+                // p_{t+1} = p_t + dT v_t is fixed already (P2_1), so it counts as well.
+                let next = [0, 1, 2].map(|k| x.position[k] + self.agent.dt * x.velocity[k]);
+                let depth = (-o.signed_distance(&x.position)).max(-o.signed_distance(&next));
                 if depth >= 0.0 {
                     o.inflated(-(depth + 0.01))
                 } else {

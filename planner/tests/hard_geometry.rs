@@ -1,0 +1,109 @@
+//! Hard geometry: cuboids inside obstacles, objects with no free path, a measured state inside a
+//! grown obstacle. The planner reports what it cannot search and why, searches the rest, and
+//! neither panics nor collides.
+
+use std::path::Path;
+
+use planner::model::dynamics::AgentState;
+use planner::scenario::Scenario;
+use planner::search::{Mpc, PlanSource};
+use planner::simulate::{mpc_settings, simulate, SimOptions};
+
+const BASE: &str = r#"
+name = "hard"
+[agent]
+dt = 1.0
+mass = 3.35
+drag = 0.2
+u_max = 20.0
+v_max = 15.0
+start = [20.0, 20.0, 10.0]
+[camera]
+fov_deg = 60.0
+[search]
+horizon = 10
+weights = [0.3, 0.001, 1.5]
+max_steps = 250
+[bounds]
+min = [0.0, 0.0, 0.0]
+max = [300.0, 300.0, 120.0]
+[[object]]
+min = [140.0, 140.0, 0.0]
+max = [170.0, 170.0, 30.0]
+distance = 20.0
+faces = ["-x", "+x"]
+"#;
+
+#[test]
+fn cuboids_inside_an_obstacle_are_reported_and_the_rest_searched() {
+    // A slab in front of the +x face swallows its cuboids (x 190..192) entirely.
+    let text = format!("{BASE}\n[[obstacle]]\nmin = [180.0, 100.0, 0.0]\nmax = [200.0, 210.0, 80.0]\n");
+    let scn = Scenario::parse(&text, Path::new("hard.toml")).unwrap();
+    let r = simulate(&scn, &SimOptions::default());
+    let s = &r.summary;
+    assert_eq!(s.status, "incomplete");
+    let plus_x: Vec<usize> = r.cuboids.iter().enumerate().filter(|(_, c)| c.face.name() == "+x").map(|(i, _)| i).collect();
+    assert!(!plus_x.is_empty());
+    for n in &plus_x {
+        let u = s.unreachable.iter().find(|u| u.cuboid == *n).expect("+x cuboid reported");
+        assert!(u.reason.contains("obstacle[0]"), "{}", u.reason);
+    }
+    // Everything else is searched.
+    for (n, seen) in r.visited.iter().enumerate() {
+        assert!(*seen || plus_x.contains(&n), "cuboid {n} neither visited nor reported");
+    }
+    assert!(s.reason.as_ref().unwrap().contains("unreachable"));
+    assert!(s.min_clearance_m >= 0.0, "{}", s.min_clearance_m);
+}
+
+#[test]
+fn an_enclosed_object_has_no_free_path() {
+    // Four walls and a roof close the object in: no cuboid can be reached.
+    let walls = [
+        ([100.0, 100.0, 0.0], [105.0, 210.0, 110.0]),
+        ([205.0, 100.0, 0.0], [210.0, 210.0, 110.0]),
+        ([100.0, 100.0, 0.0], [210.0, 105.0, 110.0]),
+        ([100.0, 205.0, 0.0], [210.0, 210.0, 110.0]),
+        ([100.0, 100.0, 105.0], [210.0, 210.0, 110.0]),
+    ];
+    let mut text = BASE.to_string();
+    for (min, max) in walls {
+        text += &format!("\n[[obstacle]]\nmin = {min:?}\nmax = {max:?}\n");
+    }
+    let scn = Scenario::parse(&text, Path::new("enclosed.toml")).unwrap();
+    let r = simulate(&scn, &SimOptions::default());
+    assert_eq!(r.summary.status, "incomplete");
+    assert_eq!(r.summary.unreachable.len(), r.cuboids.len());
+    assert!(r.summary.unreachable.iter().all(|u| u.reason.contains("no collision-free path")), "{:?}", r.summary.unreachable);
+    assert!(r.summary.min_clearance_m >= 0.0);
+    // It gives up at once instead of flying around for max_steps.
+    assert!(r.summary.search_steps <= 1, "{}", r.summary.search_steps);
+}
+
+#[test]
+fn a_state_inside_a_grown_obstacle_plans_its_way_out() {
+    let scn = Scenario::parse(BASE, Path::new("hard.toml")).unwrap();
+    let cuboids = planner::model::cuboids::search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth);
+    let keep_out = planner::simulate::grown_keep_out(&scn);
+    let mut mpc = Mpc::new(
+        scn.agent_model(),
+        mpc_settings(&scn, &SimOptions::default()),
+        cuboids.iter().map(|c| c.bounds).collect(),
+        keep_out.clone(),
+        scn.bounds,
+        planner::simulate::guidance_area(&scn, &cuboids),
+    );
+    // 0.4 m from the object's -x face: inside the 1 m safety margin, still drifting towards it
+    // (the next sample, p + dT v = 139.9, is already fixed by the dynamics).
+    let mut x = AgentState { position: [139.6, 150.0, 10.0], velocity: [0.3, 0.0, 0.0] };
+    let object = scn.objects[0].bounds;
+    let mut prev = x.position;
+    for _ in 0..5 {
+        let plan = mpc.step(&x);
+        assert!(matches!(plan.source, PlanSource::Optimal | PlanSource::TimeLimited), "{:?}", plan.source);
+        x = mpc.agent.step(&x, &plan.controls[0]);
+        assert!(object.segment_signed_distance(&prev, &x.position) > 0.0, "collided: {:?}", x.position);
+        prev = x.position;
+    }
+    assert!(keep_out[0].signed_distance(&x.position) > -1e-6, "still inside the margin: {:?}", x.position);
+}
