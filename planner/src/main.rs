@@ -1,7 +1,7 @@
 //! `planner`: the search planner's command line.
 //!
-//! `planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
-//!  [--sample-avoidance] [--max-steps N] [--highs NAME=VALUE]... [--out DIR] [--summary-json FILE] [--quiet]`
+//! Commands: `simulate` (closed loop in one process), `launch` (the three-process pipeline),
+//! `node` (the planner process), `bench` (benchmarks), `gen-world` (random scenarios).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -13,8 +13,10 @@ use planner::simulate::{simulate, SimOptions};
 
 const USAGE: &str = "usage:
   planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
-                   [--sample-avoidance] [--max-steps N] [--highs NAME=VALUE]... [--out DIR]
-                   [--summary-json FILE] [--quiet]
+                   [--sample-avoidance] [--max-steps N] [--highs-profile defaults|real-time]
+                   [--no-pursuit-start] [--highs NAME=VALUE]... [--out DIR] [--summary-json FILE] [--quiet]
+  planner bench p2|p1 ...        (benchmarks; `planner bench` lists their flags)
+  planner gen-world --seed N --objects K --obstacles M [--out FILE]
   planner launch SCENARIO.toml [--tick-ms N] [--out DIR] [--summary-json FILE] [--load F] ...
                    (the three-process pipeline over iceoryx2; `planner launch --help` lists every flag)
   planner node --scenario FILE --prefix P --tick-ms N ... (the planner process; started by launch)";
