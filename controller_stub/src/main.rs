@@ -59,9 +59,11 @@ fn run(a: &args::Args) -> Result<(), String> {
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
     let command_topic = services::command(&node).map_err(|e| e.to_string())?;
     let actuation_topic = services::actuation(&node).map_err(|e| e.to_string())?;
-    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
+    // The state subscriber last: the estimator starts its clock once it sees it, and by then the
+    // command listener must exist (a notification sent before a listener exists wakes nobody).
     let command_rx = command_topic.receiver().map_err(|e| e.to_string())?;
     let actuation_tx = actuation_topic.sender().map_err(|e| e.to_string())?;
+    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g2 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;

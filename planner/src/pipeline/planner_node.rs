@@ -529,9 +529,10 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
     let map_topic = services::map(&node).map_err(|e| e.to_string())?;
     let command_topic = services::command(&node).map_err(|e| e.to_string())?;
-    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
+    // The state subscriber last: the estimator starts its clock once it sees it.
     let map_rx = map_topic.receiver().map_err(|e| e.to_string())?;
     let command_tx = command_topic.sender().map_err(|e| e.to_string())?;
+    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
 
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
