@@ -81,7 +81,8 @@ pub fn search_cuboids(objects: &[ObjectOfInterest], fov_deg: f64, mode: CuboidMo
             let (lo, hi) = match mode {
                 // Never closer than `d`: the footprint is smallest at the near side.
                 CuboidMode::Guaranteed => (obj.distance, obj.distance + depth),
-                CuboidMode::Paper => (obj.distance - 0.5 * depth, obj.distance + 0.5 * depth),
+                // Centred on d, but never reaching closer than d/2 to the face (nor into the object).
+                CuboidMode::Paper => ((obj.distance - 0.5 * depth).max(0.5 * obj.distance), obj.distance + 0.5 * depth),
             };
             for a in 0..ni {
                 for b in 0..nj {
