@@ -50,8 +50,8 @@ impl Default for P2Options {
             prune: true,
             segment_avoidance: true,
             strict_margin: 1e-3,
-            distance_resolution: 0.25,
-            control_resolution: 10.0,
+            distance_resolution: 0.5,
+            control_resolution: 20.0,
             tangent_growth: 2.0,
         }
     }
