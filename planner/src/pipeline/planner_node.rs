@@ -624,3 +624,60 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crossbeam::channel::Receiver;
+    use interfaces::LAYOUT_VERSION;
+
+    const MS: u64 = 1_000_000;
+    const T0: u64 = 1_000 * MS;
+
+    fn node() -> (PlannerNode, Receiver<Job>) {
+        let text = "name = \"t\"\n[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [50.0, 50.0, 10.0]\n[camera]\nfov_deg = 60.0\n[search]\nhorizon = 5\nweights = [0.3, 0.001, 0.001]\nmax_steps = 10\n";
+        let scn = Scenario::parse(text, std::path::Path::new("t.toml")).expect("scenario");
+        let (tx, rx) = unbounded();
+        let settings = NodeSettings::new(Timing { tick_ms: 100.0, deadline_fraction: 0.8 }, &scn);
+        let mut node = PlannerNode::new(settings, scn, tx);
+        let far = Aabb::new([500.0; 3], [501.0; 3]);
+        node.on_outcome(Outcome::MapReady { version: 1, cuboids: vec![far], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 }, 0);
+        (node, rx)
+    }
+
+    fn state(sequence: u64, t: u64) -> StateSample {
+        StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence, monotonic_ns: t, sim_time_s: 0.0, position: [50.0, 50.0, 10.0], velocity: [1.0, 0.0, 0.0] }
+    }
+
+    #[test]
+    fn a_late_solve_is_answered_by_the_flagged_fallback_before_the_deadline() {
+        let (mut node, jobs) = node();
+        node.on_state(&state(0, T0), T0 + MS);
+        let Ok(Job::Step { sequence: 0, time_limit_s, .. }) = jobs.try_recv() else { panic!("a solve was started") };
+        // The time limit leaves the margin and the build estimate before the 80 ms deadline.
+        assert!(time_limit_s > 0.03 && time_limit_s < 0.08 - node.settings.publish_margin_ns as f64 * 1e-9, "{time_limit_s}");
+        assert!(node.poll(T0 + 20 * MS).is_none(), "nothing to publish while the solve may still come back");
+        let publish_at = T0 + 80 * MS - node.settings.publish_margin_ns;
+        assert_eq!(node.next_wake(T0 + 20 * MS), Duration::from_nanos(publish_at - T0 - 20 * MS));
+        let (cmd, _) = node.poll(publish_at).expect("the fallback at deadline - margin");
+        assert_eq!(cmd.state_sequence, 0);
+        assert_eq!(cmd.deadline_ns, T0 + 80 * MS);
+        assert_eq!(cmd.status, PlannerStatus::FallbackBraking as u32, "no earlier plan to shift: brake");
+        assert_eq!(cmd.fallback_cause, FallbackCause::SolveLate as u32);
+        assert!(node.poll(publish_at + MS).is_none(), "answered once");
+    }
+
+    #[test]
+    fn a_state_arriving_while_the_solver_is_busy_gets_a_fallback_and_no_solve() {
+        let (mut node, jobs) = node();
+        node.on_state(&state(0, T0), T0);
+        assert!(matches!(jobs.try_recv(), Ok(Job::Step { .. })));
+        let _ = node.poll(T0 + 79 * MS);
+        // The solve for state 0 is still running when state 1 arrives.
+        node.on_state(&state(1, T0 + 100 * MS), T0 + 100 * MS);
+        assert!(jobs.try_recv().is_err(), "one solve at a time");
+        let (cmd, _) = node.poll(T0 + 180 * MS).expect("fallback for state 1");
+        assert_eq!(cmd.state_sequence, 1);
+        assert_eq!(cmd.fallback_cause, FallbackCause::SolverBusy as u32);
+    }
+}
