@@ -325,77 +325,17 @@ impl P2Model {
 
     /// Binaries only where an obstacle is reachable and only for faces that can separate.
     fn add_compact_avoidance(&mut self, pb: &P2Problem, opt: &P2Options, region: &dyn Fn(usize) -> Aabb) {
-        let eps = opt.strict_margin;
         for (psi, o) in pb.keep_out.iter().enumerate() {
             for tau in 0..self.horizon {
-                let here = region(tau);
-                // The segment p_tau -> p_{tau+1} lies in the hull of the two boxes.
                 let prev = if tau == 0 { Aabb::new(pb.x0.position, pb.x0.position) } else { region(tau - 1) };
-                let swept = if opt.segment_avoidance { hull(&here, &prev) } else { here };
-                if opt.prune && !swept.overlaps_open(o) {
-                    continue;
-                }
-                let mut use_prev = opt.segment_avoidance;
-                let feasible_faces = |use_prev: bool| -> Vec<usize> {
-                    o.halfspaces()
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, h)| {
-                            // Face l can separate iff the farthest reachable point lies beyond it.
-                            let ok_here = support(&here, h.axis, h.sign) >= h.offset + eps;
-                            let ok_prev = !use_prev
-                                || if tau == 0 {
-                                    sample_outside(h.sign, h.axis, h.offset, &pb.x0.position, eps)
-                                } else {
-                                    support(&prev, h.axis, h.sign) >= h.offset + eps
-                                };
-                            ok_here && ok_prev
-                        })
-                        .map(|(l, _)| l)
-                        .collect()
-                };
-                let mut faces = feasible_faces(use_prev);
-                if faces.is_empty() && tau == 0 && use_prev {
-                    // The measured position is inside the grown box: keep only the sample check.
-                    use_prev = false;
-                    faces = feasible_faces(false);
-                }
-                if faces.is_empty() {
-                    self.trivially_infeasible = true;
-                    continue;
-                }
-                let hs = o.halfspaces();
-                let forced = faces.len() == 1;
-                let mut pick = Vec::new();
-                for &l in &faces {
-                    let h = hs[l];
-                    let s = if forced { None } else { Some(self.milp.add_binary(0.0)) };
-                    let mut rows = vec![(tau, here)];
-                    if use_prev && tau > 0 {
-                        rows.push((tau - 1, prev));
+                let pair = AvoidancePair { tau, obstacle: o, here: region(tau), prev, x0: pb.x0.position };
+                match add_separation(&mut self.milp, &self.p, &pair, opt.strict_margin, opt.segment_avoidance, opt.prune) {
+                    Separation::Skipped => {}
+                    Separation::Forced => self.forced_pairs += 1,
+                    Separation::Impossible => self.trivially_infeasible = true,
+                    Separation::Binaries(faces) => {
+                        self.obstacle_faces.extend(faces.into_iter().map(|(l, s)| (tau, psi, l, s)));
                     }
-                    for (step, r) in rows {
-                        // s = 1  =>  A_{psi,l} p >= B_{psi,l} + eps   (P2_5 with s = 1 - z)
-                        // Tight big-M: M = B + eps - min_{p in reach} A p.
-                        let big_m = (h.offset + eps + support(&r, h.axis, -h.sign)).max(0.0);
-                        match s {
-                            Some(s) => self.milp.add_ge(
-                                &[(self.p[step][h.axis], h.sign), (s, -big_m)],
-                                h.offset + eps - big_m,
-                            ),
-                            None => self.milp.add_ge(&[(self.p[step][h.axis], h.sign)], h.offset + eps),
-                        }
-                    }
-                    if let Some(s) = s {
-                        self.obstacle_faces.push((tau, psi, l, s));
-                        pick.push((s, 1.0));
-                    }
-                }
-                if forced {
-                    self.forced_pairs += 1;
-                } else {
-                    // (P2_6) with s = 1 - z: at least one face separates.
-                    self.milp.add_ge(&pick, 1.0);
                 }
             }
         }
@@ -505,4 +445,102 @@ fn hull(a: &Aabb, b: &Aabb) -> Aabb {
 pub fn paper_binary_count(cuboids_per_object: usize, objects: usize, horizon: usize, obstacles: usize) -> usize {
     let l = 6;
     2 * cuboids_per_object * objects + horizon * (cuboids_per_object * objects * (l + 1) + obstacles * l)
+}
+
+/// One (step, obstacle) pair of the avoidance constraints.
+pub struct AvoidancePair<'a> {
+    /// The step: constrains `p[tau]` (and `p[tau - 1]` with segments).
+    pub tau: usize,
+    /// The keep-out box, already grown by the safety margin.
+    pub obstacle: &'a Aabb,
+    /// Box containing every feasible `p[tau]` (reachable box, or the world without pruning).
+    pub here: Aabb,
+    /// Box containing every feasible `p[tau - 1]` (the measured position at `tau = 0`).
+    pub prev: Aabb,
+    /// The measured position `p_0`.
+    pub x0: Vec3,
+}
+
+/// What [`add_separation`] added.
+pub enum Separation {
+    /// The swept box cannot meet the obstacle: nothing needed.
+    Skipped,
+    /// Only one face can separate: imposed without a binary.
+    Forced,
+    /// One binary `s_l` per face that can separate, `sum_l s_l >= 1`.
+    Binaries(Vec<(usize, Var)>),
+    /// No face can separate within the boxes: the model is infeasible.
+    Impossible,
+}
+
+/// (P2_5)-(P2_6) for one (step, obstacle) pair, compact: binaries only for faces that can separate
+/// within the boxes, tight big-M from them, and with `segment` the same face for both ends of the
+/// segment `p[tau - 1] -> p[tau]` (see docs/formulation.md). Shared by P2 and the obstacle-aware P1.
+pub fn add_separation(milp: &mut Milp, p: &[[Var; 3]], pair: &AvoidancePair, eps: f64, segment: bool, prune: bool) -> Separation {
+    let (tau, o, here, prev) = (pair.tau, pair.obstacle, pair.here, pair.prev);
+    // The segment p_tau -> p_{tau+1} lies in the hull of the two boxes.
+    let swept = if segment { hull(&here, &prev) } else { here };
+    if prune && !swept.overlaps_open(o) {
+        return Separation::Skipped;
+    }
+    let feasible_faces = |use_prev: bool| -> Vec<usize> {
+        o.halfspaces()
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| {
+                // Face l can separate iff the farthest reachable point lies beyond it.
+                let ok_here = support(&here, h.axis, h.sign) >= h.offset + eps;
+                let ok_prev = !use_prev
+                    || if tau == 0 {
+                        sample_outside(h.sign, h.axis, h.offset, &pair.x0, eps)
+                    } else {
+                        support(&prev, h.axis, h.sign) >= h.offset + eps
+                    };
+                ok_here && ok_prev
+            })
+            .map(|(l, _)| l)
+            .collect()
+    };
+    let mut use_prev = segment;
+    let mut faces = feasible_faces(use_prev);
+    if faces.is_empty() && tau == 0 && use_prev {
+        // The measured position is inside the grown box: keep only the sample check.
+        use_prev = false;
+        faces = feasible_faces(false);
+    }
+    if faces.is_empty() {
+        return Separation::Impossible;
+    }
+    let hs = o.halfspaces();
+    let forced = faces.len() == 1;
+    let mut pick = Vec::new();
+    let mut binaries = Vec::new();
+    for &l in &faces {
+        let h = hs[l];
+        let s = if forced { None } else { Some(milp.add_binary(0.0)) };
+        let mut rows = vec![(tau, here)];
+        if use_prev && tau > 0 {
+            rows.push((tau - 1, prev));
+        }
+        for (step, r) in rows {
+            // s = 1  =>  A_{psi,l} p >= B_{psi,l} + eps   (P2_5 with s = 1 - z)
+            // Tight big-M: M = B + eps - min_{p in reach} A p.
+            let big_m = (h.offset + eps + support(&r, h.axis, -h.sign)).max(0.0);
+            match s {
+                Some(s) => milp.add_ge(&[(p[step][h.axis], h.sign), (s, -big_m)], h.offset + eps - big_m),
+                None => milp.add_ge(&[(p[step][h.axis], h.sign)], h.offset + eps),
+            }
+        }
+        if let Some(s) = s {
+            binaries.push((l, s));
+            pick.push((s, 1.0));
+        }
+    }
+    if forced {
+        Separation::Forced
+    } else {
+        // (P2_6) with s = 1 - z: at least one face separates.
+        milp.add_ge(&pick, 1.0);
+        Separation::Binaries(binaries)
+    }
 }
