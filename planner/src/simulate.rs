@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::assessment::{plan_assessment, AssessmentPlan};
+use crate::assessment::{plan_assessment, plan_assessment_avoiding, AssessmentPlan};
 use crate::milp::SolverSettings;
 use crate::model::cuboids::{coverage, search_cuboids, SearchCuboid};
 use crate::model::dynamics::AgentState;
@@ -253,12 +253,21 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
         if opt.progress {
             eprintln!("[assessment] solving P1: {} waypoints, T = {} ...", waypoints.len(), asm.horizon);
         }
-        let plan = plan_assessment(&agent, &x, &waypoints, asm.horizon, &scn.bounds, &solver);
+        // The paper's P1 ignores obstacles; by default P1 keeps clear of them (lazily added rows).
+        let plan = match opt.formulation {
+            Formulation::Paper => plan_assessment(&agent, &x, &waypoints, asm.horizon, &scn.bounds, &solver),
+            Formulation::Compact => {
+                plan_assessment_avoiding(&agent, &x, &waypoints, asm.horizon, &scn.bounds, &grown_keep_out(scn), &solver)
+            }
+        };
         if opt.progress {
             eprintln!(
-                "[assessment] {} in {:.0} ms, objective {:.3}, gap {:.4}, visit L1 {:?}",
+                "[assessment] {} in {:.0} ms ({} solve(s), {} avoidance pairs, collision-free: {}), objective {:.3}, gap {:.4}, visit L1 {:?}",
                 plan.status.as_str(),
                 plan.solve_ms,
+                plan.solves,
+                plan.avoided_pairs,
+                plan.collision_free.map_or("not checked (paper P1)", |c| if c { "yes" } else { "NO" }),
                 plan.objective,
                 plan.mip_gap,
                 plan.visit_l1.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>()

@@ -4,6 +4,7 @@ use serde::Serialize;
 
 use crate::milp::trajectory::{add_trajectory, clipped_reach, TrajectoryVars};
 use crate::milp::{solve, Milp, SolveStatus, SolverSettings, Var};
+use crate::search::formulation::{add_separation, AvoidancePair, Separation};
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
 
@@ -26,9 +27,16 @@ pub struct AssessmentPlan {
     pub binaries: usize,
     pub solve_ms: f64,
     pub build_ms: f64,
+    /// Solves of the obstacle-aware P1 (1 without obstacles, more when rows were added lazily).
+    pub solves: usize,
+    /// (step, keep-out box) pairs that got avoidance rows.
+    pub avoided_pairs: usize,
+    /// Whether the final trajectory is clear of every keep-out box; `None` when not checked
+    /// (the paper's P1, which knows no obstacles).
+    pub collision_free: Option<bool>,
 }
 
-/// Builds and solves (P1) from `x0` over `horizon` steps.
+/// Builds and solves (P1) from `x0` over `horizon` steps, as in the paper (no obstacles).
 pub fn plan_assessment(
     agent: &AgentModel,
     x0: &AgentState,
@@ -37,8 +45,92 @@ pub fn plan_assessment(
     bounds: &Aabb,
     solver: &SolverSettings,
 ) -> AssessmentPlan {
+    solve_with_pairs(agent, x0, waypoints, horizon, bounds, &[], &[], solver)
+}
+
+/// (P1) that also keeps clear of `keep_out` (boxes grown by the safety margin).
+///
+/// The paper's P1 ignores obstacles, and a straight dash between waypoints can cross an object of
+/// interest. Avoidance rows for every step and box would multiply P1's binaries, so they are added
+/// lazily: solve, find the (step, box) pairs whose segment `p_{t-1} -> p_t` enters a box, add the
+/// compact separation rows of P2 (`search::formulation::add_separation`) for them and their
+/// neighbouring steps, and solve again, until the trajectory is clear (at most `MAX_ROUNDS`).
+pub fn plan_assessment_avoiding(
+    agent: &AgentModel,
+    x0: &AgentState,
+    waypoints: &[Vec3],
+    horizon: usize,
+    bounds: &Aabb,
+    keep_out: &[Aabb],
+    solver: &SolverSettings,
+) -> AssessmentPlan {
+    const MAX_ROUNDS: usize = 8;
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    let (mut solves, mut solve_ms, mut build_ms) = (0, 0.0, 0.0);
+    loop {
+        let mut plan = solve_with_pairs(agent, x0, waypoints, horizon, bounds, keep_out, &pairs, solver);
+        solves += 1;
+        solve_ms += plan.solve_ms;
+        build_ms += plan.build_ms;
+        plan.solves = solves;
+        plan.solve_ms = solve_ms;
+        plan.build_ms = build_ms;
+        if !plan.status.has_solution() {
+            return plan;
+        }
+        let hits = collisions(x0, &plan.states, keep_out);
+        plan.collision_free = Some(hits.is_empty());
+        if hits.is_empty() || solves >= MAX_ROUNDS {
+            return plan;
+        }
+        for (t, psi) in hits {
+            for tt in t.saturating_sub(1)..=(t + 1).min(horizon - 1) {
+                if !pairs.contains(&(tt, psi)) {
+                    pairs.push((tt, psi));
+                }
+            }
+        }
+    }
+}
+
+/// (step, box) pairs whose segment into `x_{t+1}` enters a box.
+fn collisions(x0: &AgentState, states: &[AgentState], keep_out: &[Aabb]) -> Vec<(usize, usize)> {
+    let mut prev = x0.position;
+    let mut hits = Vec::new();
+    for (t, s) in states.iter().enumerate() {
+        for (psi, o) in keep_out.iter().enumerate() {
+            if o.inflated(-1e-4).segment_intersects(&prev, &s.position) {
+                hits.push((t, psi));
+            }
+        }
+        prev = s.position;
+    }
+    hits
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve_with_pairs(
+    agent: &AgentModel,
+    x0: &AgentState,
+    waypoints: &[Vec3],
+    horizon: usize,
+    bounds: &Aabb,
+    keep_out: &[Aabb],
+    pairs: &[(usize, usize)],
+    solver: &SolverSettings,
+) -> AssessmentPlan {
     let t0 = std::time::Instant::now();
-    let (milp, vars) = build(agent, x0, waypoints, horizon, bounds);
+    let (mut milp, vars) = build(agent, x0, waypoints, horizon, bounds);
+    let reach = clipped_reach(agent, x0, horizon, bounds);
+    let mut infeasible = false;
+    for &(t, psi) in pairs {
+        let prev = if t == 0 { Aabb::new(x0.position, x0.position) } else { reach[t - 1] };
+        let pair = AvoidancePair { tau: t, obstacle: &keep_out[psi], here: reach[t], prev, x0: x0.position };
+        if let Separation::Impossible = add_separation(&mut milp, &vars.p, &pair, 1e-3, true, true) {
+            infeasible = true;
+        }
+    }
+    let _ = infeasible; // HiGHS proves it infeasible as well; the status says so.
     let build_ms = t0.elapsed().as_secs_f64() * 1e3;
     let sol = solve(&milp, None, solver);
     let mut plan = AssessmentPlan {
@@ -53,6 +145,9 @@ pub fn plan_assessment(
         binaries: milp.num_binaries(),
         solve_ms: sol.solve_s * 1e3,
         build_ms,
+        solves: 1,
+        avoided_pairs: pairs.len(),
+        collision_free: None,
     };
     if !sol.status.has_solution() {
         return plan;
@@ -83,6 +178,7 @@ pub fn plan_assessment(
 
 struct P1Vars {
     u: Vec<[Var; 3]>,
+    p: Vec<[Var; 3]>,
     /// `b[t][j]` for `x_{t+1}`.
     b: Vec<Vec<Var>>,
 }
@@ -92,6 +188,7 @@ fn build(agent: &AgentModel, x0: &AgentState, waypoints: &[Vec3], horizon: usize
     let reach = clipped_reach(agent, x0, horizon, bounds);
     // (P1_0), recursively.
     let TrajectoryVars { u, p, .. } = add_trajectory(&mut milp, agent, x0, horizon, bounds);
+    let p_vars = p.clone();
     let mut b = vec![Vec::with_capacity(waypoints.len()); horizon];
     for t in 0..horizon {
         let r = reach[t];
@@ -127,5 +224,5 @@ fn build(agent: &AgentModel, x0: &AgentState, waypoints: &[Vec3], horizon: usize
         let row: Vec<(Var, f64)> = (0..horizon).map(|t| (b[t][j], 1.0)).collect();
         milp.add_eq(&row, 1.0);
     }
-    (milp, P1Vars { u, b })
+    (milp, P1Vars { u, p: p_vars, b })
 }
