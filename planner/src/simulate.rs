@@ -242,14 +242,7 @@ pub fn simulate(scn: &Scenario, opt: &SimOptions) -> SimResult {
     let mut assessment = None;
     if let Some(asm) = &scn.assessment {
         let waypoints = scn.assessment_waypoints();
-        let solver = SolverSettings {
-            time_limit_s: asm.time_limit_s,
-            mip_rel_gap: asm.mip_rel_gap,
-            mip_abs_gap: 0.5,
-            threads: 1,
-            mip_heuristic_effort: 0.2,
-            ..Default::default()
-        };
+        let solver = crate::assessment::solver_settings(asm);
         if opt.progress {
             eprintln!("[assessment] solving P1: {} waypoints, T = {} ...", waypoints.len(), asm.horizon);
         }

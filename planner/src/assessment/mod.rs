@@ -36,6 +36,19 @@ pub struct AssessmentPlan {
     pub collision_free: Option<bool>,
 }
 
+/// HiGHS settings of the one-off P1 solve of a scenario's `[assessment]`.
+pub fn solver_settings(asm: &crate::scenario::AssessmentConfig) -> SolverSettings {
+    SolverSettings {
+        time_limit_s: asm.time_limit_s,
+        mip_rel_gap: asm.mip_rel_gap,
+        // A relative gap alone cannot be proven when the optimum is 0 m (every waypoint hit).
+        mip_abs_gap: 0.5,
+        threads: 1,
+        mip_heuristic_effort: 0.2,
+        ..Default::default()
+    }
+}
+
 /// Builds and solves (P1) from `x0` over `horizon` steps, as in the paper (no obstacles).
 pub fn plan_assessment(
     agent: &AgentModel,
