@@ -30,7 +30,13 @@ pub fn tangent_points(lo: f64, hi: f64, first: f64, growth: f64) -> Vec<f64> {
         g *= growth;
     }
     pts.sort_by(f64::total_cmp);
-    pts
+    // Points beyond the range add rows without tightening anything inside it: keep only the
+    // nearest one on each side (the bound of `max_error` over [lo, hi] is unchanged).
+    let below = pts.iter().rposition(|g| *g <= lo);
+    let above = pts.iter().position(|g| *g >= hi);
+    let first = below.unwrap_or(0);
+    let last = above.unwrap_or(pts.len() - 1);
+    pts[first..=last].to_vec()
 }
 
 /// Largest under-estimate of `s^2` by the tangents `pts` for `s` in `[lo, hi]`.
@@ -73,6 +79,16 @@ mod tests {
             worst = worst.max(gap);
         }
         assert!(worst <= bound + 1e-9, "{worst} > {bound}");
+        // A range away from 0 keeps only the points that matter, with the same bound.
+        let far = tangent_points(40.0, 90.0, 0.25, 2.0);
+        assert_eq!(far, vec![32.0, 64.0, 128.0]);
+        let mut all = vec![0.0];
+        let mut g = 0.25;
+        while g < 200.0 {
+            all.push(g);
+            g *= 2.0;
+        }
+        assert!((max_error(&far, 40.0, 90.0) - max_error(&all, 40.0, 90.0)).abs() < 1e-9);
         // Near zero the estimate is tight: any |s| <= 0.125 costs nothing more than s = 0.
         assert!(epigraph_value(&pts, 0.1) - epigraph_value(&pts, 0.0) < 1e-12);
         assert!((epigraph_value(&pts, 0.25) - 0.0625).abs() < 1e-12);
