@@ -196,10 +196,27 @@ pub fn guidance_area(scn: &Scenario, cuboids: &[SearchCuboid]) -> Aabb {
     area
 }
 
+/// Absolute MIP gap of a P2 tick: stop once the incumbent is within this of the bound.
+///
+/// 1.0 objective units is far below the linearisation error of the squares far from the target
+/// (`objective_error_bound`), so it costs no accuracy the model has; it is kept below half the
+/// reward `c` of one cuboid so that no visit is given up for the gap's sake, unless `c` is so small
+/// (< 0.01, e.g. the paper's fig6 weights) that the user has made visit rewards negligible.
+pub fn real_time_abs_gap(c: f64) -> f64 {
+    if c >= 0.01 {
+        (0.5 * c).min(1.0)
+    } else {
+        1.0
+    }
+}
+
 pub fn mpc_settings(scn: &Scenario, opt: &SimOptions) -> MpcSettings {
     let mut solver = opt.solver.clone().unwrap_or_else(|| opt.solver_profile.settings());
     if opt.solver.is_none() {
         solver.time_limit_s = scn.search.time_limit_s;
+        if opt.solver_profile == crate::milp::SolverProfile::RealTime {
+            solver.mip_abs_gap = real_time_abs_gap(scn.search.weights[2]);
+        }
     }
     solver.extra.extend(opt.highs_options.iter().cloned());
     MpcSettings {
