@@ -9,7 +9,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
@@ -19,11 +18,11 @@ use planner::pipeline::{args, Timing};
 use planner::scenario::Scenario;
 
 const USAGE: &str = "usage: controller_stub --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
-       [--rt-priority N (0: none)]";
+       [--rt-priority N (0: none)] [--wake event|spin-then-block] [--spin-us N]";
 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
-    let a = match args::parse(&argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority"], &[]) {
+    let a = match args::parse(&argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority", "--wake", "--spin-us"], &[]) {
         Ok(a) => a,
         Err(e) => {
             eprintln!("error: {e}\n{USAGE}");
@@ -67,6 +66,8 @@ fn run(a: &args::Args) -> Result<(), String> {
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g2 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
+    let _g3 = waiter.attach(&waitset)?;
 
     planner::pipeline::realtime::apply("controller", a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
     let mut report = ControllerReport::default();
@@ -107,7 +108,12 @@ fn run(a: &args::Args) -> Result<(), String> {
             Some(c) if !c.answered => Duration::from_nanos(c.deadline_ns.saturating_sub(now)),
             _ => Duration::from_secs(1),
         };
-        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+        // Expected next: the command right after the state it answers, else the next state.
+        let expected = current.as_ref().map(|c| {
+            let state_ns = c.deadline_ns.saturating_sub(timing.deadline_offset_ns());
+            if c.answered { state_ns + timing.tick_ns() } else { state_ns }
+        });
+        match waiter.wait(&waitset, timeout, expected, || command_rx.has_samples() || state_rx.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
             Err(e) => return Err(format!("waitset: {e:?}")),

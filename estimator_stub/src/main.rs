@@ -27,13 +27,14 @@ use planner::scenario::Scenario;
 
 const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
        [--process-noise SIGMA_V] [--measurement-noise SIGMA_P] [--sensing-range M] [--report FILE]
-       [--wait-subscribers N] [--startup-timeout-s S] [--max-ticks N] [--rt-priority N (0: none)]";
+       [--wait-subscribers N] [--startup-timeout-s S] [--max-ticks N] [--rt-priority N (0: none)]
+       [--wake event|spin-then-block] [--spin-us N]";
 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
     let flags = [
         "--scenario", "--prefix", "--tick-ms", "--load", "--seed", "--process-noise", "--measurement-noise", "--sensing-range", "--report",
-        "--wait-subscribers", "--startup-timeout-s", "--max-ticks", "--rt-priority",
+        "--wait-subscribers", "--startup-timeout-s", "--max-ticks", "--rt-priority", "--wake", "--spin-us",
     ];
     let a = match args::parse(&argv, &flags, &[]) {
         Ok(a) => a,
@@ -154,6 +155,8 @@ fn run(a: &args::Args) -> Result<(), String> {
     let actuation_rx = actuation_topic.receiver().map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _guard = waitset.attach_notification(actuation_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
+    let _timer_guard = waiter.attach(&waitset)?;
 
     // Start the clock only once the planner and the controller listen (no state is lost).
     let t0 = Instant::now();
@@ -251,11 +254,14 @@ fn run(a: &args::Args) -> Result<(), String> {
     let start = plant.x.position;
     reveal(&start, phase, &mut map_version, &mut report)?;
     publish_state(&mut plant, 0, &mut report, ([0.0; 3], "none"))?;
+    // The actuation answering a state is expected right after it (spin-then-block waits for it).
+    let mut published_ns = monotonic_ns();
     let mut next_tick = Instant::now() + tick;
     let mut result = Ok(());
     while sequence < max_ticks {
         let timeout = next_tick.saturating_duration_since(Instant::now());
-        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+        let expected = latest.is_none().then_some(published_ns);
+        match waiter.wait(&waitset, timeout, expected, || actuation_rx.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
             Err(e) => {
@@ -307,6 +313,7 @@ fn run(a: &args::Args) -> Result<(), String> {
             result = Err(e);
             break;
         }
+        published_ns = monotonic_ns();
         let position = plant.x.position;
         if let Err(e) = reveal(&position, phase, &mut map_version, &mut report) {
             result = Err(e);

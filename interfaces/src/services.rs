@@ -216,6 +216,11 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
         &self.listener
     }
 
+    /// True when a sample is buffered; consumes nothing (a polling wait asks this).
+    pub fn has_samples(&self) -> bool {
+        self.subscriber.has_samples().unwrap_or(false)
+    }
+
     /// Consumes pending notifications and hands every buffered sample, oldest first, to `f`.
     /// Returns the number of samples.
     pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize, ReceiveError> {

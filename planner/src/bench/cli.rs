@@ -10,7 +10,13 @@ pub const USAGE: &str = "usage:
                    (also: paper+tuned-highs, compact+prune+warm+highs-defaults)
                    [--max-steps N] [--json FILE]
   planner bench p1 [--trials N] [--waypoints 2..10] [--horizon T] [--time-limit S] [--seed N]
-                   [--json FILE] [--svg FILE] [--fig4 scenarios/paper-fig4.toml]";
+                   [--json FILE] [--svg FILE] [--fig4 scenarios/paper-fig4.toml]
+  planner bench ipc [--samples N (10000)] [--warmup N (200)] [--tick-ms N (3)] [--wakes event,spin-then-block]
+                    [--loads 0,0.5] [--spin-us N (200)] [--pinning split|planner-alone|float] [--rt-priority N (20)]
+                    [--scenario S.toml] [--json FILE] [--work-dir DIR]
+  planner bench soak [--ticks N (3000)] [--tick-ms N (100)] [--load F (0.5)] [--cpus 0,1|none]
+                     [--scenario scenarios/integrated-fig6.toml] [--rss-from-tick N (100)] [--rt-priority N]
+                     [--json FILE] [--work-dir DIR]";
 
 fn usage(msg: &str) -> ExitCode {
     eprintln!("error: {msg}\n{USAGE}");
@@ -28,7 +34,9 @@ pub fn main(args: &[String]) -> ExitCode {
     match args.first().map(String::as_str) {
         Some("p2") => p2(&args[1..]),
         Some("p1") => p1(&args[1..]),
-        _ => usage("bench: expected p2 or p1"),
+        Some("ipc") => super::ipc::cli(&args[1..]),
+        Some("soak") => super::soak::cli(&args[1..]),
+        _ => usage("bench: expected p2, p1, ipc or soak"),
     }
 }
 

@@ -4,8 +4,11 @@
 //! real HiGHS solves, side by side in one run so that ratios compare like with like.
 
 pub mod cli;
+pub mod ipc;
 pub mod p1;
 pub mod p2;
+pub mod procs;
+pub mod soak;
 
 use crate::simulate::percentile;
 

@@ -9,6 +9,7 @@
 //! - [`run_report`]: the per-process reports the launcher merges.
 //! - [`wake`]: the solver thread's wake-up of the IPC thread's `WaitSet`.
 //! - [`realtime`]: `SCHED_FIFO` for the IPC threads, when permitted.
+//! - [`wait`]: how the IPC threads wait (`--wake event|spin-then-block`).
 //!
 //! The estimator and controller stubs (`estimator_stub/`, `controller_stub/`) use this module's
 //! map conversion and reports.
@@ -20,6 +21,7 @@ pub mod planner_node;
 pub mod realtime;
 pub mod run_report;
 pub mod solver;
+pub mod wait;
 pub mod wake;
 
 use interfaces::{MapSample, WireBox, WireObject, MAX_OBJECTS, MAX_OBSTACLES};

@@ -14,7 +14,6 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use crossbeam::channel::{unbounded, Sender};
-use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_map, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, MAX_HORIZON};
@@ -93,6 +92,8 @@ pub struct PlannerNode {
     /// Running estimate of guidance + model build time, taken off the HiGHS time limit [ms].
     build_estimate_ms: f64,
     search_steps: usize,
+    /// Soak hook (`--loop-mission`): once every cuboid is visited, search the map again.
+    pub loop_mission: bool,
     last_time_limit_ms: f64,
     pub report: PlannerReport,
 }
@@ -123,6 +124,7 @@ impl PlannerNode {
             outbox: VecDeque::with_capacity(4),
             build_estimate_ms: 10.0,
             search_steps: 0,
+            loop_mission: false,
             last_time_limit_ms: 0.0,
             report: PlannerReport::default(),
         }
@@ -212,6 +214,9 @@ impl PlannerNode {
                     self.visited[n] = true;
                 }
             }
+            if self.loop_mission && self.visited.iter().all(|v| *v) {
+                return self.restart_search();
+            }
             if self.visited.iter().all(|v| *v) {
                 self.report.end = "complete".into();
                 self.mission = Mission::Done;
@@ -230,6 +235,35 @@ impl PlannerNode {
             return self.answer(status, FallbackCause::Preparing, &t, None);
         }
         self.dispatch(now_ns);
+    }
+
+    /// `--loop-mission`: forget the visited cuboids and rebuild the model on the latest map (a
+    /// fresh MPC); the pending state is answered as while any model is built (cause `preparing`).
+    fn restart_search(&mut self) {
+        let Some(p) = self.pending else { return };
+        eprintln!("[planner] every cuboid visited: searching again (--loop-mission)");
+        self.cuboids.clear();
+        self.visited.clear();
+        self.model_version = 0;
+        self.map_dirty = self.latest_map.is_some();
+        self.search_steps += 1;
+        let (t, status) = self.fallback.fallback(&p.state, p.sequence, self.held.as_ref());
+        let status = if status == PlannerStatus::FallbackBraking { PlannerStatus::Hold } else { status };
+        self.answer(status, FallbackCause::Preparing, &t, None);
+        // `now` only matters for a step job, and none is started without a model.
+        self.dispatch(0);
+    }
+
+    /// Benchmark hook (`--answer-immediately`): answers a valid state at once with a braking hold
+    /// (status `hold`, cause `none`), no solve and no model, so `planner bench ipc` measures the
+    /// pipeline's IPC without the solve.
+    pub fn answer_immediately(&mut self, s: &StateSample) {
+        self.report.states_received += 1;
+        let state = AgentState { position: s.position, velocity: s.velocity };
+        let deadline_ns = s.monotonic_ns + self.settings.timing.deadline_offset_ns();
+        self.pending = Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
+        let t = self.fallback.braking(&state);
+        self.answer(PlannerStatus::Hold, FallbackCause::None, &t, None);
     }
 
     /// Starts the next solver job if the solver is idle: a new map first, else the pending state.
@@ -493,11 +527,12 @@ impl PlannerNode {
 }
 
 const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
-                    [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]";
+                    [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]
+                    [--wake event|spin-then-block] [--spin-us N] [--answer-immediately] [--loop-mission]";
 
 /// `planner node ...`: the planner process.
 pub fn run(argv: &[String]) -> ExitCode {
-    let a = match args::parse(argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority"], &[]) {
+    let a = match args::parse(argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us"], &["--answer-immediately", "--loop-mission"]) {
         Ok(a) => a,
         Err(e) => {
             eprintln!("error: {e}\n{USAGE}");
@@ -547,13 +582,20 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| format!("{e:?}"))?;
+    let waiter = super::wait::Waiter::new(super::wait::WakeMode::from_args(a)?)?;
+    let _g4 = waiter.attach(&waitset)?;
+    let answer_immediately = a.has("--answer-immediately");
+    planner.loop_mission = a.has("--loop-mission");
+    // The next state is expected one tick after the last (spin-then-block waits for it).
+    let mut last_state_ns: Option<u64> = None;
     let (mut state_rejects, mut map_rejects) = (RejectCounters::default(), RejectCounters::default());
     let mut state_seq = SequenceCheck::default();
     let mut command_sequence = 0u64;
     eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
     loop {
         let timeout = planner.next_wake(monotonic_ns());
-        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+        let expected = last_state_ns.map(|t| t + timing.tick_ns());
+        match waiter.wait(&waitset, timeout, expected, || state_rx.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
             Err(e) => return Err(format!("waitset: {e:?}")),
@@ -569,7 +611,9 @@ fn run_node(a: &args::Args) -> Result<(), String> {
                 match validate_map(&m, now) {
                     Ok(()) => {
                         planner.report.map_latency_us.push(now.saturating_sub(m.monotonic_ns) as f64 * 1e-3);
-                        planner.on_map(&m, now);
+                        if !answer_immediately {
+                            planner.on_map(&m, now);
+                        }
                     }
                     Err(r) => map_rejects.record("planner", "map", r),
                 }
@@ -593,7 +637,12 @@ fn run_node(a: &args::Args) -> Result<(), String> {
                 match validate_state(&s, now).and_then(|_| state_seq.accept(s.sequence)) {
                     Ok(()) => {
                         planner.report.state_latency_us.push(now.saturating_sub(s.monotonic_ns) as f64 * 1e-3);
-                        planner.on_state(&s, now);
+                        last_state_ns = Some(s.monotonic_ns);
+                        if answer_immediately {
+                            planner.answer_immediately(&s);
+                        } else {
+                            planner.on_state(&s, now);
+                        }
                         publish(&mut planner);
                     }
                     Err(r) => state_rejects.record("planner", "state", r),

@@ -1,0 +1,314 @@
+//! `bench soak`: the full pipeline (real P1 and P2 solves) for many ticks in one planner process:
+//! the planner runs with `--loop-mission` (once every cuboid is visited it searches the map again
+//! on a fresh model), the estimator stops after `ticks`. Reports deadline misses at the
+//! controller, fallbacks, search tick times and the planner's RSS (`/proc/<pid>/status` `VmRSS`)
+//! after an early tick and at the end.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use super::procs::{self, Monitor, Pipeline};
+use super::Quantiles;
+use crate::pipeline::run_report::{read_json, ControllerReport, EstimatorReport, PlannerReport};
+
+/// Planner RSS growth allowed after the first ticks [KiB].
+pub const TARGET_RSS_GROWTH_KIB: u64 = 1024;
+
+/// Settings of one soak; every field has a default.
+#[derive(Clone, Debug)]
+pub struct SoakSettings {
+    pub scenario: PathBuf,
+    pub tick_ms: f64,
+    /// States the estimator publishes.
+    pub ticks: u64,
+    pub load: f64,
+    /// The first RSS sample is taken once this state is answered (at most half of `ticks`).
+    pub rss_from_tick: u64,
+    /// CPUs of all three processes (empty: unpinned).
+    pub cpus: Vec<usize>,
+    pub rt_priority: i32,
+    pub work_dir: PathBuf,
+}
+
+impl Default for SoakSettings {
+    fn default() -> Self {
+        Self {
+            scenario: "scenarios/integrated-fig6.toml".into(),
+            tick_ms: 100.0,
+            ticks: 3000,
+            load: 0.5,
+            rss_from_tick: 100,
+            cpus: if procs::cpu_count() >= 2 { vec![0, 1] } else { vec![] },
+            rt_priority: crate::pipeline::realtime::IPC_PRIORITY,
+            work_dir: std::env::temp_dir().join(format!("sar-bench-soak-{}", std::process::id())),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct RssSample {
+    /// Newest state answered when sampled.
+    pub tick: u64,
+    pub vm_rss_kib: u64,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SoakResult {
+    pub scenario: String,
+    pub tick_ms: f64,
+    pub load: f64,
+    pub cpus: Vec<usize>,
+    pub rt_priority: i32,
+    pub wall_s: f64,
+    /// States published by the estimator.
+    pub ticks: u64,
+    pub commands_published: u64,
+    /// Times the search was restarted (`--loop-mission`).
+    pub mission_loops: u64,
+    pub search_ticks: u64,
+    pub solves: u64,
+    /// At the controller: no command by the deadline.
+    pub deadline_misses: u64,
+    pub late_commands: u64,
+    /// Commands published after their deadline (planner).
+    pub late_publications: u64,
+    pub missing_actuations: u64,
+    /// Search ticks that flew a fallback (shifted or braking).
+    pub fallbacks: u64,
+    /// Every command not from a fresh solve or P1, by cause (holds while preparing included).
+    pub fallback_causes: BTreeMap<String, u64>,
+    /// Guidance + model build + solve per P2 solve [ms].
+    pub tick_time_ms: Quantiles,
+    /// State -> command at the controller [us].
+    pub state_to_command_us: Quantiles,
+    pub rss_start: Option<RssSample>,
+    pub rss_end: Option<RssSample>,
+    pub rss_growth_kib: i64,
+    /// Every 250 ticks.
+    pub rss_series: Vec<RssSample>,
+    pub zero_deadline_misses: bool,
+    pub rss_growth_within_target: bool,
+}
+
+pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
+    std::fs::create_dir_all(&s.work_dir).map_err(|e| format!("{}: {e}", s.work_dir.display()))?;
+    let bin = procs::bin_dir()?;
+    let planner_exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let prefix = format!("sarbench_soak_{}_", std::process::id());
+    let report = |name: &str| s.work_dir.join(format!("{name}_report.json"));
+    let mut monitor = Monitor::new(&prefix)?;
+    let common = |extra: &[String]| -> Vec<String> {
+        let mut v = extra.to_vec();
+        let scenario = s.scenario.to_string_lossy().to_string();
+        v.extend(["--scenario", &scenario, "--prefix", &prefix, "--tick-ms", &s.tick_ms.to_string(), "--rt-priority", &s.rt_priority.to_string()].map(String::from));
+        v
+    };
+    let arg = |x: &str| x.to_string();
+    let planner_args = common(&[arg("node"), arg("--loop-mission"), arg("--max-steps"), arg("1000000000"), arg("--report"), report("planner").to_string_lossy().into()]);
+    let controller_args = common(&[arg("--report"), report("controller").to_string_lossy().into()]);
+    let estimator_args = common(&[arg("--load"), s.load.to_string(), arg("--max-ticks"), s.ticks.saturating_sub(1).to_string(), arg("--report"), report("estimator").to_string_lossy().into()]);
+    let planner = procs::spawn(&planner_exe, &planner_args, &s.cpus, &s.work_dir.join("planner.log"))?;
+    let controller = procs::spawn(&bin.join("controller_stub"), &controller_args, &s.cpus, &s.work_dir.join("controller.log"));
+    let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &s.cpus, &s.work_dir.join("estimator.log"));
+    let (controller, estimator) = match (controller, estimator) {
+        (Ok(c), Ok(e)) => (c, e),
+        (c, e) => {
+            let mut planner = planner;
+            procs::stop(&mut planner, Duration::from_secs(2));
+            for mut x in [c.ok(), e.ok()].into_iter().flatten() {
+                procs::stop(&mut x, Duration::from_secs(2));
+            }
+            return Err("cannot start the stubs".into());
+        }
+    };
+    let mut pipeline = Pipeline { planner, controller, estimator };
+    let planner_pid = pipeline.planner.id();
+    let tick = Duration::from_secs_f64(s.tick_ms * 1e-3);
+    let limit = Duration::from_secs(60) + tick.mul_f64(1.5 * s.ticks as f64);
+    let rss_from = s.rss_from_tick.min(s.ticks / 2);
+    let mut result = SoakResult { scenario: s.scenario.to_string_lossy().into(), tick_ms: s.tick_ms, load: s.load, cpus: s.cpus.clone(), rt_priority: s.rt_priority, ..Default::default() };
+    let t0 = Instant::now();
+    let mut last_print = Instant::now();
+    let mut failure = None;
+    let mut next_series = 0;
+    loop {
+        std::thread::sleep(Duration::from_millis(50));
+        let newest = monitor.poll();
+        if let Some(n) = newest {
+            let sample = || procs::vm_rss_kib(planner_pid).map(|kib| RssSample { tick: n, vm_rss_kib: kib });
+            if result.rss_start.is_none() && n >= rss_from {
+                result.rss_start = sample();
+            }
+            if n >= next_series {
+                result.rss_series.extend(sample());
+                next_series = n - n % 250 + 250;
+            }
+            if progress && last_print.elapsed() >= Duration::from_secs(10) {
+                last_print = Instant::now();
+                eprintln!("[bench soak] {:>6.0} s  tick {n:>5} of {}  planner RSS {} KiB", t0.elapsed().as_secs_f64(), s.ticks, procs::vm_rss_kib(planner_pid).unwrap_or(0));
+            }
+        }
+        // The estimator stops by itself after its last tick.
+        if let Ok(Some(status)) = pipeline.estimator.try_wait() {
+            if !status.success() {
+                failure = Some(format!("estimator exited ({status})"));
+            }
+            break;
+        }
+        if let Some(why) = pipeline.exited() {
+            failure = Some(why);
+            break;
+        }
+        if t0.elapsed() > limit {
+            failure = Some(format!("timeout after {limit:?}"));
+            break;
+        }
+    }
+    // The last state's answer, then the planner's RSS at the end (before it writes its report).
+    std::thread::sleep(tick);
+    let newest = monitor.poll().unwrap_or(0);
+    result.rss_end = procs::vm_rss_kib(planner_pid).map(|kib| RssSample { tick: newest, vm_rss_kib: kib });
+    result.wall_s = t0.elapsed().as_secs_f64();
+    let clean = pipeline.stop(tick);
+    let leftovers = monitor.finish(true);
+    if let Some(why) = failure {
+        return Err(format!("bench soak: {why} (logs in {})", s.work_dir.display()));
+    }
+    if !clean {
+        eprintln!("[bench soak] warning: a process had to be killed (logs in {})", s.work_dir.display());
+    }
+    if !leftovers.is_empty() {
+        eprintln!("[bench soak] warning: {} iceoryx2 files of {prefix} left", leftovers.len());
+    }
+    let planner: PlannerReport = read_json(&report("planner"))?;
+    let controller: ControllerReport = read_json(&report("controller"))?;
+    let estimator: EstimatorReport = read_json(&report("estimator"))?;
+    result.ticks = estimator.states_published;
+    result.commands_published = planner.commands_published;
+    result.deadline_misses = controller.deadline_misses;
+    result.late_commands = controller.late_commands;
+    result.late_publications = planner.late_publications;
+    result.missing_actuations = estimator.missing_actuations;
+    let mut previous_total = 0;
+    for t in &planner.ticks {
+        if t.phase == "search" {
+            result.search_ticks += 1;
+            if t.status == "fallback_shifted" || t.status == "fallback_braking" {
+                result.fallbacks += 1;
+            }
+            // A restart clears the model: the next commands carry no cuboids until it is rebuilt.
+            if t.cuboids_total == 0 && previous_total > 0 {
+                result.mission_loops += 1;
+            }
+            previous_total = t.cuboids_total;
+        }
+        if t.cause != "none" {
+            *result.fallback_causes.entry(t.cause.clone()).or_default() += 1;
+        }
+    }
+    result.solves = planner.solves.len() as u64;
+    result.tick_time_ms = Quantiles::of(&planner.solves.iter().map(|x| x.tick_ms).collect::<Vec<_>>());
+    result.state_to_command_us = Quantiles::of(&controller.state_to_command_us);
+    if let (Some(a), Some(b)) = (result.rss_start, result.rss_end) {
+        result.rss_growth_kib = b.vm_rss_kib as i64 - a.vm_rss_kib as i64;
+    }
+    result.zero_deadline_misses = result.deadline_misses == 0;
+    result.rss_growth_within_target = result.rss_start.is_some() && result.rss_end.is_some() && result.rss_growth_kib < TARGET_RSS_GROWTH_KIB as i64;
+    Ok(result)
+}
+
+pub fn markdown(r: &SoakResult) -> String {
+    let rss = |x: &Option<RssSample>| x.map_or("-".to_string(), |x| format!("{} KiB (tick {})", x.vm_rss_kib, x.tick));
+    let mut s = format!(
+        "Soak: {} at {} ms per tick, load {}, CPUs {:?}, SCHED_FIFO {}, {:.0} s wall\n\n",
+        r.scenario, r.tick_ms, r.load, r.cpus, r.rt_priority, r.wall_s
+    );
+    s += "| metric | value | target |\n|---|---|---|\n";
+    s += &format!("| ticks (states published) | {} | >= 3000 |\n", r.ticks);
+    s += &format!("| search ticks / solves / mission loops | {} / {} / {} | |\n", r.search_ticks, r.solves, r.mission_loops);
+    s += &format!("| deadline misses (controller) | {} | 0 ({}) |\n", r.deadline_misses, if r.zero_deadline_misses { "met" } else { "missed" });
+    s += &format!("| late commands / late publications / missing actuations | {} / {} / {} | 0 |\n", r.late_commands, r.late_publications, r.missing_actuations);
+    s += &format!("| search fallbacks (shifted or braking) | {} | |\n", r.fallbacks);
+    let causes: Vec<String> = r.fallback_causes.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    s += &format!("| non-solve commands by cause | {} | |\n", if causes.is_empty() { "-".into() } else { causes.join(", ") });
+    let q = &r.tick_time_ms;
+    s += &format!("| search tick time p50 / p95 / p99 / max [ms] | {:.1} / {:.1} / {:.1} / {:.1} | |\n", q.p50, q.p95, q.p99, q.max);
+    let q = &r.state_to_command_us;
+    s += &format!("| state -> command p50 / p99 / max [ms] | {:.1} / {:.1} / {:.1} | < {:.0} (deadline) |\n", q.p50 * 1e-3, q.p99 * 1e-3, q.max * 1e-3, r.tick_ms * 0.8);
+    s += &format!("| planner RSS start | {} | |\n", rss(&r.rss_start));
+    s += &format!("| planner RSS end | {} | |\n", rss(&r.rss_end));
+    s += &format!(
+        "| planner RSS growth | {} KiB | < {} KiB ({}) |\n",
+        r.rss_growth_kib,
+        TARGET_RSS_GROWTH_KIB,
+        if r.rss_growth_within_target { "met" } else { "missed" }
+    );
+    s
+}
+
+/// `planner bench soak [flags]`.
+pub fn cli(args: &[String]) -> std::process::ExitCode {
+    use std::process::ExitCode;
+    let usage = |msg: &str| {
+        eprintln!("error: {msg}\n{}", super::cli::USAGE);
+        ExitCode::from(2)
+    };
+    let flags = ["--scenario", "--tick-ms", "--ticks", "--load", "--rss-from-tick", "--cpus", "--rt-priority", "--json", "--work-dir"];
+    let a = match crate::pipeline::args::parse(args, &flags, &[]) {
+        Ok(a) if a.positional.is_empty() => a,
+        Ok(a) => return usage(&format!("bench soak: unexpected {:?}", a.positional)),
+        Err(e) => return usage(&format!("bench soak: {e}")),
+    };
+    let d = SoakSettings::default();
+    let parsed = (|| -> Result<(SoakSettings, Option<PathBuf>), String> {
+        let s = SoakSettings {
+            scenario: a.get::<String>("--scenario", d.scenario.to_string_lossy().into())?.into(),
+            tick_ms: a.get("--tick-ms", d.tick_ms)?,
+            ticks: a.get("--ticks", d.ticks)?,
+            load: a.get("--load", d.load)?,
+            rss_from_tick: a.get("--rss-from-tick", d.rss_from_tick)?,
+            cpus: match a.opt::<String>("--cpus")? {
+                None => d.cpus.clone(),
+                Some(v) if v == "none" => Vec::new(),
+                Some(v) => v.split(',').map(|c| c.trim().parse::<usize>().map_err(|_| format!("--cpus: bad list {v:?}"))).collect::<Result<_, _>>()?,
+            },
+            rt_priority: a.get("--rt-priority", d.rt_priority)?,
+            work_dir: a.get::<String>("--work-dir", d.work_dir.to_string_lossy().into())?.into(),
+        };
+        if !(s.tick_ms > 0.0) || s.ticks < 2 || !(0.0..=1.0).contains(&s.load) {
+            return Err("--tick-ms must be > 0, --ticks >= 2, --load within [0, 1]".into());
+        }
+        if let Some(c) = s.cpus.iter().find(|c| **c >= procs::cpu_count()) {
+            return Err(format!("--cpus: CPU {c} out of range"));
+        }
+        Ok((s, a.opt::<String>("--json")?.map(Into::into)))
+    })();
+    let (settings, json) = match parsed {
+        Ok(x) => x,
+        Err(e) => return usage(&e),
+    };
+    if !settings.scenario.exists() {
+        return usage(&format!("{}: no such scenario (run from the repository root or pass --scenario)", settings.scenario.display()));
+    }
+    eprintln!("[bench soak] {} ticks at {} ms (about {:.0} s) ...", settings.ticks, settings.tick_ms, settings.ticks as f64 * settings.tick_ms * 1e-3);
+    let result = match run(&settings, true) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let _ = std::fs::remove_dir_all(&settings.work_dir);
+    println!("{}", markdown(&result));
+    if let Some(f) = json {
+        if let Err(e) = super::write_file(&f, &(serde_json::to_string_pretty(&result).expect("serialises") + "\n")) {
+            eprintln!("error: {}: cannot write: {e}", f.display());
+            return ExitCode::FAILURE;
+        }
+        eprintln!("[out] {}", f.display());
+    }
+    ExitCode::SUCCESS
+}
