@@ -78,6 +78,9 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut latest_command: Option<(CommandSample, u64)> = None;
     let mut phase = Phase::Hold;
     let mut actuation_sequence = 0u64;
+    // A dead estimator or planner is reported, not waited for silently.
+    let mut state_watch = planner::pipeline::liveness::InputWatch::new("controller", "state", 2 * timing.tick_ns());
+    let mut command_watch = planner::pipeline::liveness::InputWatch::new("controller", "command", 2 * timing.tick_ns());
 
     let mut send = |cur: &Current, force: [f64; 3], source: ActuationSource, command_sequence: u64, phase: Phase, report: &mut ControllerReport| -> Result<(), String> {
         actuation_sequence += 1;
@@ -108,6 +111,7 @@ fn run(a: &args::Args) -> Result<(), String> {
             Some(c) if !c.answered => Duration::from_nanos(c.deadline_ns.saturating_sub(now)),
             _ => Duration::from_secs(1),
         };
+        let timeout = timeout.min(state_watch.time_to_check(now)).min(command_watch.time_to_check(now));
         // Expected next: the command right after the state it answers, else the next state.
         let expected = current.as_ref().map(|c| {
             let state_ns = c.deadline_ns.saturating_sub(timing.deadline_offset_ns());
@@ -121,8 +125,12 @@ fn run(a: &args::Args) -> Result<(), String> {
         command_rx
             .drain(|c| {
                 let now = monotonic_ns();
-                match validate_command(&c, now).and_then(|_| command_seq.accept(c.sequence)) {
-                    Ok(()) => {
+                match validate_command(&c, now).and_then(|_| command_seq.accept_stamped(c.sequence, c.monotonic_ns)) {
+                    Ok(restarted) => {
+                        if restarted {
+                            eprintln!("[controller] the command publisher restarted (sequence {})", c.sequence);
+                        }
+                        command_watch.seen(now);
                         report.commands_received += 1;
                         report.command_latency_us.push(now.saturating_sub(c.monotonic_ns) as f64 * 1e-3);
                         report.state_to_command_us.push(now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-3);
@@ -136,8 +144,12 @@ fn run(a: &args::Args) -> Result<(), String> {
         state_rx
             .drain(|s| {
                 let now = monotonic_ns();
-                match validate_state(&s, now).and_then(|_| state_seq.accept(s.sequence)) {
-                    Ok(()) => {
+                match validate_state(&s, now).and_then(|_| state_seq.accept_stamped(s.sequence, s.monotonic_ns)) {
+                    Ok(restarted) => {
+                        if restarted {
+                            eprintln!("[controller] the state publisher restarted (sequence {})", s.sequence);
+                        }
+                        state_watch.seen(now);
                         report.states_received += 1;
                         report.state_latency_us.push(now.saturating_sub(s.monotonic_ns) as f64 * 1e-3);
                         new_states.push(s);
@@ -192,7 +204,16 @@ fn run(a: &args::Args) -> Result<(), String> {
                 send(cur, u, ActuationSource::Hold, 0, phase, &mut report)?;
             }
         }
+        let now = monotonic_ns();
+        // Commands are missed only while states come (without states nothing is due).
+        if !state_watch.check(now) {
+            command_watch.check(now);
+        }
     }
+    report.state_outages = state_watch.outages;
+    report.command_outages = command_watch.outages;
+    report.longest_command_outage_ms = command_watch.longest_outage_ms;
+    report.publisher_restarts = state_seq.restarts() + command_seq.restarts();
     add_rejections(&mut report.rejected, "state", &state_rejects);
     add_rejections(&mut report.rejected, "command", &command_rejects);
     if let Some(path) = &report_path {

@@ -192,6 +192,8 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut phase = Phase::Hold;
     let mut map_version = 0u32;
     let mut sequence = 0u64;
+    // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
+    let mut actuation_watch = planner::pipeline::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
     let publish_state = |plant: &mut Plant, sequence: u64, report: &mut EstimatorReport, applied: ([f64; 3], &str)| -> Result<(), String> {
         let m = plant.measured();
@@ -271,8 +273,12 @@ fn run(a: &args::Args) -> Result<(), String> {
         }
         let drained = actuation_rx.drain(|act| {
             let now = monotonic_ns();
-            match validate_actuation(&act, now).and_then(|_| seq_check.accept(act.sequence)) {
-                Ok(()) => {
+            match validate_actuation(&act, now).and_then(|_| seq_check.accept_stamped(act.sequence, act.monotonic_ns)) {
+                Ok(restarted) => {
+                    if restarted {
+                        eprintln!("[estimator] the actuation publisher restarted (sequence {})", act.sequence);
+                    }
+                    actuation_watch.seen(now);
                     report.actuation_latency_us.push(now.saturating_sub(act.monotonic_ns) as f64 * 1e-3);
                     if act.state_sequence == sequence {
                         latest = Some(act);
@@ -285,6 +291,7 @@ fn run(a: &args::Args) -> Result<(), String> {
             result = Err(e.to_string());
             break;
         }
+        actuation_watch.check(monotonic_ns());
         let now = Instant::now();
         if now < next_tick {
             continue;
@@ -314,6 +321,8 @@ fn run(a: &args::Args) -> Result<(), String> {
             break;
         }
         published_ns = monotonic_ns();
+        // A restarted planner gets the current map (published only on change) at once.
+        map_tx.update_connections();
         let position = plant.x.position;
         if let Err(e) = reveal(&position, phase, &mut map_version, &mut report) {
             result = Err(e);
@@ -325,6 +334,8 @@ fn run(a: &args::Args) -> Result<(), String> {
         let _ = t.join();
     }
     add_rejections(&mut report.rejected, "actuation", &rejects);
+    report.actuation_outages = actuation_watch.outages;
+    report.publisher_restarts = seq_check.restarts();
     if let Some(path) = &report_path {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }

@@ -182,6 +182,9 @@ pub enum FallbackCause {
     InvalidState = 5,
     /// The mission is over.
     MissionDone = 6,
+    /// The state was older than one tick when it arrived (a stalled estimator or transport): not
+    /// planned on, answered with a braking hold.
+    StaleState = 7,
 }
 
 /// The planner's answer to one [`StateSample`], published before that state's deadline.
@@ -349,7 +352,7 @@ impl PlannerStatus {
 impl FallbackCause {
     pub fn from_wire(v: u32) -> Option<Self> {
         use FallbackCause::*;
-        [None, SolveLate, SolverBusy, NoSolution, Preparing, InvalidState, MissionDone].into_iter().find(|p| *p as u32 == v)
+        [None, SolveLate, SolverBusy, NoSolution, Preparing, InvalidState, MissionDone, StaleState].into_iter().find(|p| *p as u32 == v)
     }
     pub fn as_str(self) -> &'static str {
         match self {
@@ -360,6 +363,7 @@ impl FallbackCause {
             FallbackCause::Preparing => "preparing",
             FallbackCause::InvalidState => "invalid_state",
             FallbackCause::MissionDone => "mission_done",
+            FallbackCause::StaleState => "stale_state",
         }
     }
 }

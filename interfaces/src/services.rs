@@ -194,6 +194,14 @@ pub struct Sender<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Sender<T> {
+    /// Connects subscribers that appeared since the last send and hands them the history (the
+    /// latest sample). A topic published only on change (the map) calls this periodically, so that
+    /// a restarted subscriber gets the latest sample without waiting for the next change.
+    pub fn update_connections(&self) {
+        use iceoryx2::port::update_connections::UpdateConnections as _;
+        let _ = self.publisher.update_connections();
+    }
+
     /// Publish (copy into a loaned shared-memory sample), then notify.
     pub fn send(&self, value: &T) -> Result<(), SendError> {
         let sample = self.publisher.loan_uninit().map_err(|e| SendError::Loan { service: self.name, detail: format!("{e:?}") })?;

@@ -40,10 +40,23 @@ pub enum RejectReason {
     /// The timestamp is zero or in the future.
     #[error("bad timestamp")]
     Timestamp,
+    /// A finite number outside its physical range ([`MAX_ABS_POSITION_M`], [`MAX_ABS_VELOCITY_MPS`],
+    /// [`MAX_ABS_FORCE_N`], [`MAX_SEARCH_DISTANCE_M`], a negative `sim_time_s`).
+    #[error("value out of range")]
+    OutOfRange,
 }
 
+/// Largest accepted `|coordinate|` of a position or box corner [m] (1000 km from the local origin).
+pub const MAX_ABS_POSITION_M: f64 = 1e6;
+/// Largest accepted `|component|` of a velocity [m/s].
+pub const MAX_ABS_VELOCITY_MPS: f64 = 1e3;
+/// Largest accepted `|component|` of a force [N].
+pub const MAX_ABS_FORCE_N: f64 = 1e6;
+/// Largest accepted camera distance `d` [m].
+pub const MAX_SEARCH_DISTANCE_M: f64 = 1e4;
+
 impl RejectReason {
-    pub const ALL: [RejectReason; 9] = [
+    pub const ALL: [RejectReason; 10] = [
         RejectReason::LayoutVersion,
         RejectReason::NonFinite,
         RejectReason::Capacity,
@@ -53,6 +66,7 @@ impl RejectReason {
         RejectReason::UnknownEnum,
         RejectReason::OutOfOrder,
         RejectReason::Timestamp,
+        RejectReason::OutOfRange,
     ];
 
     /// snake_case name, for logs and reports.
@@ -67,6 +81,7 @@ impl RejectReason {
             RejectReason::UnknownEnum => "unknown_enum",
             RejectReason::OutOfOrder => "out_of_order",
             RejectReason::Timestamp => "timestamp",
+            RejectReason::OutOfRange => "out_of_range",
         }
     }
 
@@ -113,6 +128,16 @@ fn finite(values: &[f64]) -> Result<(), RejectReason> {
     }
 }
 
+/// Finite values within `±limit`.
+fn in_range(values: &[f64], limit: f64) -> Result<(), RejectReason> {
+    finite(values)?;
+    if values.iter().all(|v| v.abs() <= limit) {
+        Ok(())
+    } else {
+        Err(RejectReason::OutOfRange)
+    }
+}
+
 fn check_version(v: u32) -> Result<(), RejectReason> {
     if v == LAYOUT_VERSION {
         Ok(())
@@ -131,10 +156,12 @@ fn check_time(t: u64, now_ns: u64) -> Result<(), RejectReason> {
     }
 }
 
-/// A valid box: finite corners with `min < max` on every axis.
+/// A valid box: finite corners within [`MAX_ABS_POSITION_M`] with `min < max` on every axis.
 pub fn validate_box(b: &WireBox) -> Result<(), RejectReason> {
     finite(&b.min)?;
     finite(&b.max)?;
+    in_range(&b.min, MAX_ABS_POSITION_M)?;
+    in_range(&b.max, MAX_ABS_POSITION_M)?;
     if (0..3).all(|k| b.min[k] < b.max[k]) {
         Ok(())
     } else {
@@ -150,7 +177,12 @@ pub fn validate_state(s: &StateSample, now_ns: u64) -> Result<(), RejectReason> 
     check_time(s.monotonic_ns, now_ns)?;
     finite(&[s.sim_time_s])?;
     finite(&s.position)?;
-    finite(&s.velocity)
+    finite(&s.velocity)?;
+    if s.sim_time_s < 0.0 {
+        return Err(RejectReason::OutOfRange);
+    }
+    in_range(&s.position, MAX_ABS_POSITION_M)?;
+    in_range(&s.velocity, MAX_ABS_VELOCITY_MPS)
 }
 
 pub fn validate_map(m: &MapSample, now_ns: u64) -> Result<(), RejectReason> {
@@ -164,6 +196,9 @@ pub fn validate_map(m: &MapSample, now_ns: u64) -> Result<(), RejectReason> {
         finite(&[o.search_distance])?;
         if o.search_distance <= 0.0 {
             return Err(RejectReason::NonPositiveDistance);
+        }
+        if o.search_distance > MAX_SEARCH_DISTANCE_M {
+            return Err(RejectReason::OutOfRange);
         }
         if o.face_mask == 0 || o.face_mask >= 1 << 6 || o.searched_mask & !o.face_mask != 0 {
             return Err(RejectReason::FaceMask);
@@ -195,6 +230,11 @@ pub fn validate_command(c: &CommandSample, now_ns: u64) -> Result<(), RejectReas
         finite(&c.planned_positions[k])?;
         finite(&c.planned_velocities[k])?;
     }
+    in_range(&c.force, MAX_ABS_FORCE_N)?;
+    for k in 0..n {
+        in_range(&c.planned_positions[k], MAX_ABS_POSITION_M)?;
+        in_range(&c.planned_velocities[k], MAX_ABS_VELOCITY_MPS)?;
+    }
     Ok(())
 }
 
@@ -204,16 +244,25 @@ pub fn validate_actuation(a: &ActuationSample, now_ns: u64) -> Result<(), Reject
         return Err(RejectReason::UnknownEnum);
     }
     check_time(a.monotonic_ns, now_ns)?;
-    finite(&a.force)
+    finite(&a.force)?;
+    in_range(&a.force, MAX_ABS_FORCE_N)
 }
 
-/// Rejects a `sequence` that does not increase (a restarted or duplicated publisher).
+/// Rejects a `sequence` that does not increase (a duplicated or replayed sample).
+///
+/// [`SequenceCheck::accept_stamped`] also recognises a *restarted* publisher (a process killed and
+/// started again counts from its start): a lower sequence with a newer timestamp than the last
+/// accepted sample is accepted as a restart and counted ([`SequenceCheck::restarts`]); a repeated
+/// sequence, or a lower one with an older timestamp, stays `out_of_order`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SequenceCheck {
     last: Option<u64>,
+    last_ns: u64,
+    restarts: u64,
 }
 
 impl SequenceCheck {
+    /// Sequences only: anything that does not increase is `out_of_order`.
     pub fn accept(&mut self, sequence: u64) -> Result<(), RejectReason> {
         match self.last {
             Some(l) if sequence <= l => Err(RejectReason::OutOfOrder),
@@ -222,6 +271,26 @@ impl SequenceCheck {
                 Ok(())
             }
         }
+    }
+
+    /// Like [`SequenceCheck::accept`], but a lower sequence with a newer `monotonic_ns` is a
+    /// restarted publisher: accepted, counted, and `Ok(true)` is returned.
+    pub fn accept_stamped(&mut self, sequence: u64, monotonic_ns: u64) -> Result<bool, RejectReason> {
+        let restarted = match self.last {
+            Some(l) if sequence == l => return Err(RejectReason::OutOfOrder),
+            Some(l) if sequence < l && monotonic_ns <= self.last_ns => return Err(RejectReason::OutOfOrder),
+            Some(l) => sequence < l,
+            None => false,
+        };
+        self.last = Some(sequence);
+        self.last_ns = monotonic_ns;
+        self.restarts += restarted as u64;
+        Ok(restarted)
+    }
+
+    /// Restarts of the publisher seen by [`SequenceCheck::accept_stamped`].
+    pub fn restarts(&self) -> u64 {
+        self.restarts
     }
 }
 
@@ -267,6 +336,12 @@ mod tests {
         let mut s = state();
         s.monotonic_ns = NOW + 5_000_000_000;
         assert_eq!(validate_state(&s, NOW), Err(RejectReason::Timestamp));
+        let mut s = state();
+        s.position[0] = 2e6;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::OutOfRange));
+        let mut s = state();
+        s.velocity[2] = -5e3;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::OutOfRange));
 
         let mut m = map();
         m.object_count = MAX_OBJECTS as u32 + 1;
@@ -305,6 +380,14 @@ mod tests {
         assert!(seq.accept(0).is_ok());
         assert!(seq.accept(1).is_ok());
         assert_eq!(seq.accept(1), Err(RejectReason::OutOfOrder));
+        // A restarted publisher counts from 0 again with newer timestamps; a replay does not.
+        let mut seq = SequenceCheck::default();
+        assert_eq!(seq.accept_stamped(40, 1_000), Ok(false));
+        assert_eq!(seq.accept_stamped(40, 2_000), Err(RejectReason::OutOfOrder), "a repeat");
+        assert_eq!(seq.accept_stamped(39, 900), Err(RejectReason::OutOfOrder), "an old sample");
+        assert_eq!(seq.accept_stamped(0, 5_000), Ok(true), "a restart");
+        assert_eq!(seq.accept_stamped(1, 5_100), Ok(false));
+        assert_eq!(seq.restarts(), 1);
         let mut counters = RejectCounters::default();
         counters.record("test", "state", RejectReason::OutOfOrder);
         counters.record("test", "state", RejectReason::NonFinite);

@@ -101,6 +101,13 @@ fn check(case: &str, text: Option<&str>, want: &[&str]) -> Vec<String> {
 #[test]
 fn bad_scenarios_exit_2_with_one_readable_line() {
     let obstacle = format!("{PAPER_FIG5}\n[[obstacle]]\nmin = [50.0, 220.0, 0.0]\nmax = [70.0, 240.0, 20.0]\n");
+    // Capacities of the map sample: 32 objects, 64 obstacles (one more of each here).
+    let extra_object = "\n[[object]]\nmin = [400.0, 20.0, 0.0]\nmax = [410.0, 30.0, 10.0]\ndistance = 5.0\nfaces = [\"+z\"]\n";
+    let too_many_objects = format!("{PAPER_FIG5}{}", extra_object.repeat(32));
+    let too_many_obstacles = format!(
+        "{PAPER_FIG5}{}",
+        (0..65).map(|i| format!("\n[[obstacle]]\nmin = [{}.0, 350.0, 0.0]\nmax = [{}.5, 351.0, 1.0]\n", 5 * i, 5 * i)).collect::<String>()
+    );
     let cases: Vec<(&str, Option<String>, Vec<&str>)> = vec![
         ("missing-key", Some(variant("mass = 3.35\n", "")), vec!["agent", "missing field `mass`"]),
         (
@@ -134,6 +141,8 @@ fn bad_scenarios_exit_2_with_one_readable_line() {
             vec!["(syntax)"],
         ),
         ("nonexistent-file", None, vec!["cannot read"]),
+        ("too-many-objects", Some(too_many_objects), vec!["object", "at most 32 objects", "got 33"]),
+        ("too-many-obstacles", Some(too_many_obstacles), vec!["obstacle", "at most 64 obstacles", "got 65"]),
     ];
     let mut failures = Vec::new();
     for (case, text, want) in &cases {

@@ -29,7 +29,7 @@ use crate::simulate::{min_clearance, AssessmentSummary, BinaryStats, Percentiles
 const USAGE: &str = "usage: planner launch SCENARIO.toml [--tick-ms N] [--deadline-fraction F] [--out DIR] [--summary-json FILE]
                        [--load F] [--prefix P] [--cpus LIST] [--seed S] [--process-noise SIGMA_V]
                        [--measurement-noise SIGMA_P] [--sensing-range M] [--max-steps N] [--timeout-s S]
-                       [--solve-delay-ms N] [--rt-priority N] [--quiet]";
+                       [--solve-delay-ms N] [--inject-solver-failure] [--rt-priority N] [--quiet]";
 
 /// The pipeline's timing and counts, beside the `simulate` fields.
 #[derive(Clone, Debug, Serialize)]
@@ -55,6 +55,12 @@ pub struct PipelineStats {
     pub solves_started: u64,
     /// Solves that came back after their deadline (their state got a fallback).
     pub solves_late: u64,
+    /// Solves that failed without a plan (their state got the flagged fallback, cause `no_solution`).
+    pub solves_failed: u64,
+    /// The solver-failure test hook (`--inject-solver-failure`) was on.
+    pub solver_failure_injected: bool,
+    /// States older than a tick on arrival, answered with a hold (cause `stale_state`).
+    pub stale_holds: u64,
     pub rejected_samples: Rejections,
     /// Estimator tick lateness against its schedule [us].
     pub estimator_tick_jitter_us: Percentiles,
@@ -102,7 +108,7 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         "--tick-ms", "--deadline-fraction", "--out", "--summary-json", "--load", "--prefix", "--cpus", "--seed", "--process-noise",
         "--measurement-noise", "--sensing-range", "--max-steps", "--timeout-s", "--solve-delay-ms", "--rt-priority",
     ];
-    let a = args::parse(argv, &value_flags, &["--quiet"])?;
+    let a = args::parse(argv, &value_flags, &["--quiet", "--inject-solver-failure"])?;
     let scenario_path: PathBuf = match a.positional.as_slice() {
         [one] => one.into(),
         [] => return Err("launch: missing SCENARIO.toml".into()),
@@ -129,6 +135,9 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         if let Some(v) = a.opt::<String>(flag)? {
             pln.extend([flag.to_string(), v]);
         }
+    }
+    if a.has("--inject-solver-failure") {
+        pln.push("--inject-solver-failure".into());
     }
     Ok(Options {
         scenario_path,
@@ -247,7 +256,9 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     };
     std::fs::create_dir_all(&run_dir).map_err(|e| format!("{}: {e}", run_dir.display()))?;
     let reports = (run_dir.join("planner_report.json"), run_dir.join("controller_report.json"), run_dir.join("estimator_report.json"));
-    for r in [&reports.0, &reports.1, &reports.2] {
+    // A launch is a new mission: no progress of an earlier one is taken over.
+    let checkpoint = run_dir.join("planner_checkpoint.json");
+    for r in [&reports.0, &reports.1, &reports.2, &checkpoint] {
         let _ = std::fs::remove_file(r);
     }
     let scenario = opt.scenario_path.to_string_lossy().to_string();
@@ -276,12 +287,13 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
         cmd.spawn().map_err(|e| format!("cannot start {name} ({}): {e}", program.display()))
     };
     let planner_report = reports.0.to_string_lossy().to_string();
+    let checkpoint = checkpoint.to_string_lossy().to_string();
     let controller_report = reports.1.to_string_lossy().to_string();
     let estimator_report = reports.2.to_string_lossy().to_string();
     let load = format!("{}", opt.load);
     let mut children: Vec<(&str, Child)> = Vec::new();
     let started = (|| -> Result<(), String> {
-        children.push(("planner", spawn("planner", &exe, &["node", "--deadline-fraction", &df, "--report", &planner_report], &opt.passthrough_planner)?));
+        children.push(("planner", spawn("planner", &exe, &["node", "--deadline-fraction", &df, "--report", &planner_report, "--checkpoint", &checkpoint], &opt.passthrough_planner)?));
         children.push(("controller", spawn("controller", &bin_dir.join("controller_stub"), &["--deadline-fraction", &df, "--report", &controller_report], &[])?));
         children.push(("estimator", spawn("estimator", &bin_dir.join("estimator_stub"), &["--load", &load, "--report", &estimator_report], &opt.passthrough_estimator)?));
         Ok(())
@@ -409,6 +421,20 @@ fn phase_name(p: &str) -> &'static str {
     }
 }
 
+/// What went wrong with the solver, for the summary's reason ("" when nothing did).
+fn solver_trouble(planner: &PlannerReport) -> String {
+    let hook = if planner.solver_failure_injected { " (injected: --inject-solver-failure)" } else { "" };
+    let usable = planner.solves.iter().filter(|s| s.on_time).count();
+    if planner.solves_failed > 0 {
+        let every = if usable == 0 { "; no solve gave a plan: every search step flew the flagged fallback" } else { "" };
+        format!("; the solver failed on {} of {} solves{hook}{every}", planner.solves_failed, planner.solves_started)
+    } else if planner.solves_started > 0 && usable == 0 {
+        format!("; none of {} solves came back in time: every search step flew the flagged fallback", planner.solves_started)
+    } else {
+        String::new()
+    }
+}
+
 fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &ControllerReport, est: &EstimatorReport, abort: Option<String>, wall_s: f64, leftovers: usize) -> Merged {
     let by_state: BTreeMap<u64, &super::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
     let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
@@ -488,11 +514,12 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
         (None, false) => (
             "incomplete",
             Some(format!(
-                "{} of {} cuboids visited (planner: {}, on its map of {} cuboids)",
+                "{} of {} cuboids visited (planner: {}, on its map of {} cuboids){}",
                 visited.iter().filter(|v| **v).count(),
                 visited.len(),
                 planner.end,
-                planner.cuboids.len()
+                planner.cuboids.len(),
+                solver_trouble(planner)
             )),
         ),
     };
@@ -555,6 +582,9 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
         fallback_causes: causes,
         solves_started: planner.solves_started,
         solves_late: planner.solves_late,
+        solves_failed: planner.solves_failed,
+        solver_failure_injected: planner.solver_failure_injected,
+        stale_holds: planner.stale_holds,
         rejected_samples: rejected,
         estimator_tick_jitter_us: Percentiles::of(&est.tick_jitter_us),
         planner_cuboids_visited: planner.cuboids.iter().filter(|c| c.2).count(),

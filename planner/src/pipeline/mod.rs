@@ -9,14 +9,18 @@
 //! - [`run_report`]: the per-process reports the launcher merges.
 //! - [`wake`]: the solver thread's wake-up of the IPC thread's `WaitSet`.
 //! - [`realtime`]: `SCHED_FIFO` for the IPC threads, when permitted.
+//! - [`checkpoint`]: the planner's mission progress on disk, for a restart after a crash.
+//! - [`liveness`]: notices (and reports) an input that stopped arriving.
 //! - [`wait`]: how the IPC threads wait (`--wake event|spin-then-block`).
 //!
 //! The estimator and controller stubs (`estimator_stub/`, `controller_stub/`) use this module's
 //! map conversion and reports.
 
 pub mod args;
+pub mod checkpoint;
 pub mod fallback;
 pub mod launcher;
+pub mod liveness;
 pub mod planner_node;
 pub mod realtime;
 pub mod run_report;

@@ -18,8 +18,10 @@ use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_map, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, MAX_HORIZON};
 
+use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
 use super::fallback::{FallbackPlanner, HeldPlan, Trajectory};
-use super::run_report::{add_rejections, write_json, P1Report, PlannerReport, PlannerTick, SolveRecord};
+use super::liveness::InputWatch;
+use super::run_report::{add_rejections, write_json, P1Report, PlannerReport, PlannerTick, ResumeReport, SolveRecord};
 use super::solver::{self, Job, Outcome, SolverConfig};
 use super::wake::wake_pair;
 use super::{args, Timing};
@@ -95,6 +97,8 @@ pub struct PlannerNode {
     /// Soak hook (`--loop-mission`): once every cuboid is visited, search the map again.
     pub loop_mission: bool,
     last_time_limit_ms: f64,
+    /// (assessment done, cuboids visited, map version) of the last checkpoint taken.
+    checkpointed: Option<(bool, usize, u32)>,
     pub report: PlannerReport,
 }
 
@@ -126,6 +130,7 @@ impl PlannerNode {
             search_steps: 0,
             loop_mission: false,
             last_time_limit_ms: 0.0,
+            checkpointed: None,
             report: PlannerReport::default(),
         }
     }
@@ -141,6 +146,61 @@ impl PlannerNode {
 
     pub fn is_done(&self) -> bool {
         matches!(self.mission, Mission::Done)
+    }
+
+    /// The assessment (P1) is over (or there is none): the mission is searching or done.
+    pub fn assessment_done(&self) -> bool {
+        matches!(self.mission, Mission::Searching | Mission::Done)
+    }
+
+    /// Takes over the progress of a crashed earlier run: P1 is skipped once it was done, the
+    /// search steps keep counting, and the checkpoint's cuboids keep their visited flags when
+    /// the map's cuboids are built (matched box by box, so a checkpoint of another map marks
+    /// nothing).
+    pub fn resume(&mut self, cp: &Checkpoint) {
+        if cp.assessment_done {
+            self.mission = Mission::Searching;
+        }
+        self.search_steps = cp.search_steps;
+        self.cuboids = cp.cuboids.iter().map(|c| Aabb::new(c.min, c.max)).collect();
+        self.visited = cp.cuboids.iter().map(|c| c.visited).collect();
+        self.checkpointed = Some((cp.assessment_done, cp.visited_count(), cp.map_version));
+        self.report.resumed = Some(ResumeReport {
+            assessment_done: cp.assessment_done,
+            search_steps: cp.search_steps,
+            cuboids_visited: cp.visited_count(),
+            cuboids_total: cp.cuboids.len(),
+            map_version: cp.map_version,
+        });
+    }
+
+    /// The state publisher started again (its sequences restart): plans and the assessment
+    /// timeline keyed by the old sequences no longer apply.
+    pub fn state_publisher_restarted(&mut self) {
+        self.held = None;
+        if matches!(self.mission, Mission::FlyingAssessment { .. }) {
+            eprintln!("[planner] the assessment plan's timeline is lost with the restart: searching on the map as it is");
+            self.mission = Mission::Searching;
+        }
+    }
+
+    /// The progress to persist, when it changed since the last call (a cuboid visited, P1 over,
+    /// a new map); `None` otherwise.
+    pub fn checkpoint(&mut self) -> Option<Checkpoint> {
+        let visited = self.visited.iter().filter(|v| **v).count();
+        let key = (self.assessment_done(), visited, self.model_version);
+        if self.checkpointed == Some(key) || (self.model_version == 0 && !key.0) {
+            return None;
+        }
+        self.checkpointed = Some(key);
+        Some(Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            scenario: self.scenario.name.clone(),
+            assessment_done: key.0,
+            map_version: self.model_version,
+            search_steps: self.search_steps,
+            cuboids: self.cuboids.iter().zip(&self.visited).map(|(c, v)| CheckpointCuboid { min: c.min, max: c.max, visited: *v }).collect(),
+        })
     }
 
     fn send(&mut self, job: Job) {
@@ -177,6 +237,13 @@ impl PlannerNode {
         if s.valid == 0 {
             let t = self.fallback.braking(&state);
             self.answer(PlannerStatus::Hold, FallbackCause::InvalidState, &t, None);
+            return;
+        }
+        if now_ns.saturating_sub(s.monotonic_ns) > self.settings.timing.tick_ns() {
+            // Older than a tick: the vehicle is elsewhere by now; do not plan on it.
+            self.report.stale_holds += 1;
+            let t = self.fallback.braking(&state);
+            self.answer(PlannerStatus::Hold, FallbackCause::StaleState, &t, None);
             return;
         }
         if matches!(self.mission, Mission::Start) {
@@ -316,6 +383,13 @@ impl PlannerNode {
             }
             Outcome::Stepped { sequence, plan, .. } => self.on_stepped(sequence, plan, now_ns),
             Outcome::Skipped { .. } => {}
+            Outcome::Failed { sequence } => {
+                self.report.solves_failed += 1;
+                // Back in time without a plan: the flagged fallback now (else poll() sends it).
+                if self.pending.is_some_and(|p| p.sequence == sequence && !p.answered && now_ns < p.deadline_ns) {
+                    self.answer_with_fallback(now_ns, FallbackCause::NoSolution);
+                }
+            }
         }
         self.dispatch(now_ns);
     }
@@ -528,11 +602,16 @@ impl PlannerNode {
 
 const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
                     [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]
-                    [--wake event|spin-then-block] [--spin-us N] [--answer-immediately] [--loop-mission]";
+                    [--wake event|spin-then-block] [--spin-us N] [--answer-immediately] [--loop-mission]
+                    [--checkpoint FILE] [--inject-solver-failure (test hook)]";
 
 /// `planner node ...`: the planner process.
 pub fn run(argv: &[String]) -> ExitCode {
-    let a = match args::parse(argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us"], &["--answer-immediately", "--loop-mission"]) {
+    let a = match args::parse(
+        argv,
+        &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us", "--checkpoint"],
+        &["--answer-immediately", "--loop-mission", "--inject-solver-failure"],
+    ) {
         Ok(a) => a,
         Err(e) => {
             eprintln!("error: {e}\n{USAGE}");
@@ -559,6 +638,15 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         settings.max_steps = n;
     }
     let solve_delay_ms = a.get("--solve-delay-ms", 0u64)?;
+    let inject_failure = a.has("--inject-solver-failure");
+    let checkpoint_path: Option<PathBuf> = a.opt::<String>("--checkpoint")?.map(Into::into);
+    let resume_from = match &checkpoint_path {
+        None => None,
+        Some(path) => checkpoint::load(path, &scenario.name).unwrap_or_else(|e| {
+            eprintln!("[planner] checkpoint not used, starting the mission afresh: {e}");
+            None
+        }),
+    };
 
     let node = services::create_node("planner", &prefix).map_err(|e| e.to_string())?;
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
@@ -572,9 +660,28 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
     let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
-    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms };
+    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms, inject_failure };
     let solver_thread = solver::spawn(solver_config, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
+    let checkpoint_writer = match &checkpoint_path {
+        Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(|e| format!("checkpoint thread: {e}"))?),
+        None => None,
+    };
     let mut planner = PlannerNode::new(settings, scenario, job_tx.clone());
+    planner.report.solver_failure_injected = inject_failure;
+    if inject_failure {
+        eprintln!("[planner] test hook: every P2 solve fails (--inject-solver-failure)");
+    }
+    if let Some(cp) = &resume_from {
+        planner.resume(cp);
+        eprintln!(
+            "[planner] resuming from the checkpoint: assessment {}, {} of {} cuboids visited, {} search steps",
+            if cp.assessment_done { "done" } else { "not done" },
+            cp.visited_count(),
+            cp.cuboids.len(),
+            cp.search_steps
+        );
+    }
+    let mut state_watch = InputWatch::new("planner", "state", 2 * timing.tick_ns());
     // After spawning the solver thread: it must not inherit the real-time policy.
     super::realtime::apply("planner", a.get("--rt-priority", super::realtime::IPC_PRIORITY)?);
 
@@ -593,7 +700,8 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let mut command_sequence = 0u64;
     eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
     loop {
-        let timeout = planner.next_wake(monotonic_ns());
+        let now = monotonic_ns();
+        let timeout = planner.next_wake(now).min(state_watch.time_to_check(now));
         let expected = last_state_ns.map(|t| t + timing.tick_ns());
         match waiter.wait(&waitset, timeout, expected, || state_rx.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
@@ -634,8 +742,13 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         state_rx
             .drain(|s| {
                 let now = monotonic_ns();
-                match validate_state(&s, now).and_then(|_| state_seq.accept(s.sequence)) {
-                    Ok(()) => {
+                match validate_state(&s, now).and_then(|_| state_seq.accept_stamped(s.sequence, s.monotonic_ns)) {
+                    Ok(restarted) => {
+                        if restarted {
+                            eprintln!("[planner] the state publisher restarted (sequence {})", s.sequence);
+                            planner.state_publisher_restarted();
+                        }
+                        state_watch.seen(now);
                         planner.report.state_latency_us.push(now.saturating_sub(s.monotonic_ns) as f64 * 1e-3);
                         last_state_ns = Some(s.monotonic_ns);
                         if answer_immediately {
@@ -653,7 +766,15 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         if let Some(e) = publish_error {
             eprintln!("[planner] {e}");
         }
+        state_watch.check(monotonic_ns());
+        if let (Some(w), Some(cp)) = (&checkpoint_writer, planner.checkpoint()) {
+            w.write(cp);
+        }
     }
+    drop(checkpoint_writer);
+    planner.report.state_outages = state_watch.outages;
+    planner.report.longest_state_outage_ms = state_watch.longest_outage_ms;
+    planner.report.publisher_restarts = state_seq.restarts();
     planner.finish();
     add_rejections(&mut planner.report.rejected, "state", &state_rejects);
     add_rejections(&mut planner.report.rejected, "map", &map_rejects);
@@ -728,5 +849,47 @@ mod tests {
         let (cmd, _) = node.poll(T0 + 180 * MS).expect("fallback for state 1");
         assert_eq!(cmd.state_sequence, 1);
         assert_eq!(cmd.fallback_cause, FallbackCause::SolverBusy as u32);
+    }
+
+    #[test]
+    fn stale_states_are_held_failed_solves_fall_back_and_progress_is_checkpointed() {
+        let (mut node, jobs) = node();
+        node.on_state(&state(0, T0), T0 + 150 * MS);
+        let (cmd, _) = node.poll(T0 + 150 * MS).expect("an answer at once");
+        assert_eq!((cmd.status, cmd.fallback_cause), (PlannerStatus::Hold as u32, FallbackCause::StaleState as u32));
+        assert!(jobs.try_recv().is_err(), "no solve on a stale state");
+        node.on_state(&state(1, T0 + 200 * MS), T0 + 201 * MS);
+        assert!(matches!(jobs.try_recv(), Ok(Job::Step { sequence: 1, .. })));
+        node.on_outcome(Outcome::Failed { sequence: 1 }, T0 + 210 * MS);
+        let (cmd, _) = node.poll(T0 + 210 * MS).expect("the fallback at once");
+        assert_eq!((cmd.status, cmd.fallback_cause), (PlannerStatus::FallbackBraking as u32, FallbackCause::NoSolution as u32));
+        assert_eq!(node.report.solves_failed, 1);
+
+        let cp = node.checkpoint().expect("a first checkpoint");
+        assert!(cp.assessment_done && cp.cuboids.len() == 1 && !cp.cuboids[0].visited);
+        assert!(node.checkpoint().is_none(), "nothing changed");
+        // A restarted node takes the checkpoint over: the visited cuboid stays visited on its map.
+        let (mut fresh, _) = node_without_map();
+        let mut cp = cp;
+        cp.cuboids[0].visited = true;
+        fresh.resume(&cp);
+        assert!(fresh.assessment_done());
+        let far = Aabb::new([500.0; 3], [501.0; 3]);
+        fresh.on_outcome(Outcome::MapReady { version: 1, cuboids: vec![far], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 }, 0);
+        assert_eq!(fresh.visited, vec![true]);
+        // A checkpoint of another map marks nothing.
+        let (mut other, _) = node_without_map();
+        other.resume(&cp);
+        other.on_outcome(Outcome::MapReady { version: 1, cuboids: vec![Aabb::new([0.0; 3], [1.0; 3])], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 }, 0);
+        assert_eq!(other.visited, vec![false]);
+    }
+
+    fn node_without_map() -> (PlannerNode, Receiver<Job>) {
+        let (node, rx) = node();
+        let mut node = node;
+        node.cuboids.clear();
+        node.visited.clear();
+        node.model_version = 0;
+        (node, rx)
     }
 }

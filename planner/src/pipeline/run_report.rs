@@ -93,6 +93,37 @@ pub struct PlannerReport {
     pub last_plan: Vec<Vec3>,
     /// Why the mission ended ("complete", "max_steps", "interrupted").
     pub end: String,
+    /// States answered with a hold because they were older than one tick on arrival.
+    #[serde(default)]
+    pub stale_holds: u64,
+    /// Solves that failed (the solver returned no plan: `--inject-solver-failure`), each answered
+    /// by the flagged fallback.
+    #[serde(default)]
+    pub solves_failed: u64,
+    /// The solver-failure test hook was on.
+    #[serde(default)]
+    pub solver_failure_injected: bool,
+    /// Times the state stream stopped for more than two ticks (the estimator died or stalled).
+    #[serde(default)]
+    pub state_outages: u64,
+    #[serde(default)]
+    pub longest_state_outage_ms: f64,
+    /// Restarts of the state publisher seen (its sequence began again).
+    #[serde(default)]
+    pub publisher_restarts: u64,
+    /// The checkpoint this run resumed from, if any.
+    #[serde(default)]
+    pub resumed: Option<ResumeReport>,
+}
+
+/// What a restarted planner took over from its checkpoint.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct ResumeReport {
+    pub assessment_done: bool,
+    pub search_steps: usize,
+    pub cuboids_visited: usize,
+    pub cuboids_total: usize,
+    pub map_version: u32,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -122,6 +153,18 @@ pub struct ControllerReport {
     /// State publication -> command received by the controller [us].
     pub state_to_command_us: Vec<f64>,
     pub ticks: Vec<ControllerTick>,
+    /// Times the state stream stopped for more than two ticks.
+    #[serde(default)]
+    pub state_outages: u64,
+    /// Times the commands stopped for more than two ticks while states kept coming (the
+    /// controller held).
+    #[serde(default)]
+    pub command_outages: u64,
+    #[serde(default)]
+    pub longest_command_outage_ms: f64,
+    /// Restarts of the state or command publisher seen.
+    #[serde(default)]
+    pub publisher_restarts: u64,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -153,6 +196,12 @@ pub struct EstimatorReport {
     pub objects_revealed: usize,
     pub obstacles_revealed: usize,
     pub load_fraction: f64,
+    /// Times the actuations stopped for more than two ticks (the controller died or stalled).
+    #[serde(default)]
+    pub actuation_outages: u64,
+    /// Restarts of the actuation publisher seen.
+    #[serde(default)]
+    pub publisher_restarts: u64,
 }
 
 /// Writes `value` as JSON (via a temporary file, so a reader never sees half a file).

@@ -35,6 +35,8 @@ pub enum Outcome {
     Stepped { sequence: u64, map_version: u32, plan: Box<Plan>, wall_ms: f64 },
     /// The job could not run (no assessment section, no model yet); the solver is idle again.
     Skipped { sequence: u64 },
+    /// The P2 solve failed without a plan (`SolverConfig::inject_failure`).
+    Failed { sequence: u64 },
 }
 
 pub struct SolverConfig {
@@ -42,6 +44,9 @@ pub struct SolverConfig {
     pub options: SimOptions,
     /// Test hook: sleep this long before every P2 solve (a slow solver) [ms].
     pub solve_delay_ms: u64,
+    /// Test hook (`planner node --inject-solver-failure`): every P2 solve fails without a plan, as
+    /// a solver that errors on every tick would.
+    pub inject_failure: bool,
 }
 
 pub fn spawn(config: SolverConfig, jobs: Receiver<Job>, outcomes: Sender<Outcome>, mut wake: WakeSender) -> std::io::Result<JoinHandle<()>> {
@@ -143,6 +148,9 @@ impl Worker {
                 let t0 = Instant::now();
                 if self.config.solve_delay_ms > 0 {
                     std::thread::sleep(Duration::from_millis(self.config.solve_delay_ms));
+                }
+                if self.config.inject_failure {
+                    return Some(Outcome::Failed { sequence });
                 }
                 let Some(mpc) = self.mpc.as_mut() else { return Some(Outcome::Skipped { sequence }) };
                 for (n, v) in visited.iter().enumerate() {

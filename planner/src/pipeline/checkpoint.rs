@@ -1,0 +1,168 @@
+//! Mission progress that survives a crash of the planner process (`planner node --checkpoint FILE`).
+//!
+//! The planner writes a [`Checkpoint`] whenever its progress changes (a cuboid visited, the
+//! assessment finished, a new map): JSON to `FILE.tmp`, `fsync`, `rename` over `FILE`, `fsync` of
+//! the directory, so the file is always a whole checkpoint (the old or the new one), even after a
+//! `kill -9` or a power cut. The writes run on their own thread ([`CheckpointWriter`]): the IPC
+//! thread never waits for the disk. A restarted planner loads it ([`load`]) and resumes: P1 is not
+//! flown again once it was done, and the cuboids of the checkpoint are matched, box by box, with
+//! the cuboids of the map it receives, so a checkpoint from another map marks nothing.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::thread::JoinHandle;
+
+use crossbeam::channel::{unbounded, Sender};
+use serde::{Deserialize, Serialize};
+
+/// Bumped when the checkpoint's fields change; another format is ignored (the mission restarts).
+pub const CHECKPOINT_FORMAT: u32 = 1;
+
+/// One search cuboid of the planner's map and whether it was visited.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointCuboid {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    pub visited: bool,
+}
+
+/// The planner's mission progress.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// [`CHECKPOINT_FORMAT`].
+    pub format: u32,
+    /// Name of the scenario of the mission; a checkpoint of another scenario is ignored.
+    pub scenario: String,
+    /// The assessment (P1) is over: a restarted planner goes straight to the search.
+    pub assessment_done: bool,
+    /// `version` of the map the cuboids belong to (informative: cuboids are matched by their boxes).
+    pub map_version: u32,
+    /// Search steps flown so far (counted against `search.max_steps` across restarts).
+    pub search_steps: usize,
+    /// The cuboids of that map with their visited flags.
+    pub cuboids: Vec<CheckpointCuboid>,
+}
+
+impl Checkpoint {
+    pub fn visited_count(&self) -> usize {
+        self.cuboids.iter().filter(|c| c.visited).count()
+    }
+}
+
+/// Writes `cp` to `path` atomically (temporary file, fsync, rename, fsync of the directory).
+pub fn write_atomic(path: &Path, cp: &Checkpoint) -> std::io::Result<()> {
+    let text = serde_json::to_vec(cp).map_err(std::io::Error::other)?;
+    let mut tmp_name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    tmp_name.push(".tmp");
+    let tmp = path.with_file_name(tmp_name);
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&text)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    // The rename itself is durable once the directory is synced (best effort: not every
+    // filesystem lets a directory be opened for it).
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+/// The checkpoint at `path`: `Ok(None)` when there is none (a fresh mission), `Err` when it cannot be
+/// read or parsed, or belongs to another scenario or format (the caller starts afresh and says why).
+pub fn load(path: &Path, scenario: &str) -> Result<Option<Checkpoint>, String> {
+    let text = match std::fs::read(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(format!("{}: {e}", path.display())),
+    };
+    let cp: Checkpoint = serde_json::from_slice(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    if cp.format != CHECKPOINT_FORMAT {
+        return Err(format!("{}: format {} (this planner writes {CHECKPOINT_FORMAT})", path.display(), cp.format));
+    }
+    if cp.scenario != scenario {
+        return Err(format!("{}: checkpoint of scenario {:?}, not {scenario:?}", path.display(), cp.scenario));
+    }
+    Ok(Some(cp))
+}
+
+/// Writes checkpoints on its own thread; when several are queued only the newest is written.
+pub struct CheckpointWriter {
+    tx: Option<Sender<Checkpoint>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl CheckpointWriter {
+    pub fn spawn(path: PathBuf) -> std::io::Result<Self> {
+        let (tx, rx) = unbounded::<Checkpoint>();
+        let thread = std::thread::Builder::new().name("checkpoint".into()).spawn(move || {
+            super::realtime::normal_current_thread();
+            while let Ok(mut cp) = rx.recv() {
+                while let Ok(newer) = rx.try_recv() {
+                    cp = newer;
+                }
+                if let Err(e) = write_atomic(&path, &cp) {
+                    eprintln!("[planner] checkpoint {}: {e}", path.display());
+                }
+            }
+        })?;
+        Ok(Self { tx: Some(tx), thread: Some(thread) })
+    }
+
+    pub fn write(&self, cp: Checkpoint) {
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(cp);
+        }
+    }
+}
+
+impl Drop for CheckpointWriter {
+    /// Writes what is queued, then stops.
+    fn drop(&mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cp() -> Checkpoint {
+        Checkpoint {
+            format: CHECKPOINT_FORMAT,
+            scenario: "s".into(),
+            assessment_done: true,
+            map_version: 2,
+            search_steps: 7,
+            cuboids: vec![CheckpointCuboid { min: [0.0; 3], max: [1.0, 2.0, 3.0], visited: true }],
+        }
+    }
+
+    #[test]
+    fn round_trip_and_mismatches() {
+        let dir = std::env::temp_dir().join(format!("sar-checkpoint-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("cp.json");
+        assert_eq!(load(&path, "s"), Ok(None));
+        write_atomic(&path, &cp()).expect("write");
+        assert_eq!(load(&path, "s"), Ok(Some(cp())));
+        assert!(!dir.join("cp.json.tmp").exists());
+        assert!(load(&path, "other").is_err(), "another scenario's checkpoint");
+        std::fs::write(&path, "{\"format\": 1, \"scen").expect("write");
+        assert!(load(&path, "s").is_err(), "a truncated file");
+        {
+            let w = CheckpointWriter::spawn(path.clone()).expect("writer");
+            let mut c = cp();
+            w.write(c.clone());
+            c.search_steps = 8;
+            w.write(c);
+        }
+        assert_eq!(load(&path, "s").expect("loads").map(|c| c.search_steps), Some(8), "the newest is on disk after drop");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
