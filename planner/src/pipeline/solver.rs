@@ -11,7 +11,6 @@ use interfaces::MapSample;
 use super::scenario_on_map;
 use super::wake::WakeSender;
 use crate::assessment::{plan_assessment, AssessmentPlan};
-use crate::milp::SolverSettings;
 use crate::model::cuboids::search_cuboids;
 use crate::model::dynamics::AgentState;
 use crate::model::geometry::Aabb;
@@ -89,14 +88,7 @@ impl Worker {
             Job::Assess { sequence, state } => {
                 let scn = &self.config.scenario;
                 let Some(asm) = scn.assessment.as_ref() else { return Some(Outcome::Skipped { sequence }) };
-                let solver = SolverSettings {
-                    time_limit_s: asm.time_limit_s,
-                    mip_rel_gap: asm.mip_rel_gap,
-                    mip_abs_gap: 0.5,
-                    threads: 1,
-                    mip_heuristic_effort: 0.2,
-                    ..Default::default()
-                };
+                let solver = crate::assessment::solver_settings(asm);
                 // P1 does not avoid obstacles (as in the paper), and between visits its path is any
                 // feasible one (it may dive to the ground). The pipeline flies it no lower than the
                 // start and every waypoint: a scenario that starts above the tallest obstacle
