@@ -156,19 +156,29 @@ pub struct Pipeline {
 
 impl Pipeline {
     /// Ends the estimator first (no new states), gives the last state a moment to be answered,
-    /// then signals the planner and the controller together: on a shared core a `SCHED_FIFO`
-    /// process that busy-waits would keep a same-priority peer from ever running its exit, so
-    /// neither is waited for before both are told. True when all three exited by themselves.
+    /// then signals the planner and the controller together, and only then waits for all three:
+    /// on a shared core a `SCHED_FIFO` process that busy-waits keeps a same-priority peer from
+    /// ever running its exit, so no process is waited for long before every one is told. True
+    /// when all three exited by themselves.
     pub fn stop(&mut self, tick: Duration) -> bool {
-        let e = stop(&mut self.estimator, Duration::from_secs(5));
-        std::thread::sleep(tick.max(Duration::from_millis(20)));
-        for c in [&self.controller, &self.planner] {
-            // SAFETY: kill(2) on children we started and have not reaped.
+        let signal = |c: &Child| {
+            // SAFETY: kill(2) on a child we started and have not reaped.
             unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+        };
+        signal(&self.estimator);
+        wait_for(&mut self.estimator, Duration::from_secs(2));
+        std::thread::sleep(tick.max(Duration::from_millis(20)));
+        signal(&self.controller);
+        signal(&self.planner);
+        let mut clean = true;
+        for c in [&mut self.controller, &mut self.planner, &mut self.estimator] {
+            if !wait_for(c, Duration::from_secs(5)) {
+                clean = false;
+                let _ = c.kill();
+                wait_for(c, Duration::from_secs(5));
+            }
         }
-        let c = stop(&mut self.controller, Duration::from_secs(5));
-        let p = stop(&mut self.planner, Duration::from_secs(5));
-        e && p && c
+        clean
     }
 
     /// The first process that exited, if any.
