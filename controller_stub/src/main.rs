@@ -111,7 +111,12 @@ fn run(a: &args::Args) -> Result<(), String> {
             Some(c) if !c.answered => Duration::from_nanos(c.deadline_ns.saturating_sub(now)),
             _ => Duration::from_secs(1),
         };
-        let timeout = timeout.min(state_watch.time_to_check(now)).min(command_watch.time_to_check(now));
+        // The command watch is only checked while states come (below), so only then may it set
+        // the wait; otherwise its overdue deadline would turn this wait into a spin.
+        let mut timeout = timeout.min(state_watch.time_to_check(now));
+        if !state_watch.is_silent() {
+            timeout = timeout.min(command_watch.time_to_check(now));
+        }
         // Expected next: the command right after the state it answers, else the next state.
         let expected = current.as_ref().map(|c| {
             let state_ns = c.deadline_ns.saturating_sub(timing.deadline_offset_ns());

@@ -53,10 +53,20 @@ impl InputWatch {
         self.silent_since_ns.is_some()
     }
 
+    /// True while an outage is declared.
+    pub fn is_silent(&self) -> bool {
+        self.silent_since_ns.is_some()
+    }
+
     /// How long until [`InputWatch::check`] could declare an outage (for the wait timeout).
+    ///
+    /// Never below 1 ms: a caller that waits on this and does not call `check` (or calls it
+    /// for another input first) must not be handed a zero timeout, or its loop would spin; under
+    /// `SCHED_FIFO` that starves every other process on its core (seen in `bench ipc`).
     pub fn time_to_check(&self, now_ns: u64) -> Duration {
+        const MIN_WAIT: Duration = Duration::from_millis(1);
         match (self.last_ns, self.silent_since_ns) {
-            (Some(last), None) => Duration::from_nanos((last + self.timeout_ns + 1).saturating_sub(now_ns)),
+            (Some(last), None) => Duration::from_nanos((last + self.timeout_ns + 1).saturating_sub(now_ns)).max(MIN_WAIT),
             _ => Duration::from_secs(1),
         }
     }
@@ -74,6 +84,8 @@ mod tests {
         w.seen(1_000 * ms);
         assert!(!w.check(1_200 * ms));
         assert_eq!(w.time_to_check(1_200 * ms), Duration::from_nanos(100 * ms + 1));
+        // Overdue but not yet checked: a short wait, never zero (a zero timeout spins the loop).
+        assert_eq!(w.time_to_check(1_350 * ms), Duration::from_millis(1));
         assert!(w.check(1_301 * ms));
         assert!(w.check(1_900 * ms));
         assert_eq!(w.outages, 1);
