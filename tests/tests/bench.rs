@@ -11,20 +11,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-
-/// `target/release` (or `target/debug`): the directory above this test's `deps/`.
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe.parent().and_then(Path::parent).expect("target profile directory").to_path_buf();
-    for bin in ["planner", "estimator_stub", "controller_stub"] {
-        assert!(dir.join(bin).exists(), "{} missing: build the binaries first (cargo build --release --workspace --bins)", dir.join(bin).display());
-    }
-    dir
-}
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
-}
+use tests::{bin_dir, repo_root};
 
 /// A per-test output directory, removed on drop.
 struct Dir(PathBuf);

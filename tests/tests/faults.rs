@@ -14,21 +14,9 @@ use std::time::{Duration, Instant};
 
 use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION};
 use serde_json::Value;
+use tests::{bin_dir, repo_root};
 
 const SCENARIO: &str = "scenarios/paper-fig5.toml";
-
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe.parent().and_then(Path::parent).expect("target profile directory").to_path_buf();
-    for bin in ["planner", "estimator_stub", "controller_stub"] {
-        assert!(dir.join(bin).exists(), "{} missing: build the binaries first (cargo build --release --workspace --bins)", dir.join(bin).display());
-    }
-    dir
-}
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
-}
 
 /// The processes of one test: one iceoryx2 prefix, one output directory, one process group.
 /// A watchdog kills the group after `limit`; dropping the run kills what is still running.

@@ -7,7 +7,7 @@
 //! behaviour (every state answered, fallbacks flagged and on time), not performance.
 
 use std::os::unix::process::CommandExt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -15,20 +15,7 @@ use std::time::{Duration, Instant};
 
 use interfaces::{monotonic_ns, services, StateSample, LAYOUT_VERSION};
 use serde_json::Value;
-
-/// `target/release` (or `target/debug`): the directory above this test's `deps/`.
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe.parent().and_then(Path::parent).expect("target profile directory").to_path_buf();
-    for bin in ["planner", "estimator_stub", "controller_stub"] {
-        assert!(dir.join(bin).exists(), "{} missing: build the binaries first (cargo build --release --workspace --bins)", dir.join(bin).display());
-    }
-    dir
-}
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
-}
+use tests::{bin_dir, repo_root};
 
 /// A unique iceoryx2 prefix and output directory per test.
 struct Fixture {
