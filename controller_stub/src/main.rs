@@ -22,20 +22,7 @@ const USAGE: &str = "usage: controller_stub --scenario FILE --prefix P --tick-ms
 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
-    let a = match args::parse(&argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority", "--wake", "--spin-us"], &[]) {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("error: {e}\n{USAGE}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(&a) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("[controller] error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    args::run_process(&argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority", "--wake", "--spin-us"], &[], USAGE, "controller", run)
 }
 
 /// The state being answered.

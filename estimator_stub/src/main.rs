@@ -36,20 +36,7 @@ fn main() -> ExitCode {
         "--scenario", "--prefix", "--tick-ms", "--load", "--seed", "--process-noise", "--measurement-noise", "--sensing-range", "--report",
         "--wait-subscribers", "--startup-timeout-s", "--max-ticks", "--rt-priority", "--wake", "--spin-us",
     ];
-    let a = match args::parse(&argv, &flags, &[]) {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("error: {e}\n{USAGE}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(&a) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("[estimator] error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    args::run_process(&argv, &flags, &[], USAGE, "estimator", run)
 }
 
 /// SplitMix64 with Box-Muller: reproducible Gaussian noise without a dependency.

@@ -74,10 +74,9 @@ fn p2(args: &[String]) -> ExitCode {
     let result = super::p2::run(&scn, &names, max_steps, true);
     println!("{}", super::p2::markdown(&result));
     if let Some(f) = json {
-        if let Err(code) = write_or_fail(&f, &(serde_json::to_string_pretty(&result).expect("serialises") + "\n")) {
+        if let Err(code) = super::write_json_or_fail(&f, &result) {
             return code;
         }
-        eprintln!("[out] {}", f.display());
     }
     ExitCode::SUCCESS
 }
@@ -133,10 +132,9 @@ fn p1(args: &[String]) -> ExitCode {
     }
     if let Some(f) = json {
         let value = serde_json::json!({ "study": result, "fig4": fig4_report });
-        if let Err(code) = write_or_fail(&f, &(serde_json::to_string_pretty(&value).expect("serialises") + "\n")) {
+        if let Err(code) = super::write_json_or_fail(&f, &value) {
             return code;
         }
-        eprintln!("[out] {}", f.display());
     }
     if let Some(f) = svg {
         if let Err(code) = write_or_fail(&f, &super::p1::svg(&result)) {

@@ -74,3 +74,19 @@ pub fn write_file(path: &std::path::Path, text: &str) -> std::io::Result<()> {
     std::fs::write(&tmp, text)?;
     std::fs::rename(&tmp, path)
 }
+
+/// Writes `value` as pretty JSON to `path` (atomically) and says where; on failure prints the
+/// error and returns the exit code to leave with.
+pub fn write_json_or_fail(path: &std::path::Path, value: &impl serde::Serialize) -> Result<(), std::process::ExitCode> {
+    let text = serde_json::to_string_pretty(value).expect("benchmark results serialise") + "\n";
+    match write_file(path, &text) {
+        Ok(()) => {
+            eprintln!("[out] {}", path.display());
+            Ok(())
+        }
+        Err(e) => {
+            eprintln!("error: {}: cannot write: {e}", path.display());
+            Err(std::process::ExitCode::FAILURE)
+        }
+    }
+}

@@ -304,11 +304,9 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
     let _ = std::fs::remove_dir_all(&settings.work_dir);
     println!("{}", markdown(&result));
     if let Some(f) = json {
-        if let Err(e) = super::write_file(&f, &(serde_json::to_string_pretty(&result).expect("serialises") + "\n")) {
-            eprintln!("error: {}: cannot write: {e}", f.display());
-            return ExitCode::FAILURE;
+        if let Err(code) = super::write_json_or_fail(&f, &result) {
+            return code;
         }
-        eprintln!("[out] {}", f.display());
     }
     ExitCode::SUCCESS
 }

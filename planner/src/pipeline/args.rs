@@ -49,3 +49,29 @@ impl Args {
         self.opt(flag)?.ok_or_else(|| format!("missing {flag}"))
     }
 }
+
+/// The common `main` of the three processes: parse the flags (bad ones: usage, exit 2), run, and
+/// turn an error into one logged line and exit 1.
+pub fn run_process(
+    argv: &[String],
+    value_flags: &[&str],
+    switch_flags: &[&str],
+    usage: &str,
+    process: &str,
+    run: impl FnOnce(&Args) -> Result<(), String>,
+) -> std::process::ExitCode {
+    let a = match parse(argv, value_flags, switch_flags) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}\n{usage}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    match run(&a) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[{process}] error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -607,24 +607,14 @@ const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N 
 
 /// `planner node ...`: the planner process.
 pub fn run(argv: &[String]) -> ExitCode {
-    let a = match args::parse(
+    args::run_process(
         argv,
         &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us", "--checkpoint"],
         &["--answer-immediately", "--loop-mission", "--inject-solver-failure"],
-    ) {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("error: {e}\n{USAGE}");
-            return ExitCode::from(2);
-        }
-    };
-    match run_node(&a) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("[planner] error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+        USAGE,
+        "planner",
+        run_node,
+    )
 }
 
 fn run_node(a: &args::Args) -> Result<(), String> {
