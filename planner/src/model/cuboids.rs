@@ -59,7 +59,8 @@ pub fn face_rect(bounds: &Aabb, face: Face) -> Aabb {
 fn cells_along(length: f64, footprint: f64, mode: CuboidMode) -> usize {
     let usable = match mode {
         CuboidMode::Paper => footprint,
-        CuboidMode::Guaranteed => footprint - 2.0 * MIN_LATERAL_TOLERANCE,
+        // A footprint too small for that tolerance (tiny `d` or FoV) keeps half of itself instead.
+        CuboidMode::Guaranteed => (footprint - 2.0 * MIN_LATERAL_TOLERANCE).max(0.5 * footprint),
     };
     // A hair of slack so that 60 m / 30 m exactly stays 2 cells.
     ((length / usable) - 1e-9).ceil().max(1.0) as usize
