@@ -56,7 +56,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
     let _g3 = waiter.attach(&waitset)?;
 
-    planner::pipeline::realtime::apply("controller", a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
+    planner::pipeline::realtime::apply(planner::pipeline::realtime::Role::Controller, a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
     let mut report = ControllerReport::default();
     let (mut state_rejects, mut command_rejects) = (RejectCounters::default(), RejectCounters::default());
     let (mut state_seq, mut command_seq) = (SequenceCheck::default(), SequenceCheck::default());

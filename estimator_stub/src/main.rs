@@ -161,7 +161,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     let stop = Arc::new(AtomicBool::new(false));
     let load_thread = spawn_load(load, stop.clone());
     // After spawning the load thread: it must not inherit the real-time policy.
-    planner::pipeline::realtime::apply("estimator", a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
+    planner::pipeline::realtime::apply(planner::pipeline::realtime::Role::Estimator, a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
     let mut plant = Plant {
         agent: scn.agent_model(),
         x: AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity },

@@ -77,7 +77,7 @@ fn launch(fx: &Fixture, scenario: &str, extra: &[&str], limit: Duration) -> Valu
     cmd.current_dir(repo_root())
         .arg("launch")
         .arg(scenario)
-        .args(["--prefix", &fx.prefix, "--cpus", "0,1", "--quiet", "--timeout-s", &format!("{}", limit.as_secs().saturating_sub(15))])
+        .args(["--prefix", &fx.prefix, "--quiet", "--timeout-s", &format!("{}", limit.as_secs().saturating_sub(15))])
         .arg("--out")
         .arg(&fx.out)
         .arg("--summary-json")

@@ -12,9 +12,9 @@ pub const USAGE: &str = "usage:
   planner bench p1 [--trials N] [--waypoints 2..10] [--horizon T] [--time-limit S] [--seed N]
                    [--json FILE] [--svg FILE] [--fig4 scenarios/paper-fig4.toml]
   planner bench ipc [--samples N (10000)] [--warmup N (200)] [--tick-ms N (3)] [--wakes event,spin-then-block]
-                    [--loads 0,0.5] [--spin-us N (200)] [--pinning split|planner-alone|float] [--rt-priority N (20)]
+                    [--loads 0,0.5] [--spin-us N (200)] [--pinning ipc-core|split|planner-alone|float] [--rt-priority N (20)]
                     [--scenario S.toml] [--json FILE] [--work-dir DIR]
-  planner bench soak [--ticks N (3000)] [--tick-ms N (100)] [--load F (0.5)] [--cpus 0,1|none]
+  planner bench soak [--ticks N (3000)] [--tick-ms N (100)] [--load F (0.5)] [--layout ipc-core|float]
                      [--scenario scenarios/integrated-fig6.toml] [--rss-from-tick N (100)] [--rt-priority N]
                      [--json FILE] [--work-dir DIR]";
 

@@ -35,9 +35,10 @@ pub struct IpcSettings {
     pub loads: Vec<f64>,
     /// Spin window of `spin-then-block` [us].
     pub spin_us: u64,
-    /// `split` (estimator and its load on CPU 1, planner and controller on CPU 0),
-    /// `planner-alone` (planner on CPU 0; estimator, its load and the controller on CPU 1) or
-    /// `float` (all on every CPU).
+    /// `ipc-core` (the pipeline's layout, `realtime::Layout::IpcCore`: all three processes on
+    /// the last CPU, the planner's solver thread on the others), `split` (estimator and its load
+    /// on CPU 1, planner and controller on CPU 0), `planner-alone` (planner on CPU 0; estimator,
+    /// its load and the controller on CPU 1) or `float` (all on every CPU).
     pub pinning: String,
     /// `SCHED_FIFO` priority of the IPC threads (0: none).
     pub rt_priority: i32,
@@ -55,7 +56,7 @@ impl Default for IpcSettings {
             wakes: vec!["event".into(), "spin-then-block".into()],
             loads: vec![0.0, 0.5],
             spin_us: crate::pipeline::wait::DEFAULT_SPIN_US,
-            pinning: "split".into(),
+            pinning: "ipc-core".into(),
             rt_priority: crate::pipeline::realtime::IPC_PRIORITY,
             work_dir: std::env::temp_dir().join(format!("sar-bench-ipc-{}", std::process::id())),
         }
@@ -146,8 +147,12 @@ pub fn cpu_sets(pinning: &str) -> Result<[Vec<usize>; 3], String> {
     match pinning {
         "split" if n >= 2 => Ok([vec![1], vec![0], vec![0]]),
         "planner-alone" if n >= 2 => Ok([vec![1], vec![0], vec![1]]),
-        "split" | "planner-alone" | "float" => Ok([vec![], vec![], vec![]]),
-        other => Err(format!("--pinning: expected split, planner-alone or float, got {other:?}")),
+        "ipc-core" if n >= 2 => {
+            let ipc = crate::pipeline::realtime::Layout::IpcCore.process_cpus();
+            Ok([ipc.clone(), ipc.clone(), ipc])
+        }
+        "split" | "planner-alone" | "ipc-core" | "float" => Ok([vec![], vec![], vec![]]),
+        other => Err(format!("--pinning: expected ipc-core, split, planner-alone or float, got {other:?}")),
     }
 }
 
@@ -239,7 +244,12 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, cpus: &[Vec<usize>; 3], index
         v
     };
     let total_ticks = (s.warmup + s.samples + 2).to_string();
-    let planner_args = common(&["node", "--answer-immediately", "--report", &report("planner").to_string_lossy()]);
+    // The planner answers at once here, so its solver thread idles; placed as in the pipeline anyway.
+    let solver_cpus = match s.pinning.as_str() {
+        "ipc-core" => crate::pipeline::realtime::cpu_list_arg(&crate::pipeline::realtime::Layout::IpcCore.solver_cpus()),
+        _ => String::new(),
+    };
+    let planner_args = common(&["node", "--answer-immediately", "--report", &report("planner").to_string_lossy(), "--solver-cpus", &solver_cpus]);
     let controller_args = common(&["--report", &report("controller").to_string_lossy()]);
     let estimator_args = common(&["--load", &load.to_string(), "--max-ticks", &total_ticks, "--report", &report("estimator").to_string_lossy()]);
     // The subscribers first (the estimator starts its clock once they are there).

@@ -15,13 +15,7 @@ use crate::simulate::percentile;
 /// Pins the calling thread to one CPU so a benchmark is not migrated between cores mid-run.
 /// Returns false when the OS refuses (the run continues unpinned and says so).
 pub fn pin_current_thread(cpu: usize) -> bool {
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes inside it; pid 0 is the
-    // calling thread.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut set);
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
-    }
+    crate::pipeline::realtime::pin_current_thread(&[cpu]).is_ok()
 }
 
 /// p50/p95/p99/max of unsorted values.

@@ -22,10 +22,7 @@ pub fn bin_dir() -> Result<PathBuf, String> {
     Ok(dir)
 }
 
-/// Online CPUs of this machine.
-pub fn cpu_count() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
+pub use crate::pipeline::realtime::cpu_count;
 
 /// Starts `program args`, pinned to `cpus` (empty: unpinned) before it runs a single instruction of
 /// its own, so every thread it creates inherits the mask; stderr goes to `log`.
@@ -34,12 +31,8 @@ pub fn spawn(program: &Path, args: &[String], cpus: &[usize], log: &Path) -> Res
     let mut cmd = Command::new(program);
     cmd.args(args).stdout(Stdio::null()).stderr(log_file);
     if !cpus.is_empty() {
-        // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes inside it; the closure
-        // only builds that set and calls sched_setaffinity (async-signal-safe) in the child.
-        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-        for &c in cpus {
-            unsafe { libc::CPU_SET(c, &mut set) };
-        }
+        let set = crate::pipeline::realtime::cpu_set(cpus)?;
+        // SAFETY: the closure only calls sched_setaffinity (async-signal-safe) in the child.
         unsafe {
             cmd.pre_exec(move || {
                 if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {

@@ -27,8 +27,8 @@ pub struct SoakSettings {
     pub load: f64,
     /// The first RSS sample is taken once this state is answered (at most half of `ticks`).
     pub rss_from_tick: u64,
-    /// CPUs of all three processes (empty: unpinned).
-    pub cpus: Vec<usize>,
+    /// Where the processes and the solver run (as `planner launch --layout`).
+    pub layout: crate::pipeline::realtime::Layout,
     pub rt_priority: i32,
     pub work_dir: PathBuf,
 }
@@ -41,7 +41,7 @@ impl Default for SoakSettings {
             ticks: 3000,
             load: 0.5,
             rss_from_tick: 100,
-            cpus: if procs::cpu_count() >= 2 { vec![0, 1] } else { vec![] },
+            layout: crate::pipeline::realtime::Layout::for_this_machine(),
             rt_priority: crate::pipeline::realtime::IPC_PRIORITY,
             work_dir: std::env::temp_dir().join(format!("sar-bench-soak-{}", std::process::id())),
         }
@@ -60,7 +60,7 @@ pub struct SoakResult {
     pub scenario: String,
     pub tick_ms: f64,
     pub load: f64,
-    pub cpus: Vec<usize>,
+    pub layout: String,
     pub rt_priority: i32,
     pub wall_s: f64,
     /// States published by the estimator.
@@ -107,12 +107,14 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
         v
     };
     let arg = |x: &str| x.to_string();
-    let planner_args = common(&[arg("node"), arg("--loop-mission"), arg("--max-steps"), arg("1000000000"), arg("--report"), report("planner").to_string_lossy().into()]);
+    let solver_cpus = crate::pipeline::realtime::cpu_list_arg(&s.layout.solver_cpus());
+    let planner_args = common(&[arg("node"), arg("--loop-mission"), arg("--max-steps"), arg("1000000000"), arg("--report"), report("planner").to_string_lossy().into(), arg("--solver-cpus"), solver_cpus]);
+    let cpus = s.layout.process_cpus();
     let controller_args = common(&[arg("--report"), report("controller").to_string_lossy().into()]);
     let estimator_args = common(&[arg("--load"), s.load.to_string(), arg("--max-ticks"), s.ticks.saturating_sub(1).to_string(), arg("--report"), report("estimator").to_string_lossy().into()]);
-    let planner = procs::spawn(&planner_exe, &planner_args, &s.cpus, &s.work_dir.join("planner.log"))?;
-    let controller = procs::spawn(&bin.join("controller_stub"), &controller_args, &s.cpus, &s.work_dir.join("controller.log"));
-    let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &s.cpus, &s.work_dir.join("estimator.log"));
+    let planner = procs::spawn(&planner_exe, &planner_args, &cpus, &s.work_dir.join("planner.log"))?;
+    let controller = procs::spawn(&bin.join("controller_stub"), &controller_args, &cpus, &s.work_dir.join("controller.log"));
+    let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &cpus, &s.work_dir.join("estimator.log"));
     let (controller, estimator) = match (controller, estimator) {
         (Ok(c), Ok(e)) => (c, e),
         (c, e) => {
@@ -129,7 +131,7 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     let tick = Duration::from_secs_f64(s.tick_ms * 1e-3);
     let limit = Duration::from_secs(60) + tick.mul_f64(1.5 * s.ticks as f64);
     let rss_from = s.rss_from_tick.min(s.ticks / 2);
-    let mut result = SoakResult { scenario: s.scenario.to_string_lossy().into(), tick_ms: s.tick_ms, load: s.load, cpus: s.cpus.clone(), rt_priority: s.rt_priority, ..Default::default() };
+    let mut result = SoakResult { scenario: s.scenario.to_string_lossy().into(), tick_ms: s.tick_ms, load: s.load, layout: s.layout.as_str().into(), rt_priority: s.rt_priority, ..Default::default() };
     let t0 = Instant::now();
     let mut last_print = Instant::now();
     let mut failure = None;
@@ -223,8 +225,8 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
 pub fn markdown(r: &SoakResult) -> String {
     let rss = |x: &Option<RssSample>| x.map_or("-".to_string(), |x| format!("{} KiB (tick {})", x.vm_rss_kib, x.tick));
     let mut s = format!(
-        "Soak: {} at {} ms per tick, load {}, CPUs {:?}, SCHED_FIFO {}, {:.0} s wall\n\n",
-        r.scenario, r.tick_ms, r.load, r.cpus, r.rt_priority, r.wall_s
+        "Soak: {} at {} ms per tick, load {}, layout {}, SCHED_FIFO {}, {:.0} s wall\n\n",
+        r.scenario, r.tick_ms, r.load, r.layout, r.rt_priority, r.wall_s
     );
     s += "| metric | value | target |\n|---|---|---|\n";
     s += &format!("| ticks (states published) | {} | >= 3000 |\n", r.ticks);
@@ -256,7 +258,7 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
         eprintln!("error: {msg}\n{}", super::cli::USAGE);
         ExitCode::from(2)
     };
-    let flags = ["--scenario", "--tick-ms", "--ticks", "--load", "--rss-from-tick", "--cpus", "--rt-priority", "--json", "--work-dir"];
+    let flags = ["--scenario", "--tick-ms", "--ticks", "--load", "--rss-from-tick", "--layout", "--rt-priority", "--json", "--work-dir"];
     let a = match crate::pipeline::args::parse(args, &flags, &[]) {
         Ok(a) if a.positional.is_empty() => a,
         Ok(a) => return usage(&format!("bench soak: unexpected {:?}", a.positional)),
@@ -270,19 +272,15 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
             ticks: a.get("--ticks", d.ticks)?,
             load: a.get("--load", d.load)?,
             rss_from_tick: a.get("--rss-from-tick", d.rss_from_tick)?,
-            cpus: match a.opt::<String>("--cpus")? {
-                None => d.cpus.clone(),
-                Some(v) if v == "none" => Vec::new(),
-                Some(v) => v.split(',').map(|c| c.trim().parse::<usize>().map_err(|_| format!("--cpus: bad list {v:?}"))).collect::<Result<_, _>>()?,
+            layout: match a.opt::<String>("--layout")? {
+                None => d.layout,
+                Some(v) => crate::pipeline::realtime::Layout::parse(&v)?,
             },
             rt_priority: a.get("--rt-priority", d.rt_priority)?,
             work_dir: a.get::<String>("--work-dir", d.work_dir.to_string_lossy().into())?.into(),
         };
         if !(s.tick_ms > 0.0) || s.ticks < 2 || !(0.0..=1.0).contains(&s.load) {
             return Err("--tick-ms must be > 0, --ticks >= 2, --load within [0, 1]".into());
-        }
-        if let Some(c) = s.cpus.iter().find(|c| **c >= procs::cpu_count()) {
-            return Err(format!("--cpus: CPU {c} out of range"));
         }
         Ok((s, a.opt::<String>("--json")?.map(Into::into)))
     })();

@@ -27,7 +27,7 @@ use crate::search::Formulation;
 use crate::simulate::{min_clearance, AssessmentSummary, BinaryStats, Percentiles, Summary};
 
 const USAGE: &str = "usage: planner launch SCENARIO.toml [--tick-ms N] [--deadline-fraction F] [--out DIR] [--summary-json FILE]
-                       [--load F] [--prefix P] [--cpus LIST] [--seed S] [--process-noise SIGMA_V]
+                       [--load F] [--prefix P] [--layout ipc-core|float] [--seed S] [--process-noise SIGMA_V]
                        [--measurement-noise SIGMA_P] [--sensing-range M] [--max-steps N] [--timeout-s S]
                        [--solve-delay-ms N] [--inject-solver-failure] [--rt-priority N] [--quiet]";
 
@@ -95,7 +95,7 @@ struct Options {
     summary_json: Option<PathBuf>,
     load: f64,
     prefix: String,
-    cpus: Option<Vec<usize>>,
+    layout: super::realtime::Layout,
     timeout: Option<Duration>,
     quiet: bool,
     passthrough_estimator: Vec<String>,
@@ -105,7 +105,7 @@ struct Options {
 
 fn parse(argv: &[String]) -> Result<Options, String> {
     let value_flags = [
-        "--tick-ms", "--deadline-fraction", "--out", "--summary-json", "--load", "--prefix", "--cpus", "--seed", "--process-noise",
+        "--tick-ms", "--deadline-fraction", "--out", "--summary-json", "--load", "--prefix", "--layout", "--seed", "--process-noise",
         "--measurement-noise", "--sensing-range", "--max-steps", "--timeout-s", "--solve-delay-ms", "--rt-priority",
     ];
     let a = args::parse(argv, &value_flags, &["--quiet", "--inject-solver-failure"])?;
@@ -120,9 +120,9 @@ fn parse(argv: &[String]) -> Result<Options, String> {
     if !(tick_ms >= 1.0) || !(deadline_fraction > 0.0 && deadline_fraction < 1.0) || !(0.0..=1.0).contains(&load) {
         return Err("--tick-ms must be >= 1, --deadline-fraction within (0, 1), --load within [0, 1]".into());
     }
-    let cpus = match a.opt::<String>("--cpus")? {
-        None => None,
-        Some(list) => Some(list.split(',').map(|c| c.trim().parse::<usize>().map_err(|_| format!("--cpus: bad list {list:?}"))).collect::<Result<Vec<_>, _>>()?),
+    let layout = match a.opt::<String>("--layout")? {
+        None => super::realtime::Layout::for_this_machine(),
+        Some(name) => super::realtime::Layout::parse(&name)?,
     };
     let mut est = Vec::new();
     for flag in ["--seed", "--process-noise", "--measurement-noise", "--sensing-range"] {
@@ -149,7 +149,7 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         // One default prefix, so that a run cleans up what a crashed earlier run left behind.
         prefix: a.get("--prefix", "sar_".to_string())?,
         rt_priority: a.get("--rt-priority", super::realtime::IPC_PRIORITY)?,
-        cpus,
+        layout,
         timeout: a.opt::<f64>("--timeout-s")?.map(Duration::from_secs_f64),
         quiet: a.has("--quiet"),
         passthrough_estimator: est,
@@ -191,23 +191,6 @@ pub fn run(argv: &[String]) -> ExitCode {
     }
 }
 
-fn pin_to(cpus: &[usize]) -> Result<(), String> {
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays within it (checked < CPU_SETSIZE).
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for &c in cpus {
-            if c >= libc::CPU_SETSIZE as usize {
-                return Err(format!("--cpus: {c} out of range"));
-            }
-            libc::CPU_SET(c, &mut set);
-        }
-        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return Err(format!("--cpus: sched_setaffinity failed: {}", std::io::Error::last_os_error()));
-        }
-    }
-    Ok(())
-}
-
 fn signal(child: &Child, sig: i32) {
     // SAFETY: kill(2) on the pid of a child we spawned and have not reaped.
     unsafe {
@@ -245,9 +228,10 @@ struct Progress {
 }
 
 fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
-    if let Some(cpus) = &opt.cpus {
-        pin_to(cpus)?;
-    }
+    // The launcher (and every child, by inheritance) on the IPC core; the planner moves its solver
+    // thread to the others (`--solver-cpus`).
+    super::realtime::pin_current_thread(&opt.layout.process_cpus()).map_err(|e| format!("--layout {}: {e}", opt.layout.as_str()))?;
+    let solver_cpus = super::realtime::cpu_list_arg(&opt.layout.solver_cpus());
     let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
     let bin_dir = exe.parent().ok_or("no binary directory")?.to_path_buf();
     let run_dir = match &opt.out {
@@ -293,7 +277,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     let load = format!("{}", opt.load);
     let mut children: Vec<(&str, Child)> = Vec::new();
     let started = (|| -> Result<(), String> {
-        children.push(("planner", spawn("planner", &exe, &["node", "--deadline-fraction", &df, "--report", &planner_report, "--checkpoint", &checkpoint], &opt.passthrough_planner)?));
+        children.push(("planner", spawn("planner", &exe, &["node", "--deadline-fraction", &df, "--report", &planner_report, "--checkpoint", &checkpoint, "--solver-cpus", &solver_cpus], &opt.passthrough_planner)?));
         children.push(("controller", spawn("controller", &bin_dir.join("controller_stub"), &["--deadline-fraction", &df, "--report", &controller_report], &[])?));
         children.push(("estimator", spawn("estimator", &bin_dir.join("estimator_stub"), &["--load", &load, "--report", &estimator_report], &opt.passthrough_estimator)?));
         Ok(())

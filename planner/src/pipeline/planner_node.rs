@@ -603,13 +603,13 @@ impl PlannerNode {
 const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
                     [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]
                     [--wake event|spin-then-block] [--spin-us N] [--answer-immediately] [--loop-mission]
-                    [--checkpoint FILE] [--inject-solver-failure (test hook)]";
+                    [--checkpoint FILE] [--solver-cpus LIST] [--inject-solver-failure (test hook)]";
 
 /// `planner node ...`: the planner process.
 pub fn run(argv: &[String]) -> ExitCode {
     args::run_process(
         argv,
-        &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us", "--checkpoint"],
+        &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us", "--checkpoint", "--solver-cpus"],
         &["--answer-immediately", "--loop-mission", "--inject-solver-failure"],
         USAGE,
         "planner",
@@ -629,6 +629,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     }
     let solve_delay_ms = a.get("--solve-delay-ms", 0u64)?;
     let inject_failure = a.has("--inject-solver-failure");
+    let solver_cpus = super::realtime::parse_cpu_list("--solver-cpus", &a.get("--solver-cpus", String::new())?)?;
     let checkpoint_path: Option<PathBuf> = a.opt::<String>("--checkpoint")?.map(Into::into);
     let resume_from = match &checkpoint_path {
         None => None,
@@ -650,7 +651,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
     let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
-    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms, inject_failure };
+    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms, inject_failure, cpus: solver_cpus };
     let solver_thread = solver::spawn(solver_config, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
     let checkpoint_writer = match &checkpoint_path {
         Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(|e| format!("checkpoint thread: {e}"))?),
@@ -673,7 +674,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     }
     let mut state_watch = InputWatch::new("planner", "state", 2 * timing.tick_ns());
     // After spawning the solver thread: it must not inherit the real-time policy.
-    super::realtime::apply("planner", a.get("--rt-priority", super::realtime::IPC_PRIORITY)?);
+    super::realtime::apply(super::realtime::Role::Planner, a.get("--rt-priority", super::realtime::IPC_PRIORITY)?);
 
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;

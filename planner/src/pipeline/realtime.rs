@@ -26,12 +26,167 @@ pub fn normal_current_thread() {
     unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
 }
 
-/// `raise_current_thread` unless `priority` is 0; reports the outcome on stderr once.
-pub fn apply(process: &str, priority: i32) {
-    if priority <= 0 {
+/// The three processes' IPC threads, in the order a state's wake-ups should run on a shared core.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Estimator,
+    Controller,
+    Planner,
+}
+
+impl Role {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Estimator => "estimator",
+            Self::Controller => "controller",
+            Self::Planner => "planner",
+        }
+    }
+
+    /// Offset above the base priority. One state wakes the planner and the controller; with
+    /// equal priorities on one core they run in wake-up order, so the planner could wait behind the
+    /// controller's state handling and the estimator's return to its wait. The planner, whose answer
+    /// is the critical path, preempts both; the controller, which then turns the command into an
+    /// actuation, preempts the estimator.
+    fn offset(self) -> i32 {
+        match self {
+            Self::Estimator => 0,
+            Self::Controller => 1,
+            Self::Planner => 2,
+        }
+    }
+}
+
+/// `raise_current_thread` to `base` plus the role's offset unless `base` is 0; reports a failure on
+/// stderr once.
+pub fn apply(role: Role, base: i32) {
+    if base <= 0 {
         return;
     }
+    let process = role.name();
+    let priority = (base + role.offset()).min(99);
     if let Err(e) = raise_current_thread(priority) {
         eprintln!("[{process}] note: SCHED_FIFO {priority} not available ({e}); running under SCHED_OTHER");
     }
+}
+
+/// `sched_setaffinity` mask of `cpus`; `Err` names a CPU outside the mask's range.
+pub fn cpu_set(cpus: &[usize]) -> Result<libc::cpu_set_t, String> {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays within it (checked below).
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    for &c in cpus {
+        if c >= libc::CPU_SETSIZE as usize {
+            return Err(format!("CPU {c} out of range"));
+        }
+        unsafe { libc::CPU_SET(c, &mut set) };
+    }
+    Ok(set)
+}
+
+/// Pins the calling thread (not the process) to `cpus`; threads it creates afterwards inherit
+/// the mask. An empty list leaves it as it is.
+pub fn pin_current_thread(cpus: &[usize]) -> Result<(), String> {
+    if cpus.is_empty() {
+        return Ok(());
+    }
+    let set = cpu_set(cpus)?;
+    // SAFETY: pid 0 is the calling thread; `set` is a valid cpu_set_t.
+    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) } != 0 {
+        return Err(format!("sched_setaffinity {cpus:?}: {}", std::io::Error::last_os_error()));
+    }
+    Ok(())
+}
+
+/// Online CPUs of the machine (not of the calling thread's mask: a process started on the IPC
+/// core still places its solver on the others).
+pub fn cpu_count() -> usize {
+    // SAFETY: sysconf has no preconditions.
+    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    if n >= 1 {
+        n as usize
+    } else {
+        1
+    }
+}
+
+/// Where the pipeline's threads run (`--layout`).
+///
+/// On the two-core target the default is [`Layout::IpcCore`]: every hop of a tick (state ->
+/// planner and controller, command -> controller, actuation -> estimator) is then a wake-up on
+/// the core the sender is running on, which costs ~15 us, while waking a halted core from the
+/// other costs 60-70 us at the median and 200-300 us at p99 on this machine (`bench ipc
+/// --pinning split`). The solver, the only thread with long bursts of work, gets the other core
+/// to itself; the IPC threads are `SCHED_FIFO`, so the estimator's own work on their core waits
+/// for them, not the other way round.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// The three processes (and the launcher) on the last CPU; the planner's solver thread on
+    /// the others.
+    IpcCore,
+    /// No pinning: the kernel places every thread.
+    Float,
+}
+
+impl Layout {
+    /// `ipc-core` on two or more CPUs, otherwise `float`.
+    pub fn for_this_machine() -> Self {
+        if cpu_count() >= 2 {
+            Self::IpcCore
+        } else {
+            Self::Float
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "ipc-core" if cpu_count() >= 2 => Ok(Self::IpcCore),
+            "ipc-core" => Err("--layout ipc-core needs at least 2 CPUs; this machine has 1 (use float)".into()),
+            "float" => Ok(Self::Float),
+            other => Err(format!("--layout: expected ipc-core or float, got {other:?}")),
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::IpcCore => "ipc-core",
+            Self::Float => "float",
+        }
+    }
+
+    /// CPUs of the three processes' threads other than the solver (empty: unpinned).
+    pub fn process_cpus(self) -> Vec<usize> {
+        match self {
+            Self::IpcCore => vec![cpu_count() - 1],
+            Self::Float => vec![],
+        }
+    }
+
+    /// CPUs of the planner's solver thread (empty: unpinned).
+    pub fn solver_cpus(self) -> Vec<usize> {
+        match self {
+            Self::IpcCore => (0..cpu_count() - 1).collect(),
+            Self::Float => vec![],
+        }
+    }
+}
+
+/// `"0,1"` for `--solver-cpus` and similar flags.
+pub fn cpu_list_arg(cpus: &[usize]) -> String {
+    cpus.iter().map(usize::to_string).collect::<Vec<_>>().join(",")
+}
+
+/// Parses `"0,1"` (as written by [`cpu_list_arg`]; `""`: no pinning); `flag` names the option in
+/// errors.
+pub fn parse_cpu_list(flag: &str, list: &str) -> Result<Vec<usize>, String> {
+    if list.trim().is_empty() {
+        return Ok(vec![]);
+    }
+    let cpus = list
+        .split(',')
+        .map(|c| c.trim().parse::<usize>().map_err(|_| format!("{flag}: bad CPU list {list:?} (expected e.g. 0,1)")))
+        .collect::<Result<Vec<_>, _>>()?;
+    if let Some(c) = cpus.iter().find(|c| **c >= cpu_count()) {
+        return Err(format!("{flag}: CPU {c} not available (this machine has {})", cpu_count()));
+    }
+    Ok(cpus)
 }

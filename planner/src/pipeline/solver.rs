@@ -46,12 +46,17 @@ pub struct SolverConfig {
     /// Test hook (`planner node --inject-solver-failure`): every P2 solve fails without a plan, as
     /// a solver that errors on every tick would.
     pub inject_failure: bool,
+    /// CPUs of the solver thread (`--solver-cpus`; empty: those of the process).
+    pub cpus: Vec<usize>,
 }
 
 pub fn spawn(config: SolverConfig, jobs: Receiver<Job>, outcomes: Sender<Outcome>, mut wake: WakeSender) -> std::io::Result<JoinHandle<()>> {
     std::thread::Builder::new().name("solver".into()).spawn(move || {
         block_termination_signals();
         super::realtime::normal_current_thread();
+        if let Err(e) = super::realtime::pin_current_thread(&config.cpus) {
+            eprintln!("[planner] note: solver thread not moved to CPUs {:?} ({e}); it shares the IPC thread's", config.cpus);
+        }
         let mut worker = Worker { config, mpc: None, map_version: 0 };
         while let Ok(job) = jobs.recv() {
             let Some(outcome) = worker.run(job) else { break };
