@@ -107,6 +107,11 @@ impl Worker {
             }
             Job::SetMap(map) => {
                 let t0 = Instant::now();
+                // The old model goes before the new one is built: no step runs on it any more, and
+                // built while it lived, the new model's guidance fields (MBs) landed above the old
+                // ones in the solver thread's malloc arena, which then could not shrink below them
+                // (the soak's planner RSS jumped 14 MiB and back with the mission loops).
+                self.mpc = None;
                 let scn = scenario_on_map(&self.config.scenario, &map);
                 let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
                 // Faces the map marks as searched: their cuboids start visited.
