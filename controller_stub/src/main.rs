@@ -13,7 +13,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
 use planner::model::dynamics::AgentState;
-use planner::pipeline::run_report::{add_rejections, write_json, ControllerReport, ControllerTick};
+use planner::pipeline::run_report::{add_rejections, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog, Histogram, MissRecord};
 use planner::pipeline::{args, Timing};
 use planner::scenario::Scenario;
 
@@ -58,6 +58,12 @@ fn run(a: &args::Args) -> Result<(), String> {
 
     planner::pipeline::realtime::apply(planner::pipeline::realtime::Role::Controller, a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
     let mut report = ControllerReport::default();
+    // Per-sample records go to the flight log; only these summaries stay in memory.
+    let mut log = match &report_path {
+        Some(path) => Some(FlightLog::create(&flight_log_path(path)).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?),
+        None => None,
+    };
+    let (mut state_latency, mut command_latency, mut state_to_command) = (Histogram::new(), Histogram::new(), Histogram::new());
     let (mut state_rejects, mut command_rejects) = (RejectCounters::default(), RejectCounters::default());
     let (mut state_seq, mut command_seq) = (SequenceCheck::default(), SequenceCheck::default());
     let mut current: Option<Current> = None;
@@ -69,7 +75,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut state_watch = planner::pipeline::liveness::InputWatch::new("controller", "state", 2 * timing.tick_ns());
     let mut command_watch = planner::pipeline::liveness::InputWatch::new("controller", "command", 2 * timing.tick_ns());
 
-    let mut send = |cur: &Current, force: [f64; 3], source: ActuationSource, command_sequence: u64, phase: Phase, report: &mut ControllerReport| -> Result<(), String> {
+    let mut send = |cur: &Current, force: [f64; 3], source: ActuationSource, command_sequence: u64, phase: Phase, log: &mut Option<FlightLog>| -> Result<(), String> {
         actuation_sequence += 1;
         let act = ActuationSample {
             layout_version: LAYOUT_VERSION,
@@ -82,12 +88,11 @@ fn run(a: &args::Args) -> Result<(), String> {
             phase: phase as u32,
             reserved: 0,
         };
-        report.ticks.push(ControllerTick {
-            state_sequence: cur.sequence,
-            source: if source == ActuationSource::Hold { "hold" } else { "command" }.into(),
-            force,
-        });
-        actuation_tx.send(&act).map_err(|e| e.to_string())
+        let sent = actuation_tx.send(&act).map_err(|e| e.to_string());
+        // After the send: the record does not delay the actuation.
+        let tick = ControllerTick { state_sequence: cur.sequence, source: if source == ActuationSource::Hold { "hold" } else { "command" }.into(), force };
+        record(log, &ControllerRecord::Tick(tick));
+        sent
     };
 
     let mut new_states = Vec::with_capacity(interfaces::services::QOS.subscriber_max_buffer_size);
@@ -124,8 +129,11 @@ fn run(a: &args::Args) -> Result<(), String> {
                         }
                         command_watch.seen(now);
                         report.commands_received += 1;
-                        report.command_latency_us.push(now.saturating_sub(c.monotonic_ns) as f64 * 1e-3);
-                        report.state_to_command_us.push(now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-3);
+                        let latency_us = now.saturating_sub(c.monotonic_ns) as f64 * 1e-3;
+                        let state_to_command_us = now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-3;
+                        command_latency.record(latency_us);
+                        state_to_command.record(state_to_command_us);
+                        record(&mut log, &ControllerRecord::Command { latency_us, state_to_command_us });
                         latest_command = Some((c, now));
                     }
                     Err(r) => command_rejects.record("controller", "command", r),
@@ -143,7 +151,9 @@ fn run(a: &args::Args) -> Result<(), String> {
                         }
                         state_watch.seen(now);
                         report.states_received += 1;
-                        report.state_latency_us.push(now.saturating_sub(s.monotonic_ns) as f64 * 1e-3);
+                        let us = now.saturating_sub(s.monotonic_ns) as f64 * 1e-3;
+                        state_latency.record(us);
+                        record(&mut log, &ControllerRecord::StateLatency { us });
                         new_states.push(s);
                     }
                     Err(r) => state_rejects.record("controller", "state", r),
@@ -152,7 +162,7 @@ fn run(a: &args::Args) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
         // A command for the state being answered is applied first (it may have arrived with the
         // next state in one wake-up).
-        let mut apply = |cur: &mut Current, latest: &mut Option<(CommandSample, u64)>, phase: &mut Phase, report: &mut ControllerReport| -> Result<(), String> {
+        let mut apply = |cur: &mut Current, latest: &mut Option<(CommandSample, u64)>, phase: &mut Phase, report: &mut ControllerReport, log: &mut Option<FlightLog>| -> Result<(), String> {
             if let Some((c, received)) = *latest {
                 if c.state_sequence == cur.sequence && !cur.answered {
                     *latest = None;
@@ -160,9 +170,11 @@ fn run(a: &args::Args) -> Result<(), String> {
                         *phase = Phase::from_wire(c.phase).unwrap_or(*phase);
                         cur.answered = true;
                         report.commands_applied += 1;
-                        send(cur, c.force, ActuationSource::Command, c.sequence, *phase, report)?;
+                        send(cur, c.force, ActuationSource::Command, c.sequence, *phase, log)?;
                     } else {
                         report.late_commands += 1;
+                        let miss = MissRecord { state_sequence: cur.sequence, kind: "late_command".into(), after_deadline_us: (received - cur.deadline_ns) as f64 * 1e-3 };
+                        record(log, &ControllerRecord::Miss(miss));
                     }
                 } else if c.state_sequence < cur.sequence || (c.state_sequence == cur.sequence && cur.answered) {
                     *latest = None;
@@ -173,10 +185,12 @@ fn run(a: &args::Args) -> Result<(), String> {
         };
         for s in new_states.drain(..) {
             if let Some(cur) = current.as_mut() {
-                apply(cur, &mut latest_command, &mut phase, &mut report)?;
+                apply(cur, &mut latest_command, &mut phase, &mut report, &mut log)?;
                 if !cur.answered {
                     // The next state came before any command: this one was missed.
                     report.deadline_misses += 1;
+                    let miss = MissRecord { state_sequence: cur.sequence, kind: "next_state".into(), after_deadline_us: monotonic_ns().saturating_sub(cur.deadline_ns) as f64 * 1e-3 };
+                    record(&mut log, &ControllerRecord::Miss(miss));
                 }
             }
             current = Some(Current {
@@ -187,19 +201,25 @@ fn run(a: &args::Args) -> Result<(), String> {
             });
         }
         if let Some(cur) = current.as_mut() {
-            apply(cur, &mut latest_command, &mut phase, &mut report)?;
-            if !cur.answered && monotonic_ns() >= cur.deadline_ns {
+            apply(cur, &mut latest_command, &mut phase, &mut report, &mut log)?;
+            let now = monotonic_ns();
+            if !cur.answered && now >= cur.deadline_ns {
                 // No fresh command by the deadline: brake to hover.
                 cur.answered = true;
                 report.deadline_misses += 1;
                 let u = agent.braking_control(&cur.state);
-                send(cur, u, ActuationSource::Hold, 0, phase, &mut report)?;
+                send(cur, u, ActuationSource::Hold, 0, phase, &mut log)?;
+                let miss = MissRecord { state_sequence: cur.sequence, kind: "deadline".into(), after_deadline_us: (now - cur.deadline_ns) as f64 * 1e-3 };
+                record(&mut log, &ControllerRecord::Miss(miss));
             }
         }
         let now = monotonic_ns();
         // Commands are missed only while states come (without states nothing is due).
         if !state_watch.check(now) {
             command_watch.check(now);
+        }
+        if let Some(log) = log.as_mut() {
+            log.flush_if_due();
         }
     }
     report.state_outages = state_watch.outages;
@@ -208,6 +228,15 @@ fn run(a: &args::Args) -> Result<(), String> {
     report.publisher_restarts = state_seq.restarts() + command_seq.restarts();
     add_rejections(&mut report.rejected, "state", &state_rejects);
     add_rejections(&mut report.rejected, "command", &command_rejects);
+    report.state_latency = state_latency.summary();
+    report.command_latency = command_latency.summary();
+    report.state_to_command = state_to_command.summary();
+    if let Some(log) = log.take() {
+        report.flight_log = Some(log.path().to_path_buf());
+        if !log.finish() {
+            eprintln!("[controller] the flight log is incomplete");
+        }
+    }
     if let Some(path) = &report_path {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }

@@ -22,7 +22,7 @@ use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, Phase, StateSample, LAYOUT_VERSION};
 use planner::model::dynamics::{AgentModel, AgentState};
 use planner::pipeline::args;
-use planner::pipeline::run_report::{add_rejections, write_json, EstimatorReport, EstimatorTick};
+use planner::pipeline::run_report::{add_rejections, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog, Histogram};
 use planner::scenario::Scenario;
 
 const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
@@ -173,6 +173,12 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut objects_seen = vec![!reveal_gradually; scn.objects.len()];
     let mut obstacles_seen = vec![!reveal_gradually; scn.obstacles.len()];
     let mut report = EstimatorReport { load_fraction: load, ..Default::default() };
+    // Per-sample records go to the flight log; only these summaries stay in memory.
+    let mut log = match &report_path {
+        Some(path) => Some(FlightLog::create(&flight_log_path(path)).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?),
+        None => None,
+    };
+    let (mut tick_jitter, mut actuation_latency) = (Histogram::new(), Histogram::new());
     let mut rejects = RejectCounters::default();
     let mut seq_check = SequenceCheck::default();
     let mut latest: Option<ActuationSample> = None;
@@ -182,7 +188,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
     let mut actuation_watch = planner::pipeline::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
-    let publish_state = |plant: &mut Plant, sequence: u64, report: &mut EstimatorReport, applied: ([f64; 3], &str)| -> Result<(), String> {
+    let publish_state = |plant: &mut Plant, sequence: u64, report: &mut EstimatorReport, log: &mut Option<FlightLog>, applied: ([f64; 3], &str)| -> Result<(), String> {
         let m = plant.measured();
         let s = StateSample {
             layout_version: LAYOUT_VERSION,
@@ -195,14 +201,15 @@ fn run(a: &args::Args) -> Result<(), String> {
         };
         state_tx.send(&s).map_err(|e| e.to_string())?;
         report.states_published += 1;
-        report.ticks.push(EstimatorTick {
+        let tick = EstimatorTick {
             sequence,
             sim_time_s: s.sim_time_s,
             position: plant.x.position,
             velocity: plant.x.velocity,
             applied_force: applied.0,
             applied_source: applied.1.into(),
-        });
+        };
+        record(log, &EstimatorRecord::Tick(tick));
         Ok(())
     };
     let mut reveal = |position: &[f64; 3], phase: Phase, map_version: &mut u32, report: &mut EstimatorReport| -> Result<(), String> {
@@ -242,7 +249,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     eprintln!("[estimator] running (prefix {prefix}, tick {tick_ms} ms, dT {} s, load {load})", plant.agent.dt);
     let start = plant.x.position;
     reveal(&start, phase, &mut map_version, &mut report)?;
-    publish_state(&mut plant, 0, &mut report, ([0.0; 3], "none"))?;
+    publish_state(&mut plant, 0, &mut report, &mut log, ([0.0; 3], "none"))?;
     // The actuation answering a state is expected right after it (spin-then-block waits for it).
     let mut published_ns = monotonic_ns();
     let mut next_tick = Instant::now() + tick;
@@ -266,7 +273,9 @@ fn run(a: &args::Args) -> Result<(), String> {
                         eprintln!("[estimator] the actuation publisher restarted (sequence {})", act.sequence);
                     }
                     actuation_watch.seen(now);
-                    report.actuation_latency_us.push(now.saturating_sub(act.monotonic_ns) as f64 * 1e-3);
+                    let us = now.saturating_sub(act.monotonic_ns) as f64 * 1e-3;
+                    actuation_latency.record(us);
+                    record(&mut log, &EstimatorRecord::ActuationLatency { us });
                     if act.state_sequence == sequence {
                         latest = Some(act);
                     }
@@ -283,7 +292,9 @@ fn run(a: &args::Args) -> Result<(), String> {
         if now < next_tick {
             continue;
         }
-        report.tick_jitter_us.push(now.duration_since(next_tick).as_secs_f64() * 1e6);
+        let us = now.duration_since(next_tick).as_secs_f64() * 1e6;
+        tick_jitter.record(us);
+        record(&mut log, &EstimatorRecord::TickJitter { us });
         // Keep the schedule; after a long stall (more than a tick behind) restart it from now.
         next_tick += tick;
         if next_tick < now {
@@ -303,7 +314,7 @@ fn run(a: &args::Args) -> Result<(), String> {
         };
         plant.advance(&applied.0);
         sequence += 1;
-        if let Err(e) = publish_state(&mut plant, sequence, &mut report, applied) {
+        if let Err(e) = publish_state(&mut plant, sequence, &mut report, &mut log, applied) {
             result = Err(e);
             break;
         }
@@ -315,6 +326,9 @@ fn run(a: &args::Args) -> Result<(), String> {
             result = Err(e);
             break;
         }
+        if let Some(log) = log.as_mut() {
+            log.flush_if_due();
+        }
     }
     stop.store(true, Ordering::Relaxed);
     if let Some(t) = load_thread {
@@ -323,6 +337,14 @@ fn run(a: &args::Args) -> Result<(), String> {
     add_rejections(&mut report.rejected, "actuation", &rejects);
     report.actuation_outages = actuation_watch.outages;
     report.publisher_restarts = seq_check.restarts();
+    report.tick_jitter = tick_jitter.summary();
+    report.actuation_latency = actuation_latency.summary();
+    if let Some(log) = log.take() {
+        report.flight_log = Some(log.path().to_path_buf());
+        if !log.finish() {
+            eprintln!("[estimator] the flight log is incomplete");
+        }
+    }
     if let Some(path) = &report_path {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }

@@ -274,8 +274,10 @@ fn killed_estimator_and_controller_are_restarted_and_the_loop_resumes() {
     assert!(u(&est, &["missing_actuations"]) >= 3, "the plant braked while the controller was down");
     assert!(u(&est, &["publisher_restarts"]) >= 1, "{est:#}");
     assert!(empty(&est["rejected"]), "{:#}", est["rejected"]);
-    // After the controller's restart the plant is actuated by commands again.
-    let ticks = est["ticks"].as_array().expect("ticks");
+    // After the controller's restart the plant is actuated by commands again (the per-tick
+    // records are in the report's flight log, one JSON record a line).
+    let log = std::fs::read_to_string(est["flight_log"].as_str().expect("flight log path")).expect("flight log");
+    let ticks: Vec<Value> = log.lines().map(|l| serde_json::from_str::<Value>(l).expect("record parses")).filter(|r| r["record"] == "tick").collect();
     let tail = &ticks[ticks.len().saturating_sub(8)..];
     assert!(tail.iter().filter(|t| t["applied_source"] == "command").count() >= 5, "{tail:#?}\n{}", run.log());
     let c2 = run.report("controller2.json");

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
-use crate::pipeline::run_report::{read_json, ControllerReport, EstimatorReport, PlannerReport};
+use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 use crate::simulate::percentile;
 
 /// Per-hop p99 the pipeline should meet under load with event wake-ups [us].
@@ -313,9 +313,9 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, cpus: &[Vec<usize>; 3], index
     if !leftovers.is_empty() {
         eprintln!("[bench ipc] warning: {} iceoryx2 files of {prefix} left", leftovers.len());
     }
-    let planner: PlannerReport = read_json(&report("planner"))?;
-    let controller: ControllerReport = read_json(&report("controller"))?;
-    let estimator: EstimatorReport = read_json(&report("estimator"))?;
+    let planner: PlannerReport = read_report(&report("planner"))?;
+    let controller: ControllerReport = read_report(&report("controller"))?;
+    let estimator: EstimatorReport = read_report(&report("estimator"))?;
     let window = |v: &[f64]| -> Vec<f64> { v.iter().skip(s.warmup).take(s.samples).copied().collect() };
     let hops = Hops {
         estimator_to_planner: Latency::of(&window(&planner.state_latency_us)),

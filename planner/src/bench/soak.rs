@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
 use super::Quantiles;
-use crate::pipeline::run_report::{read_json, ControllerReport, EstimatorReport, PlannerReport};
+use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 
 /// Planner RSS growth allowed after the first ticks [KiB].
 pub const TARGET_RSS_GROWTH_KIB: u64 = 1024;
@@ -91,6 +91,23 @@ pub struct SoakResult {
     pub rss_series: Vec<RssSample>,
     pub zero_deadline_misses: bool,
     pub rss_growth_within_target: bool,
+    /// Every deadline miss and late command at the controller, with the planner's answer to that
+    /// state (the work directory with the flight logs is kept when there is one).
+    pub misses: Vec<SoakMiss>,
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SoakMiss {
+    pub state_sequence: u64,
+    /// As the controller's `MissRecord::kind`.
+    pub kind: String,
+    pub after_deadline_us: f64,
+    /// The planner's command for that state ("-" when it published none).
+    pub planner_phase: String,
+    pub planner_status: String,
+    pub planner_cause: String,
+    /// Deadline - publication at the planner [us].
+    pub planner_slack_us: Option<f64>,
 }
 
 pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
@@ -185,9 +202,9 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     if !leftovers.is_empty() {
         eprintln!("[bench soak] warning: {} iceoryx2 files of {prefix} left", leftovers.len());
     }
-    let planner: PlannerReport = read_json(&report("planner"))?;
-    let controller: ControllerReport = read_json(&report("controller"))?;
-    let estimator: EstimatorReport = read_json(&report("estimator"))?;
+    let planner: PlannerReport = read_report(&report("planner"))?;
+    let controller: ControllerReport = read_report(&report("controller"))?;
+    let estimator: EstimatorReport = read_report(&report("estimator"))?;
     result.ticks = estimator.states_published;
     result.commands_published = planner.commands_published;
     result.deadline_misses = controller.deadline_misses;
@@ -210,6 +227,20 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
         if t.cause != "none" {
             *result.fallback_causes.entry(t.cause.clone()).or_default() += 1;
         }
+    }
+    let by_state: BTreeMap<u64, &crate::pipeline::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
+    for m in &controller.misses {
+        let t = by_state.get(&m.state_sequence);
+        let field = |f: fn(&crate::pipeline::run_report::PlannerTick) -> &str| t.map_or("-".to_string(), |t| f(t).to_string());
+        result.misses.push(SoakMiss {
+            state_sequence: m.state_sequence,
+            kind: m.kind.clone(),
+            after_deadline_us: m.after_deadline_us,
+            planner_phase: field(|t| &t.phase),
+            planner_status: field(|t| &t.status),
+            planner_cause: field(|t| &t.cause),
+            planner_slack_us: t.map(|t| t.slack_us),
+        });
     }
     result.solves = planner.solves.len() as u64;
     result.tick_time_ms = Quantiles::of(&planner.solves.iter().map(|x| x.tick_ms).collect::<Vec<_>>());
@@ -248,6 +279,13 @@ pub fn markdown(r: &SoakResult) -> String {
         TARGET_RSS_GROWTH_KIB,
         if r.rss_growth_within_target { "met" } else { "missed" }
     );
+    if !r.misses.is_empty() {
+        s += "\n| missed state | at the controller | after deadline [ms] | planner phase / status / cause | planner slack [ms] |\n|---|---|---|---|---|\n";
+        for m in &r.misses {
+            let slack = m.planner_slack_us.map_or("-".to_string(), |x| format!("{:.1}", x * 1e-3));
+            s += &format!("| {} | {} | {:.1} | {} / {} / {} | {slack} |\n", m.state_sequence, m.kind, m.after_deadline_us * 1e-3, m.planner_phase, m.planner_status, m.planner_cause);
+        }
+    }
     s
 }
 
@@ -299,7 +337,11 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let _ = std::fs::remove_dir_all(&settings.work_dir);
+    if result.misses.is_empty() {
+        let _ = std::fs::remove_dir_all(&settings.work_dir);
+    } else {
+        eprintln!("[bench soak] deadline misses: logs, reports and flight logs kept in {}", settings.work_dir.display());
+    }
     println!("{}", markdown(&result));
     if let Some(f) = json {
         if let Err(code) = super::write_json_or_fail(&f, &result) {

@@ -16,7 +16,7 @@ use interfaces::{monotonic_ns, services, Phase, PlannerStatus};
 use serde::Serialize;
 
 use super::args;
-use super::run_report::{read_json, ControllerReport, EstimatorReport, PlannerReport, Rejections};
+use super::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport, Rejections};
 use crate::model::cuboids::{coverage, search_cuboids};
 use crate::model::geometry::{Aabb, Vec3};
 use crate::report::csv::write_trajectory_csv;
@@ -244,6 +244,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     let checkpoint = run_dir.join("planner_checkpoint.json");
     for r in [&reports.0, &reports.1, &reports.2, &checkpoint] {
         let _ = std::fs::remove_file(r);
+        let _ = std::fs::remove_file(super::run_report::flight_log_path(r));
     }
     let scenario = opt.scenario_path.to_string_lossy().to_string();
     let tick = format!("{}", opt.tick_ms);
@@ -376,9 +377,9 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     if let Some(r) = &abort_reason {
         eprintln!("[launch] aborted: {r}");
     }
-    let planner: PlannerReport = read_json(&reports.0)?;
-    let controller: ControllerReport = read_json(&reports.1)?;
-    let estimator: EstimatorReport = read_json(&reports.2)?;
+    let planner: PlannerReport = read_report(&reports.0)?;
+    let controller: ControllerReport = read_report(&reports.1)?;
+    let estimator: EstimatorReport = read_report(&reports.2)?;
     let merged = merge(scn, opt, &planner, &controller, &estimator, abort_reason, wall_s, leftovers.len());
     write_outputs(opt, &merged)?;
     let s = &merged.summary;

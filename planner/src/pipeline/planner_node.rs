@@ -21,7 +21,7 @@ use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample
 use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
 use super::fallback::{FallbackPlanner, HeldPlan, Trajectory};
 use super::liveness::InputWatch;
-use super::run_report::{add_rejections, write_json, P1Report, PlannerReport, PlannerTick, ResumeReport, SolveRecord};
+use super::run_report::{add_rejections, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick, ResumeReport, SolveRecord};
 use super::solver::{self, Job, Outcome, SolverConfig};
 use super::wake::wake_pair;
 use super::{args, Timing};
@@ -100,6 +100,8 @@ pub struct PlannerNode {
     /// (assessment done, cuboids visited, map version) of the last checkpoint taken.
     checkpointed: Option<(bool, usize, u32)>,
     pub report: PlannerReport,
+    /// Where ticks and solves go (the report keeps only counters and summaries).
+    pub log: Option<FlightLog>,
 }
 
 impl PlannerNode {
@@ -132,6 +134,7 @@ impl PlannerNode {
             last_time_limit_ms: 0.0,
             checkpointed: None,
             report: PlannerReport::default(),
+            log: None,
         }
     }
 
@@ -461,7 +464,7 @@ impl PlannerNode {
             return;
         }
         let on_time = self.pending.is_some_and(|p| p.sequence == sequence && !p.answered && now_ns < p.deadline_ns);
-        self.report.solves.push(SolveRecord {
+        let solve = PlannerRecord::Solve(SolveRecord {
             state_sequence: sequence,
             tick_ms: plan.tick_ms(),
             binaries: plan.binaries,
@@ -471,6 +474,7 @@ impl PlannerNode {
             time_limit_ms: self.last_time_limit_ms,
             on_time,
         });
+        record(&mut self.log, &solve);
         let mut held = HeldPlan { first_sequence: sequence, len: plan.controls.len().min(MAX_HORIZON), controls: [[0.0; 3]; MAX_HORIZON] };
         held.controls[..held.len].copy_from_slice(&plan.controls[..held.len]);
         if self.held.is_none_or(|h| h.first_sequence <= sequence) {
@@ -588,7 +592,7 @@ impl PlannerNode {
         if cmd.monotonic_ns > cmd.deadline_ns {
             self.report.late_publications += 1;
         }
-        self.report.ticks.push(tick);
+        record(&mut self.log, &PlannerRecord::Tick(tick));
     }
 
     /// Final bookkeeping for the report.
@@ -658,6 +662,11 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         None => None,
     };
     let mut planner = PlannerNode::new(settings, scenario, job_tx.clone());
+    if let Some(path) = &report_path {
+        let log = super::run_report::flight_log_path(path);
+        planner.log = Some(FlightLog::create(&log).map_err(|e| format!("{}: {e}", log.display()))?);
+    }
+    let (mut state_latency, mut map_latency) = (Histogram::new(), Histogram::new());
     planner.report.solver_failure_injected = inject_failure;
     if inject_failure {
         eprintln!("[planner] test hook: every P2 solve fails (--inject-solver-failure)");
@@ -709,7 +718,9 @@ fn run_node(a: &args::Args) -> Result<(), String> {
                 let now = monotonic_ns();
                 match validate_map(&m, now) {
                     Ok(()) => {
-                        planner.report.map_latency_us.push(now.saturating_sub(m.monotonic_ns) as f64 * 1e-3);
+                        let us = now.saturating_sub(m.monotonic_ns) as f64 * 1e-3;
+                        map_latency.record(us);
+                        record(&mut planner.log, &PlannerRecord::MapLatency { us });
                         if !answer_immediately {
                             planner.on_map(&m, now);
                         }
@@ -740,7 +751,9 @@ fn run_node(a: &args::Args) -> Result<(), String> {
                             planner.state_publisher_restarted();
                         }
                         state_watch.seen(now);
-                        planner.report.state_latency_us.push(now.saturating_sub(s.monotonic_ns) as f64 * 1e-3);
+                        let us = now.saturating_sub(s.monotonic_ns) as f64 * 1e-3;
+                        state_latency.record(us);
+                        record(&mut planner.log, &PlannerRecord::StateLatency { us });
                         last_state_ns = Some(s.monotonic_ns);
                         if answer_immediately {
                             planner.answer_immediately(&s);
@@ -761,12 +774,23 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         if let (Some(w), Some(cp)) = (&checkpoint_writer, planner.checkpoint()) {
             w.write(cp);
         }
+        if let Some(log) = planner.log.as_mut() {
+            log.flush_if_due();
+        }
     }
     drop(checkpoint_writer);
     planner.report.state_outages = state_watch.outages;
     planner.report.longest_state_outage_ms = state_watch.longest_outage_ms;
     planner.report.publisher_restarts = state_seq.restarts();
     planner.finish();
+    planner.report.state_latency = state_latency.summary();
+    planner.report.map_latency = map_latency.summary();
+    if let Some(log) = planner.log.take() {
+        planner.report.flight_log = Some(log.path().to_path_buf());
+        if !log.finish() {
+            eprintln!("[planner] the flight log is incomplete");
+        }
+    }
     add_rejections(&mut planner.report.rejected, "state", &state_rejects);
     add_rejections(&mut planner.report.rejected, "map", &map_rejects);
     let _ = job_tx.send(Job::Stop);

@@ -1,7 +1,16 @@
 //! What each process writes at exit (`--report FILE`, JSON) for the launcher to merge.
+//!
+//! A process's memory must not grow with the mission's length, so the per-sample records (one per
+//! tick, solve or received sample) are not kept: they are streamed to a JSON-lines flight log next
+//! to the report ([`FlightLog`], `X_report.json` -> `X_report.log.jsonl`, one record a line) and
+//! the report holds the counters, bounded latency summaries ([`Histogram`]) and the log's path.
+//! [`read_report`] reads a report with its log's records back into the report's vectors, so that
+//! readers (launcher, benchmarks) see every record as before.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use interfaces::validate::RejectCounters;
 use serde::{Deserialize, Serialize};
@@ -81,11 +90,16 @@ pub struct PlannerReport {
     pub maps_received: u64,
     pub map_version: u32,
     pub rejected: Rejections,
+    /// Read back from the flight log by [`read_report`] (not written in the report).
+    #[serde(default, skip_serializing)]
     pub ticks: Vec<PlannerTick>,
+    #[serde(default, skip_serializing)]
     pub solves: Vec<SolveRecord>,
-    /// Estimator -> planner, state samples: receive - publication [us].
+    /// Estimator -> planner, state samples: receive - publication [us] (from the flight log).
+    #[serde(default, skip_serializing)]
     pub state_latency_us: Vec<f64>,
-    /// Estimator -> planner, map samples [us].
+    /// Estimator -> planner, map samples [us] (from the flight log).
+    #[serde(default, skip_serializing)]
     pub map_latency_us: Vec<f64>,
     pub p1: Option<P1Report>,
     /// Search cuboids of the planner's map ([min, max]) and whether each was visited.
@@ -114,6 +128,24 @@ pub struct PlannerReport {
     /// The checkpoint this run resumed from, if any.
     #[serde(default)]
     pub resumed: Option<ResumeReport>,
+    /// The per-sample records ([`PlannerRecord`], JSON lines); none without `--report`.
+    #[serde(default)]
+    pub flight_log: Option<PathBuf>,
+    #[serde(default)]
+    pub state_latency: LatencySummary,
+    #[serde(default)]
+    pub map_latency: LatencySummary,
+}
+
+/// A line of the planner's flight log.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "record", rename_all = "snake_case")]
+pub enum PlannerRecord {
+    /// A published command.
+    Tick(PlannerTick),
+    Solve(SolveRecord),
+    StateLatency { us: f64 },
+    MapLatency { us: f64 },
 }
 
 /// What a restarted planner took over from its checkpoint.
@@ -146,13 +178,20 @@ pub struct ControllerReport {
     /// States for which no fresh command arrived by the deadline: the controller held.
     pub deadline_misses: u64,
     pub rejected: Rejections,
-    /// Estimator -> controller, state samples [us].
+    /// Estimator -> controller, state samples [us] (from the flight log).
+    #[serde(default, skip_serializing)]
     pub state_latency_us: Vec<f64>,
-    /// Planner -> controller, command samples [us].
+    /// Planner -> controller, command samples [us] (from the flight log).
+    #[serde(default, skip_serializing)]
     pub command_latency_us: Vec<f64>,
-    /// State publication -> command received by the controller [us].
+    /// State publication -> command received by the controller [us] (from the flight log).
+    #[serde(default, skip_serializing)]
     pub state_to_command_us: Vec<f64>,
+    #[serde(default, skip_serializing)]
     pub ticks: Vec<ControllerTick>,
+    /// Every deadline miss and late command (from the flight log).
+    #[serde(default, skip_serializing)]
+    pub misses: Vec<MissRecord>,
     /// Times the state stream stopped for more than two ticks.
     #[serde(default)]
     pub state_outages: u64,
@@ -165,6 +204,39 @@ pub struct ControllerReport {
     /// Restarts of the state or command publisher seen.
     #[serde(default)]
     pub publisher_restarts: u64,
+    /// The per-sample records ([`ControllerRecord`], JSON lines); none without `--report`.
+    #[serde(default)]
+    pub flight_log: Option<PathBuf>,
+    #[serde(default)]
+    pub state_latency: LatencySummary,
+    #[serde(default)]
+    pub command_latency: LatencySummary,
+    #[serde(default)]
+    pub state_to_command: LatencySummary,
+}
+
+/// A line of the controller's flight log.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "record", rename_all = "snake_case")]
+pub enum ControllerRecord {
+    /// An actuation sent.
+    Tick(ControllerTick),
+    StateLatency { us: f64 },
+    /// A command received: its latency and state publication -> reception.
+    Command { latency_us: f64, state_to_command_us: f64 },
+    Miss(MissRecord),
+}
+
+/// A state the controller had no command for by its deadline, or a command that came after it.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct MissRecord {
+    pub state_sequence: u64,
+    /// "deadline" (no command by the deadline: held), "next_state" (the next state came first,
+    /// no command), "late_command" (a command for it after the deadline; the miss was counted).
+    pub kind: String,
+    /// When the controller saw it, after the deadline [us]: its own wake-up lateness for
+    /// "deadline", the command's lateness for "late_command".
+    pub after_deadline_us: f64,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -187,11 +259,14 @@ pub struct EstimatorReport {
     pub map_version: u32,
     /// Ticks without an actuation answering the previous state (the plant braked).
     pub missing_actuations: u64,
-    /// Wall-clock lateness of ticks against their schedule [us].
+    /// Wall-clock lateness of ticks against their schedule [us] (from the flight log).
+    #[serde(default, skip_serializing)]
     pub tick_jitter_us: Vec<f64>,
     pub rejected: Rejections,
-    /// Controller -> estimator, actuation samples [us].
+    /// Controller -> estimator, actuation samples [us] (from the flight log).
+    #[serde(default, skip_serializing)]
     pub actuation_latency_us: Vec<f64>,
+    #[serde(default, skip_serializing)]
     pub ticks: Vec<EstimatorTick>,
     pub objects_revealed: usize,
     pub obstacles_revealed: usize,
@@ -202,6 +277,23 @@ pub struct EstimatorReport {
     /// Restarts of the actuation publisher seen.
     #[serde(default)]
     pub publisher_restarts: u64,
+    /// The per-sample records ([`EstimatorRecord`], JSON lines); none without `--report`.
+    #[serde(default)]
+    pub flight_log: Option<PathBuf>,
+    #[serde(default)]
+    pub tick_jitter: LatencySummary,
+    #[serde(default)]
+    pub actuation_latency: LatencySummary,
+}
+
+/// A line of the estimator's flight log.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "record", rename_all = "snake_case")]
+pub enum EstimatorRecord {
+    /// A state published.
+    Tick(EstimatorTick),
+    TickJitter { us: f64 },
+    ActuationLatency { us: f64 },
 }
 
 /// Writes `value` as JSON (via a temporary file, so a reader never sees half a file).
@@ -215,4 +307,286 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
 pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// A report whose per-sample records live in a flight log.
+pub trait WithFlightLog: for<'de> Deserialize<'de> {
+    type Record: for<'de> Deserialize<'de>;
+    fn flight_log(&self) -> Option<&Path>;
+    /// Puts one record of the log back where the report's readers look for it.
+    fn add(&mut self, record: Self::Record);
+}
+
+impl WithFlightLog for PlannerReport {
+    type Record = PlannerRecord;
+    fn flight_log(&self) -> Option<&Path> {
+        self.flight_log.as_deref()
+    }
+    fn add(&mut self, record: PlannerRecord) {
+        match record {
+            PlannerRecord::Tick(t) => self.ticks.push(t),
+            PlannerRecord::Solve(s) => self.solves.push(s),
+            PlannerRecord::StateLatency { us } => self.state_latency_us.push(us),
+            PlannerRecord::MapLatency { us } => self.map_latency_us.push(us),
+        }
+    }
+}
+
+impl WithFlightLog for ControllerReport {
+    type Record = ControllerRecord;
+    fn flight_log(&self) -> Option<&Path> {
+        self.flight_log.as_deref()
+    }
+    fn add(&mut self, record: ControllerRecord) {
+        match record {
+            ControllerRecord::Tick(t) => self.ticks.push(t),
+            ControllerRecord::StateLatency { us } => self.state_latency_us.push(us),
+            ControllerRecord::Command { latency_us, state_to_command_us } => {
+                self.command_latency_us.push(latency_us);
+                self.state_to_command_us.push(state_to_command_us);
+            }
+            ControllerRecord::Miss(m) => self.misses.push(m),
+        }
+    }
+}
+
+impl WithFlightLog for EstimatorReport {
+    type Record = EstimatorRecord;
+    fn flight_log(&self) -> Option<&Path> {
+        self.flight_log.as_deref()
+    }
+    fn add(&mut self, record: EstimatorRecord) {
+        match record {
+            EstimatorRecord::Tick(t) => self.ticks.push(t),
+            EstimatorRecord::TickJitter { us } => self.tick_jitter_us.push(us),
+            EstimatorRecord::ActuationLatency { us } => self.actuation_latency_us.push(us),
+        }
+    }
+}
+
+/// Reads a report and the records of its flight log (in the order they were written). The log is
+/// looked for where the process wrote it, else next to the report (a moved run directory).
+pub fn read_report<T: WithFlightLog>(path: &Path) -> Result<T, String> {
+    let mut report: T = read_json(path)?;
+    let Some(log) = report.flight_log().map(Path::to_path_buf) else { return Ok(report) };
+    let log = match (log.exists(), log.file_name(), path.parent()) {
+        (false, Some(name), Some(dir)) => dir.join(name),
+        _ => log,
+    };
+    let file = std::fs::File::open(&log).map_err(|e| format!("{}: {e}", log.display()))?;
+    for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(|e| format!("{}: {e}", log.display()))?;
+        if line.is_empty() {
+            continue;
+        }
+        let record = serde_json::from_str(&line).map_err(|e| format!("{}:{}: {e}", log.display(), n + 1))?;
+        report.add(record);
+    }
+    Ok(report)
+}
+
+/// The flight log of the report at `report`: `X_report.json` -> `X_report.log.jsonl`.
+pub fn flight_log_path(report: &Path) -> PathBuf {
+    report.with_extension("log.jsonl")
+}
+
+/// Streams records to a JSON-lines file through a fixed buffer: appending a record copies it into
+/// the buffer (no allocation), the buffer is written out when full and at least every
+/// [`FlightLog::FLUSH_PERIOD`] (so a crashed process leaves all but its last second) and at the
+/// end. A write error is reported once and the log given up: losing the log must not stop the
+/// process.
+pub struct FlightLog {
+    path: PathBuf,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    last_flush: Instant,
+}
+
+impl FlightLog {
+    pub const FLUSH_PERIOD: Duration = Duration::from_secs(1);
+    /// A few seconds of records of the busiest process (the planner writes about 1 KB per tick).
+    const BUFFER_BYTES: usize = 64 * 1024;
+
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let file = std::fs::File::create(path)?;
+        Ok(Self { path: path.to_path_buf(), out: Some(std::io::BufWriter::with_capacity(Self::BUFFER_BYTES, file)), last_flush: Instant::now() })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn record<T: Serialize>(&mut self, record: &T) {
+        let Some(out) = self.out.as_mut() else { return };
+        let written = serde_json::to_writer(&mut *out, record).map_err(std::io::Error::other).and_then(|_| out.write_all(b"\n"));
+        if let Err(e) = written {
+            self.give_up(e);
+        }
+    }
+
+    /// Writes the buffer out if the last flush is [`FlightLog::FLUSH_PERIOD`] ago; called by the
+    /// processes after they have sent what was due, so the write does not delay a sample.
+    pub fn flush_if_due(&mut self) {
+        if self.last_flush.elapsed() >= Self::FLUSH_PERIOD {
+            self.flush();
+        }
+    }
+
+    pub fn flush(&mut self) {
+        self.last_flush = Instant::now();
+        if let Some(Err(e)) = self.out.as_mut().map(|o| o.flush()) {
+            self.give_up(e);
+        }
+    }
+
+    /// Flushes; false if any record was lost.
+    pub fn finish(mut self) -> bool {
+        self.flush();
+        self.out.is_some()
+    }
+
+    fn give_up(&mut self, e: std::io::Error) {
+        eprintln!("[flight log] {}: {e}: no more records are written", self.path.display());
+        self.out = None;
+    }
+}
+
+/// Records to an optional flight log (none without `--report`).
+pub fn record<T: Serialize>(log: &mut Option<FlightLog>, r: &T) {
+    if let Some(l) = log.as_mut() {
+        l.record(r);
+    }
+}
+
+/// Count, extremes, mean and quantiles of a latency series, from a [`Histogram`].
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct LatencySummary {
+    pub count: u64,
+    pub min: f64,
+    pub max: f64,
+    pub mean: f64,
+    pub p50: f64,
+    pub p99: f64,
+    pub p999: f64,
+    /// Bound of the quantiles' relative error (min, max, mean are exact).
+    pub relative_error: f64,
+}
+
+/// A fixed-size histogram of non-negative values (latencies in us), so that summaries of any
+/// number of samples take the same memory: log-spaced buckets from [`Histogram::LOW`] to
+/// [`Histogram::HIGH`], each `GROWTH` times the previous; a quantile is reported as the geometric
+/// middle of its bucket, within `sqrt(GROWTH) - 1` (1 %) of a sample of that rank. Values below
+/// `LOW` (sub-0.1 us) share the first bucket, values above `HIGH` (1000 s) the last; min and max
+/// are kept exactly, and quantiles are clamped to them.
+#[derive(Clone, Debug)]
+pub struct Histogram {
+    counts: Vec<u64>,
+    count: u64,
+    sum: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Histogram {
+    const LOW: f64 = 0.1;
+    const HIGH: f64 = 1e9;
+    const GROWTH: f64 = 1.02;
+
+    fn buckets() -> usize {
+        ((Self::HIGH / Self::LOW).ln() / Self::GROWTH.ln()).ceil() as usize + 1
+    }
+
+    pub fn new() -> Self {
+        // Allocated once, here: about 9 KiB.
+        Self { counts: vec![0; Self::buckets()], count: 0, sum: 0.0, min: f64::INFINITY, max: f64::NEG_INFINITY }
+    }
+
+    pub fn record(&mut self, v: f64) {
+        if !v.is_finite() {
+            return;
+        }
+        let i = if v <= Self::LOW { 0 } else { (((v / Self::LOW).ln() / Self::GROWTH.ln()) as usize).min(self.counts.len() - 1) };
+        self.counts[i] += 1;
+        self.count += 1;
+        self.sum += v;
+        self.min = self.min.min(v);
+        self.max = self.max.max(v);
+    }
+
+    /// The value of rank `ceil(q * count)` (as `simulate::percentile`), to within the bucket.
+    pub fn quantile(&self, q: f64) -> f64 {
+        if self.count == 0 {
+            return 0.0;
+        }
+        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        let mut seen = 0;
+        for (i, n) in self.counts.iter().enumerate() {
+            seen += n;
+            if seen >= rank {
+                let middle = Self::LOW * Self::GROWTH.powf(i as f64 + 0.5);
+                return middle.clamp(self.min, self.max);
+            }
+        }
+        self.max
+    }
+
+    pub fn summary(&self) -> LatencySummary {
+        if self.count == 0 {
+            return LatencySummary::default();
+        }
+        LatencySummary {
+            count: self.count,
+            min: self.min,
+            max: self.max,
+            mean: self.sum / self.count as f64,
+            p50: self.quantile(0.5),
+            p99: self.quantile(0.99),
+            p999: self.quantile(0.999),
+            relative_error: Self::GROWTH.sqrt() - 1.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_quantiles_are_within_the_stated_error() {
+        let mut h = Histogram::new();
+        let mut values: Vec<f64> = (1..=10_000).map(|i| (i as f64 * 0.7919).sin().abs() * 5_000.0 + 3.0).collect();
+        for v in &values {
+            h.record(*v);
+        }
+        values.sort_by(f64::total_cmp);
+        let s = h.summary();
+        for (q, got) in [(0.5, s.p50), (0.99, s.p99), (0.999, s.p999)] {
+            let want = crate::simulate::percentile(&values, q);
+            assert!((got - want).abs() <= s.relative_error * want + 1e-9, "q {q}: {got} vs {want}");
+        }
+        assert_eq!((s.count, s.min, s.max), (10_000, values[0], values[9_999]));
+    }
+
+    #[test]
+    fn records_come_back_from_the_flight_log() {
+        let dir = std::env::temp_dir().join(format!("sar-flight-log-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let report_path = dir.join("planner_report.json");
+        let mut log = FlightLog::create(&flight_log_path(&report_path)).unwrap();
+        log.record(&PlannerRecord::Tick(PlannerTick { state_sequence: 7, phase: "search".into(), ..Default::default() }));
+        log.record(&PlannerRecord::StateLatency { us: 12.5 });
+        log.record(&PlannerRecord::Solve(SolveRecord { state_sequence: 7, tick_ms: 3.0, ..Default::default() }));
+        let report = PlannerReport { flight_log: Some(log.path().to_path_buf()), ..Default::default() };
+        assert!(log.finish());
+        write_json(&report_path, &report).unwrap();
+        let back: PlannerReport = read_report(&report_path).unwrap();
+        assert_eq!((back.ticks.len(), back.ticks[0].state_sequence, back.ticks[0].phase.as_str()), (1, 7, "search"));
+        assert_eq!((back.solves.len(), back.state_latency_us.clone()), (1, vec![12.5]));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
