@@ -16,7 +16,7 @@ pub const USAGE: &str = "usage:
                     [--scenario S.toml] [--json FILE] [--work-dir DIR]
   planner bench soak [--ticks N (3000)] [--tick-ms N (100)] [--load F (0.5)] [--layout ipc-core|float]
                      [--scenario scenarios/integrated-fig6.toml] [--rss-from-tick N (100)] [--rt-priority N]
-                     [--json FILE] [--work-dir DIR]";
+                     [--json FILE] [--work-dir DIR] [--keep-work-dir (also without a deadline miss)]";
 
 fn usage(msg: &str) -> ExitCode {
     eprintln!("error: {msg}\n{USAGE}");

@@ -297,7 +297,7 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
         ExitCode::from(2)
     };
     let flags = ["--scenario", "--tick-ms", "--ticks", "--load", "--rss-from-tick", "--layout", "--rt-priority", "--json", "--work-dir"];
-    let a = match crate::pipeline::args::parse(args, &flags, &[]) {
+    let a = match crate::pipeline::args::parse(args, &flags, &["--keep-work-dir"]) {
         Ok(a) if a.positional.is_empty() => a,
         Ok(a) => return usage(&format!("bench soak: unexpected {:?}", a.positional)),
         Err(e) => return usage(&format!("bench soak: {e}")),
@@ -337,10 +337,10 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    if result.misses.is_empty() {
+    if result.misses.is_empty() && !a.has("--keep-work-dir") {
         let _ = std::fs::remove_dir_all(&settings.work_dir);
     } else {
-        eprintln!("[bench soak] deadline misses: logs, reports and flight logs kept in {}", settings.work_dir.display());
+        eprintln!("[bench soak] logs, reports and flight logs kept in {}", settings.work_dir.display());
     }
     println!("{}", markdown(&result));
     if let Some(f) = json {
