@@ -399,6 +399,8 @@ pub struct FlightLog {
     path: PathBuf,
     out: Option<std::io::BufWriter<std::fs::File>>,
     last_flush: Instant,
+    /// The write-outs run on the real-time IPC threads: the longest is said at the end.
+    longest_flush: Duration,
 }
 
 impl FlightLog {
@@ -408,7 +410,7 @@ impl FlightLog {
 
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let file = std::fs::File::create(path)?;
-        Ok(Self { path: path.to_path_buf(), out: Some(std::io::BufWriter::with_capacity(Self::BUFFER_BYTES, file)), last_flush: Instant::now() })
+        Ok(Self { path: path.to_path_buf(), out: Some(std::io::BufWriter::with_capacity(Self::BUFFER_BYTES, file)), last_flush: Instant::now(), longest_flush: Duration::ZERO })
     }
 
     pub fn path(&self) -> &Path {
@@ -436,11 +438,13 @@ impl FlightLog {
         if let Some(Err(e)) = self.out.as_mut().map(|o| o.flush()) {
             self.give_up(e);
         }
+        self.longest_flush = self.longest_flush.max(self.last_flush.elapsed());
     }
 
     /// Flushes; false if any record was lost.
     pub fn finish(mut self) -> bool {
         self.flush();
+        eprintln!("[flight log] {}: longest write-out {:.0} us", self.path.display(), self.longest_flush.as_secs_f64() * 1e6);
         self.out.is_some()
     }
 
