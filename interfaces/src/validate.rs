@@ -102,7 +102,10 @@ impl RejectCounters {
         let c = &mut self.counts[reason.index()];
         *c += 1;
         if *c <= 10 || *c % 1000 == 0 {
-            eprintln!("[{process}] rejected {sample} sample: {reason} ({}; {} so far)", reason.as_str(), *c);
+            // One write(2) per line: `eprintln!` writes each piece of the format on its own, and
+            // processes sharing a log file (the fault tests) then interleave mid-line.
+            let line = format!("[{process}] rejected {sample} sample: {reason} ({}; {} so far)\n", reason.as_str(), *c);
+            let _ = std::io::Write::write_all(&mut std::io::stderr().lock(), line.as_bytes());
         }
     }
 
