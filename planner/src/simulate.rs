@@ -198,15 +198,19 @@ pub fn guidance_area(scn: &Scenario, cuboids: &[SearchCuboid]) -> Aabb {
 
 /// Absolute MIP gap of a P2 tick: stop once the incumbent is within this of the bound.
 ///
-/// 1.0 objective units is far below the linearisation error of the squares far from the target
-/// (`objective_error_bound`), so it costs no accuracy the model has; it is kept below half the
-/// reward `c` of one cuboid so that no visit is given up for the gap's sake, unless `c` is so small
-/// (< 0.01, e.g. the paper's fig6 weights) that the user has made visit rewards negligible.
-pub fn real_time_abs_gap(c: f64) -> f64 {
+/// With visit rewards that matter (`c >= 0.01`), half the reward `c` of one cuboid, at most 1.0:
+/// no visit is given up for the gap's sake, and 1.0 objective units is far below the linearisation
+/// error of the squares far from the target (`objective_error_bound`). With negligible rewards
+/// (the paper's fig6 weights, `c = 0.001`) only the distance term steers, and the gap is
+/// `a * 1 m^2`: a plan within 1 m^2 of the optimum's averaged squared distance to the target. (It
+/// was 1.0 there too; measured on paper-fig6, 1.0 took 136 steps against the paper model's 128,
+/// `a * 1 m^2 = 0.3` takes 127; see docs/performance.md, rung 6.)
+pub fn real_time_abs_gap(weights: [f64; 3]) -> f64 {
+    let [a, _, c] = weights;
     if c >= 0.01 {
         (0.5 * c).min(1.0)
     } else {
-        1.0
+        (a * 1.0).clamp(1e-6, 1.0)
     }
 }
 
@@ -215,7 +219,7 @@ pub fn mpc_settings(scn: &Scenario, opt: &SimOptions) -> MpcSettings {
     if opt.solver.is_none() {
         solver.time_limit_s = scn.search.time_limit_s;
         if opt.solver_profile == crate::milp::SolverProfile::RealTime {
-            solver.mip_abs_gap = real_time_abs_gap(scn.search.weights[2]);
+            solver.mip_abs_gap = real_time_abs_gap(scn.search.weights);
         }
     }
     solver.extra.extend(opt.highs_options.iter().cloned());
