@@ -218,9 +218,6 @@ fn run(a: &args::Args) -> Result<(), String> {
         if !state_watch.check(now) {
             command_watch.check(now);
         }
-        if let Some(log) = log.as_mut() {
-            log.flush_if_due();
-        }
     }
     report.state_outages = state_watch.outages;
     report.command_outages = command_watch.outages;

@@ -326,9 +326,6 @@ fn run(a: &args::Args) -> Result<(), String> {
             result = Err(e);
             break;
         }
-        if let Some(log) = log.as_mut() {
-            log.flush_if_due();
-        }
     }
     stop.store(true, Ordering::Relaxed);
     if let Some(t) = load_thread {

@@ -49,9 +49,14 @@ pub struct NodeSettings {
 
 impl NodeSettings {
     pub fn new(timing: Timing, scenario: &Scenario) -> Self {
-        // A tenth of the budget, within [2 ms, 10 ms]: covers the WaitSet's 1 ms timer rounding and
-        // the scheduling delay of the controller's wake-up on a loaded machine.
-        let margin = (0.1 * timing.deadline_offset_ns() as f64).clamp(2e6, 10e6).min(0.5 * timing.deadline_offset_ns() as f64) as u64;
+        // 30 % of the budget, within [2 ms, 25 ms]: covers the WaitSet's 1 ms timer rounding, the
+        // controller's wake-up and stalls of the whole machine. This VM stalls both cores for tens of
+        // ms now and then (host steal: in two default soaks the planner's IPC thread, at the top
+        // SCHED_FIFO priority on its own core, woke 8.3 and 19.8 ms late while the estimator's timer
+        // on that core was 20 ms late and a HiGHS solve on the other core overran its limit by 40
+        // ms); with a 10 ms margin each soak had one deadline miss. The price is a shorter HiGHS
+        // time limit (56 instead of 72 ms at 100 ms ticks), so a little more often a flagged fallback.
+        let margin = (0.3 * timing.deadline_offset_ns() as f64).clamp(2e6, 25e6).min(0.5 * timing.deadline_offset_ns() as f64) as u64;
         Self { timing, publish_margin_ns: margin, min_time_limit_s: 1e-3, max_time_limit_s: scenario.search.time_limit_s, max_steps: scenario.search.max_steps }
     }
 }
@@ -773,9 +778,6 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         state_watch.check(monotonic_ns());
         if let (Some(w), Some(cp)) = (&checkpoint_writer, planner.checkpoint()) {
             w.write(cp);
-        }
-        if let Some(log) = planner.log.as_mut() {
-            log.flush_if_due();
         }
     }
     drop(checkpoint_writer);

@@ -390,27 +390,71 @@ pub fn flight_log_path(report: &Path) -> PathBuf {
     report.with_extension("log.jsonl")
 }
 
-/// Streams records to a JSON-lines file through a fixed buffer: appending a record copies it into
-/// the buffer (no allocation), the buffer is written out when full and at least every
-/// [`FlightLog::FLUSH_PERIOD`] (so a crashed process leaves all but its last second) and at the
-/// end. A write error is reported once and the log given up: losing the log must not stop the
-/// process.
+/// Streams records to a JSON-lines file from a writer thread of its own.
+///
+/// The processes record from their `SCHED_FIFO` IPC threads, and a `write(2)` to a file can block
+/// for many milliseconds (dirty-page writeback: one flush of 64 KiB on the planner's IPC thread took
+/// 23.7 ms in a default soak and made it publish a fallback 0.3 ms after its deadline). So
+/// [`FlightLog::record`] only serialises the record and hands the line to a bounded queue; the writer
+/// thread (`SCHED_OTHER`) writes it out through a buffer, flushed at least every
+/// [`FlightLog::FLUSH_PERIOD`] (a crashed process loses at most its last second) and at the end.
+/// A full queue drops the record and counts it (said at the end, and `finish` returns false), so a
+/// stalled disk cannot stall the IPC thread. A write error is reported once and the log given up:
+/// losing the log must not stop the process.
 pub struct FlightLog {
     path: PathBuf,
-    out: Option<std::io::BufWriter<std::fs::File>>,
-    last_flush: Instant,
-    /// The write-outs run on the real-time IPC threads: the longest is said at the end.
-    longest_flush: Duration,
+    lines: Option<crossbeam::channel::Sender<Vec<u8>>>,
+    writer: Option<std::thread::JoinHandle<WriterOutcome>>,
+    dropped: u64,
+}
+
+/// What the writer thread reports when the log is finished.
+struct WriterOutcome {
+    ok: bool,
+    longest_write: Duration,
 }
 
 impl FlightLog {
     pub const FLUSH_PERIOD: Duration = Duration::from_secs(1);
-    /// A few seconds of records of the busiest process (the planner writes about 1 KB per tick).
+    /// The planner records about 3 lines per tick: minutes at 100 ms ticks, seconds at 3 ms.
+    const QUEUE_LINES: usize = 8192;
     const BUFFER_BYTES: usize = 64 * 1024;
 
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let file = std::fs::File::create(path)?;
-        Ok(Self { path: path.to_path_buf(), out: Some(std::io::BufWriter::with_capacity(Self::BUFFER_BYTES, file)), last_flush: Instant::now(), longest_flush: Duration::ZERO })
+        let (tx, rx) = crossbeam::channel::bounded::<Vec<u8>>(Self::QUEUE_LINES);
+        let shown = path.display().to_string();
+        let writer = std::thread::Builder::new().name("flight-log".into()).spawn(move || {
+            // Threads inherit the creator's policy; the writer must never preempt an IPC thread.
+            super::realtime::normal_current_thread();
+            let mut out = std::io::BufWriter::with_capacity(Self::BUFFER_BYTES, file);
+            let mut outcome = WriterOutcome { ok: true, longest_write: Duration::ZERO };
+            let mut last_flush = Instant::now();
+            let timed = |outcome: &mut WriterOutcome, f: &mut dyn FnMut() -> std::io::Result<()>| {
+                let t0 = Instant::now();
+                if outcome.ok {
+                    if let Err(e) = f() {
+                        eprintln!("[flight log] {shown}: {e}: no more records are written");
+                        outcome.ok = false;
+                    }
+                }
+                outcome.longest_write = outcome.longest_write.max(t0.elapsed());
+            };
+            loop {
+                match rx.recv_timeout(Self::FLUSH_PERIOD) {
+                    Ok(line) => timed(&mut outcome, &mut || out.write_all(&line)),
+                    Err(crossbeam::channel::RecvTimeoutError::Timeout) => {}
+                    Err(crossbeam::channel::RecvTimeoutError::Disconnected) => break,
+                }
+                if last_flush.elapsed() >= Self::FLUSH_PERIOD {
+                    last_flush = Instant::now();
+                    timed(&mut outcome, &mut || out.flush());
+                }
+            }
+            timed(&mut outcome, &mut || out.flush());
+            outcome
+        })?;
+        Ok(Self { path: path.to_path_buf(), lines: Some(tx), writer: Some(writer), dropped: 0 })
     }
 
     pub fn path(&self) -> &Path {
@@ -418,39 +462,42 @@ impl FlightLog {
     }
 
     pub fn record<T: Serialize>(&mut self, record: &T) {
-        let Some(out) = self.out.as_mut() else { return };
-        let written = serde_json::to_writer(&mut *out, record).map_err(std::io::Error::other).and_then(|_| out.write_all(b"\n"));
-        if let Err(e) = written {
-            self.give_up(e);
+        let Some(tx) = self.lines.as_ref() else { return };
+        let mut line = Vec::with_capacity(256);
+        if serde_json::to_writer(&mut line, record).is_err() {
+            self.dropped += 1;
+            return;
+        }
+        line.push(b'\n');
+        match tx.try_send(line) {
+            Ok(()) => {}
+            Err(crossbeam::channel::TrySendError::Full(_)) => self.dropped += 1,
+            // The writer gave up (a write error, reported there).
+            Err(crossbeam::channel::TrySendError::Disconnected(_)) => self.lines = None,
         }
     }
 
-    /// Writes the buffer out if the last flush is [`FlightLog::FLUSH_PERIOD`] ago; called by the
-    /// processes after they have sent what was due, so the write does not delay a sample.
-    pub fn flush_if_due(&mut self) {
-        if self.last_flush.elapsed() >= Self::FLUSH_PERIOD {
-            self.flush();
-        }
-    }
-
-    pub fn flush(&mut self) {
-        self.last_flush = Instant::now();
-        if let Some(Err(e)) = self.out.as_mut().map(|o| o.flush()) {
-            self.give_up(e);
-        }
-        self.longest_flush = self.longest_flush.max(self.last_flush.elapsed());
-    }
-
-    /// Flushes; false if any record was lost.
+    /// Closes the queue, waits for the writer to write everything out; false if any record was lost.
     pub fn finish(mut self) -> bool {
-        self.flush();
-        eprintln!("[flight log] {}: longest write-out {:.0} us", self.path.display(), self.longest_flush.as_secs_f64() * 1e6);
-        self.out.is_some()
+        self.lines = None;
+        let outcome = self.writer.take().and_then(|w| w.join().ok()).unwrap_or(WriterOutcome { ok: false, longest_write: Duration::ZERO });
+        eprintln!(
+            "[flight log] {}: longest write {:.0} us (writer thread), {} records dropped (queue full)",
+            self.path.display(),
+            outcome.longest_write.as_secs_f64() * 1e6,
+            self.dropped
+        );
+        outcome.ok && self.dropped == 0
     }
+}
 
-    fn give_up(&mut self, e: std::io::Error) {
-        eprintln!("[flight log] {}: {e}: no more records are written", self.path.display());
-        self.out = None;
+impl Drop for FlightLog {
+    /// A log dropped without [`FlightLog::finish`] (an error path) still gets its records written.
+    fn drop(&mut self) {
+        self.lines = None;
+        if let Some(w) = self.writer.take() {
+            let _ = w.join();
+        }
     }
 }
 
