@@ -393,8 +393,9 @@ pub fn flight_log_path(report: &Path) -> PathBuf {
 /// Streams records to a JSON-lines file from a writer thread of its own.
 ///
 /// The processes record from their `SCHED_FIFO` IPC threads, and a `write(2)` to a file can block
-/// for many milliseconds (dirty-page writeback: one flush of 64 KiB on the planner's IPC thread took
-/// 23.7 ms in a default soak and made it publish a fallback 0.3 ms after its deadline). So
+/// for many milliseconds (one flush of 64 KiB on the planner's IPC thread took 23.7 ms in a default
+/// soak, which also had the planner publish a fallback 0.3 ms after its deadline; whether that flush
+/// or a stall of the whole machine caused it is not known, see docs/performance.md). So
 /// [`FlightLog::record`] only serialises the record and hands the line to a bounded queue; the writer
 /// thread (`SCHED_OTHER`) writes it out through a buffer, flushed at least every
 /// [`FlightLog::FLUSH_PERIOD`] (a crashed process loses at most its last second) and at the end.
