@@ -13,7 +13,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
 use planner::model::dynamics::AgentState;
-use planner::pipeline::run_report::{add_rejections, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog, Histogram, MissRecord};
+use planner::pipeline::run_report::{add_rejections, close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog, Histogram, MissRecord};
 use planner::pipeline::{args, Timing};
 use planner::scenario::Scenario;
 
@@ -228,12 +228,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     report.state_latency = state_latency.summary();
     report.command_latency = command_latency.summary();
     report.state_to_command = state_to_command.summary();
-    if let Some(log) = log.take() {
-        report.flight_log = Some(log.path().to_path_buf());
-        if !log.finish() {
-            eprintln!("[controller] the flight log is incomplete");
-        }
-    }
+    report.flight_log = close_flight_log(log.take(), "controller");
     if let Some(path) = &report_path {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }

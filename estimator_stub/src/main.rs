@@ -22,7 +22,7 @@ use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, Phase, StateSample, LAYOUT_VERSION};
 use planner::model::dynamics::{AgentModel, AgentState};
 use planner::pipeline::args;
-use planner::pipeline::run_report::{add_rejections, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog, Histogram};
+use planner::pipeline::run_report::{add_rejections, close_flight_log, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog, Histogram};
 use planner::scenario::Scenario;
 
 const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
@@ -336,12 +336,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     report.publisher_restarts = seq_check.restarts();
     report.tick_jitter = tick_jitter.summary();
     report.actuation_latency = actuation_latency.summary();
-    if let Some(log) = log.take() {
-        report.flight_log = Some(log.path().to_path_buf());
-        if !log.finish() {
-            eprintln!("[estimator] the flight log is incomplete");
-        }
-    }
+    report.flight_log = close_flight_log(log.take(), "estimator");
     if let Some(path) = &report_path {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }

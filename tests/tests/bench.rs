@@ -6,12 +6,10 @@
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use serde_json::Value;
-use tests::{bin_dir, repo_root};
+use tests::{bin_dir, repo_root, under_watchdog};
 
 /// A per-test output directory, removed on drop.
 struct Dir(PathBuf);
@@ -43,24 +41,7 @@ fn bench(args: &[&str], dir: &Dir, limit: Duration) -> String {
         .stderr(Stdio::piped())
         .process_group(0);
     let child = cmd.spawn().expect("start planner bench");
-    let pgid = child.id() as i32;
-    let finished = Arc::new(AtomicBool::new(false));
-    let flag = finished.clone();
-    let watchdog = std::thread::spawn(move || {
-        let t0 = Instant::now();
-        while !flag.load(Ordering::Relaxed) {
-            if t0.elapsed() > limit {
-                // SAFETY: kill(2) on the process group of the child we started.
-                unsafe { libc::kill(-pgid, libc::SIGKILL) };
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        false
-    });
-    let out = child.wait_with_output().expect("wait for planner bench");
-    finished.store(true, Ordering::Relaxed);
-    assert!(!watchdog.join().unwrap_or(true), "watchdog: planner bench {args:?} did not finish within {limit:?}");
+    let out = under_watchdog(child.id() as i32, limit, &format!("planner bench {args:?}"), || child.wait_with_output().expect("wait for planner bench"));
     assert!(out.status.success(), "planner bench {args:?}: {}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     String::from_utf8_lossy(&out.stdout).into_owned()
 }

@@ -9,13 +9,11 @@
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use interfaces::{monotonic_ns, services, StateSample, LAYOUT_VERSION};
 use serde_json::Value;
-use tests::{bin_dir, repo_root};
+use tests::{bin_dir, repo_root, under_watchdog};
 
 /// A unique iceoryx2 prefix and output directory per test.
 struct Fixture {
@@ -47,26 +45,7 @@ impl Drop for Fixture {
 /// Runs `child` (started in its own process group) to completion, killing the group after
 /// `limit`.
 fn wait_with_watchdog(mut child: Child, limit: Duration) -> ExitStatus {
-    let pgid = child.id() as i32;
-    let finished = Arc::new(AtomicBool::new(false));
-    let flag = finished.clone();
-    let watchdog = std::thread::spawn(move || {
-        let t0 = Instant::now();
-        while !flag.load(Ordering::Relaxed) {
-            if t0.elapsed() > limit {
-                // SAFETY: kill(2) on the process group of the child we started.
-                unsafe { libc::kill(-pgid, libc::SIGKILL) };
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        false
-    });
-    let status = child.wait().expect("wait for child");
-    finished.store(true, Ordering::Relaxed);
-    let fired = watchdog.join().unwrap_or(true);
-    assert!(!fired, "watchdog: the run did not finish within {limit:?} and was killed");
-    status
+    under_watchdog(child.id() as i32, limit, "the run", || child.wait().expect("wait for child"))
 }
 
 fn launch(fx: &Fixture, scenario: &str, extra: &[&str], limit: Duration) -> Value {

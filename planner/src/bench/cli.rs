@@ -18,9 +18,27 @@ pub const USAGE: &str = "usage:
                      [--scenario scenarios/integrated-fig6.toml] [--rss-from-tick N (100)] [--rt-priority N]
                      [--json FILE] [--work-dir DIR] [--keep-work-dir (also without a deadline miss)]";
 
-fn usage(msg: &str) -> ExitCode {
+pub(super) fn usage(msg: &str) -> ExitCode {
     eprintln!("error: {msg}\n{USAGE}");
     ExitCode::from(2)
+}
+
+/// The flags of `planner bench NAME` (no positional arguments), or the usage error.
+pub(super) fn parse_flags(name: &str, args: &[String], values: &[&str], switches: &[&str]) -> Result<crate::pipeline::args::Args, ExitCode> {
+    match crate::pipeline::args::parse(args, values, switches) {
+        Ok(a) if a.positional.is_empty() => Ok(a),
+        Ok(a) => Err(usage(&format!("bench {name}: unexpected {:?}", a.positional))),
+        Err(e) => Err(usage(&format!("bench {name}: {e}"))),
+    }
+}
+
+/// The usage error when a pipeline benchmark's scenario file is not there.
+pub(super) fn require_scenario(path: &Path) -> Result<(), ExitCode> {
+    if path.exists() {
+        Ok(())
+    } else {
+        Err(usage(&format!("{}: no such scenario (run from the repository root or pass --scenario)", path.display())))
+    }
 }
 
 fn write_or_fail(path: &Path, text: &str) -> Result<(), ExitCode> {

@@ -141,17 +141,25 @@ pub struct IpcResult {
     pub configurations: Vec<ConfigurationResult>,
 }
 
-/// CPU sets of (estimator, planner, controller) for a pinning name.
-pub fn cpu_sets(pinning: &str) -> Result<[Vec<usize>; 3], String> {
+/// Where one `--pinning` puts the threads: CPUs of the estimator, planner and controller
+/// processes, and of the planner's solver thread (empty: unpinned).
+pub struct Placement {
+    pub processes: [Vec<usize>; 3],
+    pub solver: Vec<usize>,
+}
+
+pub fn placement(pinning: &str) -> Result<Placement, String> {
+    use crate::pipeline::realtime::Layout;
     let n = procs::cpu_count();
+    let fixed = |processes: [Vec<usize>; 3]| Ok(Placement { processes, solver: vec![] });
     match pinning {
-        "split" if n >= 2 => Ok([vec![1], vec![0], vec![0]]),
-        "planner-alone" if n >= 2 => Ok([vec![1], vec![0], vec![1]]),
+        "split" if n >= 2 => fixed([vec![1], vec![0], vec![0]]),
+        "planner-alone" if n >= 2 => fixed([vec![1], vec![0], vec![1]]),
         "ipc-core" if n >= 2 => {
-            let ipc = crate::pipeline::realtime::Layout::IpcCore.process_cpus();
-            Ok([ipc.clone(), ipc.clone(), ipc])
+            let ipc = Layout::IpcCore.process_cpus();
+            Ok(Placement { processes: [ipc.clone(), ipc.clone(), ipc], solver: Layout::IpcCore.solver_cpus() })
         }
-        "split" | "planner-alone" | "ipc-core" | "float" => Ok([vec![], vec![], vec![]]),
+        "split" | "planner-alone" | "ipc-core" | "float" => fixed([vec![], vec![], vec![]]),
         other => Err(format!("--pinning: expected ipc-core, split, planner-alone or float, got {other:?}")),
     }
 }
@@ -165,7 +173,7 @@ fn load_name(load: f64) -> String {
 }
 
 pub fn run(s: &IpcSettings, progress: bool) -> Result<IpcResult, String> {
-    let cpus = cpu_sets(&s.pinning)?;
+    let place = placement(&s.pinning)?;
     std::fs::create_dir_all(&s.work_dir).map_err(|e| format!("{}: {e}", s.work_dir.display()))?;
     let mut result = IpcResult {
         tick_ms: s.tick_ms,
@@ -184,7 +192,7 @@ pub fn run(s: &IpcSettings, progress: bool) -> Result<IpcResult, String> {
             if progress {
                 eprintln!("[bench ipc] {wake}, {}: {} samples at {} ms per tick ...", load_name(load), s.samples, s.tick_ms);
             }
-            let c = run_one(s, wake, load, &cpus, index)?;
+            let c = run_one(s, wake, load, &place, index)?;
             if progress {
                 eprintln!(
                     "[bench ipc]   hop p99 {:.0} / {:.0} / {:.0} us, state->command p99 {:.0} us, IPC CPU {:.1} %",
@@ -214,7 +222,7 @@ fn snapshot(p: &Pipeline, sequence: u64) -> CpuSnapshot {
     }
 }
 
-fn run_one(s: &IpcSettings, wake: &str, load: f64, cpus: &[Vec<usize>; 3], index: usize) -> Result<ConfigurationResult, String> {
+fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usize) -> Result<ConfigurationResult, String> {
     let bin = procs::bin_dir()?;
     let planner_exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let prefix = format!("sarbench_ipc_{}_{index}_", std::process::id());
@@ -245,16 +253,13 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, cpus: &[Vec<usize>; 3], index
     };
     let total_ticks = (s.warmup + s.samples + 2).to_string();
     // The planner answers at once here, so its solver thread idles; placed as in the pipeline anyway.
-    let solver_cpus = match s.pinning.as_str() {
-        "ipc-core" => crate::pipeline::realtime::cpu_list_arg(&crate::pipeline::realtime::Layout::IpcCore.solver_cpus()),
-        _ => String::new(),
-    };
+    let solver_cpus = crate::pipeline::realtime::cpu_list_arg(&place.solver);
     let planner_args = common(&["node", "--answer-immediately", "--report", &report("planner").to_string_lossy(), "--solver-cpus", &solver_cpus]);
     let controller_args = common(&["--report", &report("controller").to_string_lossy()]);
     let estimator_args = common(&["--load", &load.to_string(), "--max-ticks", &total_ticks, "--report", &report("estimator").to_string_lossy()]);
     // The subscribers first (the estimator starts its clock once they are there).
-    let planner = procs::spawn(&planner_exe, &planner_args, &cpus[1], &dir.join("planner.log"))?;
-    let controller = match procs::spawn(&bin.join("controller_stub"), &controller_args, &cpus[2], &dir.join("controller.log")) {
+    let planner = procs::spawn(&planner_exe, &planner_args, &place.processes[1], &dir.join("planner.log"))?;
+    let controller = match procs::spawn(&bin.join("controller_stub"), &controller_args, &place.processes[2], &dir.join("controller.log")) {
         Ok(c) => c,
         Err(e) => {
             let mut p = planner;
@@ -262,7 +267,7 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, cpus: &[Vec<usize>; 3], index
             return Err(e);
         }
     };
-    let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &cpus[0], &dir.join("estimator.log"));
+    let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &place.processes[0], &dir.join("estimator.log"));
     let estimator = match estimator {
         Ok(e) => e,
         Err(e) => {
@@ -382,16 +387,12 @@ pub fn markdown(r: &IpcResult) -> String {
 
 /// `planner bench ipc [flags]`.
 pub fn cli(args: &[String]) -> std::process::ExitCode {
+    use super::cli::usage;
     use std::process::ExitCode;
-    let usage = |msg: &str| {
-        eprintln!("error: {msg}\n{}", super::cli::USAGE);
-        ExitCode::from(2)
-    };
     let flags = ["--scenario", "--tick-ms", "--samples", "--warmup", "--wakes", "--loads", "--spin-us", "--pinning", "--rt-priority", "--json", "--work-dir"];
-    let a = match crate::pipeline::args::parse(args, &flags, &[]) {
-        Ok(a) if a.positional.is_empty() => a,
-        Ok(a) => return usage(&format!("bench ipc: unexpected {:?}", a.positional)),
-        Err(e) => return usage(&format!("bench ipc: {e}")),
+    let a = match super::cli::parse_flags("ipc", args, &flags, &[]) {
+        Ok(a) => a,
+        Err(code) => return code,
     };
     let d = IpcSettings::default();
     let parsed = (|| -> Result<(IpcSettings, Option<PathBuf>), String> {
@@ -419,15 +420,15 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
         if let Some(l) = s.loads.iter().find(|l| !(0.0..=1.0).contains(*l)) {
             return Err(format!("--loads: {l} outside [0, 1]"));
         }
-        cpu_sets(&s.pinning)?;
+        placement(&s.pinning)?;
         Ok((s, a.opt::<String>("--json")?.map(Into::into)))
     })();
     let (settings, json) = match parsed {
         Ok(x) => x,
         Err(e) => return usage(&e),
     };
-    if !settings.scenario.exists() {
-        return usage(&format!("{}: no such scenario (run from the repository root or pass --scenario)", settings.scenario.display()));
+    if let Err(code) = super::cli::require_scenario(&settings.scenario) {
+        return code;
     }
     let result = match run(&settings, true) {
         Ok(r) => r,

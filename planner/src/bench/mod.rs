@@ -12,12 +12,6 @@ pub mod soak;
 
 use crate::simulate::percentile;
 
-/// Pins the calling thread to one CPU so a benchmark is not migrated between cores mid-run.
-/// Returns false when the OS refuses (the run continues unpinned and says so).
-pub fn pin_current_thread(cpu: usize) -> bool {
-    crate::pipeline::realtime::pin_current_thread(&[cpu]).is_ok()
-}
-
 /// p50/p95/p99/max of unsorted values.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct Quantiles {

@@ -69,7 +69,8 @@ pub struct P2Bench {
 
 /// Runs every configuration in `names` on `scn` (optionally capped at `max_steps`).
 pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: bool) -> P2Bench {
-    let pinned = super::pin_current_thread(0).then_some(0);
+    // Not migrated between cores mid-run; unpinned (and said so) when the OS refuses.
+    let pinned = crate::pipeline::realtime::pin_current_thread(&[0]).is_ok().then_some(0);
     let mut configurations = Vec::new();
     for name in names {
         if progress {

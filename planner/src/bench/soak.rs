@@ -291,16 +291,12 @@ pub fn markdown(r: &SoakResult) -> String {
 
 /// `planner bench soak [flags]`.
 pub fn cli(args: &[String]) -> std::process::ExitCode {
+    use super::cli::usage;
     use std::process::ExitCode;
-    let usage = |msg: &str| {
-        eprintln!("error: {msg}\n{}", super::cli::USAGE);
-        ExitCode::from(2)
-    };
     let flags = ["--scenario", "--tick-ms", "--ticks", "--load", "--rss-from-tick", "--layout", "--rt-priority", "--json", "--work-dir"];
-    let a = match crate::pipeline::args::parse(args, &flags, &["--keep-work-dir"]) {
-        Ok(a) if a.positional.is_empty() => a,
-        Ok(a) => return usage(&format!("bench soak: unexpected {:?}", a.positional)),
-        Err(e) => return usage(&format!("bench soak: {e}")),
+    let a = match super::cli::parse_flags("soak", args, &flags, &["--keep-work-dir"]) {
+        Ok(a) => a,
+        Err(code) => return code,
     };
     let d = SoakSettings::default();
     let parsed = (|| -> Result<(SoakSettings, Option<PathBuf>), String> {
@@ -326,8 +322,8 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
         Ok(x) => x,
         Err(e) => return usage(&e),
     };
-    if !settings.scenario.exists() {
-        return usage(&format!("{}: no such scenario (run from the repository root or pass --scenario)", settings.scenario.display()));
+    if let Err(code) = super::cli::require_scenario(&settings.scenario) {
+        return code;
     }
     eprintln!("[bench soak] {} ticks at {} ms (about {:.0} s) ...", settings.ticks, settings.tick_ms, settings.ticks as f64 * settings.tick_ms * 1e-3);
     let result = match run(&settings, true) {

@@ -21,7 +21,7 @@ use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample
 use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
 use super::fallback::{FallbackPlanner, HeldPlan, Trajectory};
 use super::liveness::InputWatch;
-use super::run_report::{add_rejections, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick, ResumeReport, SolveRecord};
+use super::run_report::{add_rejections, close_flight_log, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick, ResumeReport, SolveRecord};
 use super::solver::{self, Job, Outcome, SolverConfig};
 use super::wake::wake_pair;
 use super::{args, Timing};
@@ -787,12 +787,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     planner.finish();
     planner.report.state_latency = state_latency.summary();
     planner.report.map_latency = map_latency.summary();
-    if let Some(log) = planner.log.take() {
-        planner.report.flight_log = Some(log.path().to_path_buf());
-        if !log.finish() {
-            eprintln!("[planner] the flight log is incomplete");
-        }
-    }
+    planner.report.flight_log = close_flight_log(planner.log.take(), "planner");
     add_rejections(&mut planner.report.rejected, "state", &state_rejects);
     add_rejections(&mut planner.report.rejected, "map", &map_rejects);
     let _ = job_tx.send(Job::Stop);

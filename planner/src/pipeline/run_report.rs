@@ -502,6 +502,17 @@ impl Drop for FlightLog {
     }
 }
 
+/// Finishes an optional flight log at the end of a run; returns its path for the report (and says
+/// on stderr when records were lost).
+pub fn close_flight_log(log: Option<FlightLog>, process: &str) -> Option<PathBuf> {
+    let log = log?;
+    let path = log.path().to_path_buf();
+    if !log.finish() {
+        eprintln!("[{process}] the flight log is incomplete");
+    }
+    Some(path)
+}
+
 /// Records to an optional flight log (none without `--report`).
 pub fn record<T: Serialize>(log: &mut Option<FlightLog>, r: &T) {
     if let Some(l) = log.as_mut() {
