@@ -174,6 +174,8 @@ fn load_name(load: f64) -> String {
 
 pub fn run(s: &IpcSettings, progress: bool) -> Result<IpcResult, String> {
     let place = placement(&s.pinning)?;
+    // The harness (command monitor, /proc sampling) stays off the IPC core, beside the solver.
+    let _ = crate::pipeline::realtime::pin_current_thread(&place.solver);
     std::fs::create_dir_all(&s.work_dir).map_err(|e| format!("{}: {e}", s.work_dir.display()))?;
     let mut result = IpcResult {
         tick_ms: s.tick_ms,

@@ -116,6 +116,8 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     let planner_exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let prefix = format!("sarbench_soak_{}_", std::process::id());
     let report = |name: &str| s.work_dir.join(format!("{name}_report.json"));
+    // The harness (command monitor, /proc sampling) stays off the IPC core, beside the solver.
+    let _ = crate::pipeline::realtime::pin_current_thread(&s.layout.solver_cpus());
     let mut monitor = Monitor::new(&prefix)?;
     let common = |extra: &[String]| -> Vec<String> {
         let mut v = extra.to_vec();

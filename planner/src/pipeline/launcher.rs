@@ -283,6 +283,11 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
         children.push(("estimator", spawn("estimator", &bin_dir.join("estimator_stub"), &["--load", &load, "--report", &estimator_report], &opt.passthrough_estimator)?));
         Ok(())
     })();
+    // The children have inherited the IPC core; the launcher's own monitoring (a SCHED_OTHER wake-up
+    // per command, progress lines) moves off it, beside the solver.
+    if started.is_ok() {
+        let _ = super::realtime::pin_current_thread(&opt.layout.solver_cpus());
+    }
     let t0 = Instant::now();
     let mut progress = Progress { phase: Phase::Hold, visited: 0, total: 0, last_tick_ms: 0.0, commands: 0, fallbacks: 0, last_print: Instant::now() };
     let mut rejects = RejectCounters::default();

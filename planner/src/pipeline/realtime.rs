@@ -43,16 +43,20 @@ impl Role {
         }
     }
 
-    /// Offset above the base priority. One state wakes the planner and the controller; with
-    /// equal priorities on one core they run in wake-up order, so the planner could wait behind the
-    /// controller's state handling and the estimator's return to its wait. The planner, whose answer
-    /// is the critical path, preempts both; the controller, which then turns the command into an
-    /// actuation, preempts the estimator.
+    /// Offset above the base priority: estimator > planner > controller.
+    ///
+    /// One state wakes the planner and the controller, and iceoryx2's `notify` is one system call
+    /// per listener, in the order the listeners connected. A listener above the notifier on the
+    /// same core preempts it at the first call's return, before the others are told: with the
+    /// estimator lowest, whichever of the two connected first ran first, so from one run to the
+    /// next the planner's median hop was 18 or 45-63 us (`bench ipc`, 2026-12-15). The estimator on
+    /// top notifies every listener before any of them runs; then the planner, whose answer is the
+    /// critical path, runs before the controller, which is woken again by that answer.
     fn offset(self) -> i32 {
         match self {
-            Self::Estimator => 0,
-            Self::Controller => 1,
-            Self::Planner => 2,
+            Self::Estimator => 2,
+            Self::Planner => 1,
+            Self::Controller => 0,
         }
     }
 }
@@ -95,6 +99,20 @@ pub fn pin_current_thread(cpus: &[usize]) -> Result<(), String> {
         return Err(format!("sched_setaffinity {cpus:?}: {}", std::io::Error::last_os_error()));
     }
     Ok(())
+}
+
+/// Online CPUs outside the calling thread's affinity mask (empty when it may run anywhere).
+///
+/// Housekeeping threads (the flight-log writer) move there. This kernel has no kernel preemption
+/// (`Dynamic Preempt: none` at boot), so a `SCHED_OTHER` thread inside a `write(2)` on the IPC core
+/// holds off a `SCHED_FIFO` wake-up there until the system call returns.
+pub fn cpus_outside_current_mask() -> Vec<usize> {
+    // SAFETY: a zeroed cpu_set_t is valid; pid 0 is the calling thread.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    if unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) } != 0 {
+        return vec![];
+    }
+    (0..cpu_count().min(libc::CPU_SETSIZE as usize)).filter(|&c| !unsafe { libc::CPU_ISSET(c, &set) }).collect()
 }
 
 /// Online CPUs of the machine (not of the calling thread's mask: a process started on the IPC

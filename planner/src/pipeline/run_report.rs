@@ -397,7 +397,8 @@ pub fn flight_log_path(report: &Path) -> PathBuf {
 /// soak, which also had the planner publish a fallback 0.3 ms after its deadline; whether that flush
 /// or a stall of the whole machine caused it is not known, see docs/performance.md). So
 /// [`FlightLog::record`] only serialises the record and hands the line to a bounded queue; the writer
-/// thread (`SCHED_OTHER`) writes it out through a buffer, flushed at least every
+/// thread (`SCHED_OTHER`, off the IPC core when the process is pinned to it, draining the queue
+/// every [`FlightLog::POLL_PERIOD`]) writes it out through a buffer, flushed at least every
 /// [`FlightLog::FLUSH_PERIOD`] (a crashed process loses at most its last second) and at the end.
 /// A full queue drops the record and counts it (said at the end, and `finish` returns false), so a
 /// stalled disk cannot stall the IPC thread. A write error is reported once and the log given up:
@@ -419,15 +420,21 @@ impl FlightLog {
     pub const FLUSH_PERIOD: Duration = Duration::from_secs(1);
     /// The planner records about 3 lines per tick: minutes at 100 ms ticks, seconds at 3 ms.
     const QUEUE_LINES: usize = 8192;
+    /// How often the writer drains the queue: 20 ms holds about 60 lines at 3 ms ticks.
+    const POLL_PERIOD: Duration = Duration::from_millis(20);
     const BUFFER_BYTES: usize = 64 * 1024;
 
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let file = std::fs::File::create(path)?;
         let (tx, rx) = crossbeam::channel::bounded::<Vec<u8>>(Self::QUEUE_LINES);
         let shown = path.display().to_string();
+        // Read on the creating (IPC) thread: the writer leaves that thread's CPUs if it is pinned.
+        let elsewhere = super::realtime::cpus_outside_current_mask();
         let writer = std::thread::Builder::new().name("flight-log".into()).spawn(move || {
             // Threads inherit the creator's policy; the writer must never preempt an IPC thread.
             super::realtime::normal_current_thread();
+            // Nor hold one off: off the IPC core, its write(2)s cannot delay a wake-up there.
+            let _ = super::realtime::pin_current_thread(&elsewhere);
             let mut out = std::io::BufWriter::with_capacity(Self::BUFFER_BYTES, file);
             let mut outcome = WriterOutcome { ok: true, longest_write: Duration::ZERO };
             let mut last_flush = Instant::now();
@@ -441,15 +448,26 @@ impl FlightLog {
                 }
                 outcome.longest_write = outcome.longest_write.max(t0.elapsed());
             };
-            loop {
-                match rx.recv_timeout(Self::FLUSH_PERIOD) {
-                    Ok(line) => timed(&mut outcome, &mut || out.write_all(&line)),
-                    Err(crossbeam::channel::RecvTimeoutError::Timeout) => {}
-                    Err(crossbeam::channel::RecvTimeoutError::Disconnected) => break,
+            // Polled, not woken: a sender only makes a system call (futex wake, an inter-processor
+            // interrupt across cores) when the receiver is blocked on the queue, and it never is.
+            let mut open = true;
+            while open {
+                loop {
+                    match rx.try_recv() {
+                        Ok(line) => timed(&mut outcome, &mut || out.write_all(&line)),
+                        Err(crossbeam::channel::TryRecvError::Empty) => break,
+                        Err(crossbeam::channel::TryRecvError::Disconnected) => {
+                            open = false;
+                            break;
+                        }
+                    }
                 }
-                if last_flush.elapsed() >= Self::FLUSH_PERIOD {
+                if open && last_flush.elapsed() >= Self::FLUSH_PERIOD {
                     last_flush = Instant::now();
                     timed(&mut outcome, &mut || out.flush());
+                }
+                if open {
+                    std::thread::sleep(Self::POLL_PERIOD);
                 }
             }
             timed(&mut outcome, &mut || out.flush());
