@@ -43,19 +43,21 @@ impl Role {
         }
     }
 
-    /// Offset above the base priority: estimator > planner > controller.
+    /// Offset above the base priority: planner > estimator > controller.
     ///
     /// One state wakes the planner and the controller, and iceoryx2's `notify` is one system call
     /// per listener, in the order the listeners connected. A listener above the notifier on the
-    /// same core preempts it at the first call's return, before the others are told: with the
-    /// estimator lowest, whichever of the two connected first ran first, so from one run to the
-    /// next the planner's median hop was 18 or 45-63 us (`bench ipc`, 2026-12-15). The estimator on
-    /// top notifies every listener before any of them runs; then the planner, whose answer is the
-    /// critical path, runs before the controller, which is woken again by that answer.
+    /// same core preempts it when that call returns. So the planner, whose answer is the critical
+    /// path, sits above the estimator: it runs as soon as it is told, before the estimator's work
+    /// after the publication. The controller sits below the estimator, so it cannot take the core
+    /// before the planner is told: with the controller above the estimator (the order planner >
+    /// controller > estimator of the second session), whichever of the two connected first ran
+    /// first, and from one run to the next the planner's median hop was 18 or 45-63 us (`bench
+    /// ipc`, 2026-12-15).
     fn offset(self) -> i32 {
         match self {
-            Self::Estimator => 2,
-            Self::Planner => 1,
+            Self::Planner => 2,
+            Self::Estimator => 1,
             Self::Controller => 0,
         }
     }
