@@ -144,6 +144,9 @@ fn run(a: &args::Args) -> Result<(), String> {
     let _guard = waitset.attach_notification(actuation_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
     let _timer_guard = waiter.attach(&waitset)?;
+    // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
+    let tick_timer = planner::pipeline::wait::TickTimer::new()?;
+    let _tick_guard = tick_timer.attach(&waitset)?;
 
     // Start the clock only once the planner and the controller listen (no state is lost).
     let t0 = Instant::now();
@@ -252,12 +255,17 @@ fn run(a: &args::Args) -> Result<(), String> {
     publish_state(&mut plant, 0, &mut report, &mut log, ([0.0; 3], "none"))?;
     // The actuation answering a state is expected right after it (spin-then-block waits for it).
     let mut published_ns = monotonic_ns();
-    let mut next_tick = Instant::now() + tick;
+    let tick_ns = u64::try_from(tick.as_nanos()).unwrap_or(u64::MAX);
+    let mut next_tick_ns = monotonic_ns().saturating_add(tick_ns);
     let mut result = Ok(());
     while sequence < max_ticks {
-        let timeout = next_tick.saturating_duration_since(Instant::now());
+        let timeout = Duration::from_nanos(next_tick_ns.saturating_sub(monotonic_ns()));
         let expected = latest.is_none().then_some(published_ns);
-        match waiter.wait(&waitset, timeout, expected, || actuation_rx.has_samples()) {
+        tick_timer.arm_at(next_tick_ns);
+        // The timer wakes the WaitSet at the tick; its own timeout (1 ms later) is the backstop.
+        let waited = waiter.wait(&waitset, timeout + Duration::from_millis(1), expected, || actuation_rx.has_samples());
+        tick_timer.disarm();
+        match waited {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
             Err(e) => {
@@ -288,17 +296,17 @@ fn run(a: &args::Args) -> Result<(), String> {
             break;
         }
         actuation_watch.check(monotonic_ns());
-        let now = Instant::now();
-        if now < next_tick {
+        let now = monotonic_ns();
+        if now < next_tick_ns {
             continue;
         }
-        let us = now.duration_since(next_tick).as_secs_f64() * 1e6;
+        let us = (now - next_tick_ns) as f64 * 1e-3;
         tick_jitter.record(us);
         record(&mut log, &EstimatorRecord::TickJitter { us });
         // Keep the schedule; after a long stall (more than a tick behind) restart it from now.
-        next_tick += tick;
-        if next_tick < now {
-            next_tick = now + tick;
+        next_tick_ns = next_tick_ns.saturating_add(tick_ns);
+        if next_tick_ns < now {
+            next_tick_ns = now.saturating_add(tick_ns);
         }
         let applied = match latest.take() {
             Some(act) if act.state_sequence == sequence => {

@@ -106,6 +106,35 @@ impl FileDescriptorBased for WindowTimer {
 
 impl SynchronousMultiplexing for WindowTimer {}
 
+/// A deadline with nanosecond precision for a `WaitSet` wait (the `WaitSet`'s own timeout is
+/// rounded up to whole milliseconds): the estimator's tick. Arm it, wait, disarm it.
+#[derive(Debug)]
+pub struct TickTimer(WindowTimer);
+
+impl TickTimer {
+    pub fn new() -> Result<Self, String> {
+        // Timer slack 1 ns, as for the window timer (ignored for SCHED_FIFO threads, which have none).
+        // SAFETY: prctl with plain integer arguments.
+        unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
+        Ok(Self(WindowTimer::new()?))
+    }
+
+    /// Keep the guard while waiting.
+    pub fn attach<'w>(&'w self, waitset: &'w WaitSet<ipc::Service>) -> Result<WaitSetGuard<'w, 'w, ipc::Service>, String> {
+        waitset.attach_notification(&self.0).map_err(|e| format!("attach tick timer: {e:?}"))
+    }
+
+    /// Wakes the `WaitSet` at `at_ns` (`CLOCK_MONOTONIC`, as `interfaces::monotonic_ns`).
+    pub fn arm_at(&self, at_ns: u64) {
+        self.0.arm_at(at_ns);
+    }
+
+    /// Disarms it and consumes a pending expiry, so the level-triggered `WaitSet` does not fire again.
+    pub fn disarm(&self) {
+        self.0.disarm();
+    }
+}
+
 /// The IPC thread's wait: [`Waiter::wait`] replaces `WaitSet::wait_and_process_once_with_timeout`.
 #[derive(Debug)]
 pub struct Waiter {
