@@ -149,6 +149,28 @@ fn slow_solver_gets_the_fallback_published_before_the_deadline() {
     fx.assert_no_leftovers();
 }
 
+/// An obstacle covers the four search cuboids in front of fig5's -x face: the run cannot finish,
+/// and the summary names those cuboids (object, face) and why, as `planner simulate` does.
+#[test]
+fn cuboids_behind_an_obstacle_are_reported_unreachable() {
+    let fx = Fixture::new("unreachable");
+    let fig5 = std::fs::read_to_string(repo_root().join("scenarios/paper-fig5.toml")).expect("paper-fig5.toml");
+    // The -x face's cuboids lie 27-29 m west of x = 225; this box (grown by the 1 m margin) holds them.
+    let scenario = fx.out.join("covered.toml");
+    std::fs::write(&scenario, format!("{fig5}\n[[obstacle]]\nmin = [190.0, 170.0, 0.0]\nmax = [205.0, 250.0, 70.0]\n")).expect("write scenario");
+    let s = launch(&fx, scenario.to_str().expect("utf-8 path"), &["--tick-ms", "100", "--max-steps", "8"], Duration::from_secs(90));
+    assert_eq!(s["status"], "incomplete", "{s:#}");
+    let unreachable = s["unreachable"].as_array().expect("unreachable list");
+    assert_eq!(unreachable.len(), 4, "{s:#}");
+    for u in unreachable {
+        assert_eq!(u["object"], 0, "{u}");
+        assert_eq!(u["face"], "-x", "{u}");
+        assert!(u["reason"].as_str().is_some_and(|r| !r.is_empty()), "{u}");
+    }
+    assert!(s["reason"].as_str().is_some_and(|r| r.contains("4 unreachable")), "{s:#}");
+    fx.assert_no_leftovers();
+}
+
 fn state(sequence: u64, position: [f64; 3]) -> StateSample {
     StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence, monotonic_ns: monotonic_ns(), sim_time_s: sequence as f64, position, velocity: [0.0; 3] }
 }

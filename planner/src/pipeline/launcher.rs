@@ -24,7 +24,7 @@ use crate::report::svg::write_plots;
 use crate::report::{FlightLog, TickRecord};
 use crate::scenario::Scenario;
 use crate::search::Formulation;
-use crate::simulate::{min_clearance, AssessmentSummary, BinaryStats, Percentiles, Summary};
+use crate::simulate::{min_clearance, AssessmentSummary, BinaryStats, Percentiles, Summary, UnreachableCuboid};
 
 const USAGE: &str = "usage: planner launch SCENARIO.toml [--tick-ms N] [--deadline-fraction F] [--out DIR] [--summary-json FILE]
                        [--load F] [--prefix P] [--layout ipc-core|float] [--seed S] [--process-noise SIGMA_V]
@@ -497,6 +497,23 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
     let keep_out = scn.keep_out_boxes();
     let clearance = min_clearance(&start, &positions, &keep_out);
     let solve_ms: Vec<f64> = planner.solves.iter().map(|s| s.tick_ms).collect();
+    // The planner numbers the cuboids of its map; the summary numbers the scenario's.
+    let unreachable: Vec<UnreachableCuboid> = planner
+        .unreachable
+        .iter()
+        .filter_map(|(i, reason)| {
+            let (min, max, _) = planner.cuboids.get(*i)?;
+            let same = |a: &[f64; 3], b: &[f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() <= 1e-3);
+            let n = cuboids.iter().position(|c| same(&c.bounds.min, min) && same(&c.bounds.max, max))?;
+            Some(UnreachableCuboid { cuboid: n, object: cuboids[n].object, face: cuboids[n].face.name(), reason: reason.clone() })
+        })
+        .collect();
+    let unreachable_note = if unreachable.is_empty() {
+        String::new()
+    } else {
+        let list: Vec<String> = unreachable.iter().map(|u| format!("cuboid {} (object[{}] {}): {}", u.cuboid, u.object, u.face, u.reason)).collect();
+        format!("; {} unreachable: {}", unreachable.len(), list.join("; "))
+    };
     let bins: Vec<f64> = planner.solves.iter().map(|s| s.binaries as f64).collect();
     let (status, reason) = match (&abort, all_visited) {
         (Some(r), _) => ("aborted", Some(r.clone())),
@@ -504,11 +521,12 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
         (None, false) => (
             "incomplete",
             Some(format!(
-                "{} of {} cuboids visited (planner: {}, on its map of {} cuboids){}",
+                "{} of {} cuboids visited (planner: {}, on its map of {} cuboids){}{}",
                 visited.iter().filter(|v| **v).count(),
                 visited.len(),
                 planner.end,
                 planner.cuboids.len(),
+                unreachable_note,
                 solver_trouble(planner)
             )),
         ),
@@ -541,7 +559,7 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
             nodes: p.nodes,
             binaries: p.binaries,
         }),
-        unreachable: Vec::new(),
+        unreachable,
     };
     let mut ipc = BTreeMap::new();
     ipc.insert("state_estimator_to_planner".to_string(), Percentiles::of(&planner.state_latency_us));

@@ -385,11 +385,16 @@ impl PlannerNode {
                     .collect();
                 self.cuboids = cuboids;
                 self.visited = visited;
+                // Indices of the old map; the next solve reports the new map's.
+                self.report.unreachable.clear();
                 self.fallback.keep_out = keep_out;
                 self.model_version = version;
                 self.report.map_version = version;
             }
-            Outcome::Stepped { sequence, plan, .. } => self.on_stepped(sequence, plan, now_ns),
+            Outcome::Stepped { sequence, plan, unreachable, .. } => {
+                self.report.unreachable = unreachable;
+                self.on_stepped(sequence, plan, now_ns)
+            }
             Outcome::Skipped { .. } => {}
             Outcome::Failed { sequence } => {
                 self.report.solves_failed += 1;

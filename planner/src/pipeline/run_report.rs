@@ -104,6 +104,9 @@ pub struct PlannerReport {
     pub p1: Option<P1Report>,
     /// Search cuboids of the planner's map ([min, max]) and whether each was visited.
     pub cuboids: Vec<([f64; 3], [f64; 3], bool)>,
+    /// Cuboids the search gave up on: (index into `cuboids`, why), as of the last solve.
+    #[serde(default)]
+    pub unreachable: Vec<(usize, String)>,
     pub last_plan: Vec<Vec3>,
     /// Why the mission ended ("complete", "max_steps", "interrupted").
     pub end: String,

@@ -31,7 +31,8 @@ pub enum Job {
 pub enum Outcome {
     Assessed { sequence: u64, plan: Box<AssessmentPlan> },
     MapReady { version: u32, cuboids: Vec<Aabb>, preset_visited: Vec<bool>, keep_out: Vec<Aabb>, build_ms: f64 },
-    Stepped { sequence: u64, map_version: u32, plan: Box<Plan>, wall_ms: f64 },
+    /// `unreachable`: the cuboids of this map the search gave up on, with the reason (`Mpc::unreachable`).
+    Stepped { sequence: u64, map_version: u32, plan: Box<Plan>, wall_ms: f64, unreachable: Vec<(usize, String)> },
     /// The job could not run (no assessment section, no model yet); the solver is idle again.
     Skipped { sequence: u64 },
     /// The P2 solve failed without a plan (`SolverConfig::inject_failure`).
@@ -162,7 +163,8 @@ impl Worker {
                 }
                 mpc.settings.solver.time_limit_s = time_limit_s;
                 let plan = mpc.step(&state);
-                Some(Outcome::Stepped { sequence, map_version: self.map_version, plan: Box::new(plan), wall_ms: t0.elapsed().as_secs_f64() * 1e3 })
+                let unreachable = mpc.unreachable();
+                Some(Outcome::Stepped { sequence, map_version: self.map_version, plan: Box::new(plan), wall_ms: t0.elapsed().as_secs_f64() * 1e3, unreachable })
             }
         }
     }
