@@ -105,9 +105,9 @@ pub fn pin_current_thread(cpus: &[usize]) -> Result<(), String> {
 
 /// Online CPUs outside the calling thread's affinity mask (empty when it may run anywhere).
 ///
-/// Housekeeping threads (the flight-log writer) move there. This kernel has no kernel preemption
-/// (`Dynamic Preempt: none` at boot), so a `SCHED_OTHER` thread inside a `write(2)` on the IPC core
-/// holds off a `SCHED_FIFO` wake-up there until the system call returns.
+/// Housekeeping threads (the flight-log writer) move there. On a kernel without kernel preemption
+/// (this machine's boots with `Dynamic Preempt: none`), a `SCHED_OTHER` thread inside a `write(2)`
+/// on the IPC core holds off a `SCHED_FIFO` wake-up there until the system call returns.
 pub fn cpus_outside_current_mask() -> Vec<usize> {
     // SAFETY: a zeroed cpu_set_t is valid; pid 0 is the calling thread.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
