@@ -165,7 +165,8 @@ fn cuboids_behind_an_obstacle_are_reported_unreachable() {
     for u in unreachable {
         assert_eq!(u["object"], 0, "{u}");
         assert_eq!(u["face"], "-x", "{u}");
-        assert!(u["reason"].as_str().is_some_and(|r| !r.is_empty()), "{u}");
+        // Named by the obstacle's corners (the planner's map does not carry scenario indices).
+        assert!(u["reason"].as_str().is_some_and(|r| r.contains("the obstacle [190.0, 170.0, 0.0]-[205.0, 250.0, 70.0]")), "{u}");
     }
     assert!(s["reason"].as_str().is_some_and(|r| r.contains("4 unreachable")), "{s:#}");
     fx.assert_no_leftovers();

@@ -137,6 +137,11 @@ impl Worker {
                         mpc.set_visited(n);
                     }
                 }
+                // The map numbers only what the estimator has revealed so far, so an index would not
+                // name the scenario's box; its corners do.
+                let corners = |b: &Aabb| format!("[{:.1}, {:.1}, {:.1}]-[{:.1}, {:.1}, {:.1}]", b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]);
+                let labels = scn.obstacles.iter().map(|b| format!("the obstacle {}", corners(b)));
+                mpc.set_keep_out_labels(labels.chain(scn.objects.iter().map(|o| format!("the object {}", corners(&o.bounds)))).collect());
                 self.mpc = Some(mpc);
                 self.map_version = map.version;
                 Some(Outcome::MapReady {
