@@ -145,7 +145,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
     let _timer_guard = waiter.attach(&waitset)?;
     // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
-    let tick_timer = planner::pipeline::wait::TickTimer::new()?;
+    let tick_timer = planner::pipeline::wait::DeadlineTimer::new()?;
     let _tick_guard = tick_timer.attach(&waitset)?;
 
     // Start the clock only once the planner and the controller listen (no state is lost).

@@ -503,8 +503,9 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
         .iter()
         .filter_map(|(i, reason)| {
             let (min, max, _) = planner.cuboids.get(*i)?;
-            let same = |a: &[f64; 3], b: &[f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() <= 1e-3);
-            let n = cuboids.iter().position(|c| same(&c.bounds.min, min) && same(&c.bounds.max, max))?;
+            // Box by box, as the planner matches old maps and checkpoints (both are built by
+            // `search_cuboids` from the same objects).
+            let n = cuboids.iter().position(|c| c.bounds.min == *min && c.bounds.max == *max)?;
             Some(UnreachableCuboid { cuboid: n, object: cuboids[n].object, face: cuboids[n].face.name(), reason: reason.clone() })
         })
         .collect();

@@ -392,7 +392,9 @@ impl PlannerNode {
                 self.report.map_version = version;
             }
             Outcome::Stepped { sequence, plan, unreachable, .. } => {
-                self.report.unreachable = unreachable;
+                if let Some(list) = unreachable {
+                    self.report.unreachable = list;
+                }
                 self.on_stepped(sequence, plan, now_ns)
             }
             Outcome::Skipped { .. } => {}

@@ -453,25 +453,19 @@ impl FlightLog {
             };
             // Polled, not woken: a sender only makes a system call (futex wake, an inter-processor
             // interrupt across cores) when the receiver is blocked on the queue, and it never is.
-            let mut open = true;
-            while open {
+            'run: loop {
                 loop {
                     match rx.try_recv() {
                         Ok(line) => timed(&mut outcome, &mut || out.write_all(&line)),
                         Err(crossbeam::channel::TryRecvError::Empty) => break,
-                        Err(crossbeam::channel::TryRecvError::Disconnected) => {
-                            open = false;
-                            break;
-                        }
+                        Err(crossbeam::channel::TryRecvError::Disconnected) => break 'run,
                     }
                 }
-                if open && last_flush.elapsed() >= Self::FLUSH_PERIOD {
+                if last_flush.elapsed() >= Self::FLUSH_PERIOD {
                     last_flush = Instant::now();
                     timed(&mut outcome, &mut || out.flush());
                 }
-                if open {
-                    std::thread::sleep(Self::POLL_PERIOD);
-                }
+                std::thread::sleep(Self::POLL_PERIOD);
             }
             timed(&mut outcome, &mut || out.flush());
             outcome

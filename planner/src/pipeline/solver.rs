@@ -31,8 +31,9 @@ pub enum Job {
 pub enum Outcome {
     Assessed { sequence: u64, plan: Box<AssessmentPlan> },
     MapReady { version: u32, cuboids: Vec<Aabb>, preset_visited: Vec<bool>, keep_out: Vec<Aabb>, build_ms: f64 },
-    /// `unreachable`: the cuboids of this map the search gave up on, with the reason (`Mpc::unreachable`).
-    Stepped { sequence: u64, map_version: u32, plan: Box<Plan>, wall_ms: f64, unreachable: Vec<(usize, String)> },
+    /// `unreachable`: the cuboids of this map the search gave up on, with the reason
+    /// (`Mpc::unreachable`), when the list grew with this step.
+    Stepped { sequence: u64, map_version: u32, plan: Box<Plan>, wall_ms: f64, unreachable: Option<Vec<(usize, String)>> },
     /// The job could not run (no assessment section, no model yet); the solver is idle again.
     Skipped { sequence: u64 },
     /// The P2 solve failed without a plan (`SolverConfig::inject_failure`).
@@ -58,7 +59,7 @@ pub fn spawn(config: SolverConfig, jobs: Receiver<Job>, outcomes: Sender<Outcome
         if let Err(e) = super::realtime::pin_current_thread(&config.cpus) {
             eprintln!("[planner] note: solver thread not moved to CPUs {:?} ({e}); it shares the IPC thread's", config.cpus);
         }
-        let mut worker = Worker { config, mpc: None, map_version: 0 };
+        let mut worker = Worker { config, mpc: None, map_version: 0, unreachable_sent: 0 };
         while let Ok(job) = jobs.recv() {
             let Some(outcome) = worker.run(job) else { break };
             if outcomes.send(outcome).is_err() {
@@ -85,6 +86,8 @@ struct Worker {
     config: SolverConfig,
     mpc: Option<Mpc>,
     map_version: u32,
+    /// Length of the model's unreachable list when it was last handed over.
+    unreachable_sent: usize,
 }
 
 impl Worker {
@@ -144,6 +147,7 @@ impl Worker {
                 mpc.set_keep_out_labels(labels.chain(scn.objects.iter().map(|o| format!("the object {}", corners(&o.bounds)))).collect());
                 self.mpc = Some(mpc);
                 self.map_version = map.version;
+                self.unreachable_sent = 0;
                 Some(Outcome::MapReady {
                     version: map.version,
                     cuboids: cuboids.iter().map(|c| c.bounds).collect(),
@@ -168,7 +172,9 @@ impl Worker {
                 }
                 mpc.settings.solver.time_limit_s = time_limit_s;
                 let plan = mpc.step(&state);
-                let unreachable = mpc.unreachable();
+                // Entries are only ever added to one model's list, so its length says when it changed.
+                let unreachable = (mpc.unreachable_count() != self.unreachable_sent).then(|| mpc.unreachable());
+                self.unreachable_sent = mpc.unreachable_count();
                 Some(Outcome::Stepped { sequence, map_version: self.map_version, plan: Box::new(plan), wall_ms: t0.elapsed().as_secs_f64() * 1e3, unreachable })
             }
         }

@@ -55,15 +55,20 @@ impl WakeMode {
     }
 }
 
-/// A non-blocking `CLOCK_MONOTONIC` timerfd that the `WaitSet` multiplexes.
+/// A non-blocking `CLOCK_MONOTONIC` timerfd that the `WaitSet` multiplexes: a deadline with
+/// nanosecond precision (the `WaitSet`'s own timeout is rounded up to whole milliseconds). The
+/// spin-then-block window and the estimator's tick. Arm it, wait, disarm it.
 #[derive(Debug)]
-struct WindowTimer {
+pub struct DeadlineTimer {
     fd: OwnedFd,
     ice_fd: FileDescriptor,
 }
 
-impl WindowTimer {
-    fn new() -> Result<Self, String> {
+impl DeadlineTimer {
+    pub fn new() -> Result<Self, String> {
+        // Timer slack 1 ns: a SCHED_OTHER thread's timer would otherwise fire up to 50 us late.
+        // SAFETY: prctl with plain integer arguments.
+        unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
         // SAFETY: plain syscall; the returned descriptor is owned below.
         let raw = unsafe { libc::timerfd_create(libc::CLOCK_MONOTONIC, libc::TFD_NONBLOCK | libc::TFD_CLOEXEC) };
         if raw < 0 {
@@ -76,8 +81,13 @@ impl WindowTimer {
         Ok(Self { fd, ice_fd })
     }
 
-    /// Fires once at `at_ns` (`CLOCK_MONOTONIC`, absolute).
-    fn arm_at(&self, at_ns: u64) {
+    /// Keep the guard while waiting.
+    pub fn attach<'w>(&'w self, waitset: &'w WaitSet<ipc::Service>) -> Result<WaitSetGuard<'w, 'w, ipc::Service>, String> {
+        waitset.attach_notification(self).map_err(|e| format!("attach timer: {e:?}"))
+    }
+
+    /// Fires once at `at_ns` (`CLOCK_MONOTONIC`, absolute, as `interfaces::monotonic_ns`).
+    pub fn arm_at(&self, at_ns: u64) {
         let spec = libc::itimerspec {
             it_interval: libc::timespec { tv_sec: 0, tv_nsec: 0 },
             it_value: libc::timespec { tv_sec: (at_ns / 1_000_000_000) as libc::time_t, tv_nsec: (at_ns % 1_000_000_000) as libc::c_long },
@@ -87,7 +97,7 @@ impl WindowTimer {
     }
 
     /// Disarms and consumes a pending expiry (the `WaitSet` is level-triggered).
-    fn disarm(&self) {
+    pub fn disarm(&self) {
         let zero = libc::itimerspec { it_interval: libc::timespec { tv_sec: 0, tv_nsec: 0 }, it_value: libc::timespec { tv_sec: 0, tv_nsec: 0 } };
         let mut count = 0u64;
         // SAFETY: valid descriptor; reading 8 bytes into a u64 (non-blocking, may fail with EAGAIN).
@@ -98,60 +108,26 @@ impl WindowTimer {
     }
 }
 
-impl FileDescriptorBased for WindowTimer {
+impl FileDescriptorBased for DeadlineTimer {
     fn file_descriptor(&self) -> &FileDescriptor {
         &self.ice_fd
     }
 }
 
-impl SynchronousMultiplexing for WindowTimer {}
-
-/// A deadline with nanosecond precision for a `WaitSet` wait (the `WaitSet`'s own timeout is
-/// rounded up to whole milliseconds): the estimator's tick. Arm it, wait, disarm it.
-#[derive(Debug)]
-pub struct TickTimer(WindowTimer);
-
-impl TickTimer {
-    pub fn new() -> Result<Self, String> {
-        // Timer slack 1 ns, as for the window timer (ignored for SCHED_FIFO threads, which have none).
-        // SAFETY: prctl with plain integer arguments.
-        unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
-        Ok(Self(WindowTimer::new()?))
-    }
-
-    /// Keep the guard while waiting.
-    pub fn attach<'w>(&'w self, waitset: &'w WaitSet<ipc::Service>) -> Result<WaitSetGuard<'w, 'w, ipc::Service>, String> {
-        waitset.attach_notification(&self.0).map_err(|e| format!("attach tick timer: {e:?}"))
-    }
-
-    /// Wakes the `WaitSet` at `at_ns` (`CLOCK_MONOTONIC`, as `interfaces::monotonic_ns`).
-    pub fn arm_at(&self, at_ns: u64) {
-        self.0.arm_at(at_ns);
-    }
-
-    /// Disarms it and consumes a pending expiry, so the level-triggered `WaitSet` does not fire again.
-    pub fn disarm(&self) {
-        self.0.disarm();
-    }
-}
+impl SynchronousMultiplexing for DeadlineTimer {}
 
 /// The IPC thread's wait: [`Waiter::wait`] replaces `WaitSet::wait_and_process_once_with_timeout`.
 #[derive(Debug)]
 pub struct Waiter {
     mode: WakeMode,
-    timer: Option<WindowTimer>,
+    timer: Option<DeadlineTimer>,
 }
 
 impl Waiter {
     pub fn new(mode: WakeMode) -> Result<Self, String> {
         let timer = match mode {
             WakeMode::Event => None,
-            WakeMode::SpinThenBlock { .. } => {
-                // Timer slack 1 ns: a SCHED_OTHER thread's timer would otherwise fire up to 50 us late.
-                // SAFETY: prctl with plain integer arguments.
-                unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
-                Some(WindowTimer::new()?)
-            }
+            WakeMode::SpinThenBlock { .. } => Some(DeadlineTimer::new()?),
         };
         Ok(Self { mode, timer })
     }

@@ -163,6 +163,10 @@ impl Mpc {
         self.unreachable.iter().enumerate().filter_map(|(i, r)| r.clone().map(|r| (i, r))).collect()
     }
 
+    pub fn unreachable_count(&self) -> usize {
+        self.unreachable.iter().filter(|r| r.is_some()).count()
+    }
+
     fn searchable(&self, n: usize) -> bool {
         !self.visited[n] && self.unreachable[n].is_none()
     }
