@@ -185,7 +185,10 @@ fn planner_rejects_bad_samples_and_stale_resources_are_cleaned() {
     let start_planner = || {
         Command::new(bin_dir().join("planner"))
             .current_dir(repo_root())
-            .args(["node", "--scenario", "scenarios/paper-fig6.toml", "--prefix", &fx.prefix, "--tick-ms", "200", "--rt-priority", "0", "--report"])
+            // A 1 s tick: the good state must reach this SCHED_OTHER planner within one tick or it is
+            // (rightly) answered as stale; beside three other pipeline tests on 2 cores, 200 ms was
+            // once not enough (answered `stale_state`).
+            .args(["node", "--scenario", "scenarios/paper-fig6.toml", "--prefix", &fx.prefix, "--tick-ms", "1000", "--rt-priority", "0", "--report"])
             .arg(&report)
             .process_group(0)
             .spawn()
