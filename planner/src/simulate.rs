@@ -22,6 +22,9 @@ pub struct SimOptions {
     pub warm_start: bool,
     /// Offer a straight pursuit of the target as a second warm-start candidate.
     pub pursuit_start: bool,
+    /// Bound positions to where a plan can beat the warm start, before building (see
+    /// `P2Options::incumbent_prune`).
+    pub incumbent_prune: bool,
     /// Keep segments between samples out of obstacles (default) or only samples (paper).
     pub segment_avoidance: bool,
     /// Print progress to stderr.
@@ -43,6 +46,7 @@ impl Default for SimOptions {
             prune: true,
             warm_start: true,
             pursuit_start: true,
+            incumbent_prune: true,
             segment_avoidance: true,
             progress: false,
             max_steps: None,
@@ -226,7 +230,13 @@ pub fn mpc_settings(scn: &Scenario, opt: &SimOptions) -> MpcSettings {
     MpcSettings {
         horizon: scn.search.horizon,
         weights: scn.search.weights,
-        p2: P2Options { formulation: opt.formulation, prune: opt.prune, segment_avoidance: opt.segment_avoidance, ..Default::default() },
+        p2: P2Options {
+            formulation: opt.formulation,
+            prune: opt.prune,
+            segment_avoidance: opt.segment_avoidance,
+            incumbent_prune: opt.incumbent_prune,
+            ..Default::default()
+        },
         warm_start: opt.warm_start,
         pursuit_start: opt.pursuit_start,
         solver,

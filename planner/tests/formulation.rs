@@ -24,6 +24,7 @@ fn paper_model(scn: &Scenario, keep_out: &[Aabb], cuboids: &[Aabb], visited: &[b
         bounds: scn.bounds,
         target: cuboids[0].centre(),
         weights: scn.search.weights,
+        incumbent: None,
     };
     let opt = P2Options { formulation: Formulation::Paper, prune: false, ..Default::default() };
     P2Model::build(&pb, &opt).num_binaries()
@@ -128,6 +129,7 @@ proptest! {
             bounds: Aabb::new([f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0], [f64::INFINITY; 3]),
             target: [10.0, 10.0, 490.0],
             weights: [0.3, 0.001, 1.5],
+            incumbent: None,
         };
         let opt = P2Options::default();
         prop_assert!(opt.prune);
@@ -144,4 +146,137 @@ proptest! {
         let violation = model.milp.max_violation(&start);
         prop_assert!(violation <= 1e-6, "feasible rollout violates the pruned model by {violation}: worst row {:?}", model.milp.worst_row(&start));
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+
+    /// The incumbent boxes cut off no plan at least as good as the incumbent: of two feasible
+    /// rollouts, with the worse one's objective as the incumbent, both stay points of the smaller
+    /// model, with the objectives they had in the full one.
+    #[test]
+    fn incumbent_boxes_keep_every_plan_at_least_as_good(
+        v0 in vec3(-15.0, 15.0),
+        raw_a in proptest::collection::vec(vec3(-40.0, 40.0), 8),
+        raw_b in proptest::collection::vec(vec3(-40.0, 40.0), 8),
+        cub_offsets in proptest::collection::vec((vec3(-60.0, 60.0), vec3(1.0, 30.0)), 1..12),
+        obs_offsets in proptest::collection::vec((vec3(-80.0, 80.0), vec3(2.0, 40.0)), 0..4),
+        target in vec3(-60.0, 60.0),
+    ) {
+        let m = agent();
+        let x0 = AgentState { position: [0.0, 0.0, 500.0], velocity: v0 };
+        let horizon = raw_a.len();
+        let plans = [feasible_rollout(&m, &x0, &raw_a), feasible_rollout(&m, &x0, &raw_b)];
+        let mut cuboids: Vec<Aabb> = cub_offsets
+            .iter()
+            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
+            .collect();
+        // Some cuboids on the rollouts, so the rewards take part.
+        for (_, states) in &plans {
+            for s in states.iter().step_by(4) {
+                cuboids.push(Aabb::new(s.position.map(|v| v - 1.0), s.position.map(|v| v + 1.0)));
+            }
+        }
+        let keep_out: Vec<Aabb> = obs_offsets
+            .iter()
+            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
+            .filter(|o| {
+                plans.iter().all(|(_, states)| {
+                    let mut path = vec![x0.position];
+                    path.extend(states.iter().map(|s| s.position));
+                    path.windows(2).all(|w| common_separating_face(o, &w[0], &w[1], 2e-3))
+                })
+            })
+            .collect();
+        let visited = vec![false; cuboids.len()];
+        let mut pb = P2Problem {
+            model: &m,
+            x0,
+            horizon,
+            cuboids: &cuboids,
+            visited: &visited,
+            keep_out: &keep_out,
+            bounds: Aabb::new([f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0], [f64::INFINITY; 3]),
+            target: [0, 1, 2].map(|k| x0.position[k] + target[k]),
+            weights: [0.3, 0.001, 1.5],
+            incumbent: None,
+        };
+        let opt = P2Options::default();
+        prop_assert!(opt.incumbent_prune);
+        let full = P2Model::build(&pb, &opt);
+        let objectives: Vec<f64> = plans
+            .iter()
+            .map(|(controls, _)| {
+                let x = full.start_vector(&pb, &opt, controls);
+                assert!(full.milp.max_violation(&x) <= 1e-6);
+                full.milp.objective(&x)
+            })
+            .collect();
+        pb.incumbent = Some(objectives[0].max(objectives[1]));
+        let cut = P2Model::build(&pb, &opt);
+        prop_assert!(!cut.trivially_infeasible);
+        // The boxes shrink (or stay) and never lose a sample of either plan.
+        for (tau, (c, r)) in cut.reach.iter().zip(&full.reach).enumerate() {
+            prop_assert!((0..3).all(|k| c.min[k] >= r.min[k] && c.max[k] <= r.max[k]), "step {tau}: {c:?} outside {r:?}");
+        }
+        for ((controls, _), j) in plans.iter().zip(&objectives) {
+            let x = cut.start_vector(&pb, &opt, controls);
+            let violation = cut.milp.max_violation(&x);
+            prop_assert!(violation <= 1e-6, "a plan with objective {j} <= incumbent violates the cut model by {violation}: {:?}", cut.milp.worst_row(&x));
+            let j_cut = cut.milp.objective(&x);
+            prop_assert!((j_cut - j).abs() <= 1e-6 * (1.0 + j.abs()), "objective {j} became {j_cut}");
+        }
+    }
+}
+
+/// The cut is not empty talk: 25 m before one of fig5's cuboids, at rest, with the optimal plan
+/// as the incumbent (what a good warm start gets close to), the model has fewer rows and
+/// binaries, and HiGHS finds the same optimum in it.
+#[test]
+fn incumbent_boxes_shrink_fig5_and_keep_its_optimum() {
+    let scn = fig5();
+    let agent = scn.agent_model();
+    let cubs: Vec<Aabb> = search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth)
+        .iter()
+        .map(|c| c.bounds)
+        .collect();
+    let visited = vec![false; cubs.len()];
+    let keep_out = [scn.objects[0].bounds.inflated(scn.agent.safety_margin)];
+    let target = cubs[0].centre();
+    let away = [0, 1, 2].map(|k| target[k] - scn.objects[0].bounds.centre()[k]);
+    let norm = away.iter().map(|d| d * d).sum::<f64>().sqrt();
+    let x0 = AgentState { position: [0, 1, 2].map(|k| target[k] + 25.0 * away[k] / norm), velocity: [0.0; 3] };
+    let mut pb = P2Problem {
+        model: &agent,
+        x0,
+        horizon: scn.search.horizon,
+        cuboids: &cubs,
+        visited: &visited,
+        keep_out: &keep_out,
+        bounds: scn.bounds,
+        target,
+        weights: scn.search.weights,
+        incumbent: None,
+    };
+    let opt = P2Options::default();
+    let settings = planner::milp::SolverSettings { mip_rel_gap: 1e-9, mip_abs_gap: 1e-9, ..Default::default() };
+    let full = P2Model::build(&pb, &opt);
+    let a = planner::milp::solve(&full.milp, None, &settings);
+    assert_eq!(a.status, planner::milp::SolveStatus::Optimal);
+    let ja = full.milp.objective(&a.x);
+    // The optimal plan as a start vector of the full model: the incumbent a warm start offers.
+    let controls = full.controls(&a.x);
+    let start = full.start_vector(&pb, &opt, &controls);
+    assert!(full.milp.max_violation(&start) <= 1e-6);
+    pb.incumbent = Some(full.milp.objective(&start));
+    let cut = P2Model::build(&pb, &opt);
+    let cut_start = cut.start_vector(&pb, &opt, &controls);
+    assert!(cut.milp.max_violation(&cut_start) <= 1e-6);
+    eprintln!("rows {} -> {}, binaries {} -> {}", full.milp.num_rows(), cut.milp.num_rows(), full.num_binaries(), cut.num_binaries());
+    assert!(cut.milp.num_rows() < full.milp.num_rows(), "rows {} vs {}", cut.milp.num_rows(), full.milp.num_rows());
+    assert!(cut.num_binaries() < full.num_binaries(), "binaries {} vs {}", cut.num_binaries(), full.num_binaries());
+    let b = planner::milp::solve(&cut.milp, None, &settings);
+    assert_eq!(b.status, planner::milp::SolveStatus::Optimal);
+    let jb = cut.milp.objective(&b.x);
+    assert!((ja - jb).abs() <= 1e-6 * (1.0 + ja.abs()), "optimum {ja} (full) vs {jb} (cut)");
 }

@@ -41,6 +41,10 @@ pub struct P2Options {
     pub control_resolution: f64,
     /// Ratio between consecutive tangent points (see `epigraph::tangent_points`).
     pub tangent_growth: f64,
+    /// With [`P2Problem::incumbent`] known (compact and pruned only): bound each position to the
+    /// box where a plan can still beat the incumbent's objective, and prune and size the big-M of
+    /// every binary within that box instead of the reachable one (`incumbent_boxes`).
+    pub incumbent_prune: bool,
 }
 
 impl Default for P2Options {
@@ -53,6 +57,7 @@ impl Default for P2Options {
             distance_resolution: 0.5,
             control_resolution: 20.0,
             tangent_growth: 2.0,
+            incumbent_prune: true,
         }
     }
 }
@@ -76,6 +81,8 @@ pub struct P2Problem<'a> {
     pub target: Vec3,
     /// `(a, b, c)`.
     pub weights: [f64; 3],
+    /// Objective of a plan known to be feasible (the warm start), if any.
+    pub incumbent: Option<f64>,
 }
 
 /// Where every variable of the built model lives, for warm starts and decoding.
@@ -110,6 +117,68 @@ pub struct P2Model {
     pub reach: Vec<Aabb>,
 }
 
+/// Objective-based bound tightening with a known incumbent objective `j0` (the reduction HiGHS'
+/// MIP presolve makes from its cutoff row, done before the model is built so the model is
+/// smaller). Every other term of (mission_objective) is bounded below: a distance epigraph by its
+/// smallest value over the step's reachable box, the control-change epigraphs by 0, the reward by
+/// `-c` for each cuboid some step can reach. So a plan with objective `<= j0` has
+/// `(a/T) e_{tau,k} <= j0 + c N - (a/T) sum_{others} min e`, and each tangent `e >= 2 g s - g^2`
+/// turns that into a bound on `s = p_{tau,k} - x*_k`. No plan better than the incumbent, and not the
+/// incumbent itself, is cut off; the kept tangent points inside the shrunk range are the same, so
+/// the model is (P2) restricted to these boxes.
+fn incumbent_boxes(pb: &P2Problem, opt: &P2Options, reach: &[Aabb], j0: f64) -> Vec<Aabb> {
+    let [wa, _, wc] = pb.weights;
+    if wa <= 0.0 || !j0.is_finite() {
+        return reach.to_vec();
+    }
+    let w = wa / pb.horizon as f64;
+    let reward_cuboids =
+        pb.cuboids.iter().enumerate().filter(|(n, c)| !pb.visited[*n] && reach.iter().any(|r| r.intersects(c))).count();
+    // Per (step, axis): the tangent points of the distance epigraph and the epigraph's minimum.
+    let mut terms = Vec::with_capacity(reach.len());
+    let mut floor_sum = 0.0;
+    for r in reach {
+        let per_axis = [0, 1, 2].map(|k| {
+            let (lo, hi) = (r.min[k] - pb.target[k], r.max[k] - pb.target[k]);
+            let pts = tangent_points(lo, hi, opt.distance_resolution, opt.tangent_growth);
+            let floor = epigraph_value(&pts, 0.0_f64.clamp(lo, hi)).max(0.0);
+            (pts, floor)
+        });
+        floor_sum += per_axis.iter().map(|(_, f)| f).sum::<f64>();
+        terms.push(per_axis);
+    }
+    // Slack for the rounding of j0 and of the sums; cutting nothing is always safe.
+    let budget = (j0 + wc * reward_cuboids as f64) / w + 1e-6 * (1.0 + j0.abs() / w);
+    reach
+        .iter()
+        .zip(&terms)
+        .map(|(r, per_axis)| {
+            let mut b = *r;
+            for (k, (pts, floor)) in per_axis.iter().enumerate() {
+                let e_max = budget - (floor_sum - floor);
+                let (mut s_lo, mut s_hi) = (f64::NEG_INFINITY, f64::INFINITY);
+                for &g in pts {
+                    // e >= 2 g s - g^2 and e <= e_max
+                    let bound = (e_max + g * g) / (2.0 * g);
+                    if g > 0.0 {
+                        s_hi = s_hi.min(bound);
+                    } else if g < 0.0 {
+                        s_lo = s_lo.max(bound);
+                    }
+                }
+                let lo = (pb.target[k] + s_lo - 1e-6).max(r.min[k]);
+                let hi = (pb.target[k] + s_hi + 1e-6).min(r.max[k]);
+                // An empty box means the incumbent is no plan of this model; keep the reach.
+                if lo <= hi {
+                    b.min[k] = lo;
+                    b.max[k] = hi;
+                }
+            }
+            b
+        })
+        .collect()
+}
+
 /// Sign convention for the obstacle binaries of the two formulations.
 fn sample_outside(face_sign: f64, axis: usize, offset: f64, p: &Vec3, eps: f64) -> bool {
     face_sign * p[axis] >= offset + eps - 1e-9
@@ -122,7 +191,14 @@ impl P2Model {
         let mut milp = Milp::new();
         let [wa, wb, wc] = pb.weights;
 
-        let reach = clipped_reach(m, &pb.x0, t_len, &pb.bounds);
+        let mut reach = clipped_reach(m, &pb.x0, t_len, &pb.bounds);
+        let incumbent = match pb.incumbent {
+            Some(j0) if opt.incumbent_prune && opt.prune && opt.formulation == Formulation::Compact => Some(j0),
+            _ => None,
+        };
+        if let Some(j0) = incumbent {
+            reach = incumbent_boxes(pb, opt, &reach, j0);
+        }
         // A finite box around everything, for the big-M of the unpruned models.
         let mut world = reach.iter().fold(Aabb::new(pb.x0.position, pb.x0.position), |acc, r| hull(&acc, r));
         for c in pb.cuboids.iter().chain(pb.keep_out.iter()) {
@@ -133,6 +209,17 @@ impl P2Model {
 
         // (P2_1), (P2_8), (P2_9), (P2_10) and the ground / surveillance bounds.
         let TrajectoryVars { u, p, v } = add_trajectory(&mut milp, m, &pb.x0, t_len, &pb.bounds);
+        if incumbent.is_some() {
+            // The incumbent boxes are not implied by the dynamics: state them, so every big-M and
+            // pruning decision below stays valid for every point of the model.
+            for (tau, r) in reach.iter().enumerate() {
+                for k in 0..3 {
+                    let c = p[tau][k].0;
+                    milp.col_lo[c] = milp.col_lo[c].max(r.min[k]);
+                    milp.col_hi[c] = milp.col_hi[c].min(r.max[k]);
+                }
+            }
+        }
 
         // (mission_objective), first term: a ||H x_{t+tau+1} - x*||^2, applied at every tau and
         // averaged (our reading of tau*, see docs/formulation.md), as tangent-plane epigraphs.

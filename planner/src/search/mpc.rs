@@ -292,8 +292,9 @@ impl Mpc {
             bounds: self.bounds,
             target,
             weights: self.settings.weights,
+            incumbent: None,
         };
-        let model = P2Model::build(&pb, &self.settings.p2);
+        let mut model = P2Model::build(&pb, &self.settings.p2);
         // Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll out
         // from the measured state, clip to the limits, derive the binaries.
         let shifted = self.shifted_controls(x);
@@ -304,20 +305,36 @@ impl Mpc {
             // straight pursuit of the target, which is the better incumbent right after the
             // target changed (a cuboid was just visited). The feasible one with the lower
             // objective is offered.
-            let pursuit = self.settings.pursuit_start.then(|| self.pursuit_controls(x, &target));
-            let mut best: Option<(f64, Vec<f64>)> = None;
-            for controls in shifted.iter().chain(pursuit.iter()) {
+            // A third, when the straight pursuit passes an obstacle's edge: the same pursuit
+            // re-aimed every step past a corner (`corner_aim`), so each segment keeps a face.
+            let pursuit = self.settings.pursuit_start.then(|| self.pursuit_controls(x, &target, &[]));
+            let around = (self.settings.pursuit_start && !keep_out.is_empty())
+                .then(|| self.pursuit_controls(x, &target, &keep_out))
+                .filter(|c| Some(c) != pursuit.as_ref());
+            let mut best: Option<(f64, Vec<f64>, &Vec<Vec3>)> = None;
+            for controls in shifted.iter().chain(pursuit.iter()).chain(around.iter()) {
                 let s = model.start_vector(&pb, &self.settings.p2, controls);
                 if model.milp.max_violation(&s) <= 1e-7 {
                     let obj = model.milp.objective(&s);
-                    if best.as_ref().is_none_or(|(b, _)| obj < *b) {
-                        best = Some((obj, s));
+                    if best.as_ref().is_none_or(|(b, _, _)| obj < *b) {
+                        best = Some((obj, s, controls));
                     }
                 }
             }
-            if let Some((_, s)) = best {
+            if let Some((obj, s, controls)) = best {
                 accepted = true;
                 start = Some(s);
+                if self.settings.p2.incumbent_prune {
+                    // Rebuild within the boxes where a plan can beat the start (see
+                    // `incumbent_boxes`); kept only if the start is a point of the smaller model.
+                    let cut_pb = P2Problem { incumbent: Some(obj), ..pb.clone() };
+                    let cut = P2Model::build(&cut_pb, &self.settings.p2);
+                    let s = cut.start_vector(&cut_pb, &self.settings.p2, controls);
+                    if !cut.trivially_infeasible && cut.milp.max_violation(&s) <= 1e-7 {
+                        model = cut;
+                        start = Some(s);
+                    }
+                }
             }
         }
         let build_ms = b0.elapsed().as_secs_f64() * 1e3;
@@ -372,13 +389,15 @@ impl Mpc {
     }
 
     /// A straight pursuit of `target` (per axis: the speed that closes the gap in two steps,
-    /// within the limits), used as a second warm-start candidate.
-    fn pursuit_controls(&self, x: &AgentState, target: &Vec3) -> Vec<Vec3> {
+    /// within the limits), used as a warm-start candidate. With `keep_out`, each step aims at
+    /// `corner_aim` instead of the target.
+    fn pursuit_controls(&self, x: &AgentState, target: &Vec3, keep_out: &[Aabb]) -> Vec<Vec3> {
         let a = &self.agent;
         let mut state = *x;
         let mut out = Vec::with_capacity(self.settings.horizon);
         for _ in 0..self.settings.horizon {
             let mut u = [0.0; 3];
+            let target = corner_aim(&state.position, target, keep_out);
             for k in 0..3 {
                 // Position after the next step is p + dT v; aim the velocity after it at the target.
                 let gap = target[k] - (state.position[k] + a.dt * state.velocity[k]);
@@ -445,6 +464,32 @@ impl Mpc {
 
 /// A point of cuboid `c` outside every grown keep-out box and inside `bounds`, nearest its
 /// centroid (the centroid itself when free); else why the cuboid cannot be searched.
+/// Where to aim from `p` so that the way to `target` keeps one separating face of every keep-out
+/// box (the segment rule, docs/formulation.md): the target itself, or, for the first box with no
+/// face that both `p` and the target are beyond, a point past the corner between a face `p` is
+/// beyond and a face the target is beyond (one metre out, for the overshoot of the dynamics).
+fn corner_aim(p: &Vec3, target: &Vec3, keep_out: &[Aabb]) -> Vec3 {
+    const CORNER_CLEARANCE: f64 = 1.0;
+    let beyond = |q: &Vec3, h: &crate::model::geometry::HalfSpace| h.sign * q[h.axis] > h.offset;
+    for o in keep_out {
+        let faces = o.halfspaces();
+        let from: Vec<_> = faces.iter().filter(|h| beyond(p, h)).collect();
+        let to: Vec<_> = faces.iter().filter(|h| beyond(target, h)).collect();
+        let shared = from.iter().any(|a| to.iter().any(|b| a.axis == b.axis && a.sign == b.sign));
+        if shared || from.is_empty() || to.is_empty() {
+            continue;
+        }
+        for a in &from {
+            if to.iter().any(|b| b.axis != a.axis) {
+                let mut corner = *target;
+                corner[a.axis] = a.sign * (a.offset + CORNER_CLEARANCE);
+                return corner;
+            }
+        }
+    }
+    *target
+}
+
 fn search_point(c: &Aabb, keep_out: &[Aabb], bounds: &Aabb) -> Result<Vec3, String> {
     let free = |p: &Vec3| bounds.contains(p, 0.0) && !keep_out.iter().any(|o| o.contains(p, 1e-6));
     let centre = c.centre();
