@@ -45,8 +45,11 @@ impl Milp {
     /// Adds `lo <= sum coef * var <= hi`; repeated columns are summed by the solver.
     pub fn add_row(&mut self, lo: f64, hi: f64, terms: &[(Var, f64)]) {
         self.entries.extend(terms.iter().copied().filter(|(_, c)| *c != 0.0));
-        self.row_lo.push(lo);
-        self.row_hi.push(hi);
+        // Big-M sides like `B + eps - M` cancel to rounding noise (1e-15); HiGHS warns about such
+        // "excessively small" sides, and they mean zero.
+        let snap = |v: f64| if v.abs() < 1e-12 { 0.0 } else { v };
+        self.row_lo.push(snap(lo));
+        self.row_hi.push(snap(hi));
         self.row_start.push(self.entries.len());
     }
 
