@@ -447,3 +447,35 @@ fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
     let left = services::leftover_files(&run.prefix);
     assert!(left.is_empty(), "{left:?}");
 }
+
+/// The solver thread panics on its first search solve (the `--inject-solver-panic` test hook):
+/// the planner does not go on answering fallbacks for ever with no solver behind them; it stops
+/// at once with an error, its report says why, the launcher aborts the run naming it, and no
+/// shared-memory file is left behind.
+#[test]
+fn solver_thread_panic_stops_the_planner_with_the_reason() {
+    let run = Run::new("solverpanic", 150, Duration::from_secs(80));
+    let summary = run.path("summary.json");
+    let mut cmd = Command::new(bin_dir().join("planner"));
+    cmd.current_dir(repo_root())
+        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--max-steps", "40", "--inject-solver-panic", "--timeout-s", "60", "--rt-priority", "0"])
+        .arg("--out")
+        .arg(&run.out)
+        .arg("--summary-json")
+        .arg(&summary)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .process_group(0);
+    let mut child = cmd.spawn().expect("start planner launch");
+    run.pgid.store(child.id() as i32, Ordering::Relaxed);
+    let _ = child.wait().expect("wait");
+    assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("summary parses");
+    assert_eq!(s["status"], "aborted", "{s:#}");
+    let reason = s["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("planner exited early") && reason.contains("solver thread stopped unexpectedly"), "{reason}");
+    // Stopped within a few ticks of the first search solve, long before the 40 steps.
+    assert!(u(&s, &["search_steps"]) < 10, "{s:#}");
+    let left = services::leftover_files(&run.prefix);
+    assert!(left.is_empty(), "{left:?}");
+}

@@ -29,7 +29,7 @@ use crate::simulate::{min_clearance, AssessmentSummary, BinaryStats, Percentiles
 const USAGE: &str = "usage: planner launch SCENARIO.toml [--tick-ms N] [--deadline-fraction F] [--out DIR] [--summary-json FILE]
                        [--load F] [--prefix P] [--layout ipc-core|float] [--seed S] [--process-noise SIGMA_V]
                        [--measurement-noise SIGMA_P] [--sensing-range M] [--max-steps N] [--timeout-s S]
-                       [--solve-delay-ms N] [--inject-solver-failure] [--rt-priority N] [--quiet]";
+                       [--solve-delay-ms N] [--inject-solver-failure] [--inject-solver-panic] [--rt-priority N] [--quiet]";
 
 /// The pipeline's timing and counts, beside the `simulate` fields.
 #[derive(Clone, Debug, Serialize)]
@@ -108,7 +108,7 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         "--tick-ms", "--deadline-fraction", "--out", "--summary-json", "--load", "--prefix", "--layout", "--seed", "--process-noise",
         "--measurement-noise", "--sensing-range", "--max-steps", "--timeout-s", "--solve-delay-ms", "--rt-priority",
     ];
-    let a = args::parse(argv, &value_flags, &["--quiet", "--inject-solver-failure"])?;
+    let a = args::parse(argv, &value_flags, &["--quiet", "--inject-solver-failure", "--inject-solver-panic"])?;
     let scenario_path: PathBuf = match a.positional.as_slice() {
         [one] => one.into(),
         [] => return Err("launch: missing SCENARIO.toml".into()),
@@ -135,6 +135,9 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         if let Some(v) = a.opt::<String>(flag)? {
             pln.extend([flag.to_string(), v]);
         }
+    }
+    if a.has("--inject-solver-panic") {
+        pln.push("--inject-solver-panic".into());
     }
     if a.has("--inject-solver-failure") {
         pln.push("--inject-solver-failure".into());
@@ -517,7 +520,11 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
     };
     let bins: Vec<f64> = planner.solves.iter().map(|s| s.binaries as f64).collect();
     let (status, reason) = match (&abort, all_visited) {
-        (Some(r), _) => ("aborted", Some(r.clone())),
+        // A process that stopped on an error wrote why into its report.
+        (Some(r), _) => match planner.end.strip_prefix("error: ") {
+            Some(why) => ("aborted", Some(format!("{r}: planner: {why}"))),
+            None => ("aborted", Some(r.clone())),
+        },
         (None, true) => ("complete", None),
         (None, false) => (
             "incomplete",

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use crossbeam::channel::{unbounded, Sender};
+use crossbeam::channel::{unbounded, Sender, TryRecvError};
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_map, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, MAX_HORIZON};
@@ -86,6 +86,8 @@ pub struct PlannerNode {
     scenario: Scenario,
     jobs: Sender<Job>,
     solver_busy: bool,
+    /// The search solve in flight: (sent at [ns], HiGHS time limit [s], state), for the hang check.
+    step_in_flight: Option<(u64, f64, AgentState)>,
     mission: Mission,
     latest_map: Option<Box<MapSample>>,
     map_dirty: bool,
@@ -109,6 +111,10 @@ pub struct PlannerNode {
     pub log: Option<FlightLog>,
 }
 
+/// A search solve is declared hung after `factor * time limit + grace`.
+const SOLVER_HANG_FACTOR: f64 = 10.0;
+const SOLVER_HANG_GRACE_S: f64 = 2.0;
+
 impl PlannerNode {
     pub fn new(settings: NodeSettings, scenario: Scenario, jobs: Sender<Job>) -> Self {
         let fallback = FallbackPlanner {
@@ -123,6 +129,7 @@ impl PlannerNode {
             scenario,
             jobs,
             solver_busy: false,
+            step_in_flight: None,
             mission: Mission::Start,
             latest_map: None,
             map_dirty: false,
@@ -369,11 +376,13 @@ impl PlannerNode {
             pp.solve_sent = true;
         }
         self.last_time_limit_ms = time_limit_s * 1e3;
+        self.step_in_flight = Some((now_ns, time_limit_s, p.state));
         self.send(Job::Step { sequence: p.sequence, state: p.state, time_limit_s, visited: self.visited.clone() });
     }
 
     pub fn on_outcome(&mut self, outcome: Outcome, now_ns: u64) {
         self.solver_busy = false;
+        self.step_in_flight = None;
         match outcome {
             Outcome::Assessed { sequence, plan } => self.on_assessed(sequence, plan),
             Outcome::MapReady { version, cuboids, preset_visited, keep_out, .. } => {
@@ -587,6 +596,23 @@ impl PlannerNode {
     }
 
     /// How long the IPC thread may sleep before it must call [`PlannerNode::poll`] again.
+    /// A search solve that has not come back long after its time limit: HiGHS honours the limit
+    /// to within milliseconds, so this is a hang, and every later state would get a fallback with
+    /// no solver behind it. Returns what to report (the run stops, so a supervisor can restart
+    /// the planner from its checkpoint), naming the state the solve was started from.
+    pub fn solver_hang(&self, now_ns: u64) -> Option<String> {
+        let (sent_ns, limit_s, state) = self.step_in_flight?;
+        let waited_s = now_ns.saturating_sub(sent_ns) as f64 * 1e-9;
+        (waited_s > SOLVER_HANG_FACTOR * limit_s + SOLVER_HANG_GRACE_S).then(|| {
+            format!(
+                "the solver has not returned from a search solve for {waited_s:.1} s (HiGHS time limit {:.0} ms); it was started from p = {:?}, v = {:?}",
+                limit_s * 1e3,
+                state.position,
+                state.velocity
+            )
+        })
+    }
+
     pub fn next_wake(&self, now_ns: u64) -> Duration {
         if !self.outbox.is_empty() {
             return Duration::ZERO;
@@ -619,14 +645,15 @@ impl PlannerNode {
 const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
                     [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]
                     [--wake event|spin-then-block] [--spin-us N] [--answer-immediately] [--loop-mission]
-                    [--checkpoint FILE] [--solver-cpus LIST] [--inject-solver-failure (test hook)]";
+                    [--checkpoint FILE] [--solver-cpus LIST] [--inject-solver-failure (test hook)]
+                    [--inject-solver-panic (test hook)]";
 
 /// `planner node ...`: the planner process.
 pub fn run(argv: &[String]) -> ExitCode {
     args::run_process(
         argv,
         &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us", "--checkpoint", "--solver-cpus"],
-        &["--answer-immediately", "--loop-mission", "--inject-solver-failure"],
+        &["--answer-immediately", "--loop-mission", "--inject-solver-failure", "--inject-solver-panic"],
         USAGE,
         "planner",
         run_node,
@@ -645,6 +672,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     }
     let solve_delay_ms = a.get("--solve-delay-ms", 0u64)?;
     let inject_failure = a.has("--inject-solver-failure");
+    let inject_panic = a.has("--inject-solver-panic");
     let solver_cpus = super::realtime::parse_cpu_list("--solver-cpus", &a.get("--solver-cpus", String::new())?)?;
     let checkpoint_path: Option<PathBuf> = a.opt::<String>("--checkpoint")?.map(Into::into);
     let resume_from = match &checkpoint_path {
@@ -667,7 +695,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
     let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
-    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms, inject_failure, cpus: solver_cpus };
+    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms, inject_failure, inject_panic, cpus: solver_cpus };
     let solver_thread = solver::spawn(solver_config, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
     let checkpoint_writer = match &checkpoint_path {
         Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(|e| format!("checkpoint thread: {e}"))?),
@@ -711,7 +739,8 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let mut state_seq = SequenceCheck::default();
     let mut command_sequence = 0u64;
     eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
-    loop {
+    let mut fatal: Option<String> = None;
+    'run: loop {
         let now = monotonic_ns();
         let timeout = planner.next_wake(now).min(state_watch.time_to_check(now));
         let expected = last_state_ns.map(|t| t + timing.tick_ns());
@@ -722,8 +751,22 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         }
         wake_rx.drain();
         let now = monotonic_ns();
-        while let Ok(o) = outcome_rx.try_recv() {
-            planner.on_outcome(o, now);
+        loop {
+            match outcome_rx.try_recv() {
+                Ok(o) => planner.on_outcome(o, now),
+                Err(TryRecvError::Empty) => break,
+                // Only a panic ends the solver thread before the stop job: without it the node
+                // would answer every state with a fallback for ever, so stop and say why (the
+                // panic message is above in stderr); the launcher reports the exit.
+                Err(TryRecvError::Disconnected) => {
+                    fatal = Some("the solver thread stopped unexpectedly (it panicked; its message is above): no plan can be made".to_string());
+                    break 'run;
+                }
+            }
+        }
+        if let Some(e) = planner.solver_hang(now) {
+            fatal = Some(e);
+            break 'run;
         }
         map_rx
             .drain(|m| {
@@ -791,6 +834,9 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     planner.report.state_outages = state_watch.outages;
     planner.report.longest_state_outage_ms = state_watch.longest_outage_ms;
     planner.report.publisher_restarts = state_seq.restarts();
+    if let Some(e) = &fatal {
+        planner.report.end = format!("error: {e}");
+    }
     planner.finish();
     planner.report.state_latency = state_latency.summary();
     planner.report.map_latency = map_latency.summary();
@@ -811,7 +857,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     while !solver_thread.is_finished() && std::time::Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(10));
     }
-    Ok(())
+    fatal.map_or(Ok(()), Err)
 }
 
 #[cfg(test)]
@@ -854,6 +900,19 @@ mod tests {
         assert_eq!(cmd.status, PlannerStatus::FallbackBraking as u32, "no earlier plan to shift: brake");
         assert_eq!(cmd.fallback_cause, FallbackCause::SolveLate as u32);
         assert!(node.poll(publish_at + MS).is_none(), "answered once");
+    }
+
+    #[test]
+    fn a_solve_that_never_returns_is_reported_as_a_hang_naming_its_state() {
+        let (mut node, jobs) = node();
+        node.on_state(&state(0, T0), T0 + MS);
+        let Ok(Job::Step { time_limit_s, .. }) = jobs.try_recv() else { panic!("a solve was started") };
+        let limit_ns = (time_limit_s * 1e9) as u64;
+        assert!(node.solver_hang(T0 + MS + 5 * limit_ns).is_none(), "slow is not hung");
+        let why = node.solver_hang(T0 + MS + 10 * limit_ns + 2_100 * MS).expect("hung");
+        assert!(why.contains("has not returned") && why.contains("[50.0, 50.0, 10.0]"), "{why}");
+        node.on_outcome(Outcome::Failed { sequence: 0 }, T0 + 3_000 * MS);
+        assert!(node.solver_hang(T0 + 60_000 * MS).is_none(), "came back: no hang");
     }
 
     #[test]

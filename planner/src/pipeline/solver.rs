@@ -48,6 +48,9 @@ pub struct SolverConfig {
     /// Test hook (`planner node --inject-solver-failure`): every P2 solve fails without a plan, as
     /// a solver that errors on every tick would.
     pub inject_failure: bool,
+    /// Test hook (`planner node --inject-solver-panic`): the first P2 solve panics, as a bug in
+    /// the model build or the solver binding would; the node must stop and say so.
+    pub inject_panic: bool,
     /// CPUs of the solver thread (`--solver-cpus`; empty: those of the process).
     pub cpus: Vec<usize>,
 }
@@ -164,6 +167,7 @@ impl Worker {
                 if self.config.inject_failure {
                     return Some(Outcome::Failed { sequence });
                 }
+                assert!(!self.config.inject_panic, "injected solver panic (--inject-solver-panic)");
                 let Some(mpc) = self.mpc.as_mut() else { return Some(Outcome::Skipped { sequence }) };
                 for (n, v) in visited.iter().enumerate() {
                     if *v && n < mpc.visited().len() {
