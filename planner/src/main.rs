@@ -14,7 +14,7 @@ use planner::simulate::{simulate, SimOptions};
 const USAGE: &str = "usage:
   planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
                    [--sample-avoidance] [--max-steps N] [--highs-profile defaults|real-time]
-                   [--no-pursuit-start] [--no-incumbent-prune] [--highs NAME=VALUE]... [--out DIR] [--summary-json FILE] [--quiet]
+                   [--no-pursuit-start] [--no-incumbent-prune] [--incumbent-passes N] [--highs NAME=VALUE]... [--out DIR] [--summary-json FILE] [--quiet]
   planner bench p2|p1 ...        (benchmarks; `planner bench` lists their flags)
   planner gen-world --seed N --objects K --obstacles M [--out FILE]
   planner launch SCENARIO.toml [--tick-ms N] [--out DIR] [--summary-json FILE] [--load F] ...
@@ -59,6 +59,10 @@ fn run_simulate(args: &[String]) -> ExitCode {
             "--no-warm-start" => opt.warm_start = false,
             "--no-pursuit-start" => opt.pursuit_start = false,
             "--no-incumbent-prune" => opt.incumbent_prune = false,
+            "--incumbent-passes" => match it.next().and_then(|v| v.parse::<usize>().ok()) {
+                Some(n) if n >= 1 => opt.incumbent_passes = n,
+                _ => return usage_error("--incumbent-passes: expected an integer >= 1"),
+            },
             "--highs-profile" => match it.next().map(String::as_str) {
                 Some("defaults") => opt.solver_profile = planner::milp::SolverProfile::HighsDefaults,
                 Some("real-time") => opt.solver_profile = planner::milp::SolverProfile::RealTime,

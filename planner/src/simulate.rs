@@ -25,6 +25,8 @@ pub struct SimOptions {
     /// Bound positions to where a plan can beat the warm start, before building (see
     /// `P2Options::incumbent_prune`).
     pub incumbent_prune: bool,
+    /// Passes of the incumbent boxes (`P2Options::incumbent_passes`).
+    pub incumbent_passes: usize,
     /// Keep segments between samples out of obstacles (default) or only samples (paper).
     pub segment_avoidance: bool,
     /// Print progress to stderr.
@@ -47,6 +49,7 @@ impl Default for SimOptions {
             warm_start: true,
             pursuit_start: true,
             incumbent_prune: true,
+            incumbent_passes: 1,
             segment_avoidance: true,
             progress: false,
             max_steps: None,
@@ -235,6 +238,7 @@ pub fn mpc_settings(scn: &Scenario, opt: &SimOptions) -> MpcSettings {
             prune: opt.prune,
             segment_avoidance: opt.segment_avoidance,
             incumbent_prune: opt.incumbent_prune,
+            incumbent_passes: opt.incumbent_passes,
             ..Default::default()
         },
         warm_start: opt.warm_start,

@@ -153,7 +153,9 @@ proptest! {
 
     /// The incumbent boxes cut off no plan at least as good as the incumbent: of two feasible
     /// rollouts, with the worse one's objective as the incumbent, both stay points of the smaller
-    /// model, with the objectives they had in the full one.
+    /// model, with the objectives they had in the full one. The target sits near the first plan,
+    /// so the incumbent is tight enough to shrink a box in about 40 % of the cases (measured: 154
+    /// of 404 builds, 66 with fewer binaries), with one pass and with four.
     #[test]
     fn incumbent_boxes_keep_every_plan_at_least_as_good(
         v0 in vec3(-15.0, 15.0),
@@ -161,7 +163,7 @@ proptest! {
         raw_b in proptest::collection::vec(vec3(-40.0, 40.0), 8),
         cub_offsets in proptest::collection::vec((vec3(-60.0, 60.0), vec3(1.0, 30.0)), 1..12),
         obs_offsets in proptest::collection::vec((vec3(-80.0, 80.0), vec3(2.0, 40.0)), 0..4),
-        target in vec3(-60.0, 60.0),
+        target in vec3(-10.0, 10.0),
     ) {
         let m = agent();
         let x0 = AgentState { position: [0.0, 0.0, 500.0], velocity: v0 };
@@ -197,7 +199,8 @@ proptest! {
             visited: &visited,
             keep_out: &keep_out,
             bounds: Aabb::new([f64::NEG_INFINITY, f64::NEG_INFINITY, 0.0], [f64::INFINITY; 3]),
-            target: [0, 1, 2].map(|k| x0.position[k] + target[k]),
+            // Near the first plan's middle sample, so its objective is a tight incumbent.
+            target: [0, 1, 2].map(|k| plans[0].1[horizon / 2].position[k] + target[k]),
             weights: [0.3, 0.001, 1.5],
             incumbent: None,
         };
@@ -213,18 +216,21 @@ proptest! {
             })
             .collect();
         pb.incumbent = Some(objectives[0].max(objectives[1]));
-        let cut = P2Model::build(&pb, &opt);
-        prop_assert!(!cut.trivially_infeasible);
-        // The boxes shrink (or stay) and never lose a sample of either plan.
-        for (tau, (c, r)) in cut.reach.iter().zip(&full.reach).enumerate() {
-            prop_assert!((0..3).all(|k| c.min[k] >= r.min[k] && c.max[k] <= r.max[k]), "step {tau}: {c:?} outside {r:?}");
-        }
-        for ((controls, _), j) in plans.iter().zip(&objectives) {
-            let x = cut.start_vector(&pb, &opt, controls);
-            let violation = cut.milp.max_violation(&x);
-            prop_assert!(violation <= 1e-6, "a plan with objective {j} <= incumbent violates the cut model by {violation}: {:?}", cut.milp.worst_row(&x));
-            let j_cut = cut.milp.objective(&x);
-            prop_assert!((j_cut - j).abs() <= 1e-6 * (1.0 + j.abs()), "objective {j} became {j_cut}");
+        for passes in [1, 4] {
+            let opt = P2Options { incumbent_passes: passes, ..opt.clone() };
+            let cut = P2Model::build(&pb, &opt);
+            prop_assert!(!cut.trivially_infeasible);
+            // The boxes shrink (or stay) and never lose a sample of either plan.
+            for (tau, (c, r)) in cut.reach.iter().zip(&full.reach).enumerate() {
+                prop_assert!((0..3).all(|k| c.min[k] >= r.min[k] && c.max[k] <= r.max[k]), "step {tau}: {c:?} outside {r:?}");
+            }
+            for ((controls, _), j) in plans.iter().zip(&objectives) {
+                let x = cut.start_vector(&pb, &opt, controls);
+                let violation = cut.milp.max_violation(&x);
+                prop_assert!(violation <= 1e-6, "{passes} passes: a plan with objective {j} <= incumbent violates the cut model by {violation}: {:?}", cut.milp.worst_row(&x));
+                let j_cut = cut.milp.objective(&x);
+                prop_assert!((j_cut - j).abs() <= 1e-6 * (1.0 + j.abs()), "{passes} passes: objective {j} became {j_cut}");
+            }
         }
     }
 }

@@ -45,6 +45,8 @@ pub struct P2Options {
     /// box where a plan can still beat the incumbent's objective, and prune and size the big-M of
     /// every binary within that box instead of the reachable one (`incumbent_boxes`).
     pub incumbent_prune: bool,
+    /// Passes of `incumbent_boxes` (>= 1; more tighten the reward bound, see docs/performance.md).
+    pub incumbent_passes: usize,
 }
 
 impl Default for P2Options {
@@ -58,6 +60,7 @@ impl Default for P2Options {
             control_resolution: 20.0,
             tangent_growth: 2.0,
             incumbent_prune: true,
+            incumbent_passes: 1,
         }
     }
 }
@@ -132,12 +135,33 @@ fn incumbent_boxes(pb: &P2Problem, opt: &P2Options, reach: &[Aabb], j0: f64) -> 
         return reach.to_vec();
     }
     let w = wa / pb.horizon as f64;
-    let reward_cuboids =
-        pb.cuboids.iter().enumerate().filter(|(n, c)| !pb.visited[*n] && reach.iter().any(|r| r.intersects(c))).count();
+    let reward_cuboids = |boxes: &[Aabb]| {
+        pb.cuboids.iter().enumerate().filter(|(n, c)| !pb.visited[*n] && boxes.iter().any(|r| r.intersects(c))).count()
+    };
+    // Every plan at least as good as the incumbent lies in the boxes of the last pass, so only
+    // cuboids they meet can pay a reward, and the epigraph floors over them only rise: each pass
+    // is valid given the one before. Repeat while the count of cuboids that can pay falls, at
+    // most `incumbent_passes` times.
+    let mut boxes = reach.to_vec();
+    let mut count = reward_cuboids(&boxes);
+    for _ in 0..opt.incumbent_passes {
+        boxes = incumbent_pass(pb, opt, &boxes, (j0 + wc * count as f64) / w + 1e-6 * (1.0 + j0.abs() / w));
+        let now = reward_cuboids(&boxes);
+        if now == count {
+            break;
+        }
+        count = now;
+    }
+    boxes
+}
+
+/// One pass of `incumbent_boxes`: `budget` bounds `sum e` (in epigraph units) over all distance
+/// epigraphs of a plan at least as good as the incumbent.
+fn incumbent_pass(pb: &P2Problem, opt: &P2Options, boxes: &[Aabb], budget: f64) -> Vec<Aabb> {
     // Per (step, axis): the tangent points of the distance epigraph and the epigraph's minimum.
-    let mut terms = Vec::with_capacity(reach.len());
+    let mut terms = Vec::with_capacity(boxes.len());
     let mut floor_sum = 0.0;
-    for r in reach {
+    for r in boxes {
         let per_axis = [0, 1, 2].map(|k| {
             let (lo, hi) = (r.min[k] - pb.target[k], r.max[k] - pb.target[k]);
             let pts = tangent_points(lo, hi, opt.distance_resolution, opt.tangent_growth);
@@ -147,9 +171,7 @@ fn incumbent_boxes(pb: &P2Problem, opt: &P2Options, reach: &[Aabb], j0: f64) -> 
         floor_sum += per_axis.iter().map(|(_, f)| f).sum::<f64>();
         terms.push(per_axis);
     }
-    // Slack for the rounding of j0 and of the sums; cutting nothing is always safe.
-    let budget = (j0 + wc * reward_cuboids as f64) / w + 1e-6 * (1.0 + j0.abs() / w);
-    reach
+    boxes
         .iter()
         .zip(&terms)
         .map(|(r, per_axis)| {
@@ -168,7 +190,7 @@ fn incumbent_boxes(pb: &P2Problem, opt: &P2Options, reach: &[Aabb], j0: f64) -> 
                 }
                 let lo = (pb.target[k] + s_lo - 1e-6).max(r.min[k]);
                 let hi = (pb.target[k] + s_hi + 1e-6).min(r.max[k]);
-                // An empty box means the incumbent is no plan of this model; keep the reach.
+                // An empty box means the incumbent is no plan of this model; keep the box.
                 if lo <= hi {
                     b.min[k] = lo;
                     b.max[k] = hi;
