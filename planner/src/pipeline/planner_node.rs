@@ -595,7 +595,6 @@ impl PlannerNode {
         self.outbox.pop_front()
     }
 
-    /// How long the IPC thread may sleep before it must call [`PlannerNode::poll`] again.
     /// A search solve that has not come back long after its time limit: HiGHS honours the limit
     /// to within milliseconds, so this is a hang, and every later state would get a fallback with
     /// no solver behind it. Returns what to report (the run stops, so a supervisor can restart
@@ -613,6 +612,7 @@ impl PlannerNode {
         })
     }
 
+    /// How long the IPC thread may sleep before it must call [`PlannerNode::poll`] again.
     pub fn next_wake(&self, now_ns: u64) -> Duration {
         if !self.outbox.is_empty() {
             return Duration::ZERO;

@@ -301,12 +301,12 @@ impl Mpc {
         let mut start = None;
         let mut accepted = false;
         if self.settings.warm_start {
-            // Two candidate starts: the shifted previous plan (the paper's rolling horizon), and a
+            // Candidate starts: the shifted previous plan (the paper's rolling horizon); a
             // straight pursuit of the target, which is the better incumbent right after the
-            // target changed (a cuboid was just visited). The feasible one with the lower
+            // target changed (a cuboid was just visited); and, when that pursuit would cut past
+            // an obstacle's edge, the same pursuit re-aimed every step past the corner
+            // (`corner_aim`), so each segment keeps a face. The feasible one with the lower
             // objective is offered.
-            // A third, when the straight pursuit passes an obstacle's edge: the same pursuit
-            // re-aimed every step past a corner (`corner_aim`), so each segment keeps a face.
             let pursuit = self.settings.pursuit_start.then(|| self.pursuit_controls(x, &target, &[]));
             let around = (self.settings.pursuit_start && !keep_out.is_empty())
                 .then(|| self.pursuit_controls(x, &target, &keep_out))
@@ -462,8 +462,6 @@ impl Mpc {
     }
 }
 
-/// A point of cuboid `c` outside every grown keep-out box and inside `bounds`, nearest its
-/// centroid (the centroid itself when free); else why the cuboid cannot be searched.
 /// Where to aim from `p` so that the way to `target` keeps one separating face of every keep-out
 /// box (the segment rule, docs/formulation.md): the target itself, or, for the first box with no
 /// face that both `p` and the target are beyond, a point past the corner between a face `p` is
@@ -490,6 +488,8 @@ fn corner_aim(p: &Vec3, target: &Vec3, keep_out: &[Aabb]) -> Vec3 {
     *target
 }
 
+/// A point of cuboid `c` outside every grown keep-out box and inside `bounds`, nearest its
+/// centroid (the centroid itself when free); else why the cuboid cannot be searched.
 fn search_point(c: &Aabb, keep_out: &[Aabb], bounds: &Aabb) -> Result<Vec3, String> {
     let free = |p: &Vec3| bounds.contains(p, 0.0) && !keep_out.iter().any(|o| o.contains(p, 1e-6));
     let centre = c.centre();
