@@ -70,6 +70,23 @@ fn common_separating_face(o: &Aabb, a: &Vec3, b: &Vec3, margin: f64) -> bool {
     o.halfspaces().iter().any(|h| h.lhs(a) >= h.offset + margin && h.lhs(b) >= h.offset + margin)
 }
 
+/// Boxes given as (centre offset from `origin`, half extents).
+fn boxes_around(origin: &Vec3, offsets: &[(Vec3, Vec3)]) -> Vec<Aabb> {
+    offsets
+        .iter()
+        .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| origin[k] + c[k] - half[k]), [0, 1, 2].map(|k| origin[k] + c[k] + half[k])))
+        .collect()
+}
+
+/// Whether the path `x0 -> states` avoids `o` the way the model requires: each segment entirely
+/// beyond one face (a segment may also pass a corner diagonally; the segment encoding excludes
+/// that conservatively, so such obstacles are not a fair test).
+fn path_keeps_a_face(o: &Aabb, x0: &AgentState, states: &[AgentState]) -> bool {
+    let mut path = vec![x0.position];
+    path.extend(states.iter().map(|s| s.position));
+    path.windows(2).all(|w| common_separating_face(o, &w[0], &w[1], 2e-3))
+}
+
 fn vec3(lo: f64, hi: f64) -> impl Strategy<Value = Vec3> {
     [lo..hi, lo..hi, lo..hi]
 }
@@ -98,26 +115,16 @@ proptest! {
             prop_assert!(r.contains(&s.position, 1e-9), "{:?} outside {:?}", s.position, r);
         }
         // Cuboids: random ones, and (half the time) some placed around the rollout's samples.
-        let mut cuboids: Vec<Aabb> = cub_offsets
-            .iter()
-            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
-            .collect();
+        let mut cuboids = boxes_around(&x0.position, &cub_offsets);
         if aim_at_rollout {
             for (i, s) in states.iter().enumerate().step_by(3) {
                 let h = 0.5 + i as f64 * 0.1;
                 cuboids.push(Aabb::new(s.position.map(|v| v - h), s.position.map(|v| v + h)));
             }
         }
-        // Obstacles: random ones the rollout happens to avoid the way the model requires: each
-        // segment entirely beyond one face (a segment may also pass a corner diagonally; the
-        // segment encoding excludes that conservatively, so such obstacles are not a fair test).
-        let mut path = vec![x0.position];
-        path.extend(states.iter().map(|s| s.position));
-        let keep_out: Vec<Aabb> = obs_offsets
-            .iter()
-            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
-            .filter(|o| path.windows(2).all(|w| common_separating_face(o, &w[0], &w[1], 2e-3)))
-            .collect();
+        // Obstacles: random ones the rollout happens to avoid the way the model requires.
+        let keep_out: Vec<Aabb> =
+            boxes_around(&x0.position, &obs_offsets).into_iter().filter(|o| path_keeps_a_face(o, &x0, &states)).collect();
         let visited = vec![false; cuboids.len()];
         let pb = P2Problem {
             model: &m,
@@ -169,26 +176,16 @@ proptest! {
         let x0 = AgentState { position: [0.0, 0.0, 500.0], velocity: v0 };
         let horizon = raw_a.len();
         let plans = [feasible_rollout(&m, &x0, &raw_a), feasible_rollout(&m, &x0, &raw_b)];
-        let mut cuboids: Vec<Aabb> = cub_offsets
-            .iter()
-            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
-            .collect();
+        let mut cuboids = boxes_around(&x0.position, &cub_offsets);
         // Some cuboids on the rollouts, so the rewards take part.
         for (_, states) in &plans {
             for s in states.iter().step_by(4) {
                 cuboids.push(Aabb::new(s.position.map(|v| v - 1.0), s.position.map(|v| v + 1.0)));
             }
         }
-        let keep_out: Vec<Aabb> = obs_offsets
-            .iter()
-            .map(|(c, half)| Aabb::new([0, 1, 2].map(|k| x0.position[k] + c[k] - half[k]), [0, 1, 2].map(|k| x0.position[k] + c[k] + half[k])))
-            .filter(|o| {
-                plans.iter().all(|(_, states)| {
-                    let mut path = vec![x0.position];
-                    path.extend(states.iter().map(|s| s.position));
-                    path.windows(2).all(|w| common_separating_face(o, &w[0], &w[1], 2e-3))
-                })
-            })
+        let keep_out: Vec<Aabb> = boxes_around(&x0.position, &obs_offsets)
+            .into_iter()
+            .filter(|o| plans.iter().all(|(_, states)| path_keeps_a_face(o, &x0, states)))
             .collect();
         let visited = vec![false; cuboids.len()];
         let mut pb = P2Problem {

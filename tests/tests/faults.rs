@@ -410,16 +410,14 @@ fn bad_and_stale_samples_are_rejected_or_held_with_a_counted_reason() {
     assert!(run.log().contains("rejected map sample: count exceeds capacity"), "rejections are logged");
 }
 
-/// The solver fails on every tick (the `--inject-solver-failure` test hook): every search step
-/// still gets a command on time, the flagged fallback, and the summary says why the mission is
-/// incomplete.
-#[test]
-fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
-    let run = Run::new("solverfail", 150, Duration::from_secs(80));
+/// `planner launch` of the scenario at a 150 ms tick for `max_steps` with one solver test hook;
+/// returns its exit status and summary (the watchdog must not have fired).
+fn launch_with_hook(run: &Run, max_steps: u32, hook: &str) -> (ExitStatus, Value) {
     let summary = run.path("summary.json");
+    let steps = max_steps.to_string();
     let mut cmd = Command::new(bin_dir().join("planner"));
     cmd.current_dir(repo_root())
-        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--max-steps", "15", "--inject-solver-failure", "--timeout-s", "60", "--rt-priority", "0"])
+        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--max-steps", &steps, hook, "--timeout-s", "60", "--rt-priority", "0"])
         .arg("--out")
         .arg(&run.out)
         .arg("--summary-json")
@@ -431,8 +429,18 @@ fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
     run.pgid.store(child.id() as i32, Ordering::Relaxed);
     let status = child.wait().expect("wait");
     assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
-    assert!(status.success(), "planner launch: {status}");
     let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("summary parses");
+    (status, s)
+}
+
+/// The solver fails on every tick (the `--inject-solver-failure` test hook): every search step
+/// still gets a command on time, the flagged fallback, and the summary says why the mission is
+/// incomplete.
+#[test]
+fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
+    let run = Run::new("solverfail", 150, Duration::from_secs(80));
+    let (status, s) = launch_with_hook(&run, 15, "--inject-solver-failure");
+    assert!(status.success(), "planner launch: {status}");
     assert_eq!(s["status"], "incomplete", "{s:#}");
     let reason = s["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("the solver failed") && reason.contains("--inject-solver-failure"), "{reason}");
@@ -455,22 +463,7 @@ fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
 #[test]
 fn solver_thread_panic_stops_the_planner_with_the_reason() {
     let run = Run::new("solverpanic", 150, Duration::from_secs(80));
-    let summary = run.path("summary.json");
-    let mut cmd = Command::new(bin_dir().join("planner"));
-    cmd.current_dir(repo_root())
-        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--max-steps", "40", "--inject-solver-panic", "--timeout-s", "60", "--rt-priority", "0"])
-        .arg("--out")
-        .arg(&run.out)
-        .arg("--summary-json")
-        .arg(&summary)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .process_group(0);
-    let mut child = cmd.spawn().expect("start planner launch");
-    run.pgid.store(child.id() as i32, Ordering::Relaxed);
-    let _ = child.wait().expect("wait");
-    assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
-    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("summary parses");
+    let (_, s) = launch_with_hook(&run, 40, "--inject-solver-panic");
     assert_eq!(s["status"], "aborted", "{s:#}");
     let reason = s["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("planner exited early") && reason.contains("solver thread stopped unexpectedly"), "{reason}");

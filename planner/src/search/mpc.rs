@@ -468,19 +468,19 @@ impl Mpc {
 /// beyond and a face the target is beyond (one metre out, for the overshoot of the dynamics).
 fn corner_aim(p: &Vec3, target: &Vec3, keep_out: &[Aabb]) -> Vec3 {
     const CORNER_CLEARANCE: f64 = 1.0;
-    let beyond = |q: &Vec3, h: &crate::model::geometry::HalfSpace| h.sign * q[h.axis] > h.offset;
     for o in keep_out {
         let faces = o.halfspaces();
-        let from: Vec<_> = faces.iter().filter(|h| beyond(p, h)).collect();
-        let to: Vec<_> = faces.iter().filter(|h| beyond(target, h)).collect();
-        let shared = from.iter().any(|a| to.iter().any(|b| a.axis == b.axis && a.sign == b.sign));
-        if shared || from.is_empty() || to.is_empty() {
+        // Called every rollout step of every tick: face flags, no allocation.
+        let from = faces.map(|h| h.sign * p[h.axis] > h.offset);
+        let to = faces.map(|h| h.sign * target[h.axis] > h.offset);
+        let shared = (0..6).any(|l| from[l] && to[l]);
+        if shared || !from.contains(&true) || !to.contains(&true) {
             continue;
         }
-        for a in &from {
-            if to.iter().any(|b| b.axis != a.axis) {
+        for a in (0..6).filter(|&l| from[l]) {
+            if (0..6).any(|l| to[l] && faces[l].axis != faces[a].axis) {
                 let mut corner = *target;
-                corner[a.axis] = a.sign * (a.offset + CORNER_CLEARANCE);
+                corner[faces[a].axis] = faces[a].sign * (faces[a].offset + CORNER_CLEARANCE);
                 return corner;
             }
         }
