@@ -13,7 +13,10 @@ use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
 use planner::model::dynamics::AgentState;
-use planner::pipeline::run_report::{add_rejections, close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog, Histogram, MissRecord};
+use planner::pipeline::run_report::{
+    add_rejections, close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog,
+    Histogram, MissRecord,
+};
 use planner::pipeline::{args, Timing};
 use planner::scenario::Scenario;
 
@@ -22,7 +25,14 @@ const USAGE: &str = "usage: controller_stub --scenario FILE --prefix P --tick-ms
 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
-    args::run_process(&argv, &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority", "--wake", "--spin-us"], &[], USAGE, "controller", run)
+    args::run_process(
+        &argv,
+        &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority", "--wake", "--spin-us"],
+        &[],
+        USAGE,
+        "controller",
+        run,
+    )
 }
 
 /// The state being answered.
@@ -56,7 +66,10 @@ fn run(a: &args::Args) -> Result<(), String> {
     let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
     let _g3 = waiter.attach(&waitset)?;
 
-    planner::pipeline::realtime::apply(planner::pipeline::realtime::Role::Controller, a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
+    planner::pipeline::realtime::apply(
+        planner::pipeline::realtime::Role::Controller,
+        a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?,
+    );
     let mut report = ControllerReport::default();
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {
@@ -75,7 +88,13 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut state_watch = planner::pipeline::liveness::InputWatch::new("controller", "state", 2 * timing.tick_ns());
     let mut command_watch = planner::pipeline::liveness::InputWatch::new("controller", "command", 2 * timing.tick_ns());
 
-    let mut send = |cur: &Current, force: [f64; 3], source: ActuationSource, command_sequence: u64, phase: Phase, log: &mut Option<FlightLog>| -> Result<(), String> {
+    let mut send = |cur: &Current,
+                    force: [f64; 3],
+                    source: ActuationSource,
+                    command_sequence: u64,
+                    phase: Phase,
+                    log: &mut Option<FlightLog>|
+     -> Result<(), String> {
         actuation_sequence += 1;
         let act = ActuationSample {
             layout_version: LAYOUT_VERSION,
@@ -90,7 +109,11 @@ fn run(a: &args::Args) -> Result<(), String> {
         };
         let sent = actuation_tx.send(&act).map_err(|e| e.to_string());
         // After the send: the record does not delay the actuation.
-        let tick = ControllerTick { state_sequence: cur.sequence, source: if source == ActuationSource::Hold { "hold" } else { "command" }.into(), force };
+        let tick = ControllerTick {
+            state_sequence: cur.sequence,
+            source: if source == ActuationSource::Hold { "hold" } else { "command" }.into(),
+            force,
+        };
         record(log, &ControllerRecord::Tick(tick));
         sent
     };
@@ -112,7 +135,11 @@ fn run(a: &args::Args) -> Result<(), String> {
         // Expected next: the command right after the state it answers, else the next state.
         let expected = current.as_ref().map(|c| {
             let state_ns = c.deadline_ns.saturating_sub(timing.deadline_offset_ns());
-            if c.answered { state_ns + timing.tick_ns() } else { state_ns }
+            if c.answered {
+                state_ns + timing.tick_ns()
+            } else {
+                state_ns
+            }
         });
         match waiter.wait(&waitset, timeout, expected, || command_rx.has_samples() || state_rx.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
@@ -162,7 +189,12 @@ fn run(a: &args::Args) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
         // A command for the state being answered is applied first (it may have arrived with the
         // next state in one wake-up).
-        let mut apply = |cur: &mut Current, latest: &mut Option<(CommandSample, u64)>, phase: &mut Phase, report: &mut ControllerReport, log: &mut Option<FlightLog>| -> Result<(), String> {
+        let mut apply = |cur: &mut Current,
+                         latest: &mut Option<(CommandSample, u64)>,
+                         phase: &mut Phase,
+                         report: &mut ControllerReport,
+                         log: &mut Option<FlightLog>|
+         -> Result<(), String> {
             if let Some((c, received)) = *latest {
                 if c.state_sequence == cur.sequence && !cur.answered {
                     *latest = None;
@@ -173,7 +205,11 @@ fn run(a: &args::Args) -> Result<(), String> {
                         send(cur, c.force, ActuationSource::Command, c.sequence, *phase, log)?;
                     } else {
                         report.late_commands += 1;
-                        let miss = MissRecord { state_sequence: cur.sequence, kind: "late_command".into(), after_deadline_us: (received - cur.deadline_ns) as f64 * 1e-3 };
+                        let miss = MissRecord {
+                            state_sequence: cur.sequence,
+                            kind: "late_command".into(),
+                            after_deadline_us: (received - cur.deadline_ns) as f64 * 1e-3,
+                        };
                         record(log, &ControllerRecord::Miss(miss));
                     }
                 } else if c.state_sequence < cur.sequence || (c.state_sequence == cur.sequence && cur.answered) {
@@ -189,7 +225,11 @@ fn run(a: &args::Args) -> Result<(), String> {
                 if !cur.answered {
                     // The next state came before any command: this one was missed.
                     report.deadline_misses += 1;
-                    let miss = MissRecord { state_sequence: cur.sequence, kind: "next_state".into(), after_deadline_us: monotonic_ns().saturating_sub(cur.deadline_ns) as f64 * 1e-3 };
+                    let miss = MissRecord {
+                        state_sequence: cur.sequence,
+                        kind: "next_state".into(),
+                        after_deadline_us: monotonic_ns().saturating_sub(cur.deadline_ns) as f64 * 1e-3,
+                    };
                     record(&mut log, &ControllerRecord::Miss(miss));
                 }
             }
@@ -209,7 +249,11 @@ fn run(a: &args::Args) -> Result<(), String> {
                 report.deadline_misses += 1;
                 let u = agent.braking_control(&cur.state);
                 send(cur, u, ActuationSource::Hold, 0, phase, &mut log)?;
-                let miss = MissRecord { state_sequence: cur.sequence, kind: "deadline".into(), after_deadline_us: (now - cur.deadline_ns) as f64 * 1e-3 };
+                let miss = MissRecord {
+                    state_sequence: cur.sequence,
+                    kind: "deadline".into(),
+                    after_deadline_us: (now - cur.deadline_ns) as f64 * 1e-3,
+                };
                 record(&mut log, &ControllerRecord::Miss(miss));
             }
         }

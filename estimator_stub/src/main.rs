@@ -22,7 +22,10 @@ use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, Phase, StateSample, LAYOUT_VERSION};
 use planner::model::dynamics::{AgentModel, AgentState};
 use planner::pipeline::args;
-use planner::pipeline::run_report::{add_rejections, close_flight_log, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog, Histogram};
+use planner::pipeline::run_report::{
+    add_rejections, close_flight_log, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog,
+    Histogram,
+};
 use planner::scenario::Scenario;
 
 const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
@@ -33,8 +36,21 @@ const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
     let flags = [
-        "--scenario", "--prefix", "--tick-ms", "--load", "--seed", "--process-noise", "--measurement-noise", "--sensing-range", "--report",
-        "--wait-subscribers", "--startup-timeout-s", "--max-ticks", "--rt-priority", "--wake", "--spin-us",
+        "--scenario",
+        "--prefix",
+        "--tick-ms",
+        "--load",
+        "--seed",
+        "--process-noise",
+        "--measurement-noise",
+        "--sensing-range",
+        "--report",
+        "--wait-subscribers",
+        "--startup-timeout-s",
+        "--max-ticks",
+        "--rt-priority",
+        "--wake",
+        "--spin-us",
     ];
     args::run_process(&argv, &flags, &[], USAGE, "estimator", run)
 }
@@ -164,7 +180,10 @@ fn run(a: &args::Args) -> Result<(), String> {
     let stop = Arc::new(AtomicBool::new(false));
     let load_thread = spawn_load(load, stop.clone());
     // After spawning the load thread: it must not inherit the real-time policy.
-    planner::pipeline::realtime::apply(planner::pipeline::realtime::Role::Estimator, a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?);
+    planner::pipeline::realtime::apply(
+        planner::pipeline::realtime::Role::Estimator,
+        a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?,
+    );
     let mut plant = Plant {
         agent: scn.agent_model(),
         x: AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity },
@@ -191,7 +210,12 @@ fn run(a: &args::Args) -> Result<(), String> {
     // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
     let mut actuation_watch = planner::pipeline::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
-    let publish_state = |plant: &mut Plant, sequence: u64, report: &mut EstimatorReport, log: &mut Option<FlightLog>, applied: ([f64; 3], &str)| -> Result<(), String> {
+    let publish_state = |plant: &mut Plant,
+                         sequence: u64,
+                         report: &mut EstimatorReport,
+                         log: &mut Option<FlightLog>,
+                         applied: ([f64; 3], &str)|
+     -> Result<(), String> {
         let m = plant.measured();
         let s = StateSample {
             layout_version: LAYOUT_VERSION,
@@ -245,7 +269,14 @@ fn run(a: &args::Args) -> Result<(), String> {
         report.map_version = *map_version;
         report.objects_revealed = objects.len();
         report.obstacles_revealed = obstacles.len();
-        eprintln!("[estimator] map v{}: {} of {} objects, {} of {} obstacles", *map_version, objects.len(), scn.objects.len(), obstacles.len(), scn.obstacles.len());
+        eprintln!(
+            "[estimator] map v{}: {} of {} objects, {} of {} obstacles",
+            *map_version,
+            objects.len(),
+            scn.objects.len(),
+            obstacles.len(),
+            scn.obstacles.len()
+        );
         Ok(())
     };
 

@@ -162,14 +162,30 @@ pub fn actuation(node: &Node<ipc::Service>) -> Result<Topic<ActuationSample>, Se
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Topic<T> {
     pub fn sender(&self) -> Result<Sender<T>, ServiceError> {
-        let publisher = self.data.publisher_builder().create().map_err(|e| ServiceError::Port { service: self.name, port: "publisher", detail: format!("{e:?}") })?;
-        let notifier = self.event.notifier_builder().create().map_err(|e| ServiceError::Port { service: self.name, port: "notifier", detail: format!("{e:?}") })?;
+        let publisher = self.data.publisher_builder().create().map_err(|e| ServiceError::Port {
+            service: self.name,
+            port: "publisher",
+            detail: format!("{e:?}"),
+        })?;
+        let notifier = self.event.notifier_builder().create().map_err(|e| ServiceError::Port {
+            service: self.name,
+            port: "notifier",
+            detail: format!("{e:?}"),
+        })?;
         Ok(Sender { name: self.name, publisher, notifier })
     }
 
     pub fn receiver(&self) -> Result<Receiver<T>, ServiceError> {
-        let subscriber = self.data.subscriber_builder().create().map_err(|e| ServiceError::Port { service: self.name, port: "subscriber", detail: format!("{e:?}") })?;
-        let listener = self.event.listener_builder().create().map_err(|e| ServiceError::Port { service: self.name, port: "listener", detail: format!("{e:?}") })?;
+        let subscriber = self.data.subscriber_builder().create().map_err(|e| ServiceError::Port {
+            service: self.name,
+            port: "subscriber",
+            detail: format!("{e:?}"),
+        })?;
+        let listener = self.event.listener_builder().create().map_err(|e| ServiceError::Port {
+            service: self.name,
+            port: "listener",
+            detail: format!("{e:?}"),
+        })?;
         Ok(Receiver { name: self.name, subscriber, listener })
     }
 
@@ -234,7 +250,9 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Receiver<T> {
     pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize, ReceiveError> {
         self.listener.try_wait(|_| {}).map_err(|e| ReceiveError::Listen { service: self.name, detail: format!("{e:?}") })?;
         let mut n = 0;
-        while let Some(sample) = self.subscriber.receive().map_err(|e| ReceiveError::Receive { service: self.name, detail: format!("{e:?}") })? {
+        while let Some(sample) =
+            self.subscriber.receive().map_err(|e| ReceiveError::Receive { service: self.name, detail: format!("{e:?}") })?
+        {
             n += 1;
             f(*sample);
         }

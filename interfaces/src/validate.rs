@@ -6,8 +6,8 @@
 //! [`RejectCounters`] and log them (rate-limited by [`RejectCounters::record`]).
 
 use crate::{
-    ActuationSample, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, WireBox,
-    LAYOUT_VERSION, MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
+    ActuationSample, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, WireBox, LAYOUT_VERSION,
+    MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
 };
 
 /// Why a sample was rejected.
@@ -305,12 +305,21 @@ mod tests {
     const NOW: u64 = 10_000_000_000;
 
     fn state() -> StateSample {
-        StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence: 3, monotonic_ns: NOW - 1000, sim_time_s: 3.0, position: [1.0, 2.0, 3.0], velocity: [0.0; 3] }
+        StateSample {
+            layout_version: LAYOUT_VERSION,
+            valid: 1,
+            sequence: 3,
+            monotonic_ns: NOW - 1000,
+            sim_time_s: 3.0,
+            position: [1.0, 2.0, 3.0],
+            velocity: [0.0; 3],
+        }
     }
 
     fn map() -> MapSample {
         let mut m = MapSample { version: 1, object_count: 1, obstacle_count: 1, monotonic_ns: NOW, ..Default::default() };
-        m.objects[0] = WireObject { bounds: WireBox { min: [0.0; 3], max: [1.0; 3] }, search_distance: 27.0, face_mask: 0b1111, searched_mask: 0 };
+        m.objects[0] =
+            WireObject { bounds: WireBox { min: [0.0; 3], max: [1.0; 3] }, search_distance: 27.0, face_mask: 0b1111, searched_mask: 0 };
         m.obstacles[0] = WireBox { min: [5.0; 3], max: [6.0; 3] };
         m
     }

@@ -309,10 +309,9 @@ impl Checker {
         self.vec3(&format!("{key}.max"), max)?;
         for k in 0..3 {
             if min[k] >= max[k] {
-                return Err(self.fail(
-                    format!("{key}.min[{k}]"),
-                    format!("min must be < max on every axis, got min {} >= max {}", min[k], max[k]),
-                ));
+                return Err(
+                    self.fail(format!("{key}.min[{k}]"), format!("min must be < max on every axis, got min {} >= max {}", min[k], max[k]))
+                );
             }
         }
         Ok(Aabb::new(*min, *max))
@@ -340,10 +339,7 @@ fn validate(raw: ScenarioFile, path: &Path) -> Result<Scenario, ScenarioError> {
         return Err(c.fail("agent.safety_margin", format!("must be >= 0, got {}", a.safety_margin)));
     }
     if let Some(k) = (0..3).find(|&k| a.start_velocity[k].abs() > a.v_max) {
-        return Err(c.fail(
-            format!("agent.start_velocity[{k}]"),
-            format!("exceeds v_max {}: {}", a.v_max, a.start_velocity[k]),
-        ));
+        return Err(c.fail(format!("agent.start_velocity[{k}]"), format!("exceeds v_max {}: {}", a.v_max, a.start_velocity[k])));
     }
     let fov = c.positive("camera.fov_deg", raw.camera.fov_deg)?;
     if fov >= 180.0 {
@@ -395,10 +391,7 @@ fn validate(raw: ScenarioFile, path: &Path) -> Result<Scenario, ScenarioError> {
         return Err(c.fail("object", format!("at most {MAX_OBJECTS} objects fit the map sample, got {}", raw.objects.len())));
     }
     if raw.obstacles.len() > MAX_OBSTACLES {
-        return Err(c.fail(
-            "obstacle",
-            format!("at most {MAX_OBSTACLES} obstacles fit the map sample, got {}", raw.obstacles.len()),
-        ));
+        return Err(c.fail("obstacle", format!("at most {MAX_OBSTACLES} obstacles fit the map sample, got {}", raw.obstacles.len())));
     }
     let mut objects = Vec::new();
     for (i, o) in raw.objects.iter().enumerate() {
@@ -424,18 +417,12 @@ fn validate(raw: ScenarioFile, path: &Path) -> Result<Scenario, ScenarioError> {
     let margin = a.safety_margin;
     for (i, o) in obstacles.iter().enumerate() {
         if o.inflated(margin).contains(&a.start, 0.0) {
-            return Err(c.fail(
-                "agent.start",
-                format!("{:?} is inside obstacle[{i}] (grown by the safety margin {margin} m)", a.start),
-            ));
+            return Err(c.fail("agent.start", format!("{:?} is inside obstacle[{i}] (grown by the safety margin {margin} m)", a.start)));
         }
     }
     for (i, o) in objects.iter().enumerate() {
         if o.bounds.inflated(margin).contains(&a.start, 0.0) {
-            return Err(c.fail(
-                "agent.start",
-                format!("{:?} is inside object[{i}] (grown by the safety margin {margin} m)", a.start),
-            ));
+            return Err(c.fail("agent.start", format!("{:?} is inside object[{i}] (grown by the safety margin {margin} m)", a.start)));
         }
     }
     Ok(Scenario {

@@ -75,7 +75,14 @@ pub fn generate(seed: u64, objects: usize, obstacles: usize) -> String {
         let _ = writeln!(
             s,
             "[[object]]\nmin = [{:.2}, {:.2}, {:.2}]\nmax = [{:.2}, {:.2}, {:.2}]\ndistance = {:.2}\nfaces = [{}]\n",
-            b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2], d, f.join(", ")
+            b.min[0],
+            b.min[1],
+            b.min[2],
+            b.max[0],
+            b.max[1],
+            b.max[2],
+            d,
+            f.join(", ")
         );
     }
     for b in &obs {

@@ -110,11 +110,7 @@ fn bad_scenarios_exit_2_with_one_readable_line() {
     );
     let cases: Vec<(&str, Option<String>, Vec<&str>)> = vec![
         ("missing-key", Some(variant("mass = 3.35\n", "")), vec!["agent", "missing field `mass`"]),
-        (
-            "unknown-key",
-            Some(variant("[agent]\n", "[agent]\ncolour = \"red\"\n")),
-            vec!["agent", "unknown field", "colour"],
-        ),
+        ("unknown-key", Some(variant("[agent]\n", "[agent]\ncolour = \"red\"\n")), vec!["agent", "unknown field", "colour"]),
         ("wrong-type", Some(variant("horizon = 10\n", "horizon = \"ten\"\n")), vec!["search.horizon", "invalid type"]),
         ("nan", Some(variant("drag = 0.2\n", "drag = nan\n")), vec!["agent.drag", "finite"]),
         (
@@ -129,17 +125,9 @@ fn bad_scenarios_exit_2_with_one_readable_line() {
             vec!["object[0].faces", "unknown variant"],
         ),
         ("zero-distance", Some(variant("distance = 27.0", "distance = 0.0")), vec!["object[0].distance", "> 0"]),
-        (
-            "negative-distance",
-            Some(variant("distance = 27.0", "distance = -5.0")),
-            vec!["object[0].distance", "> 0"],
-        ),
+        ("negative-distance", Some(variant("distance = 27.0", "distance = -5.0")), vec!["object[0].distance", "> 0"]),
         ("zero-horizon", Some(variant("horizon = 10\n", "horizon = 0\n")), vec!["search.horizon", "got 0"]),
-        (
-            "syntax-error",
-            Some(variant("start = [60.0, 230.0, 10.0]", "start = [60.0, 230.0, 10.0")),
-            vec!["(syntax)"],
-        ),
+        ("syntax-error", Some(variant("start = [60.0, 230.0, 10.0]", "start = [60.0, 230.0, 10.0")), vec!["(syntax)"]),
         ("nonexistent-file", None, vec!["cannot read"]),
         ("too-many-objects", Some(too_many_objects), vec!["object", "at most 32 objects", "got 33"]),
         ("too-many-obstacles", Some(too_many_obstacles), vec!["obstacle", "at most 64 obstacles", "got 65"]),
@@ -157,12 +145,7 @@ fn paper_fig5_unmodified_runs() {
     let path = dir.join("paper-fig5.toml");
     std::fs::write(&path, PAPER_FIG5).expect("write scenario");
     let out = run(&path);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "unmodified paper-fig5 failed; stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_eq!(out.status.code(), Some(0), "unmodified paper-fig5 failed; stderr: {}", String::from_utf8_lossy(&out.stderr));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

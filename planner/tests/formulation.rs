@@ -33,10 +33,8 @@ fn paper_model(scn: &Scenario, keep_out: &[Aabb], cuboids: &[Aabb], visited: &[b
 #[test]
 fn paper_formulation_has_the_papers_binary_count() {
     let scn = fig5();
-    let cubs: Vec<Aabb> = search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth)
-        .iter()
-        .map(|c| c.bounds)
-        .collect();
+    let cubs: Vec<Aabb> =
+        search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth).iter().map(|c| c.bounds).collect();
     assert_eq!(cubs.len(), 16);
     let visited = vec![false; 16];
     // Sec. VII-B: N = 16, T = 10, |Psi| = 0 -> 1152.
@@ -239,10 +237,8 @@ proptest! {
 fn incumbent_boxes_shrink_fig5_and_keep_its_optimum() {
     let scn = fig5();
     let agent = scn.agent_model();
-    let cubs: Vec<Aabb> = search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth)
-        .iter()
-        .map(|c| c.bounds)
-        .collect();
+    let cubs: Vec<Aabb> =
+        search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth).iter().map(|c| c.bounds).collect();
     let visited = vec![false; cubs.len()];
     let keep_out = [scn.objects[0].bounds.inflated(scn.agent.safety_margin)];
     let target = cubs[0].centre();

@@ -13,7 +13,11 @@ pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     let dir = exe.parent().and_then(Path::parent).expect("target profile directory").to_path_buf();
     for bin in ["planner", "estimator_stub", "controller_stub"] {
-        assert!(dir.join(bin).exists(), "{} missing: build the binaries first (cargo build --release --workspace --bins)", dir.join(bin).display());
+        assert!(
+            dir.join(bin).exists(),
+            "{} missing: build the binaries first (cargo build --release --workspace --bins)",
+            dir.join(bin).display()
+        );
     }
     dir
 }

@@ -41,7 +41,9 @@ fn bench(args: &[&str], dir: &Dir, limit: Duration) -> String {
         .stderr(Stdio::piped())
         .process_group(0);
     let child = cmd.spawn().expect("start planner bench");
-    let out = under_watchdog(child.id() as i32, limit, &format!("planner bench {args:?}"), || child.wait_with_output().expect("wait for planner bench"));
+    let out = under_watchdog(child.id() as i32, limit, &format!("planner bench {args:?}"), || {
+        child.wait_with_output().expect("wait for planner bench")
+    });
     assert!(out.status.success(), "planner bench {args:?}: {}\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
@@ -74,7 +76,10 @@ fn bench_ipc_tiny_writes_the_documented_table_and_json() {
     let json_arg = json.to_string_lossy().to_string();
     let args = ["ipc", "--samples", "300", "--warmup", "50", "--tick-ms", "3", "--loads", "0,0.5", "--json", &json_arg];
     let table = bench(&args, &dir, Duration::from_secs(40));
-    assert!(table.contains("| configuration |") && table.contains("| event/idle |") && table.contains("| spin-then-block/load 0.5 |"), "{table}");
+    assert!(
+        table.contains("| configuration |") && table.contains("| event/idle |") && table.contains("| spin-then-block/load 0.5 |"),
+        "{table}"
+    );
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).expect("JSON written")).expect("JSON parses");
     assert_eq!(num(&v, &["samples"]), 300.0);
     assert_eq!(num(&v, &["target_hop_p99_us"]), 100.0);
@@ -83,7 +88,11 @@ fn bench_ipc_tiny_writes_the_documented_table_and_json() {
     assert_eq!(names, ["event/idle", "event/load 0.5", "spin-then-block/idle", "spin-then-block/load 0.5"]);
     for c in configs {
         assert_eq!(num(c, &["samples"]), 300.0, "{c:#}");
-        let mut latencies: Vec<&Value> = ["estimator_to_planner", "planner_to_controller", "controller_to_estimator", "estimator_to_controller"].iter().map(|h| &c["hops"][*h]).collect();
+        let mut latencies: Vec<&Value> =
+            ["estimator_to_planner", "planner_to_controller", "controller_to_estimator", "estimator_to_controller"]
+                .iter()
+                .map(|h| &c["hops"][*h])
+                .collect();
         latencies.push(&c["state_to_command"]);
         for l in latencies {
             let q: Vec<f64> = ["p50", "p99", "p99_9", "max"].iter().map(|k| num(l, &[k])).collect();

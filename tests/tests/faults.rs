@@ -74,7 +74,17 @@ impl Run {
         let mut cmd = Command::new(program);
         cmd.current_dir(repo_root())
             .args(first)
-            .args(["--scenario", SCENARIO, "--prefix", &self.prefix, "--tick-ms", &self.tick_ms.to_string(), "--rt-priority", "0", "--report"])
+            .args([
+                "--scenario",
+                SCENARIO,
+                "--prefix",
+                &self.prefix,
+                "--tick-ms",
+                &self.tick_ms.to_string(),
+                "--rt-priority",
+                "0",
+                "--report",
+            ])
             .arg(self.path(report))
             .args(extra)
             .stdout(Stdio::null())
@@ -193,9 +203,10 @@ fn killed_planner_resumes_the_mission_from_its_checkpoint() {
     };
     // Mid-search: a quarter of the cuboids visited, and the checkpoint on disk says so.
     let checkpointed = |p: &Path| -> u64 {
-        std::fs::read_to_string(p).ok().and_then(|t| serde_json::from_str::<Value>(&t).ok()).map_or(0, |v| {
-            v["cuboids"].as_array().map_or(0, |c| c.iter().filter(|c| c["visited"] == true).count() as u64)
-        })
+        std::fs::read_to_string(p)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .map_or(0, |v| v["cuboids"].as_array().map_or(0, |c| c.iter().filter(|c| c["visited"] == true).count() as u64))
     };
     wait_for("4 cuboids visited and checkpointed", Duration::from_secs(45), || {
         drain(&mut latest);
@@ -227,7 +238,11 @@ fn killed_planner_resumes_the_mission_from_its_checkpoint() {
     run.finish();
 
     let first = first_search.expect("a command of the restarted planner on its map");
-    assert!(first.cuboids_visited as u64 >= before, "restarted planner starts with {} visited, checkpoint had {before}", first.cuboids_visited);
+    assert!(
+        first.cuboids_visited as u64 >= before,
+        "restarted planner starts with {} visited, checkpoint had {before}",
+        first.cuboids_visited
+    );
     let p2 = run.report("planner2.json");
     assert_eq!(p2["end"], "complete", "{p2:#}");
     assert_eq!(u(&p2, &["resumed", "cuboids_visited"]), before, "{:#}", p2["resumed"]);
@@ -277,7 +292,8 @@ fn killed_estimator_and_controller_are_restarted_and_the_loop_resumes() {
     // After the controller's restart the plant is actuated by commands again (the per-tick
     // records are in the report's flight log, one JSON record a line).
     let log = std::fs::read_to_string(est["flight_log"].as_str().expect("flight log path")).expect("flight log");
-    let ticks: Vec<Value> = log.lines().map(|l| serde_json::from_str::<Value>(l).expect("record parses")).filter(|r| r["record"] == "tick").collect();
+    let ticks: Vec<Value> =
+        log.lines().map(|l| serde_json::from_str::<Value>(l).expect("record parses")).filter(|r| r["record"] == "tick").collect();
     let tail = &ticks[ticks.len().saturating_sub(8)..];
     assert!(tail.iter().filter(|t| t["applied_source"] == "command").count() >= 5, "{tail:#?}\n{}", run.log());
     let c2 = run.report("controller2.json");
@@ -286,7 +302,15 @@ fn killed_estimator_and_controller_are_restarted_and_the_loop_resumes() {
 }
 
 fn good_state(sequence: u64) -> StateSample {
-    StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence, monotonic_ns: monotonic_ns(), sim_time_s: sequence as f64, position: [60.0, 230.0, 10.0], velocity: [0.0; 3] }
+    StateSample {
+        layout_version: LAYOUT_VERSION,
+        valid: 1,
+        sequence,
+        monotonic_ns: monotonic_ns(),
+        sim_time_s: sequence as f64,
+        position: [60.0, 230.0, 10.0],
+        velocity: [0.0; 3],
+    }
 }
 
 fn good_map() -> MapSample {
@@ -379,7 +403,14 @@ fn bad_and_stale_samples_are_rejected_or_held_with_a_counted_reason() {
 
     // Bad commands to the controller (the planner is the other publisher).
     let mut bad_commands = Vec::new();
-    let cmd = |seq: u64| CommandSample { sequence: 1_000_000 + seq, state_sequence: 11, monotonic_ns: monotonic_ns(), state_monotonic_ns: monotonic_ns(), horizon: 1, ..Default::default() };
+    let cmd = |seq: u64| CommandSample {
+        sequence: 1_000_000 + seq,
+        state_sequence: 11,
+        monotonic_ns: monotonic_ns(),
+        state_monotonic_ns: monotonic_ns(),
+        horizon: 1,
+        ..Default::default()
+    };
     bad_commands.push(("capacity", CommandSample { horizon: 33, ..cmd(0) }));
     bad_commands.push(("non_finite", CommandSample { force: [f64::NAN, 0.0, 0.0], ..cmd(1) }));
     bad_commands.push(("unknown_enum", CommandSample { status: 99, ..cmd(2) }));
@@ -417,7 +448,22 @@ fn launch_with_hook(run: &Run, max_steps: u32, hook: &str) -> (ExitStatus, Value
     let steps = max_steps.to_string();
     let mut cmd = Command::new(bin_dir().join("planner"));
     cmd.current_dir(repo_root())
-        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--max-steps", &steps, hook, "--timeout-s", "60", "--rt-priority", "0"])
+        .args([
+            "launch",
+            SCENARIO,
+            "--prefix",
+            &run.prefix,
+            "--quiet",
+            "--tick-ms",
+            "150",
+            "--max-steps",
+            &steps,
+            hook,
+            "--timeout-s",
+            "60",
+            "--rt-priority",
+            "0",
+        ])
         .arg("--out")
         .arg(&run.out)
         .arg("--summary-json")

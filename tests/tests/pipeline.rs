@@ -157,7 +157,8 @@ fn cuboids_behind_an_obstacle_are_reported_unreachable() {
     let fig5 = std::fs::read_to_string(repo_root().join("scenarios/paper-fig5.toml")).expect("paper-fig5.toml");
     // The -x face's cuboids lie 27-29 m west of x = 225; this box (grown by the 1 m margin) holds them.
     let scenario = fx.out.join("covered.toml");
-    std::fs::write(&scenario, format!("{fig5}\n[[obstacle]]\nmin = [190.0, 170.0, 0.0]\nmax = [205.0, 250.0, 70.0]\n")).expect("write scenario");
+    std::fs::write(&scenario, format!("{fig5}\n[[obstacle]]\nmin = [190.0, 170.0, 0.0]\nmax = [205.0, 250.0, 70.0]\n"))
+        .expect("write scenario");
     let s = launch(&fx, scenario.to_str().expect("utf-8 path"), &["--tick-ms", "100", "--max-steps", "8"], Duration::from_secs(90));
     assert_eq!(s["status"], "incomplete", "{s:#}");
     let unreachable = s["unreachable"].as_array().expect("unreachable list");
@@ -173,7 +174,15 @@ fn cuboids_behind_an_obstacle_are_reported_unreachable() {
 }
 
 fn state(sequence: u64, position: [f64; 3]) -> StateSample {
-    StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence, monotonic_ns: monotonic_ns(), sim_time_s: sequence as f64, position, velocity: [0.0; 3] }
+    StateSample {
+        layout_version: LAYOUT_VERSION,
+        valid: 1,
+        sequence,
+        monotonic_ns: monotonic_ns(),
+        sim_time_s: sequence as f64,
+        position,
+        velocity: [0.0; 3],
+    }
 }
 
 /// A planner process rejects malformed samples with a counted reason and answers the good ones;
@@ -188,7 +197,18 @@ fn planner_rejects_bad_samples_and_stale_resources_are_cleaned() {
             // A 1 s tick: the good state must reach this SCHED_OTHER planner within one tick or it is
             // (rightly) answered as stale; beside three other pipeline tests on 2 cores, 200 ms was
             // once not enough (answered `stale_state`).
-            .args(["node", "--scenario", "scenarios/paper-fig6.toml", "--prefix", &fx.prefix, "--tick-ms", "1000", "--rt-priority", "0", "--report"])
+            .args([
+                "node",
+                "--scenario",
+                "scenarios/paper-fig6.toml",
+                "--prefix",
+                &fx.prefix,
+                "--tick-ms",
+                "1000",
+                "--rt-priority",
+                "0",
+                "--report",
+            ])
             .arg(&report)
             .process_group(0)
             .spawn()

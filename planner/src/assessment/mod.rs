@@ -4,9 +4,9 @@ use serde::Serialize;
 
 use crate::milp::trajectory::{add_trajectory, clipped_reach, TrajectoryVars};
 use crate::milp::{solve, Milp, SolveStatus, SolverSettings, Var};
-use crate::search::formulation::{add_separation, AvoidancePair, Separation};
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
+use crate::search::formulation::{add_separation, AvoidancePair, Separation};
 
 /// The solved assessment plan.
 #[derive(Clone, Debug, Serialize)]

@@ -24,7 +24,12 @@ pub(super) fn usage(msg: &str) -> ExitCode {
 }
 
 /// The flags of `planner bench NAME` (no positional arguments), or the usage error.
-pub(super) fn parse_flags(name: &str, args: &[String], values: &[&str], switches: &[&str]) -> Result<crate::pipeline::args::Args, ExitCode> {
+pub(super) fn parse_flags(
+    name: &str,
+    args: &[String],
+    values: &[&str],
+    switches: &[&str],
+) -> Result<crate::pipeline::args::Args, ExitCode> {
     match crate::pipeline::args::parse(args, values, switches) {
         Ok(a) if a.positional.is_empty() => Ok(a),
         Ok(a) => Err(usage(&format!("bench {name}: unexpected {:?}", a.positional))),
@@ -123,10 +128,12 @@ fn p1(args: &[String]) -> ExitCode {
                 Some(n) => cfg.seed = n as u64,
                 _ => return usage("--seed: expected a number"),
             },
-            ("--waypoints", Some(r)) => match r.split_once("..").and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?))) {
-                Some((a, b)) if a >= 1 && a <= b => cfg.waypoint_counts = (a..=b).collect(),
-                _ => return usage("--waypoints: expected A..B, e.g. 2..10"),
-            },
+            ("--waypoints", Some(r)) => {
+                match r.split_once("..").and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?))) {
+                    Some((a, b)) if a >= 1 && a <= b => cfg.waypoint_counts = (a..=b).collect(),
+                    _ => return usage("--waypoints: expected A..B, e.g. 2..10"),
+                }
+            }
             ("--json", Some(f)) => json = Some(f.into()),
             ("--svg", Some(f)) => svg = Some(f.into()),
             ("--fig4", Some(f)) => fig4 = Some(f.into()),

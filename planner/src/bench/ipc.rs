@@ -198,7 +198,11 @@ pub fn run(s: &IpcSettings, progress: bool) -> Result<IpcResult, String> {
             if progress {
                 eprintln!(
                     "[bench ipc]   hop p99 {:.0} / {:.0} / {:.0} us, state->command p99 {:.0} us, IPC CPU {:.1} %",
-                    c.hops.estimator_to_planner.p99, c.hops.planner_to_controller.p99, c.hops.controller_to_estimator.p99, c.state_to_command.p99, c.cpu.ipc_threads_percent
+                    c.hops.estimator_to_planner.p99,
+                    c.hops.planner_to_controller.p99,
+                    c.hops.controller_to_estimator.p99,
+                    c.state_to_command.p99,
+                    c.cpu.ipc_threads_percent
                 );
             }
             result.configurations.push(c);
@@ -256,9 +260,11 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
     let total_ticks = (s.warmup + s.samples + 2).to_string();
     // The planner answers at once here, so its solver thread idles; placed as in the pipeline anyway.
     let solver_cpus = crate::pipeline::realtime::cpu_list_arg(&place.solver);
-    let planner_args = common(&["node", "--answer-immediately", "--report", &report("planner").to_string_lossy(), "--solver-cpus", &solver_cpus]);
+    let planner_args =
+        common(&["node", "--answer-immediately", "--report", &report("planner").to_string_lossy(), "--solver-cpus", &solver_cpus]);
     let controller_args = common(&["--report", &report("controller").to_string_lossy()]);
-    let estimator_args = common(&["--load", &load.to_string(), "--max-ticks", &total_ticks, "--report", &report("estimator").to_string_lossy()]);
+    let estimator_args =
+        common(&["--load", &load.to_string(), "--max-ticks", &total_ticks, "--report", &report("estimator").to_string_lossy()]);
     // The subscribers first (the estimator starts its clock once they are there).
     let planner = procs::spawn(&planner_exe, &planner_args, &place.processes[1], &dir.join("planner.log"))?;
     let controller = match procs::spawn(&bin.join("controller_stub"), &controller_args, &place.processes[2], &dir.join("controller.log")) {
@@ -340,7 +346,9 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
         process_percent: 100.0 * b.process_ns[i].saturating_sub(a.process_ns[i]) as f64 / wall_ns,
     };
     let (e, p, c) = (per(0), per(1), per(2));
-    let within = [hops.estimator_to_planner.p99, hops.planner_to_controller.p99, hops.controller_to_estimator.p99].iter().all(|p| *p <= TARGET_HOP_P99_US);
+    let within = [hops.estimator_to_planner.p99, hops.planner_to_controller.p99, hops.controller_to_estimator.p99]
+        .iter()
+        .all(|p| *p <= TARGET_HOP_P99_US);
     Ok(ConfigurationResult {
         name: format!("{wake}/{}", load_name(load)),
         wake: wake.into(),
@@ -348,7 +356,12 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
         samples,
         hops,
         state_to_command: Latency::of(&window(&controller.state_to_command_us)),
-        cpu: CpuUse { estimator: e, planner: p, controller: c, ipc_threads_percent: e.ipc_thread_percent + p.ipc_thread_percent + c.ipc_thread_percent },
+        cpu: CpuUse {
+            estimator: e,
+            planner: p,
+            controller: c,
+            ipc_threads_percent: e.ipc_thread_percent + p.ipc_thread_percent + c.ipc_thread_percent,
+        },
         deadline_misses: controller.deadline_misses,
         missing_actuations: estimator.missing_actuations,
         hop_p99_within_target: within,
@@ -386,12 +399,23 @@ pub fn markdown(r: &IpcResult) -> String {
     s
 }
 
-
 /// `planner bench ipc [flags]`.
 pub fn cli(args: &[String]) -> std::process::ExitCode {
     use super::cli::usage;
     use std::process::ExitCode;
-    let flags = ["--scenario", "--tick-ms", "--samples", "--warmup", "--wakes", "--loads", "--spin-us", "--pinning", "--rt-priority", "--json", "--work-dir"];
+    let flags = [
+        "--scenario",
+        "--tick-ms",
+        "--samples",
+        "--warmup",
+        "--wakes",
+        "--loads",
+        "--spin-us",
+        "--pinning",
+        "--rt-priority",
+        "--json",
+        "--work-dir",
+    ];
     let a = match super::cli::parse_flags("ipc", args, &flags, &[]) {
         Ok(a) => a,
         Err(code) => return code,
@@ -406,7 +430,9 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
             wakes: a.opt::<String>("--wakes")?.map_or(d.wakes.clone(), |v| v.split(',').map(str::to_string).collect()),
             loads: match a.opt::<String>("--loads")? {
                 None => d.loads.clone(),
-                Some(v) => v.split(',').map(|x| x.parse::<f64>().map_err(|_| format!("--loads: bad number {x:?}"))).collect::<Result<_, _>>()?,
+                Some(v) => {
+                    v.split(',').map(|x| x.parse::<f64>().map_err(|_| format!("--loads: bad number {x:?}"))).collect::<Result<_, _>>()?
+                }
             },
             spin_us: a.get("--spin-us", d.spin_us)?,
             pinning: a.get("--pinning", d.pinning.clone())?,

@@ -25,12 +25,7 @@ impl Quantiles {
     pub fn of(values: &[f64]) -> Self {
         let mut v = values.to_vec();
         v.sort_by(f64::total_cmp);
-        Self {
-            p50: percentile(&v, 0.50),
-            p95: percentile(&v, 0.95),
-            p99: percentile(&v, 0.99),
-            max: v.last().copied().unwrap_or(0.0),
-        }
+        Self { p50: percentile(&v, 0.50), p95: percentile(&v, 0.95), p99: percentile(&v, 0.99), max: v.last().copied().unwrap_or(0.0) }
     }
 }
 

@@ -134,7 +134,16 @@ pub fn markdown(b: &P1Bench) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {:.3} | {:.3} | {:.1} | {} | {:.2} | {:.2} | {} |",
-            r.waypoints, r.trials, r.binaries, r.runtime_s_mean, r.runtime_s_max, r.nodes_mean, r.nodes_max, r.objective_mean, r.objective_max, r.time_limited
+            r.waypoints,
+            r.trials,
+            r.binaries,
+            r.runtime_s_mean,
+            r.runtime_s_max,
+            r.nodes_mean,
+            r.nodes_max,
+            r.objective_mean,
+            r.objective_max,
+            r.time_limited
         );
     }
     s
@@ -143,7 +152,8 @@ pub fn markdown(b: &P1Bench) -> String {
 /// Fig. 7a/7b as one SVG: mean runtime and mean nodes (left), mean objective (right).
 pub fn svg(b: &P1Bench) -> String {
     let (w, h) = (900.0, 380.0);
-    let mut s = format!(r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif">"#);
+    let mut s =
+        format!(r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif">"#);
     s += r#"<rect width="100%" height="100%" fill="white"/>"#;
     let xs: Vec<f64> = b.rows.iter().map(|r| r.waypoints as f64).collect();
     let panels: [(&str, Vec<(&str, &str, Vec<f64>)>); 2] = [
@@ -173,15 +183,22 @@ pub fn svg(b: &P1Bench) -> String {
             let _ = write!(s, r#"<text x="{}" y="{}" font-size="11" text-anchor="end">{:.2}</text>"#, x0 - 4.0, py(y) + 4.0, y);
             let _ = write!(s, r##"<line x1="{x0}" x2="{}" y1="{}" y2="{}" stroke="#ddd"/>"##, x0 + pw, py(y), py(y));
         }
-        let _ = write!(s, r#"<text x="{}" y="{}" font-size="12" text-anchor="middle">number of waypoints</text>"#, x0 + pw / 2.0, y0 + ph + 32.0);
+        let _ = write!(
+            s,
+            r#"<text x="{}" y="{}" font-size="12" text-anchor="middle">number of waypoints</text>"#,
+            x0 + pw / 2.0,
+            y0 + ph + 32.0
+        );
         for (si, (label, colour, ys)) in series.iter().enumerate() {
-            let pts: Vec<String> = xs.iter().zip(ys).filter(|(_, y)| y.is_finite()).map(|(x, y)| format!("{:.1},{:.1}", px(*x), py(*y))).collect();
+            let pts: Vec<String> =
+                xs.iter().zip(ys).filter(|(_, y)| y.is_finite()).map(|(x, y)| format!("{:.1},{:.1}", px(*x), py(*y))).collect();
             let _ = write!(s, r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#, pts.join(" "));
             for p in &pts {
                 let (a, c) = p.split_once(',').unwrap_or(("0", "0"));
                 let _ = write!(s, r#"<circle cx="{a}" cy="{c}" r="3" fill="{colour}"/>"#);
             }
-            let _ = write!(s, r#"<text x="{}" y="{}" font-size="12" fill="{colour}">{label}</text>"#, x0 + 10.0, y0 + 18.0 + 16.0 * si as f64);
+            let _ =
+                write!(s, r#"<text x="{}" y="{}" font-size="12" fill="{colour}">{label}</text>"#, x0 + 10.0, y0 + 18.0 + 16.0 * si as f64);
         }
     }
     s += "</svg>\n";

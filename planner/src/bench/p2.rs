@@ -3,8 +3,8 @@
 use serde::Serialize;
 
 use super::Quantiles;
-use crate::scenario::Scenario;
 use crate::milp::SolverProfile;
+use crate::scenario::Scenario;
 use crate::search::Formulation;
 use crate::simulate::{simulate, SimOptions};
 

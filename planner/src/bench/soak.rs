@@ -122,15 +122,43 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     let common = |extra: &[String]| -> Vec<String> {
         let mut v = extra.to_vec();
         let scenario = s.scenario.to_string_lossy().to_string();
-        v.extend(["--scenario", &scenario, "--prefix", &prefix, "--tick-ms", &s.tick_ms.to_string(), "--rt-priority", &s.rt_priority.to_string()].map(String::from));
+        v.extend(
+            [
+                "--scenario",
+                &scenario,
+                "--prefix",
+                &prefix,
+                "--tick-ms",
+                &s.tick_ms.to_string(),
+                "--rt-priority",
+                &s.rt_priority.to_string(),
+            ]
+            .map(String::from),
+        );
         v
     };
     let arg = |x: &str| x.to_string();
     let solver_cpus = crate::pipeline::realtime::cpu_list_arg(&s.layout.solver_cpus());
-    let planner_args = common(&[arg("node"), arg("--loop-mission"), arg("--max-steps"), arg("1000000000"), arg("--report"), report("planner").to_string_lossy().into(), arg("--solver-cpus"), solver_cpus]);
+    let planner_args = common(&[
+        arg("node"),
+        arg("--loop-mission"),
+        arg("--max-steps"),
+        arg("1000000000"),
+        arg("--report"),
+        report("planner").to_string_lossy().into(),
+        arg("--solver-cpus"),
+        solver_cpus,
+    ]);
     let cpus = s.layout.process_cpus();
     let controller_args = common(&[arg("--report"), report("controller").to_string_lossy().into()]);
-    let estimator_args = common(&[arg("--load"), s.load.to_string(), arg("--max-ticks"), s.ticks.saturating_sub(1).to_string(), arg("--report"), report("estimator").to_string_lossy().into()]);
+    let estimator_args = common(&[
+        arg("--load"),
+        s.load.to_string(),
+        arg("--max-ticks"),
+        s.ticks.saturating_sub(1).to_string(),
+        arg("--report"),
+        report("estimator").to_string_lossy().into(),
+    ]);
     let planner = procs::spawn(&planner_exe, &planner_args, &cpus, &s.work_dir.join("planner.log"))?;
     let controller = procs::spawn(&bin.join("controller_stub"), &controller_args, &cpus, &s.work_dir.join("controller.log"));
     let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &cpus, &s.work_dir.join("estimator.log"));
@@ -150,7 +178,14 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     let tick = Duration::from_secs_f64(s.tick_ms * 1e-3);
     let limit = Duration::from_secs(60) + tick.mul_f64(1.5 * s.ticks as f64);
     let rss_from = s.rss_from_tick.min(s.ticks / 2);
-    let mut result = SoakResult { scenario: s.scenario.to_string_lossy().into(), tick_ms: s.tick_ms, load: s.load, layout: s.layout.as_str().into(), rt_priority: s.rt_priority, ..Default::default() };
+    let mut result = SoakResult {
+        scenario: s.scenario.to_string_lossy().into(),
+        tick_ms: s.tick_ms,
+        load: s.load,
+        layout: s.layout.as_str().into(),
+        rt_priority: s.rt_priority,
+        ..Default::default()
+    };
     let t0 = Instant::now();
     let mut last_print = Instant::now();
     let mut failure = None;
@@ -169,7 +204,12 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
             }
             if progress && last_print.elapsed() >= Duration::from_secs(10) {
                 last_print = Instant::now();
-                eprintln!("[bench soak] {:>6.0} s  tick {n:>5} of {}  planner RSS {} KiB", t0.elapsed().as_secs_f64(), s.ticks, procs::vm_rss_kib(planner_pid).unwrap_or(0));
+                eprintln!(
+                    "[bench soak] {:>6.0} s  tick {n:>5} of {}  planner RSS {} KiB",
+                    t0.elapsed().as_secs_f64(),
+                    s.ticks,
+                    procs::vm_rss_kib(planner_pid).unwrap_or(0)
+                );
             }
         }
         // The estimator stops by itself after its last tick.
@@ -251,7 +291,8 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
         result.rss_growth_kib = b.vm_rss_kib as i64 - a.vm_rss_kib as i64;
     }
     result.zero_deadline_misses = result.deadline_misses == 0;
-    result.rss_growth_within_target = result.rss_start.is_some() && result.rss_end.is_some() && result.rss_growth_kib < TARGET_RSS_GROWTH_KIB as i64;
+    result.rss_growth_within_target =
+        result.rss_start.is_some() && result.rss_end.is_some() && result.rss_growth_kib < TARGET_RSS_GROWTH_KIB as i64;
     Ok(result)
 }
 
@@ -264,15 +305,28 @@ pub fn markdown(r: &SoakResult) -> String {
     s += "| metric | value | target |\n|---|---|---|\n";
     s += &format!("| ticks (states published) | {} | >= 3000 |\n", r.ticks);
     s += &format!("| search ticks / solves / mission loops | {} / {} / {} | |\n", r.search_ticks, r.solves, r.mission_loops);
-    s += &format!("| deadline misses (controller) | {} | 0 ({}) |\n", r.deadline_misses, if r.zero_deadline_misses { "met" } else { "missed" });
-    s += &format!("| late commands / late publications / missing actuations | {} / {} / {} | 0 |\n", r.late_commands, r.late_publications, r.missing_actuations);
+    s += &format!(
+        "| deadline misses (controller) | {} | 0 ({}) |\n",
+        r.deadline_misses,
+        if r.zero_deadline_misses { "met" } else { "missed" }
+    );
+    s += &format!(
+        "| late commands / late publications / missing actuations | {} / {} / {} | 0 |\n",
+        r.late_commands, r.late_publications, r.missing_actuations
+    );
     s += &format!("| search fallbacks (shifted or braking) | {} | |\n", r.fallbacks);
     let causes: Vec<String> = r.fallback_causes.iter().map(|(k, v)| format!("{k} {v}")).collect();
     s += &format!("| non-solve commands by cause | {} | |\n", if causes.is_empty() { "-".into() } else { causes.join(", ") });
     let q = &r.tick_time_ms;
     s += &format!("| search tick time p50 / p95 / p99 / max [ms] | {:.1} / {:.1} / {:.1} / {:.1} | |\n", q.p50, q.p95, q.p99, q.max);
     let q = &r.state_to_command_us;
-    s += &format!("| state -> command p50 / p99 / max [ms] | {:.1} / {:.1} / {:.1} | < {:.0} (deadline) |\n", q.p50 * 1e-3, q.p99 * 1e-3, q.max * 1e-3, r.tick_ms * 0.8);
+    s += &format!(
+        "| state -> command p50 / p99 / max [ms] | {:.1} / {:.1} / {:.1} | < {:.0} (deadline) |\n",
+        q.p50 * 1e-3,
+        q.p99 * 1e-3,
+        q.max * 1e-3,
+        r.tick_ms * 0.8
+    );
     s += &format!("| planner RSS start | {} | |\n", rss(&r.rss_start));
     s += &format!("| planner RSS end | {} | |\n", rss(&r.rss_end));
     s += &format!(
@@ -285,7 +339,15 @@ pub fn markdown(r: &SoakResult) -> String {
         s += "\n| missed state | at the controller | after deadline [ms] | planner phase / status / cause | planner slack [ms] |\n|---|---|---|---|---|\n";
         for m in &r.misses {
             let slack = m.planner_slack_us.map_or("-".to_string(), |x| format!("{:.1}", x * 1e-3));
-            s += &format!("| {} | {} | {:.1} | {} / {} / {} | {slack} |\n", m.state_sequence, m.kind, m.after_deadline_us * 1e-3, m.planner_phase, m.planner_status, m.planner_cause);
+            s += &format!(
+                "| {} | {} | {:.1} | {} / {} / {} | {slack} |\n",
+                m.state_sequence,
+                m.kind,
+                m.after_deadline_us * 1e-3,
+                m.planner_phase,
+                m.planner_status,
+                m.planner_cause
+            );
         }
     }
     s
@@ -327,7 +389,12 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
     if let Err(code) = super::cli::require_scenario(&settings.scenario) {
         return code;
     }
-    eprintln!("[bench soak] {} ticks at {} ms (about {:.0} s) ...", settings.ticks, settings.tick_ms, settings.ticks as f64 * settings.tick_ms * 1e-3);
+    eprintln!(
+        "[bench soak] {} ticks at {} ms (about {:.0} s) ...",
+        settings.ticks,
+        settings.tick_ms,
+        settings.ticks as f64 * settings.tick_ms * 1e-3
+    );
     let result = match run(&settings, true) {
         Ok(r) => r,
         Err(e) => {

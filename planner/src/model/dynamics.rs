@@ -46,7 +46,13 @@ impl AgentModel {
         let mut out = *u;
         for k in 0..3 {
             let (lo, hi) = self.control_range(x.velocity[k]);
-            out[k] = if lo <= hi { u[k].clamp(lo, hi) } else if lo > 0.0 { lo.min(self.u_max) } else { hi.max(-self.u_max) };
+            out[k] = if lo <= hi {
+                u[k].clamp(lo, hi)
+            } else if lo > 0.0 {
+                lo.min(self.u_max)
+            } else {
+                hi.max(-self.u_max)
+            };
             out[k] = out[k].clamp(-self.u_max, self.u_max);
         }
         out

@@ -105,9 +105,7 @@ impl Aabb {
     /// Signed distance: positive outside (Euclidean), negative inside (depth to the nearest face).
     pub fn signed_distance(&self, p: &Vec3) -> f64 {
         if self.contains(p, 0.0) {
-            let depth = (0..3)
-                .map(|k| (p[k] - self.min[k]).min(self.max[k] - p[k]))
-                .fold(f64::INFINITY, f64::min);
+            let depth = (0..3).map(|k| (p[k] - self.min[k]).min(self.max[k] - p[k])).fold(f64::INFINITY, f64::min);
             -depth
         } else {
             self.distance_to_point(p)

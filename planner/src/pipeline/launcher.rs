@@ -105,8 +105,21 @@ struct Options {
 
 fn parse(argv: &[String]) -> Result<Options, String> {
     let value_flags = [
-        "--tick-ms", "--deadline-fraction", "--out", "--summary-json", "--load", "--prefix", "--layout", "--seed", "--process-noise",
-        "--measurement-noise", "--sensing-range", "--max-steps", "--timeout-s", "--solve-delay-ms", "--rt-priority",
+        "--tick-ms",
+        "--deadline-fraction",
+        "--out",
+        "--summary-json",
+        "--load",
+        "--prefix",
+        "--layout",
+        "--seed",
+        "--process-noise",
+        "--measurement-noise",
+        "--sensing-range",
+        "--max-steps",
+        "--timeout-s",
+        "--solve-delay-ms",
+        "--rt-priority",
     ];
     let a = args::parse(argv, &value_flags, &["--quiet", "--inject-solver-failure", "--inject-solver-panic"])?;
     let scenario_path: PathBuf = match a.positional.as_slice() {
@@ -281,9 +294,38 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     let load = format!("{}", opt.load);
     let mut children: Vec<(&str, Child)> = Vec::new();
     let started = (|| -> Result<(), String> {
-        children.push(("planner", spawn("planner", &exe, &["node", "--deadline-fraction", &df, "--report", &planner_report, "--checkpoint", &checkpoint, "--solver-cpus", &solver_cpus], &opt.passthrough_planner)?));
-        children.push(("controller", spawn("controller", &bin_dir.join("controller_stub"), &["--deadline-fraction", &df, "--report", &controller_report], &[])?));
-        children.push(("estimator", spawn("estimator", &bin_dir.join("estimator_stub"), &["--load", &load, "--report", &estimator_report], &opt.passthrough_estimator)?));
+        children.push((
+            "planner",
+            spawn(
+                "planner",
+                &exe,
+                &[
+                    "node",
+                    "--deadline-fraction",
+                    &df,
+                    "--report",
+                    &planner_report,
+                    "--checkpoint",
+                    &checkpoint,
+                    "--solver-cpus",
+                    &solver_cpus,
+                ],
+                &opt.passthrough_planner,
+            )?,
+        ));
+        children.push((
+            "controller",
+            spawn("controller", &bin_dir.join("controller_stub"), &["--deadline-fraction", &df, "--report", &controller_report], &[])?,
+        ));
+        children.push((
+            "estimator",
+            spawn(
+                "estimator",
+                &bin_dir.join("estimator_stub"),
+                &["--load", &load, "--report", &estimator_report],
+                &opt.passthrough_estimator,
+            )?,
+        ));
         Ok(())
     })();
     // The children have inherited the IPC core; the launcher's own monitoring (a SCHED_OTHER wake-up
@@ -292,11 +334,19 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
         let _ = super::realtime::pin_current_thread(&opt.layout.solver_cpus());
     }
     let t0 = Instant::now();
-    let mut progress = Progress { phase: Phase::Hold, visited: 0, total: 0, last_tick_ms: 0.0, commands: 0, fallbacks: 0, last_print: Instant::now() };
+    let mut progress =
+        Progress { phase: Phase::Hold, visited: 0, total: 0, last_tick_ms: 0.0, commands: 0, fallbacks: 0, last_print: Instant::now() };
     let mut rejects = RejectCounters::default();
     let mut abort_reason: Option<String> = started.err();
     if !opt.quiet && abort_reason.is_none() {
-        eprintln!("[launch] {} at {} ms per tick (deadline {:.0} %), load {}, prefix {}", scn.name, opt.tick_ms, opt.deadline_fraction * 100.0, opt.load, opt.prefix);
+        eprintln!(
+            "[launch] {} at {} ms per tick (deadline {:.0} %), load {}, prefix {}",
+            scn.name,
+            opt.tick_ms,
+            opt.deadline_fraction * 100.0,
+            opt.load,
+            opt.prefix
+        );
     }
     while abort_reason.is_none() {
         match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_secs(1)) {
@@ -428,7 +478,16 @@ fn solver_trouble(planner: &PlannerReport) -> String {
     }
 }
 
-fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &ControllerReport, est: &EstimatorReport, abort: Option<String>, wall_s: f64, leftovers: usize) -> Merged {
+fn merge(
+    scn: &Scenario,
+    opt: &Options,
+    planner: &PlannerReport,
+    controller: &ControllerReport,
+    est: &EstimatorReport,
+    abort: Option<String>,
+    wall_s: f64,
+    leftovers: usize,
+) -> Merged {
     let by_state: BTreeMap<u64, &super::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
     let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
     let mut visited = vec![false; cuboids.len()];
@@ -515,7 +574,8 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
     let unreachable_note = if unreachable.is_empty() {
         String::new()
     } else {
-        let list: Vec<String> = unreachable.iter().map(|u| format!("cuboid {} (object[{}] {}): {}", u.cuboid, u.object, u.face, u.reason)).collect();
+        let list: Vec<String> =
+            unreachable.iter().map(|u| format!("cuboid {} (object[{}] {}): {}", u.cuboid, u.object, u.face, u.reason)).collect();
         format!("; {} unreachable: {}", unreachable.len(), list.join("; "))
     };
     let bins: Vec<f64> = planner.solves.iter().map(|s| s.binaries as f64).collect();
@@ -553,7 +613,10 @@ fn merge(scn: &Scenario, opt: &Options, planner: &PlannerReport, controller: &Co
         coverage: cov,
         min_clearance_m: clearance,
         tick_ms: Percentiles::of(&solve_ms),
-        binaries: BinaryStats { max: bins.iter().fold(0.0_f64, |a, b| a.max(*b)) as usize, mean: if bins.is_empty() { 0.0 } else { bins.iter().sum::<f64>() / bins.len() as f64 } },
+        binaries: BinaryStats {
+            max: bins.iter().fold(0.0_f64, |a, b| a.max(*b)) as usize,
+            mean: if bins.is_empty() { 0.0 } else { bins.iter().sum::<f64>() / bins.len() as f64 },
+        },
         fallbacks,
         warm_start_accepted: planner.solves.iter().filter(|s| s.warm_start_accepted).count(),
         objective_error_bound: planner.solves.iter().map(|s| s.objective_error_bound).fold(0.0, f64::max),

@@ -99,7 +99,11 @@ mod tests {
 
     #[test]
     fn map_round_trip_keeps_objects_faces_and_obstacles() {
-        let obj = ObjectOfInterest { bounds: Aabb::new([1.0, 2.0, 0.0], [3.0, 4.0, 5.0]), distance: 27.0, faces: vec![Face::MinusX, Face::PlusY, Face::PlusZ] };
+        let obj = ObjectOfInterest {
+            bounds: Aabb::new([1.0, 2.0, 0.0], [3.0, 4.0, 5.0]),
+            distance: 27.0,
+            faces: vec![Face::MinusX, Face::PlusY, Face::PlusZ],
+        };
         let obs = Aabb::new([10.0; 3], [11.0; 3]);
         let m = map_sample(&[&obj], &[&obs], 3);
         assert_eq!(m.objects[0].face_mask, 0b101001);

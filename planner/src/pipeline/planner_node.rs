@@ -21,7 +21,10 @@ use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample
 use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
 use super::fallback::{FallbackPlanner, HeldPlan, Trajectory};
 use super::liveness::InputWatch;
-use super::run_report::{add_rejections, close_flight_log, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick, ResumeReport, SolveRecord};
+use super::run_report::{
+    add_rejections, close_flight_log, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick,
+    ResumeReport, SolveRecord,
+};
 use super::solver::{self, Job, Outcome, SolverConfig};
 use super::wake::wake_pair;
 use super::{args, Timing};
@@ -57,7 +60,13 @@ impl NodeSettings {
         // ms); with a 10 ms margin each soak had one deadline miss. The price is a shorter HiGHS
         // time limit (56 instead of 72 ms at 100 ms ticks), so a little more often a flagged fallback.
         let margin = (0.3 * timing.deadline_offset_ns() as f64).clamp(2e6, 25e6).min(0.5 * timing.deadline_offset_ns() as f64) as u64;
-        Self { timing, publish_margin_ns: margin, min_time_limit_s: 1e-3, max_time_limit_s: scenario.search.time_limit_s, max_steps: scenario.search.max_steps }
+        Self {
+            timing,
+            publish_margin_ns: margin,
+            min_time_limit_s: 1e-3,
+            max_time_limit_s: scenario.search.time_limit_s,
+            max_steps: scenario.search.max_steps,
+        }
     }
 }
 
@@ -214,7 +223,12 @@ impl PlannerNode {
             assessment_done: key.0,
             map_version: self.model_version,
             search_steps: self.search_steps,
-            cuboids: self.cuboids.iter().zip(&self.visited).map(|(c, v)| CheckpointCuboid { min: c.min, max: c.max, visited: *v }).collect(),
+            cuboids: self
+                .cuboids
+                .iter()
+                .zip(&self.visited)
+                .map(|(c, v)| CheckpointCuboid { min: c.min, max: c.max, visited: *v })
+                .collect(),
         })
     }
 
@@ -248,7 +262,8 @@ impl PlannerNode {
             self.report.stale_states += 1;
         }
         let state = AgentState { position: s.position, velocity: s.velocity };
-        self.pending = Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
+        self.pending =
+            Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
         if s.valid == 0 {
             let t = self.fallback.braking(&state);
             self.answer(PlannerStatus::Hold, FallbackCause::InvalidState, &t, None);
@@ -343,7 +358,8 @@ impl PlannerNode {
         self.report.states_received += 1;
         let state = AgentState { position: s.position, velocity: s.velocity };
         let deadline_ns = s.monotonic_ns + self.settings.timing.deadline_offset_ns();
-        self.pending = Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
+        self.pending =
+            Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
         let t = self.fallback.braking(&state);
         self.answer(PlannerStatus::Hold, FallbackCause::None, &t, None);
     }
@@ -459,7 +475,8 @@ impl PlannerNode {
             t.states[k] = plan.states[i + k];
         }
         let status = if plan.status == SolveStatus::Optimal { PlannerStatus::Optimal } else { PlannerStatus::TimeLimited };
-        let (binaries, nodes, solve_us) = (plan.binaries as u32, plan.nodes.max(0) as u64, if i == 0 { (plan.solve_ms * 1e3) as u64 } else { 0 });
+        let (binaries, nodes, solve_us) =
+            (plan.binaries as u32, plan.nodes.max(0) as u64, if i == 0 { (plan.solve_ms * 1e3) as u64 } else { 0 });
         self.answer(status, FallbackCause::None, &t, None);
         if let Some((cmd, tick)) = self.outbox.back_mut() {
             cmd.binaries = binaries;
@@ -618,7 +635,9 @@ impl PlannerNode {
             return Duration::ZERO;
         }
         match self.pending {
-            Some(p) if !p.answered => Duration::from_nanos(p.deadline_ns.saturating_sub(self.settings.publish_margin_ns).saturating_sub(now_ns)),
+            Some(p) if !p.answered => {
+                Duration::from_nanos(p.deadline_ns.saturating_sub(self.settings.publish_margin_ns).saturating_sub(now_ns))
+            }
             _ => Duration::from_secs(1),
         }
     }
@@ -652,7 +671,20 @@ const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N 
 pub fn run(argv: &[String]) -> ExitCode {
     args::run_process(
         argv,
-        &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--max-steps", "--solve-delay-ms", "--rt-priority", "--wake", "--spin-us", "--checkpoint", "--solver-cpus"],
+        &[
+            "--scenario",
+            "--prefix",
+            "--tick-ms",
+            "--deadline-fraction",
+            "--report",
+            "--max-steps",
+            "--solve-delay-ms",
+            "--rt-priority",
+            "--wake",
+            "--spin-us",
+            "--checkpoint",
+            "--solver-cpus",
+        ],
         &["--answer-immediately", "--loop-mission", "--inject-solver-failure", "--inject-solver-panic"],
         USAGE,
         "planner",
@@ -695,7 +727,14 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
     let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
-    let solver_config = SolverConfig { scenario: scenario.clone(), options: SimOptions::default(), solve_delay_ms, inject_failure, inject_panic, cpus: solver_cpus };
+    let solver_config = SolverConfig {
+        scenario: scenario.clone(),
+        options: SimOptions::default(),
+        solve_delay_ms,
+        inject_failure,
+        inject_panic,
+        cpus: solver_cpus,
+    };
     let solver_thread = solver::spawn(solver_config, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
     let checkpoint_writer = match &checkpoint_path {
         Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(|e| format!("checkpoint thread: {e}"))?),
@@ -759,7 +798,8 @@ fn run_node(a: &args::Args) -> Result<(), String> {
                 // would answer every state with a fallback for ever, so stop and say why (the
                 // panic message is above in stderr); the launcher reports the exit.
                 Err(TryRecvError::Disconnected) => {
-                    fatal = Some("the solver thread stopped unexpectedly (it panicked; its message is above): no plan can be made".to_string());
+                    fatal =
+                        Some("the solver thread stopped unexpectedly (it panicked; its message is above): no plan can be made".to_string());
                     break 'run;
                 }
             }
@@ -849,7 +889,11 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     }
     eprintln!(
         "[planner] stopped: {} states, {} commands ({} late), {} solves ({} late)",
-        planner.report.states_received, planner.report.commands_published, planner.report.late_publications, planner.report.solves_started, planner.report.solves_late
+        planner.report.states_received,
+        planner.report.commands_published,
+        planner.report.late_publications,
+        planner.report.solves_started,
+        planner.report.solves_late
     );
     // A long P1 or P2 solve may still be running: it holds no iceoryx2 resources, so it is not
     // waited for beyond a moment (the ports and the node are dropped when this function returns).
@@ -876,12 +920,23 @@ mod tests {
         let settings = NodeSettings::new(Timing { tick_ms: 100.0, deadline_fraction: 0.8 }, &scn);
         let mut node = PlannerNode::new(settings, scn, tx);
         let far = Aabb::new([500.0; 3], [501.0; 3]);
-        node.on_outcome(Outcome::MapReady { version: 1, cuboids: vec![far], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 }, 0);
+        node.on_outcome(
+            Outcome::MapReady { version: 1, cuboids: vec![far], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 },
+            0,
+        );
         (node, rx)
     }
 
     fn state(sequence: u64, t: u64) -> StateSample {
-        StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence, monotonic_ns: t, sim_time_s: 0.0, position: [50.0, 50.0, 10.0], velocity: [1.0, 0.0, 0.0] }
+        StateSample {
+            layout_version: LAYOUT_VERSION,
+            valid: 1,
+            sequence,
+            monotonic_ns: t,
+            sim_time_s: 0.0,
+            position: [50.0, 50.0, 10.0],
+            velocity: [1.0, 0.0, 0.0],
+        }
     }
 
     #[test]
@@ -953,12 +1008,24 @@ mod tests {
         fresh.resume(&cp);
         assert!(fresh.assessment_done());
         let far = Aabb::new([500.0; 3], [501.0; 3]);
-        fresh.on_outcome(Outcome::MapReady { version: 1, cuboids: vec![far], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 }, 0);
+        fresh.on_outcome(
+            Outcome::MapReady { version: 1, cuboids: vec![far], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 },
+            0,
+        );
         assert_eq!(fresh.visited, vec![true]);
         // A checkpoint of another map marks nothing.
         let (mut other, _) = node_without_map();
         other.resume(&cp);
-        other.on_outcome(Outcome::MapReady { version: 1, cuboids: vec![Aabb::new([0.0; 3], [1.0; 3])], preset_visited: vec![false], keep_out: Vec::new(), build_ms: 0.0 }, 0);
+        other.on_outcome(
+            Outcome::MapReady {
+                version: 1,
+                cuboids: vec![Aabb::new([0.0; 3], [1.0; 3])],
+                preset_visited: vec![false],
+                keep_out: Vec::new(),
+                build_ms: 0.0,
+            },
+            0,
+        );
         assert_eq!(other.visited, vec![false]);
     }
 

@@ -147,8 +147,12 @@ pub enum PlannerRecord {
     /// A published command.
     Tick(PlannerTick),
     Solve(SolveRecord),
-    StateLatency { us: f64 },
-    MapLatency { us: f64 },
+    StateLatency {
+        us: f64,
+    },
+    MapLatency {
+        us: f64,
+    },
 }
 
 /// What a restarted planner took over from its checkpoint.
@@ -224,9 +228,14 @@ pub struct ControllerReport {
 pub enum ControllerRecord {
     /// An actuation sent.
     Tick(ControllerTick),
-    StateLatency { us: f64 },
+    StateLatency {
+        us: f64,
+    },
     /// A command received: its latency and state publication -> reception.
-    Command { latency_us: f64, state_to_command_us: f64 },
+    Command {
+        latency_us: f64,
+        state_to_command_us: f64,
+    },
     Miss(MissRecord),
 }
 
@@ -295,8 +304,12 @@ pub struct EstimatorReport {
 pub enum EstimatorRecord {
     /// A state published.
     Tick(EstimatorTick),
-    TickJitter { us: f64 },
-    ActuationLatency { us: f64 },
+    TickJitter {
+        us: f64,
+    },
+    ActuationLatency {
+        us: f64,
+    },
 }
 
 /// Writes `value` as JSON (via a temporary file, so a reader never sees half a file).

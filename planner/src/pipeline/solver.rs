@@ -20,24 +20,51 @@ use crate::simulate::{grown_keep_out, guidance_area, mpc_settings, SimOptions};
 
 pub enum Job {
     /// Solve P1 from this state over the scenario's waypoints.
-    Assess { sequence: u64, state: AgentState },
+    Assess {
+        sequence: u64,
+        state: AgentState,
+    },
     /// Build the search MPC on this map (cuboids, guidance fields).
     SetMap(Box<MapSample>),
     /// One P2 tick: `visited` is the IPC thread's record (cuboids of the current map).
-    Step { sequence: u64, state: AgentState, time_limit_s: f64, visited: Vec<bool> },
+    Step {
+        sequence: u64,
+        state: AgentState,
+        time_limit_s: f64,
+        visited: Vec<bool>,
+    },
     Stop,
 }
 
 pub enum Outcome {
-    Assessed { sequence: u64, plan: Box<AssessmentPlan> },
-    MapReady { version: u32, cuboids: Vec<Aabb>, preset_visited: Vec<bool>, keep_out: Vec<Aabb>, build_ms: f64 },
+    Assessed {
+        sequence: u64,
+        plan: Box<AssessmentPlan>,
+    },
+    MapReady {
+        version: u32,
+        cuboids: Vec<Aabb>,
+        preset_visited: Vec<bool>,
+        keep_out: Vec<Aabb>,
+        build_ms: f64,
+    },
     /// `unreachable`: the cuboids of this map the search gave up on, with the reason
     /// (`Mpc::unreachable`), when the list grew with this step.
-    Stepped { sequence: u64, map_version: u32, plan: Box<Plan>, wall_ms: f64, unreachable: Option<Vec<(usize, String)>> },
+    Stepped {
+        sequence: u64,
+        map_version: u32,
+        plan: Box<Plan>,
+        wall_ms: f64,
+        unreachable: Option<Vec<(usize, String)>>,
+    },
     /// The job could not run (no assessment section, no model yet); the solver is idle again.
-    Skipped { sequence: u64 },
+    Skipped {
+        sequence: u64,
+    },
     /// The P2 solve failed without a plan (`SolverConfig::inject_failure`).
-    Failed { sequence: u64 },
+    Failed {
+        sequence: u64,
+    },
 }
 
 pub struct SolverConfig {
@@ -55,7 +82,12 @@ pub struct SolverConfig {
     pub cpus: Vec<usize>,
 }
 
-pub fn spawn(config: SolverConfig, jobs: Receiver<Job>, outcomes: Sender<Outcome>, mut wake: WakeSender) -> std::io::Result<JoinHandle<()>> {
+pub fn spawn(
+    config: SolverConfig,
+    jobs: Receiver<Job>,
+    outcomes: Sender<Outcome>,
+    mut wake: WakeSender,
+) -> std::io::Result<JoinHandle<()>> {
     std::thread::Builder::new().name("solver".into()).spawn(move || {
         block_termination_signals();
         super::realtime::normal_current_thread();
@@ -145,7 +177,9 @@ impl Worker {
                 }
                 // The map numbers only what the estimator has revealed so far, so an index would not
                 // name the scenario's box; its corners do.
-                let corners = |b: &Aabb| format!("[{:.1}, {:.1}, {:.1}]-[{:.1}, {:.1}, {:.1}]", b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]);
+                let corners = |b: &Aabb| {
+                    format!("[{:.1}, {:.1}, {:.1}]-[{:.1}, {:.1}, {:.1}]", b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2])
+                };
                 let labels = scn.obstacles.iter().map(|b| format!("the obstacle {}", corners(b)));
                 mpc.set_keep_out_labels(labels.chain(scn.objects.iter().map(|o| format!("the object {}", corners(&o.bounds)))).collect());
                 self.mpc = Some(mpc);
@@ -179,7 +213,13 @@ impl Worker {
                 // Entries are only ever added to one model's list, so its length says when it changed.
                 let unreachable = (mpc.unreachable_count() != self.unreachable_sent).then(|| mpc.unreachable());
                 self.unreachable_sent = mpc.unreachable_count();
-                Some(Outcome::Stepped { sequence, map_version: self.map_version, plan: Box::new(plan), wall_ms: t0.elapsed().as_secs_f64() * 1e3, unreachable })
+                Some(Outcome::Stepped {
+                    sequence,
+                    map_version: self.map_version,
+                    plan: Box::new(plan),
+                    wall_ms: t0.elapsed().as_secs_f64() * 1e3,
+                    unreachable,
+                })
             }
         }
     }

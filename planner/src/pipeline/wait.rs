@@ -98,7 +98,8 @@ impl DeadlineTimer {
 
     /// Disarms and consumes a pending expiry (the `WaitSet` is level-triggered).
     pub fn disarm(&self) {
-        let zero = libc::itimerspec { it_interval: libc::timespec { tv_sec: 0, tv_nsec: 0 }, it_value: libc::timespec { tv_sec: 0, tv_nsec: 0 } };
+        let zero =
+            libc::itimerspec { it_interval: libc::timespec { tv_sec: 0, tv_nsec: 0 }, it_value: libc::timespec { tv_sec: 0, tv_nsec: 0 } };
         let mut count = 0u64;
         // SAFETY: valid descriptor; reading 8 bytes into a u64 (non-blocking, may fail with EAGAIN).
         unsafe {
@@ -147,7 +148,13 @@ impl Waiter {
     /// Waits at most `timeout` for the `WaitSet`; with spin-then-block and an `expected_ns` (the
     /// `CLOCK_MONOTONIC` time the next sample is due), polls `ready` around that time instead.
     /// Returns as the `WaitSet` call would (`AllEventsHandled` after a poll hit).
-    pub fn wait(&self, waitset: &WaitSet<ipc::Service>, timeout: Duration, expected_ns: Option<u64>, mut ready: impl FnMut() -> bool) -> Result<WaitSetRunResult, WaitSetRunError> {
+    pub fn wait(
+        &self,
+        waitset: &WaitSet<ipc::Service>,
+        timeout: Duration,
+        expected_ns: Option<u64>,
+        mut ready: impl FnMut() -> bool,
+    ) -> Result<WaitSetRunResult, WaitSetRunError> {
         let block = |t: Duration| waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, t);
         let (WakeMode::SpinThenBlock { window_ns }, Some(timer), Some(expected)) = (self.mode, &self.timer, expected_ns) else {
             return block(timeout);

@@ -14,8 +14,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::TickRecord;
 
 /// Column names, in the order [`write_trajectory_csv`] writes the fields.
-pub const HEADER: &str =
-    "step,phase,px,py,pz,vx,vy,vz,ux,uy,uz,visited,tick_ms,binaries,status,warm_start_accepted,nodes";
+pub const HEADER: &str = "step,phase,px,py,pz,vx,vy,vz,ux,uy,uz,visited,tick_ms,binaries,status,warm_start_accepted,nodes";
 
 /// Writes `ticks` as CSV to `path`, replacing any previous file atomically.
 ///
@@ -64,9 +63,8 @@ fn field(s: &str) -> Cow<'_, str> {
 /// whatever was at `path` before is left untouched.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().ok_or_else(|| {
-        io::Error::new(io::ErrorKind::InvalidInput, format!("{} does not name a file", path.display()))
-    })?;
+    let name =
+        path.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, format!("{} does not name a file", path.display())))?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

@@ -164,23 +164,11 @@ impl<'a> Scene<'a> {
         add(has(Kind::Obstacle), "obstacle", Swatch::Fill(OBSTACLE));
         add(has(Kind::Cuboid { visited: true }), "cuboid, visited", Swatch::Outline(VISITED));
         add(has(Kind::Cuboid { visited: false }), "cuboid, unvisited", Swatch::Outline(UNVISITED));
-        add(
-            any_assess,
-            "assessment path",
-            Swatch::Line { colour: ASSESS_PATH, dashed: false, marker: Some(Marker::Diamond) },
-        );
-        add(
-            any_search,
-            "search path",
-            Swatch::Line { colour: SEARCH_PATH, dashed: false, marker: Some(Marker::Diamond) },
-        );
+        add(any_assess, "assessment path", Swatch::Line { colour: ASSESS_PATH, dashed: false, marker: Some(Marker::Diamond) });
+        add(any_search, "search path", Swatch::Line { colour: SEARCH_PATH, dashed: false, marker: Some(Marker::Diamond) });
         add(is_finite3(&log.start), "start", Swatch::Marker(Marker::Square, START));
         add(n > 0, "final position", Swatch::Marker(Marker::Diamond, FINAL));
-        add(
-            !log.last_plan.is_empty(),
-            "last plan",
-            Swatch::Line { colour: PLAN, dashed: true, marker: Some(Marker::Circle) },
-        );
+        add(!log.last_plan.is_empty(), "last plan", Swatch::Line { colour: PLAN, dashed: true, marker: Some(Marker::Circle) });
         add(!log.waypoints.is_empty(), "waypoints", Swatch::Marker(Marker::Ring, WAYPOINT));
         e
     }
@@ -244,9 +232,7 @@ fn corners(b: &Aabb) -> [Vec3; 8] {
 /// The 12 edges of a box, as pairs of corners that differ in one coordinate.
 fn edges(b: &Aabb) -> Vec<(Vec3, Vec3)> {
     let c = corners(b);
-    (0..8)
-        .flat_map(|i| [1, 2, 4].into_iter().filter(move |bit| i & bit == 0).map(move |bit| (c[i], c[i | bit])))
-        .collect()
+    (0..8).flat_map(|i| [1, 2, 4].into_iter().filter(move |bit| i & bit == 0).map(move |bit| (c[i], c[i | bit]))).collect()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -264,16 +250,12 @@ fn nice_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     }
     let raw = (hi - lo) / n as f64;
     let mag = 10f64.powf(raw.log10().floor());
-    let step =
-        [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * mag).find(|s| *s >= raw * (1.0 - 1e-9)).unwrap_or(10.0 * mag);
+    let step = [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * mag).find(|s| *s >= raw * (1.0 - 1e-9)).unwrap_or(10.0 * mag);
     // The small slack keeps a tick sitting exactly on `lo` or `hi` despite rounding (0.3 / 0.1 > 3).
     let first = (lo / step - 1e-9).ceil();
     let last = (hi / step + 1e-9).floor();
     let count = (last - first).max(-1.0) as i64 + 1;
-    (0..count.min(1000))
-        .map(|i| (first + i as f64) * step)
-        .map(|t| if t.abs() < step * 1e-9 { 0.0 } else { t })
-        .collect()
+    (0..count.min(1000)).map(|i| (first + i as f64) * step).map(|t| if t.abs() < step * 1e-9 { 0.0 } else { t }).collect()
 }
 
 /// Labels for `ticks` with as many decimals as their spacing needs, the same for all of them.
@@ -385,11 +367,7 @@ impl Svg {
 
     fn line(&mut self, a: Px, b: Px, style: &str) {
         if finite(&[a, b]) {
-            let _ = writeln!(
-                self.out,
-                r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" {style}/>"#,
-                a.0, a.1, b.0, b.1
-            );
+            let _ = writeln!(self.out, r#"<line x1="{:.2}" y1="{:.2}" x2="{:.2}" y2="{:.2}" {style}/>"#, a.0, a.1, b.0, b.1);
         }
     }
 
@@ -464,9 +442,7 @@ impl Svg {
                 &format!(r#"fill="{colour}" stroke="{edge}" stroke-width="0.8""#),
             ),
             Marker::Circle => self.circle(c, r, &format!(r#"fill="{colour}" stroke="{edge}" stroke-width="0.8""#)),
-            Marker::Ring => {
-                self.circle(c, r, &format!(r#"fill="white" fill-opacity="0.6" stroke="{colour}" stroke-width="2""#))
-            }
+            Marker::Ring => self.circle(c, r, &format!(r#"fill="white" fill-opacity="0.6" stroke="{colour}" stroke-width="2""#)),
         }
     }
 }
@@ -594,10 +570,7 @@ impl Canvas {
 
     fn map(&self, x: f64, y: f64) -> Px {
         let a = &self.area;
-        (
-            a.left + (x - self.x.0) / (self.x.1 - self.x.0) * a.width(),
-            a.bottom - (y - self.y.0) / (self.y.1 - self.y.0) * a.height(),
-        )
+        (a.left + (x - self.x.0) / (self.x.1 - self.x.0) * a.width(), a.bottom - (y - self.y.0) / (self.y.1 - self.y.0) * a.height())
     }
 
     fn x_ticks(&self) -> Vec<f64> {
@@ -642,11 +615,7 @@ impl Canvas {
         }
         svg.text((0.5 * (a.left + a.right), a.bottom + 40.0), x_label, r#"text-anchor="middle" font-size="13""#);
         let (lx, ly) = (a.left - 52.0, 0.5 * (a.top + a.bottom));
-        svg.text(
-            (lx, ly),
-            y_label,
-            &format!(r#"text-anchor="middle" font-size="13" transform="rotate(-90 {lx:.2} {ly:.2})""#),
-        );
+        svg.text((lx, ly), y_label, &format!(r#"text-anchor="middle" font-size="13" transform="rotate(-90 {lx:.2} {ly:.2})""#));
     }
 }
 
@@ -677,12 +646,7 @@ fn render_ortho(scene: &Scene, view: &OrthoView) -> String {
     let canvas = Canvas::equal_aspect(PLOT_AREA, (e.min[h], e.max[h]), (e.min[v], e.max[v]));
     let at = |p: &Vec3| canvas.map(p[h], p[v]);
     let rect = |b: &Aabb| {
-        [
-            canvas.map(b.min[h], b.min[v]),
-            canvas.map(b.max[h], b.min[v]),
-            canvas.map(b.max[h], b.max[v]),
-            canvas.map(b.min[h], b.max[v]),
-        ]
+        [canvas.map(b.min[h], b.min[v]), canvas.map(b.max[h], b.min[v]), canvas.map(b.max[h], b.max[v]), canvas.map(b.min[h], b.max[v])]
     };
 
     let mut svg = Svg::new(PLOT_W, PLOT_H);
@@ -732,11 +696,7 @@ fn draw_flight(svg: &mut Svg, scene: &Scene, at: &dyn Fn(&Vec3) -> Px) {
     for (j, w) in log.waypoints.iter().enumerate() {
         let p = at(w);
         svg.marker(Marker::Ring, p, 6.0, WAYPOINT);
-        svg.text(
-            (p.0 + 8.0, p.1 - 8.0),
-            &format!("w{}", j + 1),
-            &format!(r#"fill="{}" font-size="11""#, WAYPOINT.scaled(0.7)),
-        );
+        svg.text((p.0 + 8.0, p.1 - 8.0), &format!("w{}", j + 1), &format!(r#"fill="{}" font-size="11""#, WAYPOINT.scaled(0.7)));
     }
     svg.marker(Marker::Square, at(&log.start), 5.5, START);
     if let Some(last) = log.positions.last() {
@@ -747,12 +707,8 @@ fn draw_flight(svg: &mut Svg, scene: &Scene, at: &dyn Fn(&Vec3) -> Px) {
 /// The paper's Fig. 4b: L1 distance from the executed assessment positions to each waypoint.
 /// A waypoint counts as reached when its curve touches zero (up to the camera tolerance).
 fn render_distance(log: &FlightLog) -> String {
-    let steps: Vec<(usize, &Vec3)> = log
-        .positions
-        .iter()
-        .enumerate()
-        .filter(|(i, p)| log.phases.get(*i).is_some_and(|ph| *ph == ASSESSMENT) && is_finite3(p))
-        .collect();
+    let steps: Vec<(usize, &Vec3)> =
+        log.positions.iter().enumerate().filter(|(i, p)| log.phases.get(*i).is_some_and(|ph| *ph == ASSESSMENT) && is_finite3(p)).collect();
     let l1 = |p: &Vec3, w: &Vec3| (0..3).map(|k| (p[k] - w[k]).abs()).sum::<f64>();
     let series: Vec<Vec<Option<(f64, f64)>>> = log
         .waypoints
@@ -942,12 +898,7 @@ fn draw_panes(svg: &mut Svg, cam: &Camera, e: &Aabb, far: &Vec3, ticks: &[Vec<f6
             cam.project(&p)
         };
         svg.polygon(
-            &[
-                point(e.min[a], e.min[b]),
-                point(e.max[a], e.min[b]),
-                point(e.max[a], e.max[b]),
-                point(e.min[a], e.max[b]),
-            ],
+            &[point(e.min[a], e.min[b]), point(e.max[a], e.min[b]), point(e.max[a], e.max[b]), point(e.min[a], e.max[b])],
             &pane_style,
         );
         let mut segs = Vec::new();
@@ -980,11 +931,7 @@ fn draw_solid_3d(svg: &mut Svg, cam: &Camera, b: &Aabb, colour: Rgb) {
             .collect();
         svg.polygon(
             &face,
-            &format!(
-                r#"fill="{}" stroke="{}" stroke-width="0.8" stroke-linejoin="round""#,
-                colour.scaled(SHADE[k]),
-                colour.scaled(0.5)
-            ),
+            &format!(r#"fill="{}" stroke="{}" stroke-width="0.8" stroke-linejoin="round""#, colour.scaled(SHADE[k]), colour.scaled(0.5)),
         );
     }
 }
@@ -1056,10 +1003,7 @@ mod tests {
             bounds: Some(Aabb::new([f64::NEG_INFINITY, -5.0, 0.0], [f64::INFINITY, f64::INFINITY, f64::INFINITY])),
             objects: vec![Aabb::new([4.0, 4.0, 0.0], [6.0, 6.0, 3.0])],
             obstacles: vec![Aabb::new([8.0, 0.0, 0.0], [9.0, 2.0, f64::INFINITY])],
-            cuboids: vec![
-                (Aabb::new([3.0, 3.0, 0.0], [5.0, 7.0, 4.0]), true),
-                (Aabb::new([5.0, 3.0, 0.0], [7.0, 7.0, 4.0]), false),
-            ],
+            cuboids: vec![(Aabb::new([3.0, 3.0, 0.0], [5.0, 7.0, 4.0]), true), (Aabb::new([5.0, 3.0, 0.0], [7.0, 7.0, 4.0]), false)],
             start: [0.0, 0.0, 2.0],
             positions: vec![[1.0, 0.5, 2.5], [2.0, 1.0, 3.0], [3.0, 2.0, 4.0], [4.0, 2.5, 4.5], [f64::NAN, 3.0, 5.0]],
             phases: vec!["assessment", "assessment", "assessment", "search", "search"],
@@ -1083,10 +1027,7 @@ mod tests {
         let dir = unique_dir("full");
         let paths = write_plots(&dir, &sample_log()).expect("write plots");
         let names: Vec<_> = paths.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect();
-        assert_eq!(
-            names,
-            ["view_3d.svg", "top.svg", "side.svg", "assessment_distance.svg"].map(|n| Some(n.to_string())).to_vec()
-        );
+        assert_eq!(names, ["view_3d.svg", "top.svg", "side.svg", "assessment_distance.svg"].map(|n| Some(n.to_string())).to_vec());
         for p in &paths {
             assert!(p.exists());
             let text = check_svg(p);

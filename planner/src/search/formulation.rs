@@ -135,9 +135,8 @@ fn incumbent_boxes(pb: &P2Problem, opt: &P2Options, reach: &[Aabb], j0: f64) -> 
         return reach.to_vec();
     }
     let w = wa / pb.horizon as f64;
-    let reward_cuboids = |boxes: &[Aabb]| {
-        pb.cuboids.iter().enumerate().filter(|(n, c)| !pb.visited[*n] && boxes.iter().any(|r| r.intersects(c))).count()
-    };
+    let reward_cuboids =
+        |boxes: &[Aabb]| pb.cuboids.iter().enumerate().filter(|(n, c)| !pb.visited[*n] && boxes.iter().any(|r| r.intersects(c))).count();
     // Every plan at least as good as the incumbent lies in the boxes of the last pass, so only
     // cuboids they meet can pay a reward, and the epigraph floors over them only rise: each pass
     // is valid given the one before. Repeat while the count of cuboids that can pay falls, at

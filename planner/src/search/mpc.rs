@@ -230,8 +230,7 @@ impl Mpc {
             } else {
                 self.progress.1 += 1;
                 if self.progress.1 > self.settings.stall_ticks {
-                    self.unreachable[n] =
-                        Some(format!("not reached: no progress towards it for {} ticks", self.settings.stall_ticks));
+                    self.unreachable[n] = Some(format!("not reached: no progress towards it for {} ticks", self.settings.stall_ticks));
                     self.committed = None;
                     self.progress = (f64::INFINITY, 0);
                     return self.step(x);
