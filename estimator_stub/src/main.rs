@@ -1,8 +1,8 @@
 //! `estimator_stub`: stands in for the state estimator and the vehicle. It owns the simulated
 //! plant (the paper's discrete model, optional process and measurement noise with a seed); every
 //! `tick_ms` of wall time it advances the plant one `dT` with the latest actuation answering the
-//! previous state and publishes a `StateSample`. It also stands in for the assessment phase's 3D
-//! mapping: while the mission is in its hold or assessment phase it reveals objects of interest
+//! previous state and publishes a `StateSample`. It also stands in for the 3D mapping
+//! (`planner::mission::reveal`): through the whole mission it reveals objects of interest
 //! and obstacles of the scenario (the ground truth) as the vehicle comes within `--sensing-range`
 //! of them, publishing a new `MapSample` version each time; a scenario without an assessment
 //! section is revealed whole at start (the map is known, as in the paper's Figs. 5-6).
@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
-use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, Phase, StateSample, LAYOUT_VERSION};
+use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, StateSample, LAYOUT_VERSION};
 use planner::model::dynamics::{AgentModel, AgentState};
 use planner::pipeline::args;
 use planner::pipeline::run_report::{
@@ -191,9 +191,8 @@ fn run(a: &args::Args) -> Result<(), String> {
         process_sigma_v: a.get("--process-noise", 0.0)?,
         measurement_sigma_p: a.get("--measurement-noise", 0.0)?,
     };
-    let reveal_gradually = scn.assessment.is_some();
-    let mut objects_seen = vec![!reveal_gradually; scn.objects.len()];
-    let mut obstacles_seen = vec![!reveal_gradually; scn.obstacles.len()];
+    // A mission with an assessment maps as it flies; one without knows its map (Figs. 5-6).
+    let mut mapping = planner::mission::reveal::MapReveal::new(&scn, scn.assessment.is_some().then_some(sensing_range));
     let mut report = EstimatorReport { load_fraction: load, ..Default::default() };
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {
@@ -204,8 +203,6 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut rejects = RejectCounters::default();
     let mut seq_check = SequenceCheck::default();
     let mut latest: Option<ActuationSample> = None;
-    let mut phase = Phase::Hold;
-    let mut map_version = 0u32;
     let mut sequence = 0u64;
     // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
     let mut actuation_watch = planner::pipeline::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
@@ -239,42 +236,21 @@ fn run(a: &args::Args) -> Result<(), String> {
         record(log, &EstimatorRecord::Tick(tick));
         Ok(())
     };
-    let mut reveal = |position: &[f64; 3], phase: Phase, map_version: &mut u32, report: &mut EstimatorReport| -> Result<(), String> {
-        let mapping = !reveal_gradually || matches!(phase, Phase::Hold | Phase::Assessment);
-        let mut changed = *map_version == 0;
-        if mapping {
-            for (seen, o) in objects_seen.iter_mut().zip(&scn.objects) {
-                if !*seen && o.bounds.distance_to_point(position) <= sensing_range {
-                    *seen = true;
-                    changed = true;
-                }
-            }
-            for (seen, b) in obstacles_seen.iter_mut().zip(&scn.obstacles) {
-                if !*seen && b.distance_to_point(position) <= sensing_range {
-                    *seen = true;
-                    changed = true;
-                }
-            }
-        }
-        if !changed {
-            return Ok(());
-        }
-        *map_version += 1;
-        let objects: Vec<_> = scn.objects.iter().zip(&objects_seen).filter(|(_, s)| **s).map(|(o, _)| o).collect();
-        let obstacles: Vec<_> = scn.obstacles.iter().zip(&obstacles_seen).filter(|(_, s)| **s).map(|(o, _)| o).collect();
-        let mut m = planner::pipeline::map_sample(&objects, &obstacles, *map_version);
+    let mut reveal = |position: &[f64; 3], report: &mut EstimatorReport| -> Result<(), String> {
+        let Some(mut m) = mapping.update(position) else { return Ok(()) };
         m.monotonic_ns = monotonic_ns();
         map_tx.send(&m).map_err(|e| e.to_string())?;
+        let (objects, obstacles) = mapping.revealed();
         report.maps_published += 1;
-        report.map_version = *map_version;
-        report.objects_revealed = objects.len();
-        report.obstacles_revealed = obstacles.len();
+        report.map_version = m.version;
+        report.objects_revealed = objects;
+        report.obstacles_revealed = obstacles;
         eprintln!(
             "[estimator] map v{}: {} of {} objects, {} of {} obstacles",
-            *map_version,
-            objects.len(),
+            m.version,
+            objects,
             scn.objects.len(),
-            obstacles.len(),
+            obstacles,
             scn.obstacles.len()
         );
         Ok(())
@@ -282,7 +258,7 @@ fn run(a: &args::Args) -> Result<(), String> {
 
     eprintln!("[estimator] running (prefix {prefix}, tick {tick_ms} ms, dT {} s, load {load})", plant.agent.dt);
     let start = plant.x.position;
-    reveal(&start, phase, &mut map_version, &mut report)?;
+    reveal(&start, &mut report)?;
     publish_state(&mut plant, 0, &mut report, &mut log, ([0.0; 3], "none"))?;
     // The actuation answering a state is expected right after it (spin-then-block waits for it).
     let mut published_ns = monotonic_ns();
@@ -341,7 +317,6 @@ fn run(a: &args::Args) -> Result<(), String> {
         }
         let applied = match latest.take() {
             Some(act) if act.state_sequence == sequence => {
-                phase = Phase::from_wire(act.phase).unwrap_or(phase);
                 let source = if act.source == ActuationSource::Hold as u32 { "hold" } else { "command" };
                 (act.force, source)
             }
@@ -361,7 +336,7 @@ fn run(a: &args::Args) -> Result<(), String> {
         // A restarted planner gets the current map (published only on change) at once.
         map_tx.update_connections();
         let position = plant.x.position;
-        if let Err(e) = reveal(&position, phase, &mut map_version, &mut report) {
+        if let Err(e) = reveal(&position, &mut report) {
             result = Err(e);
             break;
         }

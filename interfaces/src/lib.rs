@@ -185,6 +185,9 @@ pub enum FallbackCause {
     /// The state was older than one tick when it arrived (a stalled estimator or transport): not
     /// planned on, answered with a braking hold.
     StaleState = 7,
+    /// The plan in hand is not safe on the newest map (a box revealed on its path), or its braking
+    /// path would leave the space the map has seen: braking (P1 is re-planned meanwhile).
+    PlanUnsafe = 8,
 }
 
 /// The planner's answer to one [`StateSample`], published before that state's deadline.
@@ -352,7 +355,9 @@ impl PlannerStatus {
 impl FallbackCause {
     pub fn from_wire(v: u32) -> Option<Self> {
         use FallbackCause::*;
-        [None, SolveLate, SolverBusy, NoSolution, Preparing, InvalidState, MissionDone, StaleState].into_iter().find(|p| *p as u32 == v)
+        [None, SolveLate, SolverBusy, NoSolution, Preparing, InvalidState, MissionDone, StaleState, PlanUnsafe]
+            .into_iter()
+            .find(|p| *p as u32 == v)
     }
     pub fn as_str(self) -> &'static str {
         match self {
@@ -364,6 +369,7 @@ impl FallbackCause {
             FallbackCause::InvalidState => "invalid_state",
             FallbackCause::MissionDone => "mission_done",
             FallbackCause::StaleState => "stale_state",
+            FallbackCause::PlanUnsafe => "plan_unsafe",
         }
     }
 }

@@ -7,6 +7,7 @@
 pub mod assessment;
 pub mod bench;
 pub mod milp;
+pub mod mission;
 pub mod model;
 pub mod pipeline;
 pub mod report;

@@ -6,13 +6,14 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use planner::mission::PlannerOptions;
 use planner::report::{csv::write_trajectory_csv, svg::write_plots};
-use planner::scenario::Scenario;
+use planner::scenario::{CuboidMode, Scenario};
 use planner::search::Formulation;
-use planner::simulate::{simulate, SimOptions};
+use planner::simulate::simulate;
 
 const USAGE: &str = "usage:
-  planner simulate SCENARIO.toml [--formulation paper|compact] [--no-prune] [--no-warm-start]
+  planner simulate SCENARIO.toml [--formulation paper|compact] [--cuboids paper|guaranteed] [--paper] [--sensing-range M] [--no-prune] [--no-warm-start]
                    [--sample-avoidance] [--max-steps N] [--highs-profile defaults|real-time]
                    [--no-pursuit-start] [--no-incumbent-prune] [--incumbent-passes N] [--highs NAME=VALUE]... [--out DIR] [--summary-json FILE] [--quiet]
   planner bench p2|p1 ...        (benchmarks; `planner bench` lists their flags)
@@ -43,25 +44,35 @@ fn usage_error(msg: &str) -> ExitCode {
 }
 
 fn run_simulate(args: &[String]) -> ExitCode {
-    let mut opt = SimOptions { progress: true, ..Default::default() };
+    let mut opt = PlannerOptions::default();
+    let mut progress = true;
     let mut scenario: Option<PathBuf> = None;
     let mut out: Option<PathBuf> = None;
     let mut summary_json: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
-            "--formulation" => match it.next().map(String::as_str) {
-                Some("paper") => opt.formulation = Formulation::Paper,
-                Some("compact") => opt.formulation = Formulation::Compact,
-                other => return usage_error(&format!("--formulation: expected paper or compact, got {other:?}")),
+            "--formulation" => match Formulation::parse(it.next().map_or("", String::as_str)) {
+                Ok(f) => opt.formulation = f,
+                Err(e) => return usage_error(&e),
+            },
+            "--cuboids" => match CuboidMode::parse(it.next().map_or("", String::as_str)) {
+                Ok(c) => opt.cuboids = Some(c),
+                Err(e) => return usage_error(&e),
+            },
+            // Every setting as the paper has it (PlannerOptions::paper); later flags still apply.
+            "--paper" => opt = PlannerOptions { max_steps: opt.max_steps, sensing_range: opt.sensing_range, ..PlannerOptions::paper() },
+            "--sensing-range" => match it.next().and_then(|v| v.parse().ok()) {
+                Some(r) => opt.sensing_range = Some(r),
+                None => return usage_error("--sensing-range: expected a range in metres"),
             },
             "--no-prune" => opt.prune = false,
             "--no-warm-start" => opt.warm_start = false,
             "--no-pursuit-start" => opt.pursuit_start = false,
             "--no-incumbent-prune" => opt.incumbent_prune = false,
             "--incumbent-passes" => match it.next().and_then(|v| v.parse::<usize>().ok()) {
-                Some(n) if n >= 1 => opt.incumbent_passes = n,
-                _ => return usage_error("--incumbent-passes: expected an integer >= 1"),
+                Some(n) => opt.incumbent_passes = n,
+                None => return usage_error("--incumbent-passes: expected an integer >= 1"),
             },
             "--highs-profile" => match it.next().map(String::as_str) {
                 Some("defaults") => opt.solver_profile = planner::milp::SolverProfile::HighsDefaults,
@@ -69,7 +80,7 @@ fn run_simulate(args: &[String]) -> ExitCode {
                 other => return usage_error(&format!("--highs-profile: expected defaults or real-time, got {other:?}")),
             },
             "--sample-avoidance" => opt.segment_avoidance = false,
-            "--quiet" => opt.progress = false,
+            "--quiet" => progress = false,
             "--highs" => match it.next().and_then(|kv| kv.split_once('=')) {
                 Some((k, v)) => opt.highs_options.push((k.to_string(), planner::milp::OptionValue::parse(v))),
                 None => return usage_error("--highs: expected NAME=VALUE (a HiGHS option)"),
@@ -102,11 +113,16 @@ fn run_simulate(args: &[String]) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let result = simulate(&scn, &opt);
+    if let Err(e) = opt.validate() {
+        return usage_error(&e.to_string());
+    }
+    let result = simulate(&scn, &opt, progress);
     let s = &result.summary;
     eprintln!(
         "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, tick p50 {:.1} ms p99 {:.1} ms, binaries max {}",
-        s.scenario, s.status, s.assessment_steps, s.search_steps, s.cuboids_visited, s.cuboids_total, s.coverage,
+        s.scenario,
+        s.status.as_str(),
+        s.assessment_steps, s.search_steps, s.cuboids_visited, s.cuboids_total, s.coverage,
         s.min_clearance_m, s.tick_ms.p50, s.tick_ms.p99, s.binaries.max
     );
     if let Some(dir) = &out {

@@ -69,6 +69,16 @@ pub enum CuboidMode {
     Guaranteed,
 }
 
+impl CuboidMode {
+    pub fn parse(text: &str) -> Result<Self, String> {
+        match text {
+            "paper" => Ok(CuboidMode::Paper),
+            "guaranteed" => Ok(CuboidMode::Guaranteed),
+            other => Err(format!("--cuboids: expected paper or guaranteed, got {other:?}")),
+        }
+    }
+}
+
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AgentConfig {

@@ -12,8 +12,8 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
+use crate::mission::summary::percentile;
 use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
-use crate::simulate::percentile;
 
 /// Per-hop p99 the pipeline should meet under load with event wake-ups [us].
 pub const TARGET_HOP_P99_US: f64 = 100.0;

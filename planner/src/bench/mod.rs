@@ -10,7 +10,7 @@ pub mod p2;
 pub mod procs;
 pub mod soak;
 
-use crate::simulate::percentile;
+use crate::mission::summary::percentile;
 
 /// p50/p95/p99/max of unsorted values.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]

@@ -4,19 +4,25 @@ use serde::Serialize;
 
 use super::Quantiles;
 use crate::milp::SolverProfile;
+use crate::mission::PlannerOptions;
 use crate::scenario::Scenario;
 use crate::search::Formulation;
-use crate::simulate::{simulate, SimOptions};
+use crate::simulate::simulate;
 
 /// The four configurations, from the paper as written to the default.
 pub const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "compact+prune+warm"];
 
 /// Extra configurations that separate the effect of the HiGHS settings from the formulation.
-pub const EXTRA_CONFIGURATIONS: [&str; 2] = ["paper+tuned-highs", "compact+prune+warm+highs-defaults"];
+/// `paper-as-written` is [`PlannerOptions::paper`]: also the paper's cell-sized cuboids and
+/// avoidance at the samples only.
+pub const EXTRA_CONFIGURATIONS: [&str; 3] = ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written"];
 
 /// `paper` is the paper's model solved off the shelf (HiGHS defaults, one thread); the others use
 /// the real-time HiGHS settings unless their name says otherwise.
-pub fn options_for(name: &str) -> SimOptions {
+pub fn options_for(name: &str) -> PlannerOptions {
+    if name == "paper-as-written" {
+        return PlannerOptions::paper();
+    }
     let (formulation, prune, warm_start, profile) = match name {
         "paper" => (Formulation::Paper, false, false, SolverProfile::HighsDefaults),
         "paper+tuned-highs" => (Formulation::Paper, false, false, SolverProfile::RealTime),
@@ -25,7 +31,7 @@ pub fn options_for(name: &str) -> SimOptions {
         "compact+prune+warm+highs-defaults" => (Formulation::Compact, true, true, SolverProfile::HighsDefaults),
         _ => (Formulation::Compact, true, true, SolverProfile::RealTime),
     };
-    SimOptions { formulation, prune, warm_start, solver_profile: profile, ..Default::default() }
+    PlannerOptions { formulation, prune, warm_start, solver_profile: profile, ..Default::default() }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -79,7 +85,7 @@ pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: b
         let mut opt = options_for(name);
         opt.max_steps = max_steps;
         let t0 = std::time::Instant::now();
-        let r = simulate(scn, &opt);
+        let r = simulate(scn, &opt, false);
         let ticks: Vec<f64> = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms + t.solve_ms).collect();
         let build: f64 = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms).sum();
         let total: f64 = ticks.iter().sum();
@@ -90,7 +96,7 @@ pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: b
             eprintln!(
                 "[bench p2] {}: {name}: {} in {} steps, tick p99 {:.1} ms ({:.1} s)",
                 scn.name,
-                s.status,
+                s.status.as_str(),
                 s.search_steps,
                 Quantiles::of(&ticks).p99,
                 t0.elapsed().as_secs_f64()
@@ -107,7 +113,7 @@ pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: b
             steps: s.search_steps,
             coverage: s.coverage,
             min_clearance_m: s.min_clearance_m,
-            status: s.status.clone(),
+            status: s.status.as_str().to_string(),
             fallbacks: s.fallbacks,
             p99_ratio_to_paper: f64::NAN,
         });

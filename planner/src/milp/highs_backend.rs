@@ -160,6 +160,26 @@ pub struct MilpSolution {
     pub solve_s: f64,
 }
 
+/// Whether HiGHS takes the option `name` with `value` (tried on an empty model), else why not.
+pub fn check_option(name: &str, value: &OptionValue) -> Result<(), String> {
+    let Ok(mut model) = RowProblem::default().try_optimise(Sense::Minimise) else {
+        return Err("HiGHS could not be started".into());
+    };
+    model.make_quiet();
+    set_option(&mut model, name, value)
+}
+
+/// Sets one HiGHS option; an integer is also tried as a float (`mip_rel_gap=1`).
+fn set_option(model: &mut highs::Model, name: &str, value: &OptionValue) -> Result<(), String> {
+    let ok = match value {
+        OptionValue::Bool(b) => model.try_set_option(name, *b),
+        OptionValue::Int(i) => model.try_set_option(name, *i).or_else(|_| model.try_set_option(name, *i as f64)),
+        OptionValue::Float(f) => model.try_set_option(name, *f),
+        OptionValue::Str(s) => model.try_set_option(name, s.as_str()),
+    };
+    ok.map_err(|e| format!("HiGHS refuses it ({e:?}): an unknown name, or a value of the wrong type or range"))
+}
+
 /// Solves `milp`; `start`, when given, is offered to HiGHS as the initial incumbent.
 pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> MilpSolution {
     let t0 = Instant::now();
@@ -196,13 +216,7 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
     model.set_option("presolve", settings.presolve);
     model.set_option("mip_heuristic_effort", settings.mip_heuristic_effort);
     for (name, value) in &settings.extra {
-        let ok = match value {
-            OptionValue::Bool(b) => model.try_set_option(name.as_str(), *b),
-            OptionValue::Int(i) => model.try_set_option(name.as_str(), *i),
-            OptionValue::Float(f) => model.try_set_option(name.as_str(), *f),
-            OptionValue::Str(s) => model.try_set_option(name.as_str(), s.as_str()),
-        };
-        if ok.is_err() {
+        if set_option(&mut model, name, value).is_err() {
             return fail(t0);
         }
     }

@@ -16,20 +16,24 @@ use interfaces::{monotonic_ns, services, Phase, PlannerStatus};
 use serde::Serialize;
 
 use super::args;
-use super::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport, Rejections};
-use crate::model::cuboids::{coverage, search_cuboids};
-use crate::model::geometry::{Aabb, Vec3};
+use super::run_report::{read_report_or_log, ControllerReport, EstimatorReport, PlannerReport, Rejections};
+use crate::mission::summary::{
+    summarize, visited_on, AssessmentSummary, FlownPath, MissionStatus, Percentiles, PlannerFacts, Summary, UnreachableCuboid,
+};
+use crate::mission::PlannerOptions;
+use crate::model::cuboids::{search_cuboids, SearchCuboid};
+use crate::model::geometry::Aabb;
 use crate::report::csv::write_trajectory_csv;
 use crate::report::svg::write_plots;
 use crate::report::{FlightLog, TickRecord};
-use crate::scenario::Scenario;
+use crate::scenario::{CuboidMode, Scenario};
 use crate::search::Formulation;
-use crate::simulate::{min_clearance, AssessmentSummary, BinaryStats, Percentiles, Summary, UnreachableCuboid};
 
 const USAGE: &str = "usage: planner launch SCENARIO.toml [--tick-ms N] [--deadline-fraction F] [--out DIR] [--summary-json FILE]
                        [--load F] [--prefix P] [--layout ipc-core|float] [--seed S] [--process-noise SIGMA_V]
                        [--measurement-noise SIGMA_P] [--sensing-range M] [--max-steps N] [--timeout-s S]
-                       [--solve-delay-ms N] [--inject-solver-failure] [--inject-solver-panic] [--rt-priority N] [--quiet]";
+                       [--solve-delay-ms N] [--inject-solver-failure] [--inject-solver-panic] [--rt-priority N] [--quiet]
+                       [--formulation paper|compact] [--cuboids paper|guaranteed]";
 
 /// The pipeline's timing and counts, beside the `simulate` fields.
 #[derive(Clone, Debug, Serialize)]
@@ -52,6 +56,8 @@ pub struct PipelineStats {
     pub holds: u64,
     /// Published commands per fallback cause (search phase and holds).
     pub fallback_causes: BTreeMap<String, u64>,
+    /// Commands that braked because the plan in hand was unsafe on the newest map.
+    pub unsafe_brakes: usize,
     pub solves_started: u64,
     /// Solves that came back after their deadline (their state got a fallback).
     pub solves_late: u64,
@@ -101,6 +107,8 @@ struct Options {
     passthrough_estimator: Vec<String>,
     passthrough_planner: Vec<String>,
     rt_priority: i32,
+    /// What the planner plans with (the summary says so).
+    planner: PlannerOptions,
 }
 
 fn parse(argv: &[String]) -> Result<Options, String> {
@@ -144,11 +152,22 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         }
     }
     let mut pln = Vec::new();
-    for flag in ["--max-steps", "--solve-delay-ms"] {
+    for flag in ["--max-steps", "--solve-delay-ms", "--formulation", "--cuboids"] {
         if let Some(v) = a.opt::<String>(flag)? {
             pln.extend([flag.to_string(), v]);
         }
     }
+    let mut planner = PlannerOptions { max_steps: a.opt("--max-steps")?, ..Default::default() };
+    if let Some(f) = a.opt::<String>("--formulation")? {
+        planner.formulation = Formulation::parse(&f)?;
+    }
+    if let Some(c) = a.opt::<String>("--cuboids")? {
+        planner.cuboids = Some(CuboidMode::parse(&c)?);
+    }
+    // The stand-in maps gradually only for a mission with an assessment; the planner then must
+    // not commit beyond the same range.
+    planner.sensing_range = Some(a.get("--sensing-range", 100.0)?);
+    planner.validate().map_err(|e| e.to_string())?;
     if a.has("--inject-solver-panic") {
         pln.push("--inject-solver-panic".into());
     }
@@ -170,6 +189,7 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         quiet: a.has("--quiet"),
         passthrough_estimator: est,
         passthrough_planner: pln,
+        planner,
     })
 }
 
@@ -192,9 +212,16 @@ pub fn run(argv: &[String]) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let mut opt = opt;
+    if scn.assessment.is_none() {
+        // The map is whole from the start: nothing to keep within.
+        opt.planner.sensing_range = None;
+    } else if let Some(r) = opt.planner.sensing_range {
+        opt.passthrough_planner.extend(["--sensing-range".to_string(), r.to_string()]);
+    }
     match launch(&opt, &scn) {
         Ok(summary) => {
-            if summary.base.status == "aborted" {
+            if summary.base.status == MissionStatus::Aborted {
                 ExitCode::FAILURE
             } else {
                 ExitCode::SUCCESS
@@ -435,15 +462,31 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     if let Some(r) = &abort_reason {
         eprintln!("[launch] aborted: {r}");
     }
-    let planner: PlannerReport = read_report(&reports.0)?;
-    let controller: ControllerReport = read_report(&reports.1)?;
-    let estimator: EstimatorReport = read_report(&reports.2)?;
+    // A process that wrote no report (killed) still leaves its flight log: the summary is always
+    // written, with what is known, and says which report was missing.
+    let (planner, p_note): (PlannerReport, _) = read_report_or_log(&reports.0);
+    let (controller, c_note): (ControllerReport, _) = read_report_or_log(&reports.1);
+    let (estimator, e_note): (EstimatorReport, _) = read_report_or_log(&reports.2);
+    let notes: Vec<String> = [("planner", p_note), ("controller", c_note), ("estimator", e_note)]
+        .into_iter()
+        .filter_map(|(who, n)| n.map(|n| format!("{who} report missing ({n})")))
+        .collect();
+    if !notes.is_empty() {
+        eprintln!("[launch] {}", notes.join("; "));
+        let why = notes.join("; ");
+        abort_reason = Some(match abort_reason.take() {
+            Some(r) => format!("{r}; {why}"),
+            None => format!("incomplete records: {why}"),
+        });
+    }
     let merged = merge(scn, opt, &planner, &controller, &estimator, abort_reason, wall_s, leftovers.len());
     write_outputs(opt, &merged)?;
     let s = &merged.summary;
     eprintln!(
         "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, deadline misses {}, fallbacks {}, state->command p99 {:.0} us",
-        s.base.scenario, s.base.status, s.base.assessment_steps, s.base.search_steps, s.base.cuboids_visited, s.base.cuboids_total, s.base.coverage,
+        s.base.scenario,
+        s.base.status.as_str(),
+        s.base.assessment_steps, s.base.search_steps, s.base.cuboids_visited, s.base.cuboids_total, s.base.coverage,
         s.base.min_clearance_m, s.deadline_misses, s.base.fallbacks, s.state_to_command_us.p99
     );
     Ok(merged.summary)
@@ -464,17 +507,17 @@ fn phase_name(p: &str) -> &'static str {
     }
 }
 
-/// What went wrong with the solver, for the summary's reason ("" when nothing did).
-fn solver_trouble(planner: &PlannerReport) -> String {
+/// What went wrong with the solver, for the summary's reason.
+fn solver_trouble(planner: &PlannerReport) -> Option<String> {
     let hook = if planner.solver_failure_injected { " (injected: --inject-solver-failure)" } else { "" };
     let usable = planner.solves.iter().filter(|s| s.on_time).count();
     if planner.solves_failed > 0 {
         let every = if usable == 0 { "; no solve gave a plan: every search step flew the flagged fallback" } else { "" };
-        format!("; the solver failed on {} of {} solves{hook}{every}", planner.solves_failed, planner.solves_started)
+        Some(format!("the solver failed on {} of {} solves{hook}{every}", planner.solves_failed, planner.solves_started))
     } else if planner.solves_started > 0 && usable == 0 {
-        format!("; none of {} solves came back in time: every search step flew the flagged fallback", planner.solves_started)
+        Some(format!("none of {} solves came back in time: every search step flew the flagged fallback", planner.solves_started))
     } else {
-        String::new()
+        planner.no_solution_reason.as_ref().map(|r| format!("latest unusable search solve: {r}"))
     }
 }
 
@@ -489,38 +532,27 @@ fn merge(
     leftovers: usize,
 ) -> Merged {
     let by_state: BTreeMap<u64, &super::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
-    let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
-    let mut visited = vec![false; cuboids.len()];
+    let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, opt.planner.cuboid_mode(scn), scn.search.cuboid_depth);
     let mut ticks = Vec::new();
-    let mut positions = Vec::new();
-    let mut phases = Vec::new();
-    let mut imaged: Vec<Vec3> = Vec::new();
-    let (mut assessment_steps, mut search_steps, mut fallbacks, mut holds) = (0, 0, 0, 0);
-    let mut causes: BTreeMap<String, u64> = BTreeMap::new();
+    let start = est.ticks.first().map_or(scn.agent.start, |t| t.position);
+    let mut path = FlownPath { dt: scn.agent.dt, start, ..Default::default() };
+    let mut facts = PlannerFacts::default();
+    let (mut holds, mut causes) = (0, BTreeMap::<String, u64>::new());
     let has_assessment = scn.assessment.is_some();
     for w in est.ticks.windows(2) {
         let (from, to) = (&w[0], &w[1]);
         let pt = by_state.get(&from.sequence);
         let phase = pt.map_or("hold", |t| phase_name(&t.phase));
+        let search = phase == "search";
         match phase {
-            "assessment" => assessment_steps += 1,
-            "search" => {
-                search_steps += 1;
-                if imaged.is_empty() {
-                    imaged.push(from.position);
-                }
-                imaged.push(to.position);
-                for (c, v) in cuboids.iter().zip(visited.iter_mut()) {
-                    if c.bounds.contains(&to.position, 1e-9) {
-                        *v = true;
-                    }
-                }
-            }
+            "search" => facts.search_steps += 1,
+            "assessment" => facts.assessment_steps += 1,
+            _ if has_assessment && facts.search_steps == 0 => facts.assessment_steps += 1,
             _ => {}
         }
         if let Some(t) = pt {
-            if phase == "search" && (t.status == "fallback_shifted" || t.status == "fallback_braking") {
-                fallbacks += 1;
+            if search && (t.status == "fallback_shifted" || t.status == "fallback_braking") {
+                facts.fallbacks += 1;
             }
             if t.status == "hold" {
                 holds += 1;
@@ -529,20 +561,15 @@ fn merge(
                 *causes.entry(t.cause.clone()).or_default() += 1;
             }
         }
-        positions.push(to.position);
-        // The plots know two phases: holding before P1 is drawn with the assessment.
-        phases.push(match phase {
-            "assessment" => "assessment",
-            "hold" if has_assessment && search_steps == 0 => "assessment",
-            _ => "search",
-        });
+        path.positions.push(to.position);
+        path.search.push(search);
         ticks.push(TickRecord {
             step: ticks.len(),
             phase,
             position: to.position,
             velocity: to.velocity,
             control: to.applied_force,
-            visited: visited.iter().filter(|v| **v).count(),
+            visited: 0,
             tick_ms: pt.map_or(0.0, |t| t.tick_ms),
             binaries: pt.map_or(0, |t| t.binaries as usize),
             status: match to.applied_source.as_str() {
@@ -553,85 +580,55 @@ fn merge(
             nodes: pt.map_or(0, |t| t.nodes as i64),
         });
     }
-    let start = est.ticks.first().map_or(scn.agent.start, |t| t.position);
-    let all_visited = visited.iter().all(|v| *v);
-    let cov = if imaged.is_empty() { 0.0 } else { coverage(&scn.objects, &cuboids, scn.camera.fov_deg, &imaged).fraction };
-    let keep_out = scn.keep_out_boxes();
-    let clearance = min_clearance(&start, &positions, &keep_out);
-    let solve_ms: Vec<f64> = planner.solves.iter().map(|s| s.tick_ms).collect();
+    // The CSV's running count of visited cuboids, on the ground truth.
+    let mut seen = vec![false; cuboids.len()];
+    for (t, search) in ticks.iter_mut().zip(&path.search) {
+        if *search {
+            for (c, v) in cuboids.iter().zip(seen.iter_mut()) {
+                *v |= c.bounds.contains(&t.position, 1e-9);
+            }
+        }
+        t.visited = seen.iter().filter(|v| **v).count();
+    }
+    facts.tick_ms = planner.solves.iter().map(|s| s.tick_ms).collect();
+    facts.binaries = planner.solves.iter().map(|s| s.binaries).collect();
+    facts.warm_start_accepted = planner.solves.iter().filter(|s| s.warm_start_accepted).count();
+    facts.objective_error_bound = planner.solves.iter().map(|s| s.objective_error_bound).fold(0.0, f64::max);
+    facts.assessment = planner.p1.as_ref().map(|p| AssessmentSummary {
+        status: p.status.clone(),
+        visit_times: p.visit_times.clone(),
+        visit_l1_m: p.visit_l1_m.clone(),
+        objective: p.objective,
+        mip_gap: p.mip_gap,
+        solve_ms: p.solve_ms,
+        nodes: p.nodes,
+        binaries: p.binaries,
+        solves: p.solves,
+        replans: p.replans,
+        rejected: p.rejected.clone(),
+    });
     // The planner numbers the cuboids of its map; the summary numbers the scenario's.
-    let unreachable: Vec<UnreachableCuboid> = planner
-        .unreachable
+    let model: Vec<SearchCuboid> = planner
+        .cuboids
         .iter()
-        .filter_map(|(i, reason)| {
-            let (min, max, _) = planner.cuboids.get(*i)?;
-            // Box by box, as the planner matches old maps and checkpoints (both are built by
-            // `search_cuboids` from the same objects).
-            let n = cuboids.iter().position(|c| c.bounds.min == *min && c.bounds.max == *max)?;
-            Some(UnreachableCuboid { cuboid: n, object: cuboids[n].object, face: cuboids[n].face.name(), reason: reason.clone() })
-        })
+        .filter_map(|(min, max, _)| cuboids.iter().find(|c| c.bounds.min == *min && c.bounds.max == *max).cloned())
         .collect();
-    let unreachable_note = if unreachable.is_empty() {
-        String::new()
+    facts.unreachable = if model.len() == planner.cuboids.len() {
+        crate::simulate::unreachable_on(&cuboids, &model, &planner.unreachable)
     } else {
-        let list: Vec<String> =
-            unreachable.iter().map(|u| format!("cuboid {} (object[{}] {}): {}", u.cuboid, u.object, u.face, u.reason)).collect();
-        format!("; {} unreachable: {}", unreachable.len(), list.join("; "))
+        Vec::<UnreachableCuboid>::new()
     };
-    let bins: Vec<f64> = planner.solves.iter().map(|s| s.binaries as f64).collect();
-    let (status, reason) = match (&abort, all_visited) {
-        // A process that stopped on an error wrote why into its report.
-        (Some(r), _) => match planner.end.strip_prefix("error: ") {
-            Some(why) => ("aborted", Some(format!("{r}: planner: {why}"))),
-            None => ("aborted", Some(r.clone())),
-        },
-        (None, true) => ("complete", None),
-        (None, false) => (
-            "incomplete",
-            Some(format!(
-                "{} of {} cuboids visited (planner: {}, on its map of {} cuboids){}{}",
-                visited.iter().filter(|v| **v).count(),
-                visited.len(),
-                planner.end,
-                planner.cuboids.len(),
-                unreachable_note,
-                solver_trouble(planner)
-            )),
-        ),
-    };
-    let base = Summary {
-        scenario: scn.name.clone(),
-        status: status.into(),
-        reason,
-        formulation: Formulation::Compact,
-        prune: true,
-        warm_start: true,
-        assessment_steps,
-        search_steps,
-        cuboids_total: cuboids.len(),
-        cuboids_visited: visited.iter().filter(|v| **v).count(),
-        coverage: cov,
-        min_clearance_m: clearance,
-        tick_ms: Percentiles::of(&solve_ms),
-        binaries: BinaryStats {
-            max: bins.iter().fold(0.0_f64, |a, b| a.max(*b)) as usize,
-            mean: if bins.is_empty() { 0.0 } else { bins.iter().sum::<f64>() / bins.len() as f64 },
-        },
-        fallbacks,
-        warm_start_accepted: planner.solves.iter().filter(|s| s.warm_start_accepted).count(),
-        objective_error_bound: planner.solves.iter().map(|s| s.objective_error_bound).fold(0.0, f64::max),
-        assessment: planner.p1.as_ref().map(|p| AssessmentSummary {
-            status: p.status.clone(),
-            visit_times: p.visit_times.clone(),
-            visit_l1_m: p.visit_l1_m.clone(),
-            objective: p.objective,
-            mip_gap: p.mip_gap,
-            solve_ms: p.solve_ms,
-            nodes: p.nodes,
-            binaries: p.binaries,
-        }),
-        unreachable,
-    };
+    facts.end = format!("{}, on its map of {} cuboids", planner.end, planner.cuboids.len());
+    if let Some(t) = solver_trouble(planner) {
+        facts.notes.push(t);
+    }
+    // A process that stopped on an error wrote why into its report.
+    let abort = abort.map(|r| match planner.end.strip_prefix("error: ") {
+        Some(why) => format!("{r}: planner: {why}"),
+        None => r,
+    });
+    let base: Summary = summarize(scn, &opt.planner, &cuboids, &path, &facts, abort.as_deref());
+    let visited = visited_on(&cuboids, &path);
     let mut ipc = BTreeMap::new();
     ipc.insert("state_estimator_to_planner".to_string(), Percentiles::of(&planner.state_latency_us));
     ipc.insert("state_estimator_to_controller".to_string(), Percentiles::of(&controller.state_latency_us));
@@ -659,6 +656,7 @@ fn merge(
         missing_actuations: est.missing_actuations,
         holds,
         fallback_causes: causes,
+        unsafe_brakes: planner.unsafe_brakes,
         solves_started: planner.solves_started,
         solves_late: planner.solves_late,
         solves_failed: planner.solves_failed,
@@ -687,8 +685,8 @@ fn merge(
         obstacles: scn.obstacles.clone(),
         cuboids: cuboids.iter().zip(&visited).map(|(c, v)| (c.bounds, *v)).collect::<Vec<(Aabb, bool)>>(),
         start,
-        positions,
-        phases,
+        phases: path.search.iter().map(|s| if *s { "search" } else { "assessment" }).collect(),
+        positions: path.positions,
         waypoints: if has_assessment { scn.assessment_waypoints() } else { Vec::new() },
         last_plan: planner.last_plan.clone(),
     };

@@ -1,12 +1,11 @@
-//! The planner process: a thin IPC loop ([`run`]) around [`PlannerNode`], the plain decision
-//! logic (the clock is passed in, so it is tested without sleeping or shared memory).
+//! The planner process: a thin IPC loop ([`run`]) around [`PlannerNode`], which adds the
+//! real-time side (deadlines, the solver thread's time limits, publication) to the mission core
+//! ([`crate::mission::MissionCore`]) that decides everything else, as it does in `planner simulate`.
+//! The clock is passed in, so the node is tested without sleeping or shared memory.
 //!
 //! Per state sample: the command answering it is published before `deadline = state time +
-//! deadline_fraction * tick`. Mission: hold while P1 solves (on the solver thread), fly the P1
-//! plan open loop up to its last waypoint visit, then one P2 solve per state on the latest map
-//! received (the solver thread rebuilds the model whenever a new map version arrives). A solve
-//! gets the HiGHS time limit that is left before the deadline; when it is not back by
-//! `deadline - margin`, the IPC thread publishes its own fallback ([`super::fallback`]), flagged.
+//! deadline_fraction * tick`. A solve gets the HiGHS time limit that is left before the deadline;
+//! when it is not back by `deadline - margin`, the mission's fallback is published, flagged.
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -16,25 +15,20 @@ use std::time::Duration;
 use crossbeam::channel::{unbounded, Sender, TryRecvError};
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_map, validate_state, RejectCounters, SequenceCheck};
-use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, MAX_HORIZON};
+use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, StateSample};
 
 use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
-use super::fallback::{FallbackPlanner, HeldPlan, Trajectory};
 use super::liveness::InputWatch;
 use super::run_report::{
     add_rejections, close_flight_log, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick,
     ResumeReport, SolveRecord,
 };
-use super::solver::{self, Job, Outcome, SolverConfig};
 use super::wake::wake_pair;
 use super::{args, Timing};
-use crate::assessment::AssessmentPlan;
-use crate::milp::SolveStatus;
+use crate::mission::{Command, Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
 use crate::model::dynamics::AgentState;
 use crate::model::geometry::Aabb;
 use crate::scenario::Scenario;
-use crate::search::{Plan, PlanSource};
-use crate::simulate::SimOptions;
 
 /// Settings of the planner node.
 #[derive(Clone, Debug)]
@@ -46,36 +40,30 @@ pub struct NodeSettings {
     pub min_time_limit_s: f64,
     /// Upper bound of the HiGHS time limit (the scenario's `search.time_limit_s`) [s].
     pub max_time_limit_s: f64,
-    /// Search steps before the mission is declared incomplete.
-    pub max_steps: usize,
+    /// A P1 re-plan may take this long [s]; the vehicle flies on meanwhile.
+    pub replan_time_limit_s: f64,
 }
 
 impl NodeSettings {
     pub fn new(timing: Timing, scenario: &Scenario) -> Self {
-        // 30 % of the budget, within [2 ms, 25 ms]: covers the WaitSet's 1 ms timer rounding, the
-        // controller's wake-up and stalls of the whole machine. This VM stalls both cores for tens of
-        // ms now and then (host steal: in two default soaks the planner's IPC thread, at the top
-        // SCHED_FIFO priority on its own core, woke 8.3 and 19.8 ms late while the estimator's timer
-        // on that core was 20 ms late and a HiGHS solve on the other core overran its limit by 40
-        // ms); with a 10 ms margin each soak had one deadline miss. The price is a shorter HiGHS
-        // time limit (56 instead of 72 ms at 100 ms ticks), so a little more often a flagged fallback.
+        // 30 % of the budget, within [2 ms, 25 ms]: covers the wake-up of the controller and stalls
+        // of the whole machine (docs/performance.md, "publish margin").
         let margin = (0.3 * timing.deadline_offset_ns() as f64).clamp(2e6, 25e6).min(0.5 * timing.deadline_offset_ns() as f64) as u64;
+        let asm_limit = scenario.assessment.as_ref().map_or(1.0, |a| a.time_limit_s);
         Self {
             timing,
             publish_margin_ns: margin,
             min_time_limit_s: 1e-3,
             max_time_limit_s: scenario.search.time_limit_s,
-            max_steps: scenario.search.max_steps,
+            // Long enough for a few lazy avoidance rounds of a small P1, short against the flight.
+            replan_time_limit_s: asm_limit.min(3.0),
         }
     }
-}
 
-enum Mission {
-    Start,
-    Assessing,
-    FlyingAssessment { plan: Box<AssessmentPlan>, first_sequence: u64, steps: usize },
-    Searching,
-    Done,
+    /// States flown while a P1 re-plan solves: the plan takes over this many states ahead.
+    pub fn replan_lookahead(&self) -> u64 {
+        (self.replan_time_limit_s * 1e3 / self.timing.tick_ms).ceil() as u64 + 1
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -88,30 +76,19 @@ struct Pending {
     solve_sent: bool,
 }
 
-/// The planner's decisions, free of IPC: feed it states, maps and solver outcomes with the time
-/// they were seen; take the commands to publish from [`PlannerNode::poll`].
+/// The planner's real-time side, free of IPC: feed it states, maps and solver outcomes with the
+/// time they were seen; take the commands to publish from [`PlannerNode::poll`].
 pub struct PlannerNode {
     settings: NodeSettings,
-    scenario: Scenario,
+    scenario_name: String,
+    mission: MissionCore,
     jobs: Sender<Job>,
-    solver_busy: bool,
     /// The search solve in flight: (sent at [ns], HiGHS time limit [s], state), for the hang check.
     step_in_flight: Option<(u64, f64, AgentState)>,
-    mission: Mission,
-    latest_map: Option<Box<MapSample>>,
-    map_dirty: bool,
-    model_version: u32,
-    cuboids: Vec<Aabb>,
-    visited: Vec<bool>,
-    fallback: FallbackPlanner,
-    held: Option<HeldPlan>,
     pending: Option<Pending>,
     outbox: VecDeque<(CommandSample, PlannerTick)>,
     /// Running estimate of guidance + model build time, taken off the HiGHS time limit [ms].
     build_estimate_ms: f64,
-    search_steps: usize,
-    /// Soak hook (`--loop-mission`): once every cuboid is visited, search the map again.
-    pub loop_mission: bool,
     last_time_limit_ms: f64,
     /// (assessment done, cuboids visited, map version) of the last checkpoint taken.
     checkpointed: Option<(bool, usize, u32)>,
@@ -125,33 +102,18 @@ const SOLVER_HANG_FACTOR: f64 = 10.0;
 const SOLVER_HANG_GRACE_S: f64 = 2.0;
 
 impl PlannerNode {
-    pub fn new(settings: NodeSettings, scenario: Scenario, jobs: Sender<Job>) -> Self {
-        let fallback = FallbackPlanner {
-            agent: scenario.agent_model(),
-            horizon: scenario.search.horizon.min(MAX_HORIZON),
-            keep_out: Vec::new(),
-            bounds: scenario.bounds,
-            segment_avoidance: true,
-        };
+    pub fn new(settings: NodeSettings, scenario: Scenario, options: PlannerOptions, jobs: Sender<Job>) -> Self {
+        let mut mission = MissionCore::new(scenario.clone(), options);
+        mission.set_replan_timing(settings.replan_lookahead(), settings.replan_time_limit_s);
         Self {
             settings,
-            scenario,
+            scenario_name: scenario.name.clone(),
+            mission,
             jobs,
-            solver_busy: false,
             step_in_flight: None,
-            mission: Mission::Start,
-            latest_map: None,
-            map_dirty: false,
-            model_version: 0,
-            cuboids: Vec::new(),
-            visited: Vec::new(),
-            fallback,
-            held: None,
             pending: None,
             outbox: VecDeque::with_capacity(4),
             build_estimate_ms: 10.0,
-            search_steps: 0,
-            loop_mission: false,
             last_time_limit_ms: 0.0,
             checkpointed: None,
             report: PlannerReport::default(),
@@ -159,35 +121,30 @@ impl PlannerNode {
         }
     }
 
+    pub fn mission(&self) -> &MissionCore {
+        &self.mission
+    }
+
+    pub fn set_loop_mission(&mut self, on: bool) {
+        self.mission.loop_mission = on;
+    }
+
     pub fn phase(&self) -> Phase {
-        match self.mission {
-            Mission::Start | Mission::Assessing => Phase::Hold,
-            Mission::FlyingAssessment { .. } => Phase::Assessment,
-            Mission::Searching => Phase::Search,
-            Mission::Done => Phase::Done,
-        }
+        self.mission.wire_phase()
     }
 
     pub fn is_done(&self) -> bool {
-        matches!(self.mission, Mission::Done)
+        self.mission.is_done()
     }
 
-    /// The assessment (P1) is over (or there is none): the mission is searching or done.
     pub fn assessment_done(&self) -> bool {
-        matches!(self.mission, Mission::Searching | Mission::Done)
+        self.mission.assessment_done()
     }
 
-    /// Takes over the progress of a crashed earlier run: P1 is skipped once it was done, the
-    /// search steps keep counting, and the checkpoint's cuboids keep their visited flags when
-    /// the map's cuboids are built (matched box by box, so a checkpoint of another map marks
-    /// nothing).
+    /// Takes over the progress of a crashed earlier run (see [`MissionCore::resume`]).
     pub fn resume(&mut self, cp: &Checkpoint) {
-        if cp.assessment_done {
-            self.mission = Mission::Searching;
-        }
-        self.search_steps = cp.search_steps;
-        self.cuboids = cp.cuboids.iter().map(|c| Aabb::new(c.min, c.max)).collect();
-        self.visited = cp.cuboids.iter().map(|c| c.visited).collect();
+        let cuboids = cp.cuboids.iter().map(|c| (Aabb::new(c.min, c.max), c.visited)).collect();
+        self.mission.resume(cp.assessment_done, cp.search_steps, cuboids);
         self.checkpointed = Some((cp.assessment_done, cp.visited_count(), cp.map_version));
         self.report.resumed = Some(ResumeReport {
             assessment_done: cp.assessment_done,
@@ -198,56 +155,40 @@ impl PlannerNode {
         });
     }
 
-    /// The state publisher started again (its sequences restart): plans and the assessment
-    /// timeline keyed by the old sequences no longer apply.
     pub fn state_publisher_restarted(&mut self) {
-        self.held = None;
-        if matches!(self.mission, Mission::FlyingAssessment { .. }) {
-            eprintln!("[planner] the assessment plan's timeline is lost with the restart: searching on the map as it is");
-            self.mission = Mission::Searching;
-        }
+        self.mission.state_publisher_restarted();
     }
 
     /// The progress to persist, when it changed since the last call (a cuboid visited, P1 over,
     /// a new map); `None` otherwise.
     pub fn checkpoint(&mut self) -> Option<Checkpoint> {
-        let visited = self.visited.iter().filter(|v| **v).count();
-        let key = (self.assessment_done(), visited, self.model_version);
-        if self.checkpointed == Some(key) || (self.model_version == 0 && !key.0) {
+        let visits = self.mission.visits();
+        let key = (self.mission.assessment_done(), visits.count(), self.mission.model_version());
+        if self.checkpointed == Some(key) || (self.mission.model_version() == 0 && !key.0) {
             return None;
         }
         self.checkpointed = Some(key);
         Some(Checkpoint {
             format: CHECKPOINT_FORMAT,
-            scenario: self.scenario.name.clone(),
+            scenario: self.scenario_name.clone(),
             assessment_done: key.0,
-            map_version: self.model_version,
-            search_steps: self.search_steps,
-            cuboids: self
-                .cuboids
+            map_version: key.2,
+            search_steps: self.mission.search_steps(),
+            cuboids: visits
+                .cuboids()
                 .iter()
-                .zip(&self.visited)
-                .map(|(c, v)| CheckpointCuboid { min: c.min, max: c.max, visited: *v })
+                .zip(visits.flags())
+                .map(|(c, v)| CheckpointCuboid { min: c.bounds.min, max: c.bounds.max, visited: *v })
                 .collect(),
         })
     }
 
-    fn send(&mut self, job: Job) {
-        if self.jobs.send(job).is_ok() {
-            self.solver_busy = true;
-        }
-    }
-
     /// A validated map sample.
     pub fn on_map(&mut self, map: &MapSample, now_ns: u64) {
-        let have = self.latest_map.as_ref().map_or(0, |m| m.version);
-        if map.version <= have {
-            return;
+        if self.mission.on_map(map) {
+            self.report.maps_received += 1;
+            self.dispatch(now_ns);
         }
-        self.report.maps_received += 1;
-        self.latest_map = Some(Box::new(*map));
-        self.map_dirty = true;
-        self.dispatch(now_ns);
     }
 
     /// A validated state sample.
@@ -255,7 +196,7 @@ impl PlannerNode {
         self.report.states_received += 1;
         // A state still unanswered when the next arrives is answered at once (it is late).
         if self.pending.is_some_and(|p| !p.answered) {
-            self.answer_with_fallback(now_ns, FallbackCause::SolverBusy);
+            self.answer_with_fallback(FallbackCause::SolverBusy);
         }
         let deadline_ns = s.monotonic_ns + self.settings.timing.deadline_offset_ns();
         if now_ns >= deadline_ns {
@@ -265,90 +206,19 @@ impl PlannerNode {
         self.pending =
             Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
         if s.valid == 0 {
-            let t = self.fallback.braking(&state);
-            self.answer(PlannerStatus::Hold, FallbackCause::InvalidState, &t, None);
-            return;
+            let c = self.mission.hold(s.sequence, &state, FallbackCause::InvalidState);
+            return self.answer(c);
         }
         if now_ns.saturating_sub(s.monotonic_ns) > self.settings.timing.tick_ns() {
             // Older than a tick: the vehicle is elsewhere by now; do not plan on it.
             self.report.stale_holds += 1;
-            let t = self.fallback.braking(&state);
-            self.answer(PlannerStatus::Hold, FallbackCause::StaleState, &t, None);
-            return;
+            let c = self.mission.hold(s.sequence, &state, FallbackCause::StaleState);
+            return self.answer(c);
         }
-        if matches!(self.mission, Mission::Start) {
-            let has_p1 = self.scenario.assessment.is_some() && !self.scenario.assessment_waypoints().is_empty();
-            if has_p1 {
-                self.send(Job::Assess { sequence: s.sequence, state });
-                self.mission = Mission::Assessing;
-            } else {
-                self.mission = Mission::Searching;
-            }
-        }
-        if let Mission::FlyingAssessment { first_sequence, steps, .. } = &self.mission {
-            if s.sequence >= first_sequence + *steps as u64 {
-                self.mission = Mission::Searching;
-            }
-        }
-        match &self.mission {
-            Mission::Start | Mission::Assessing => {
-                let t = self.fallback.braking(&state);
-                self.answer(PlannerStatus::Hold, FallbackCause::Preparing, &t, None);
-            }
-            Mission::FlyingAssessment { .. } => self.answer_assessment(),
-            Mission::Searching => self.search_state(now_ns),
-            Mission::Done => self.answer_done(),
-        }
-    }
-
-    fn search_state(&mut self, now_ns: u64) {
-        let Some(p) = self.pending else { return };
-        let model_ready = self.model_version > 0;
-        if model_ready {
-            // V(n) = 1 for every cuboid containing the measured position.
-            for (n, c) in self.cuboids.iter().enumerate() {
-                if c.contains(&p.state.position, 1e-9) {
-                    self.visited[n] = true;
-                }
-            }
-            if self.loop_mission && self.visited.iter().all(|v| *v) {
-                return self.restart_search();
-            }
-            if self.visited.iter().all(|v| *v) {
-                self.report.end = "complete".into();
-                self.mission = Mission::Done;
-                return self.answer_done();
-            }
-        }
-        if self.search_steps >= self.settings.max_steps {
-            self.report.end = "max_steps".into();
-            self.mission = Mission::Done;
-            return self.answer_done();
-        }
-        self.search_steps += 1;
-        if !model_ready {
-            let (t, status) = self.fallback.fallback(&p.state, p.sequence, self.held.as_ref());
-            let status = if status == PlannerStatus::FallbackBraking { PlannerStatus::Hold } else { status };
-            return self.answer(status, FallbackCause::Preparing, &t, None);
+        if let Some(c) = self.mission.on_state(s.sequence, state) {
+            self.answer(c);
         }
         self.dispatch(now_ns);
-    }
-
-    /// `--loop-mission`: forget the visited cuboids and rebuild the model on the latest map (a
-    /// fresh MPC); the pending state is answered as while any model is built (cause `preparing`).
-    fn restart_search(&mut self) {
-        let Some(p) = self.pending else { return };
-        eprintln!("[planner] every cuboid visited: searching again (--loop-mission)");
-        self.cuboids.clear();
-        self.visited.clear();
-        self.model_version = 0;
-        self.map_dirty = self.latest_map.is_some();
-        self.search_steps += 1;
-        let (t, status) = self.fallback.fallback(&p.state, p.sequence, self.held.as_ref());
-        let status = if status == PlannerStatus::FallbackBraking { PlannerStatus::Hold } else { status };
-        self.answer(status, FallbackCause::Preparing, &t, None);
-        // `now` only matters for a step job, and none is started without a model.
-        self.dispatch(0);
     }
 
     /// Benchmark hook (`--answer-immediately`): answers a valid state at once with a braking hold
@@ -360,241 +230,146 @@ impl PlannerNode {
         let deadline_ns = s.monotonic_ns + self.settings.timing.deadline_offset_ns();
         self.pending =
             Some(Pending { sequence: s.sequence, state, state_ns: s.monotonic_ns, deadline_ns, answered: false, solve_sent: false });
-        let t = self.fallback.braking(&state);
-        self.answer(PlannerStatus::Hold, FallbackCause::None, &t, None);
+        let c = self.mission.hold(s.sequence, &state, FallbackCause::None);
+        self.answer(c);
     }
 
-    /// Starts the next solver job if the solver is idle: a new map first, else the pending state.
+    /// Starts the mission's next job if the solver is idle, with the HiGHS time limit left
+    /// before the pending state's deadline.
     fn dispatch(&mut self, now_ns: u64) {
-        if self.solver_busy {
-            return;
-        }
-        if self.map_dirty {
-            if let Some(map) = &self.latest_map {
-                let map = map.clone();
-                self.map_dirty = false;
-                self.send(Job::SetMap(map));
-                return;
+        let limit = self.pending.filter(|p| !p.answered && !p.solve_sent).and_then(|p| {
+            let publish_at = p.deadline_ns.saturating_sub(self.settings.publish_margin_ns);
+            let left_s = publish_at.saturating_sub(now_ns) as f64 * 1e-9 - self.build_estimate_ms * 1e-3;
+            let limit = left_s.min(self.settings.max_time_limit_s);
+            (limit >= self.settings.min_time_limit_s).then_some(limit)
+        });
+        let Some(job) = self.mission.next_job(limit) else { return };
+        if let Job::Step(step) = &job {
+            self.report.solves_started += 1;
+            self.last_time_limit_ms = step.time_limit_s * 1e3;
+            self.step_in_flight = Some((now_ns, step.time_limit_s, step.state));
+            if let Some(p) = self.pending.as_mut() {
+                p.solve_sent = true;
             }
         }
-        let Some(p) = self.pending else { return };
-        if p.answered || p.solve_sent || !matches!(self.mission, Mission::Searching) || self.model_version == 0 {
-            return;
-        }
-        let publish_at = p.deadline_ns.saturating_sub(self.settings.publish_margin_ns);
-        let left_s = publish_at.saturating_sub(now_ns) as f64 * 1e-9 - self.build_estimate_ms * 1e-3;
-        let time_limit_s = left_s.min(self.settings.max_time_limit_s);
-        if time_limit_s < self.settings.min_time_limit_s {
-            return;
-        }
-        self.report.solves_started += 1;
-        if let Some(pp) = self.pending.as_mut() {
-            pp.solve_sent = true;
-        }
-        self.last_time_limit_ms = time_limit_s * 1e3;
-        self.step_in_flight = Some((now_ns, time_limit_s, p.state));
-        self.send(Job::Step { sequence: p.sequence, state: p.state, time_limit_s, visited: self.visited.clone() });
+        // A closed channel means the solver thread is gone: the run loop notices and stops.
+        let _ = self.jobs.send(job);
     }
 
     pub fn on_outcome(&mut self, outcome: Outcome, now_ns: u64) {
-        self.solver_busy = false;
         self.step_in_flight = None;
-        match outcome {
-            Outcome::Assessed { sequence, plan } => self.on_assessed(sequence, plan),
-            Outcome::MapReady { version, cuboids, preset_visited, keep_out, .. } => {
-                // Cuboids of the old map that reappear keep their visited flag.
-                let visited: Vec<bool> = cuboids
-                    .iter()
-                    .zip(&preset_visited)
-                    .map(|(c, pre)| *pre || self.cuboids.iter().zip(&self.visited).any(|(o, v)| *v && o == c))
-                    .collect();
-                self.cuboids = cuboids;
-                self.visited = visited;
-                // Indices of the old map; the next solve reports the new map's.
-                self.report.unreachable.clear();
-                self.fallback.keep_out = keep_out;
-                self.model_version = version;
-                self.report.map_version = version;
+        let step = match &outcome {
+            Outcome::Stepped { sequence, plan, .. } => {
+                let guidance_build = plan.guidance_ms + plan.build_ms;
+                // Slowly forgetting maximum: a spike is remembered for a few ticks.
+                self.build_estimate_ms = guidance_build.max(0.9 * self.build_estimate_ms + 0.1 * guidance_build).max(2.0);
+                self.report.last_plan = plan.states.iter().map(|s| s.position).collect();
+                Some((*sequence, plan.tick_ms(), plan.binaries, plan.warm_start_accepted, plan.objective_error_bound, plan.source.as_str()))
             }
-            Outcome::Stepped { sequence, plan, unreachable, .. } => {
-                if let Some(list) = unreachable {
-                    self.report.unreachable = list;
-                }
-                self.on_stepped(sequence, plan, now_ns)
-            }
-            Outcome::Skipped { .. } => {}
-            Outcome::Failed { sequence } => {
+            Outcome::Failed { .. } => {
                 self.report.solves_failed += 1;
-                // Back in time without a plan: the flagged fallback now (else poll() sends it).
-                if self.pending.is_some_and(|p| p.sequence == sequence && !p.answered && now_ns < p.deadline_ns) {
-                    self.answer_with_fallback(now_ns, FallbackCause::NoSolution);
+                None
+            }
+            Outcome::MapReady { version, .. } => {
+                self.report.map_version = *version;
+                None
+            }
+            _ => None,
+        };
+        let on_time =
+            |p: &Option<Pending>, sequence: u64| p.is_some_and(|p| p.sequence == sequence && !p.answered && now_ns < p.deadline_ns);
+        if let Some((sequence, _, _, _, _, _)) = step {
+            if !on_time(&self.pending, sequence) {
+                // Too late to publish (poll() publishes or published the fallback): the mission
+                // keeps the plan for shifting but no longer answers that state with it.
+                self.report.solves_late += 1;
+                if self.pending.is_some_and(|p| p.sequence == sequence && !p.answered) {
+                    self.answer_with_fallback(FallbackCause::SolveLate);
                 }
+            }
+        }
+        if let Some((sequence, tick_ms, binaries, warm, bound, source)) = step {
+            let solve = PlannerRecord::Solve(SolveRecord {
+                state_sequence: sequence,
+                tick_ms,
+                binaries,
+                warm_start_accepted: warm,
+                objective_error_bound: bound,
+                source: source.into(),
+                time_limit_ms: self.last_time_limit_ms,
+                on_time: on_time(&self.pending, sequence),
+            });
+            record(&mut self.log, &solve);
+        }
+        let command = self.mission.on_outcome(outcome);
+        self.report.unreachable = self.mission.unreachable().to_vec();
+        if let Some(c) = command {
+            if on_time(&self.pending, c.sequence) {
+                self.answer(c);
             }
         }
         self.dispatch(now_ns);
     }
 
-    fn on_assessed(&mut self, sequence: u64, plan: Box<AssessmentPlan>) {
-        let steps = plan.visit_times.iter().copied().max().unwrap_or(0).min(plan.controls.len());
-        let pending_open = self.pending.filter(|p| !p.answered);
-        let first_sequence = match (pending_open, self.pending) {
-            (Some(p), _) => p.sequence,
-            (None, Some(p)) => p.sequence + 1,
-            (None, None) => sequence + 1,
-        };
-        self.report.p1 = Some(P1Report {
-            status: plan.status.as_str().into(),
-            visit_times: plan.visit_times.clone(),
-            visit_l1_m: plan.visit_l1.clone(),
-            objective: plan.objective,
-            mip_gap: plan.mip_gap,
-            solve_ms: plan.solve_ms,
-            nodes: plan.nodes,
-            binaries: plan.binaries,
-            first_sequence,
-        });
-        if !plan.status.has_solution() || steps == 0 {
-            eprintln!("[planner] P1 {}: no plan to fly, searching on the map as it is", plan.status.as_str());
-            self.mission = Mission::Searching;
+    fn answer_with_fallback(&mut self, cause: FallbackCause) {
+        let Some(p) = self.pending else { return };
+        if p.answered {
             return;
         }
-        eprintln!("[planner] P1 {} in {:.0} ms: {} steps to the last waypoint", plan.status.as_str(), plan.solve_ms, steps);
-        self.mission = Mission::FlyingAssessment { plan, first_sequence, steps };
-        if pending_open.is_some() {
-            self.answer_assessment();
-        }
-    }
-
-    fn answer_assessment(&mut self) {
-        let Some(p) = self.pending else { return };
-        let Mission::FlyingAssessment { plan, first_sequence, .. } = &self.mission else { return };
-        let i = (p.sequence - first_sequence) as usize;
-        let mut t = Trajectory { len: (plan.controls.len() - i).min(MAX_HORIZON), ..Default::default() };
-        for k in 0..t.len {
-            t.controls[k] = plan.controls[i + k];
-            t.states[k] = plan.states[i + k];
-        }
-        let status = if plan.status == SolveStatus::Optimal { PlannerStatus::Optimal } else { PlannerStatus::TimeLimited };
-        let (binaries, nodes, solve_us) =
-            (plan.binaries as u32, plan.nodes.max(0) as u64, if i == 0 { (plan.solve_ms * 1e3) as u64 } else { 0 });
-        self.answer(status, FallbackCause::None, &t, None);
-        if let Some((cmd, tick)) = self.outbox.back_mut() {
-            cmd.binaries = binaries;
-            cmd.nodes = nodes;
-            cmd.solve_us = solve_us;
-            tick.binaries = binaries;
-            tick.nodes = nodes;
-            tick.tick_ms = solve_us as f64 * 1e-3;
-        }
-    }
-
-    fn answer_done(&mut self) {
-        let Some(p) = self.pending else { return };
-        let t = self.fallback.braking(&p.state);
-        self.answer(PlannerStatus::Hold, FallbackCause::MissionDone, &t, None);
-    }
-
-    fn on_stepped(&mut self, sequence: u64, plan: Box<Plan>, now_ns: u64) {
-        let guidance_build = plan.guidance_ms + plan.build_ms;
-        // Slowly forgetting maximum: a spike is remembered for a few ticks.
-        self.build_estimate_ms = guidance_build.max(0.9 * self.build_estimate_ms + 0.1 * guidance_build).max(2.0);
-        if plan.source == PlanSource::Done {
-            return;
-        }
-        let on_time = self.pending.is_some_and(|p| p.sequence == sequence && !p.answered && now_ns < p.deadline_ns);
-        let solve = PlannerRecord::Solve(SolveRecord {
-            state_sequence: sequence,
-            tick_ms: plan.tick_ms(),
-            binaries: plan.binaries,
-            warm_start_accepted: plan.warm_start_accepted,
-            objective_error_bound: plan.objective_error_bound,
-            source: plan.source.as_str().into(),
-            time_limit_ms: self.last_time_limit_ms,
-            on_time,
-        });
-        record(&mut self.log, &solve);
-        let mut held = HeldPlan { first_sequence: sequence, len: plan.controls.len().min(MAX_HORIZON), controls: [[0.0; 3]; MAX_HORIZON] };
-        held.controls[..held.len].copy_from_slice(&plan.controls[..held.len]);
-        if self.held.is_none_or(|h| h.first_sequence <= sequence) {
-            self.held = Some(held);
-        }
-        self.report.last_plan = plan.states.iter().map(|s| s.position).collect();
-        let Some(p) = self.pending else { return };
-        if p.sequence != sequence || p.answered {
-            self.report.solves_late += 1;
-            return;
-        }
-        if now_ns >= p.deadline_ns {
-            // Too late even to publish: poll() publishes the fallback now.
-            self.report.solves_late += 1;
-            return;
-        }
-        let mut t = Trajectory { len: plan.controls.len().min(MAX_HORIZON), ..Default::default() };
-        t.controls[..t.len].copy_from_slice(&plan.controls[..t.len]);
-        t.states[..t.len].copy_from_slice(&plan.states[..t.len]);
-        let (status, cause) = match plan.source {
-            PlanSource::Optimal => (PlannerStatus::Optimal, FallbackCause::None),
-            PlanSource::TimeLimited => (PlannerStatus::TimeLimited, FallbackCause::None),
-            PlanSource::FallbackShifted => (PlannerStatus::FallbackShifted, FallbackCause::NoSolution),
-            PlanSource::FallbackBraking | PlanSource::Done => (PlannerStatus::FallbackBraking, FallbackCause::NoSolution),
-        };
-        self.answer(status, cause, &t, Some(&plan));
-    }
-
-    fn answer_with_fallback(&mut self, _now_ns: u64, cause: FallbackCause) {
-        let Some(p) = self.pending else { return };
-        let (t, status) = self.fallback.fallback(&p.state, p.sequence, self.held.as_ref());
-        self.answer(status, cause, &t, None);
+        let c = self.mission.fallback(p.sequence, &p.state, cause);
+        self.answer(c);
     }
 
     /// Queues the command answering the pending state.
-    fn answer(&mut self, status: PlannerStatus, cause: FallbackCause, t: &Trajectory, plan: Option<&Plan>) {
+    fn answer(&mut self, c: Command) {
         let Some(p) = self.pending.as_mut() else { return };
-        if p.answered {
+        if p.answered || p.sequence != c.sequence {
             return;
         }
         p.answered = true;
         let p = *p;
-        let mut c = CommandSample {
-            phase: self.phase() as u32,
-            status: status as u32,
+        let t = &c.trajectory;
+        let visits = self.mission.visits();
+        let mut cmd = CommandSample {
+            phase: c.phase as u32,
+            status: c.status as u32,
             horizon: t.len as u32,
             state_sequence: p.sequence,
             state_monotonic_ns: p.state_ns,
             deadline_ns: p.deadline_ns,
             force: if t.len > 0 { t.controls[0] } else { [0.0; 3] },
-            cuboids_visited: self.visited.iter().filter(|v| **v).count() as u32,
-            cuboids_total: self.cuboids.len() as u32,
-            fallback_cause: cause as u32,
-            map_version: self.model_version,
+            cuboids_visited: visits.count() as u32,
+            cuboids_total: visits.len() as u32,
+            fallback_cause: c.cause as u32,
+            map_version: self.mission.model_version(),
             ..Default::default()
         };
         for k in 0..t.len {
-            c.planned_positions[k] = t.states[k].position;
-            c.planned_velocities[k] = t.states[k].velocity;
+            cmd.planned_positions[k] = t.states[k].position;
+            cmd.planned_velocities[k] = t.states[k].velocity;
         }
         let mut tick = PlannerTick {
             state_sequence: p.sequence,
-            phase: self.phase().as_str().into(),
-            status: status.as_str().into(),
-            cause: cause.as_str().into(),
-            cuboids_visited: c.cuboids_visited,
-            cuboids_total: c.cuboids_total,
-            map_version: c.map_version,
+            phase: c.phase.as_str().into(),
+            status: c.status.as_str().into(),
+            cause: c.cause.as_str().into(),
+            cuboids_visited: cmd.cuboids_visited,
+            cuboids_total: cmd.cuboids_total,
+            map_version: cmd.map_version,
             ..Default::default()
         };
-        if let Some(plan) = plan {
-            c.solve_us = (plan.tick_ms() * 1e3) as u64;
-            c.nodes = plan.nodes.max(0) as u64;
-            c.binaries = plan.binaries as u32;
-            c.warm_start_accepted = plan.warm_start_accepted as u32;
-            tick.tick_ms = plan.tick_ms();
-            tick.binaries = c.binaries;
-            tick.nodes = c.nodes;
-            tick.warm_start_accepted = plan.warm_start_accepted;
-            tick.objective_error_bound = plan.objective_error_bound;
+        if let Some(info) = c.solve {
+            cmd.solve_us = (info.tick_ms * 1e3) as u64;
+            cmd.nodes = info.nodes.max(0) as u64;
+            cmd.binaries = info.binaries as u32;
+            cmd.warm_start_accepted = info.warm_start_accepted as u32;
+            tick.tick_ms = info.tick_ms;
+            tick.binaries = cmd.binaries;
+            tick.nodes = cmd.nodes;
+            tick.warm_start_accepted = info.warm_start_accepted;
+            tick.objective_error_bound = info.objective_error_bound;
         }
-        self.outbox.push_back((c, tick));
+        self.outbox.push_back((cmd, tick));
     }
 
     /// The next command to publish now, if any: queued answers first, then the fallback for a
@@ -608,7 +383,8 @@ impl PlannerNode {
             return None;
         }
         let cause = if p.solve_sent { FallbackCause::SolveLate } else { FallbackCause::SolverBusy };
-        self.answer_with_fallback(now_ns, cause);
+        let cause = if self.mission.assessment_done() { cause } else { FallbackCause::Preparing };
+        self.answer_with_fallback(cause);
         self.outbox.pop_front()
     }
 
@@ -654,9 +430,30 @@ impl PlannerNode {
 
     /// Final bookkeeping for the report.
     pub fn finish(&mut self) {
-        self.report.cuboids = self.cuboids.iter().zip(&self.visited).map(|(c, v)| (c.min, c.max, *v)).collect();
+        let visits = self.mission.visits();
+        self.report.cuboids = visits.cuboids().iter().zip(visits.flags()).map(|(c, v)| (c.bounds.min, c.bounds.max, *v)).collect();
+        self.report.unreachable = self.mission.unreachable().to_vec();
+        let r = &self.mission.record;
+        if let Some(plan) = &r.p1_first {
+            self.report.p1 = Some(P1Report {
+                status: plan.status.as_str().into(),
+                visit_times: plan.visit_times.clone(),
+                visit_l1_m: plan.visit_l1.clone(),
+                objective: plan.objective,
+                mip_gap: plan.mip_gap,
+                solve_ms: plan.solve_ms,
+                nodes: plan.nodes,
+                binaries: plan.binaries,
+                first_sequence: 0,
+                solves: r.p1_solves,
+                replans: r.p1_replans,
+                rejected: r.p1_rejected.clone(),
+            });
+        }
+        self.report.unsafe_brakes = r.unsafe_brakes;
+        self.report.no_solution_reason = r.p2_no_solution_reason.clone();
         if self.report.end.is_empty() {
-            self.report.end = "interrupted".into();
+            self.report.end = self.mission.end().map_or("interrupted", |e| e.as_str()).into();
         }
     }
 }
@@ -665,7 +462,8 @@ const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N 
                     [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]
                     [--wake event|spin-then-block] [--spin-us N] [--answer-immediately] [--loop-mission]
                     [--checkpoint FILE] [--solver-cpus LIST] [--inject-solver-failure (test hook)]
-                    [--inject-solver-panic (test hook)]";
+                    [--inject-solver-panic (test hook)] [--formulation paper|compact] [--cuboids paper|guaranteed]
+                    [--sensing-range M (the map's sensing range: no step commits beyond it)]";
 
 /// `planner node ...`: the planner process.
 pub fn run(argv: &[String]) -> ExitCode {
@@ -684,6 +482,9 @@ pub fn run(argv: &[String]) -> ExitCode {
             "--spin-us",
             "--checkpoint",
             "--solver-cpus",
+            "--formulation",
+            "--cuboids",
+            "--sensing-range",
         ],
         &["--answer-immediately", "--loop-mission", "--inject-solver-failure", "--inject-solver-panic"],
         USAGE,
@@ -698,10 +499,15 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let prefix: String = a.required("--prefix")?;
     let timing = Timing { tick_ms: a.required("--tick-ms")?, deadline_fraction: a.get("--deadline-fraction", 0.8)? };
     let report_path: Option<PathBuf> = a.opt::<String>("--report")?.map(Into::into);
-    let mut settings = NodeSettings::new(timing, &scenario);
-    if let Some(n) = a.opt("--max-steps")? {
-        settings.max_steps = n;
+    let settings = NodeSettings::new(timing, &scenario);
+    let mut options = PlannerOptions { max_steps: a.opt("--max-steps")?, sensing_range: a.opt("--sensing-range")?, ..Default::default() };
+    if let Some(f) = a.opt::<String>("--formulation")? {
+        options.formulation = crate::search::Formulation::parse(&f)?;
     }
+    if let Some(c) = a.opt::<String>("--cuboids")? {
+        options.cuboids = Some(crate::scenario::CuboidMode::parse(&c)?);
+    }
+    options.validate().map_err(|e| e.to_string())?;
     let solve_delay_ms = a.get("--solve-delay-ms", 0u64)?;
     let inject_failure = a.has("--inject-solver-failure");
     let inject_panic = a.has("--inject-solver-panic");
@@ -727,20 +533,14 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
     let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
-    let solver_config = SolverConfig {
-        scenario: scenario.clone(),
-        options: SimOptions::default(),
-        solve_delay_ms,
-        inject_failure,
-        inject_panic,
-        cpus: solver_cpus,
-    };
-    let solver_thread = solver::spawn(solver_config, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
+    let worker = Worker::new(scenario.clone(), options.clone(), WorkerHooks { solve_delay_ms, inject_failure, inject_panic });
+    let solver_thread =
+        super::solver::spawn(worker, solver_cpus, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
     let checkpoint_writer = match &checkpoint_path {
         Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(|e| format!("checkpoint thread: {e}"))?),
         None => None,
     };
-    let mut planner = PlannerNode::new(settings, scenario, job_tx.clone());
+    let mut planner = PlannerNode::new(settings, scenario, options, job_tx.clone());
     if let Some(path) = &report_path {
         let log = super::run_report::flight_log_path(path);
         planner.log = Some(FlightLog::create(&log).map_err(|e| format!("{}: {e}", log.display()))?);
@@ -771,7 +571,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let waiter = super::wait::Waiter::new(super::wait::WakeMode::from_args(a)?)?;
     let _g4 = waiter.attach(&waitset)?;
     let answer_immediately = a.has("--answer-immediately");
-    planner.loop_mission = a.has("--loop-mission");
+    planner.set_loop_mission(a.has("--loop-mission"));
     // The next state is expected one tick after the last (spin-then-block waits for it).
     let mut last_state_ns: Option<u64> = None;
     let (mut state_rejects, mut map_rejects) = (RejectCounters::default(), RejectCounters::default());

@@ -75,6 +75,15 @@ pub struct P1Report {
     pub binaries: usize,
     /// State sequence whose command carried the plan's first control.
     pub first_sequence: u64,
+    /// P1 solves: the first and the re-plans.
+    #[serde(default)]
+    pub solves: usize,
+    /// Re-plans after the map gained a box.
+    #[serde(default)]
+    pub replans: usize,
+    /// Why a P1 plan was not flown (the latest), if one was not.
+    #[serde(default)]
+    pub rejected: Option<String>,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -120,6 +129,12 @@ pub struct PlannerReport {
     /// The solver-failure test hook was on.
     #[serde(default)]
     pub solver_failure_injected: bool,
+    /// Commands that braked because the plan in hand was unsafe on the newest map (cause `plan_unsafe`).
+    #[serde(default)]
+    pub unsafe_brakes: usize,
+    /// Why the latest search solve gave no usable plan.
+    #[serde(default)]
+    pub no_solution_reason: Option<String>,
     /// Times the state stream stopped for more than two ticks (the estimator died or stalled).
     #[serde(default)]
     pub state_outages: u64,
@@ -389,16 +404,41 @@ pub fn read_report<T: WithFlightLog>(path: &Path) -> Result<T, String> {
         (false, Some(name), Some(dir)) => dir.join(name),
         _ => log,
     };
-    let file = std::fs::File::open(&log).map_err(|e| format!("{}: {e}", log.display()))?;
+    add_log_records(&mut report, &log)?;
+    Ok(report)
+}
+
+/// The report at `path`, or, when the process wrote none (it was killed), what its flight log
+/// beside it holds (records up to its last second), with a note saying so.
+pub fn read_report_or_log<T: WithFlightLog + Default>(path: &Path) -> (T, Option<String>) {
+    match read_report(path) {
+        Ok(r) => (r, None),
+        Err(e) => {
+            let mut report = T::default();
+            let log = flight_log_path(path);
+            let note = match add_log_records(&mut report, &log) {
+                Ok(()) => format!("{e}; taken from its flight log {}", log.display()),
+                Err(le) => format!("{e}; and no flight log ({le})"),
+            };
+            (report, Some(note))
+        }
+    }
+}
+
+fn add_log_records<T: WithFlightLog>(report: &mut T, log: &Path) -> Result<(), String> {
+    let file = std::fs::File::open(log).map_err(|e| format!("{}: {e}", log.display()))?;
     for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
         let line = line.map_err(|e| format!("{}: {e}", log.display()))?;
         if line.is_empty() {
             continue;
         }
-        let record = serde_json::from_str(&line).map_err(|e| format!("{}:{}: {e}", log.display(), n + 1))?;
+        // A killed writer can leave half a line at the end.
+        let Ok(record) = serde_json::from_str(&line) else {
+            return Err(format!("{}:{}: not a record", log.display(), n + 1));
+        };
         report.add(record);
     }
-    Ok(report)
+    Ok(())
 }
 
 /// The flight log of the report at `report`: `X_report.json` -> `X_report.log.jsonl`.
@@ -657,7 +697,7 @@ mod tests {
         values.sort_by(f64::total_cmp);
         let s = h.summary();
         for (q, got) in [(0.5, s.p50), (0.99, s.p99), (0.999, s.p999)] {
-            let want = crate::simulate::percentile(&values, q);
+            let want = crate::mission::summary::percentile(&values, q);
             assert!((got - want).abs() <= s.relative_error * want + 1e-9, "q {q}: {got} vs {want}");
         }
         assert_eq!((s.count, s.min, s.max), (10_000, values[0], values[9_999]));

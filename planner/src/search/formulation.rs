@@ -24,6 +24,16 @@ pub enum Formulation {
     Compact,
 }
 
+impl Formulation {
+    pub fn parse(text: &str) -> Result<Self, String> {
+        match text {
+            "paper" => Ok(Formulation::Paper),
+            "compact" => Ok(Formulation::Compact),
+            other => Err(format!("--formulation: expected paper or compact, got {other:?}")),
+        }
+    }
+}
+
 /// Tunable parts of the P2 model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct P2Options {

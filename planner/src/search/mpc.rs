@@ -7,6 +7,7 @@ use serde::Serialize;
 use super::formulation::{P2Model, P2Options, P2Problem};
 use super::guidance::Guidance;
 use crate::milp::{solve, SolveStatus, SolverSettings};
+use crate::mission::safety::is_safe;
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
 
@@ -30,16 +31,15 @@ pub struct MpcSettings {
     pub stall_ticks: usize,
 }
 
-/// Where a tick's first control came from.
+/// Where a tick's plan came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanSource {
     Optimal,
     TimeLimited,
-    /// No usable solution: the previous plan shifted by one step, checked safe.
-    FallbackShifted,
-    /// No usable solution and no safe shifted plan: brake.
-    FallbackBraking,
+    /// No usable plan: the solve failed, the model was infeasible as built, or the solution was
+    /// not safe (`Plan::no_solution` says which). The mission's one fallback flies instead.
+    NoSolution,
     /// Nothing left to search.
     Done,
 }
@@ -49,13 +49,12 @@ impl PlanSource {
         match self {
             PlanSource::Optimal => "optimal",
             PlanSource::TimeLimited => "time_limited",
-            PlanSource::FallbackShifted => "fallback_shifted",
-            PlanSource::FallbackBraking => "fallback_braking",
+            PlanSource::NoSolution => "no_solution",
             PlanSource::Done => "done",
         }
     }
-    pub fn is_fallback(self) -> bool {
-        matches!(self, PlanSource::FallbackShifted | PlanSource::FallbackBraking)
+    pub fn has_plan(self) -> bool {
+        matches!(self, PlanSource::Optimal | PlanSource::TimeLimited)
     }
 }
 
@@ -84,6 +83,8 @@ pub struct Plan {
     pub target: Vec3,
     /// Bound on the objective error of the linearised squares.
     pub objective_error_bound: f64,
+    /// Why there is no plan (`PlanSource::NoSolution`).
+    pub no_solution: Option<String>,
 }
 
 impl Plan {
@@ -98,7 +99,6 @@ pub struct Mpc {
     pub agent: AgentModel,
     pub settings: MpcSettings,
     cuboids: Vec<Aabb>,
-    visited: Vec<bool>,
     keep_out: Vec<Aabb>,
     bounds: Aabb,
     guidance: Guidance,
@@ -134,7 +134,6 @@ impl Mpc {
             agent,
             settings,
             cuboids,
-            visited: vec![false; n],
             keep_out,
             bounds,
             guidance,
@@ -163,57 +162,40 @@ impl Mpc {
         self.unreachable.iter().enumerate().filter_map(|(i, r)| r.clone().map(|r| (i, r))).collect()
     }
 
+    pub fn cuboid_count(&self) -> usize {
+        self.cuboids.len()
+    }
+
     pub fn unreachable_count(&self) -> usize {
         self.unreachable.iter().filter(|r| r.is_some()).count()
     }
 
-    fn searchable(&self, n: usize) -> bool {
-        !self.visited[n] && self.unreachable[n].is_none()
-    }
-
-    pub fn visited(&self) -> &[bool] {
-        &self.visited
-    }
-
-    /// Marks cuboids visited (`V(n)`), e.g. restored from a checkpoint.
-    pub fn set_visited(&mut self, n: usize) {
-        self.visited[n] = true;
-    }
-
-    pub fn visited_count(&self) -> usize {
-        self.visited.iter().filter(|v| **v).count()
+    fn searchable(&self, n: usize, visited: &[bool]) -> bool {
+        !visited[n] && self.unreachable[n].is_none()
     }
 
     /// Every cuboid is visited or declared unreachable.
-    pub fn is_done(&self) -> bool {
-        (0..self.cuboids.len()).all(|n| !self.searchable(n))
+    pub fn is_done(&self, visited: &[bool]) -> bool {
+        (0..self.cuboids.len()).all(|n| !self.searchable(n, visited))
     }
 
-    /// `V(n) = 1` for every cuboid containing the measured position.
-    pub fn observe(&mut self, x: &AgentState) {
-        for (n, c) in self.cuboids.iter().enumerate() {
-            if c.contains(&x.position, 1e-9) {
-                self.visited[n] = true;
-            }
-        }
-    }
-
-    /// One tick: observe `x`, solve (P2), return the plan whose first control is to be applied.
-    pub fn step(&mut self, x: &AgentState) -> Plan {
-        self.observe(x);
+    /// One tick from the measured state `x`, with `visited` the mission's `V(n)` of this model's
+    /// cuboids: solve (P2) and return the plan whose first control is to be applied.
+    pub fn step(&mut self, x: &AgentState, visited: &[bool]) -> Plan {
+        assert_eq!(visited.len(), self.cuboids.len(), "V(n) for each cuboid of the model");
         let t_len = self.settings.horizon;
         let g0 = Instant::now();
         // Nearest unvisited cuboid along collision-free paths (see guidance.rs), kept until
         // visited; cuboids without any collision-free path are declared unreachable.
         for n in 0..self.cuboids.len() {
-            if self.searchable(n) && !self.guidance.path_length(n, &x.position).is_finite() {
+            if self.searchable(n, visited) && !self.guidance.path_length(n, &x.position).is_finite() {
                 self.unreachable[n] = Some("no collision-free path from the UAV's position".into());
             }
         }
-        let keep = self.committed.filter(|&n| self.searchable(n));
+        let keep = self.committed.filter(|&n| self.searchable(n, visited));
         let target_cuboid = keep.or_else(|| {
             (0..self.cuboids.len())
-                .filter(|&n| self.searchable(n))
+                .filter(|&n| self.searchable(n, visited))
                 .map(|n| (n, self.guidance.path_length(n, &x.position)))
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .map(|(n, _)| n)
@@ -233,7 +215,7 @@ impl Mpc {
                     self.unreachable[n] = Some(format!("not reached: no progress towards it for {} ticks", self.settings.stall_ticks));
                     self.committed = None;
                     self.progress = (f64::INFINITY, 0);
-                    return self.step(x);
+                    return self.step(x, visited);
                 }
             }
         }
@@ -262,6 +244,7 @@ impl Mpc {
                 target_cuboid,
                 target,
                 objective_error_bound: 0.0,
+                no_solution: None,
             };
         }
         let b0 = Instant::now();
@@ -286,7 +269,7 @@ impl Mpc {
             x0: *x,
             horizon: t_len,
             cuboids: &self.cuboids,
-            visited: &self.visited,
+            visited,
             keep_out: &keep_out,
             bounds: self.bounds,
             target,
@@ -294,9 +277,31 @@ impl Mpc {
             incumbent: None,
         };
         let mut model = P2Model::build(&pb, &self.settings.p2);
+        let shifted = self.shifted_controls(x);
+        if model.trivially_infeasible {
+            // Some step cannot be kept out of some box within the reachable boxes: no solve can
+            // give a plan, so none is started (the mission's fallback brakes or shifts).
+            self.previous = shifted;
+            return Plan {
+                controls: Vec::new(),
+                states: Vec::new(),
+                source: PlanSource::NoSolution,
+                solve_status: Some(SolveStatus::Infeasible),
+                binaries: model.num_binaries(),
+                nodes: 0,
+                build_ms: b0.elapsed().as_secs_f64() * 1e3,
+                solve_ms: 0.0,
+                guidance_ms,
+                warm_start_offered: false,
+                warm_start_accepted: false,
+                target_cuboid,
+                target,
+                objective_error_bound: model.objective_error_bound,
+                no_solution: Some("infeasible as built: a step cannot be kept out of a keep-out box within its reachable box".into()),
+            };
+        }
         // Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll out
         // from the measured state, clip to the limits, derive the binaries.
-        let shifted = self.shifted_controls(x);
         let mut start = None;
         let mut accepted = false;
         if self.settings.warm_start {
@@ -354,22 +359,24 @@ impl Mpc {
             target_cuboid,
             target,
             objective_error_bound: model.objective_error_bound,
+            no_solution: None,
         };
-        let solved = if sol.status.has_solution() {
+        if sol.status.has_solution() {
             let (controls, states) = self.rollout_clipped(x, &model.controls(&sol.x));
-            self.is_safe(x, &states, &keep_out).then_some((controls, states))
-        } else {
-            None
-        };
-        match solved {
-            Some((controls, states)) => {
+            if is_safe(&x.position, &states, &keep_out, &self.bounds, self.settings.p2.segment_avoidance) {
                 plan.source = if sol.status == SolveStatus::Optimal { PlanSource::Optimal } else { PlanSource::TimeLimited };
                 plan.controls = controls;
                 plan.states = states;
+            } else {
+                plan.source = PlanSource::NoSolution;
+                plan.no_solution = Some(format!("the {} solution is not safe when rolled out", sol.status.as_str()));
             }
-            None => self.fallback(x, shifted, &mut plan, &keep_out),
+        } else {
+            plan.source = PlanSource::NoSolution;
+            plan.no_solution = Some(format!("HiGHS: {}", sol.status.as_str()));
         }
-        self.previous = Some(plan.controls.clone());
+        // The next tick's shifted start: this plan, or the one the fallback shifts.
+        self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
         plan
     }
 
@@ -422,42 +429,6 @@ impl Mpc {
             out_x.push(state);
         }
         (out_u, out_x)
-    }
-
-    /// Samples and segments clear of every grown keep-out box (with float slack), inside bounds.
-    fn is_safe(&self, x: &AgentState, states: &[AgentState], keep_out: &[Aabb]) -> bool {
-        let mut prev = x.position;
-        for s in states {
-            let p = s.position;
-            if !self.bounds.contains(&p, 1e-6) {
-                return false;
-            }
-            for o in keep_out {
-                let core = o.inflated(-1e-4);
-                if core.contains_strictly(&p, 0.0) || (self.settings.p2.segment_avoidance && core.segment_intersects(&prev, &p)) {
-                    return false;
-                }
-            }
-            prev = p;
-        }
-        true
-    }
-
-    fn fallback(&self, x: &AgentState, shifted: Option<Vec<Vec3>>, plan: &mut Plan, keep_out: &[Aabb]) {
-        if let Some(controls) = shifted {
-            let (controls, states) = self.rollout_clipped(x, &controls);
-            if self.is_safe(x, &states, keep_out) {
-                plan.source = PlanSource::FallbackShifted;
-                plan.controls = controls;
-                plan.states = states;
-                return;
-            }
-        }
-        let u = self.agent.braking_control(x);
-        let (controls, states) = self.rollout_clipped(x, &vec![u; self.settings.horizon]);
-        plan.source = PlanSource::FallbackBraking;
-        plan.controls = controls;
-        plan.states = states;
     }
 }
 

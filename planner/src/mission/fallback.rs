@@ -1,10 +1,9 @@
-//! The IPC thread's own fallback: what is published when no fresh solve is in hand at the deadline.
+//! The one fallback: what is flown when no fresh, safe plan is in hand (the solve failed, was late,
+//! or its plan was not safe; docs/formulation.md, "Outcomes and fallback").
 //!
-//! Mirrors the MPC's fallback (docs/formulation.md, "Outcomes and fallback"), but from the latest
-//! plan the IPC thread holds, which may be several ticks old: the plan's controls from this state's
+//! From the latest plan held, which may be several ticks old: the plan's controls from this state's
 //! step on, completed with braking, rolled out from the *measured* state with every control
-//! clipped to the limits, and checked against the keep-out boxes (samples and, by default,
-//! segments) and the bounds. If that is not safe, brake.
+//! clipped to the limits, and checked by [`super::safety::is_safe`]. If that is not safe, brake.
 
 use interfaces::{PlannerStatus, MAX_HORIZON};
 
@@ -33,7 +32,7 @@ impl Default for Trajectory {
     }
 }
 
-pub struct FallbackPlanner {
+pub struct Fallback {
     pub agent: AgentModel,
     pub horizon: usize,
     pub keep_out: Vec<Aabb>,
@@ -41,7 +40,7 @@ pub struct FallbackPlanner {
     pub segment_avoidance: bool,
 }
 
-impl FallbackPlanner {
+impl Fallback {
     /// Braking from `x`, held over the horizon.
     pub fn braking(&self, x: &AgentState) -> Trajectory {
         let mut t = Trajectory { len: self.horizon.min(MAX_HORIZON), ..Default::default() };
@@ -83,23 +82,9 @@ impl FallbackPlanner {
         t
     }
 
-    /// Samples and segments clear of every grown keep-out box (with float slack), inside bounds.
+    /// [`super::safety::is_safe`] on this fallback's boxes.
     pub fn is_safe(&self, x: &AgentState, t: &Trajectory) -> bool {
-        let mut prev = x.position;
-        for s in &t.states[..t.len] {
-            let p = s.position;
-            if !self.bounds.contains(&p, 1e-6) {
-                return false;
-            }
-            for o in &self.keep_out {
-                let core = o.inflated(-1e-4);
-                if core.contains_strictly(&p, 0.0) || (self.segment_avoidance && core.segment_intersects(&prev, &p)) {
-                    return false;
-                }
-            }
-            prev = p;
-        }
-        true
+        super::safety::is_safe(&x.position, &t.states[..t.len], &self.keep_out, &self.bounds, self.segment_avoidance)
     }
 }
 
@@ -107,8 +92,8 @@ impl FallbackPlanner {
 mod tests {
     use super::*;
 
-    fn planner(keep_out: Vec<Aabb>) -> FallbackPlanner {
-        FallbackPlanner {
+    fn planner(keep_out: Vec<Aabb>) -> Fallback {
+        Fallback {
             agent: AgentModel::new(1.0, 3.35, 0.2, 15.0, 20.0),
             horizon: 5,
             keep_out,

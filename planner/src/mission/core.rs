@@ -1,0 +1,784 @@
+//! [`MissionCore`]: the mission's decisions, free of IO and of the clock.
+//!
+//! Feed it maps ([`MissionCore::on_map`]) and states ([`MissionCore::on_state`]); it answers a
+//! state at once, or asks for a solve: take the [`Job`]s from [`MissionCore::next_job`], run them
+//! (in-process, or on a solver thread), and hand back their [`Outcome`]s
+//! ([`MissionCore::on_outcome`]), which may answer the waiting state. A caller with a deadline
+//! answers a state whose solve did not come back in time with [`MissionCore::fallback`].
+//!
+//! Phases: hold (P1 solving) -> assessment (flying P1, re-planned whenever the map gains a box) ->
+//! search (P2 each state) -> done. Every command handed out has passed [`super::safety`] on the
+//! newest map, and, with a sensing range, commits the vehicle only to space the map has seen.
+
+use interfaces::{FallbackCause, MapSample, Phase, PlannerStatus, MAX_HORIZON};
+
+use super::fallback::{Fallback, HeldPlan, Trajectory};
+use super::jobs::{AssessJob, Job, Outcome, StepJob};
+use super::options::PlannerOptions;
+use super::safety::{commits_within, is_safe, stopping_path};
+use super::visits::Visits;
+use crate::assessment::AssessmentPlan;
+use crate::milp::SolveStatus;
+use crate::model::dynamics::{AgentModel, AgentState};
+use crate::model::geometry::{Aabb, Vec3};
+use crate::scenario::Scenario;
+use crate::search::{Plan, PlanSource};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MissionPhase {
+    /// Nothing decided yet (no state seen).
+    Start,
+    /// P1 is being solved; the vehicle holds.
+    Assessing,
+    /// Flying the P1 plan.
+    FlyingAssessment,
+    Searching,
+    Done,
+}
+
+/// Why the mission ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MissionEnd {
+    /// Every cuboid of the map visited.
+    Complete,
+    /// `max_steps` search steps taken.
+    MaxSteps,
+    /// Every cuboid left is unreachable (the reasons are in [`MissionCore::unreachable`]).
+    Unreachable,
+}
+
+impl MissionEnd {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            MissionEnd::Complete => "complete",
+            MissionEnd::MaxSteps => "max_steps",
+            MissionEnd::Unreachable => "unreachable",
+        }
+    }
+}
+
+/// What the solve behind a command cost.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveInfo {
+    /// Guidance + build + solve [ms].
+    pub tick_ms: f64,
+    pub binaries: usize,
+    pub nodes: i64,
+    pub warm_start_accepted: bool,
+    pub objective_error_bound: f64,
+}
+
+/// The mission's answer to one state.
+#[derive(Clone, Debug)]
+pub struct Command {
+    pub sequence: u64,
+    pub phase: Phase,
+    pub status: PlannerStatus,
+    pub cause: FallbackCause,
+    /// Controls from the state on, and the states they lead to (rolled out from the measured state).
+    pub trajectory: Trajectory,
+    /// The solve behind it (a P2 tick, or the first step of a P1 plan).
+    pub solve: Option<SolveInfo>,
+}
+
+/// Counts for the reports.
+#[derive(Clone, Debug, Default)]
+pub struct MissionRecord {
+    /// P1 solves (the first and the re-plans).
+    pub p1_solves: usize,
+    /// P1 re-plans started because the map gained a box.
+    pub p1_replans: usize,
+    /// The first P1 plan (the one the report shows).
+    pub p1_first: Option<AssessmentPlan>,
+    /// The P1 plan that was not flown, with why (the latest).
+    pub p1_rejected: Option<String>,
+    /// Commands that braked because the plan in hand was not safe on the newest map or left the
+    /// sensed space (cause `plan_unsafe`).
+    pub unsafe_brakes: usize,
+    /// P2 solves whose plan was not usable, with the latest reason.
+    pub p2_no_solution: usize,
+    pub p2_no_solution_reason: Option<String>,
+}
+
+struct Flight {
+    plan: Box<AssessmentPlan>,
+    /// State sequence of the plan's first control.
+    first_sequence: u64,
+    /// Steps to the last waypoint visit.
+    steps: usize,
+    /// Waypoint indices of the plan's `visit_times`.
+    waypoints: Vec<usize>,
+}
+
+struct Assessment {
+    waypoints: Vec<Vec3>,
+    done: Vec<bool>,
+    flight: Option<Flight>,
+    /// A re-plan that takes over at its first sequence.
+    next: Option<Flight>,
+    /// A (re-)plan is wanted: none yet, or the map gained a box since the flight's plan.
+    wanted: bool,
+    /// Re-plans: the job starts this many states ahead, from the state predicted there.
+    lookahead: u64,
+    replan_time_limit_s: f64,
+}
+
+pub struct MissionCore {
+    scenario: Scenario,
+    options: PlannerOptions,
+    agent: AgentModel,
+    phase: MissionPhase,
+    latest_map: Option<Box<MapSample>>,
+    /// Box counts (objects, obstacles) of the latest map.
+    map_boxes: (u32, u32),
+    map_dirty: bool,
+    /// Map version the search model was built on (0: none yet).
+    model_version: u32,
+    visits: Visits,
+    /// Flags to take over once the model is built (a checkpoint's).
+    restore: Vec<(Aabb, bool)>,
+    fallback: Fallback,
+    held: Option<HeldPlan>,
+    assessment: Assessment,
+    latest_state: Option<(u64, AgentState)>,
+    /// The state waiting for a solve (P1 or P2) to answer it.
+    awaiting: Option<(u64, AgentState)>,
+    job_out: bool,
+    /// Waypoint indices of the P1 job out.
+    pending_waypoints: Vec<usize>,
+    search_steps: usize,
+    max_steps: usize,
+    unreachable: Vec<(usize, String)>,
+    end: Option<MissionEnd>,
+    /// Soak hook (`--loop-mission`): once every cuboid is visited, search the map again.
+    pub loop_mission: bool,
+    pub record: MissionRecord,
+}
+
+impl MissionCore {
+    pub fn new(scenario: Scenario, options: PlannerOptions) -> Self {
+        let agent = scenario.agent_model();
+        let fallback = Fallback {
+            agent,
+            horizon: scenario.search.horizon.min(MAX_HORIZON),
+            keep_out: Vec::new(),
+            bounds: scenario.bounds,
+            segment_avoidance: options.segment_avoidance,
+        };
+        let waypoints = if scenario.assessment.is_some() { scenario.assessment_waypoints() } else { Vec::new() };
+        let replan_time_limit_s = scenario.assessment.as_ref().map_or(0.0, |a| a.time_limit_s);
+        Self {
+            max_steps: options.max_steps(&scenario),
+            agent,
+            phase: MissionPhase::Start,
+            latest_map: None,
+            map_boxes: (0, 0),
+            map_dirty: false,
+            model_version: 0,
+            visits: Visits::default(),
+            restore: Vec::new(),
+            fallback,
+            held: None,
+            assessment: Assessment {
+                done: vec![false; waypoints.len()],
+                waypoints,
+                flight: None,
+                next: None,
+                wanted: false,
+                lookahead: 1,
+                replan_time_limit_s,
+            },
+            latest_state: None,
+            awaiting: None,
+            job_out: false,
+            pending_waypoints: Vec::new(),
+            search_steps: 0,
+            unreachable: Vec::new(),
+            end: None,
+            loop_mission: false,
+            record: MissionRecord::default(),
+            scenario,
+            options,
+        }
+    }
+
+    /// P1 re-plans in real time: the solve gets `time_limit_s` and the plan takes over
+    /// `lookahead` states after the one it was started at (the vehicle flies on meanwhile).
+    pub fn set_replan_timing(&mut self, lookahead: u64, time_limit_s: f64) {
+        self.assessment.lookahead = lookahead.max(1);
+        self.assessment.replan_time_limit_s = time_limit_s;
+    }
+
+    pub fn options(&self) -> &PlannerOptions {
+        &self.options
+    }
+
+    pub fn phase(&self) -> MissionPhase {
+        self.phase
+    }
+
+    /// The wire phase of the commands now.
+    pub fn wire_phase(&self) -> Phase {
+        match self.phase {
+            MissionPhase::Start | MissionPhase::Assessing => Phase::Hold,
+            MissionPhase::FlyingAssessment => Phase::Assessment,
+            MissionPhase::Searching => Phase::Search,
+            MissionPhase::Done => Phase::Done,
+        }
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.phase == MissionPhase::Done
+    }
+
+    /// The assessment is over (or there is none).
+    pub fn assessment_done(&self) -> bool {
+        matches!(self.phase, MissionPhase::Searching | MissionPhase::Done)
+    }
+
+    pub fn end(&self) -> Option<&MissionEnd> {
+        self.end.as_ref()
+    }
+
+    pub fn visits(&self) -> &Visits {
+        &self.visits
+    }
+
+    pub fn search_steps(&self) -> usize {
+        self.search_steps
+    }
+
+    pub fn model_version(&self) -> u32 {
+        self.model_version
+    }
+
+    pub fn map_version(&self) -> u32 {
+        self.latest_map.as_ref().map_or(0, |m| m.version)
+    }
+
+    /// Cuboids (of the model's map) the search gave up on, with the reason.
+    pub fn unreachable(&self) -> &[(usize, String)] {
+        &self.unreachable
+    }
+
+    pub fn has_job_out(&self) -> bool {
+        self.job_out
+    }
+
+    /// Takes over a crashed run's progress: P1 is skipped once it was done, the search steps
+    /// keep counting, and `cuboids` keep their flags when the map's cuboids are built (matched
+    /// box by box, so those of another map mark nothing).
+    pub fn resume(&mut self, assessment_done: bool, search_steps: usize, cuboids: Vec<(Aabb, bool)>) {
+        if assessment_done {
+            self.phase = MissionPhase::Searching;
+        }
+        self.search_steps = search_steps;
+        self.restore = cuboids;
+    }
+
+    /// The state publisher restarted (its sequences start again): plans keyed by the old
+    /// sequences no longer apply.
+    pub fn state_publisher_restarted(&mut self) {
+        self.held = None;
+        self.awaiting = None;
+        if self.phase == MissionPhase::FlyingAssessment {
+            self.assessment.flight = None;
+            self.assessment.next = None;
+            self.assessment.wanted = true;
+        }
+    }
+
+    /// A validated map sample (older versions are ignored). A map that adds a box during the
+    /// assessment asks for a P1 re-plan; any new map rebuilds the search model.
+    pub fn on_map(&mut self, map: &MapSample) -> bool {
+        if map.version <= self.map_version() {
+            return false;
+        }
+        let boxes = (map.object_count, map.obstacle_count);
+        if boxes != self.map_boxes
+            && matches!(self.phase, MissionPhase::FlyingAssessment | MissionPhase::Assessing)
+            && self.map_version() > 0
+        {
+            self.assessment.wanted = true;
+        }
+        self.map_boxes = boxes;
+        let scn = super::scenario_on_map(&self.scenario, map);
+        // The safety check and the fallback use the newest map at once, before any model is built.
+        self.fallback.keep_out = super::grown_keep_out(&scn);
+        self.latest_map = Some(Box::new(*map));
+        self.map_dirty = true;
+        true
+    }
+
+    /// A validated state: the answer now, or `None` when a solve is to answer it (take the job
+    /// from [`Self::next_job`]).
+    pub fn on_state(&mut self, sequence: u64, state: AgentState) -> Option<Command> {
+        self.latest_state = Some((sequence, state));
+        // An older state still waiting gets nothing more: the caller answered it by now.
+        self.awaiting = None;
+        if self.phase == MissionPhase::Start {
+            if self.assessment.waypoints.is_empty() {
+                self.phase = MissionPhase::Searching;
+            } else {
+                self.phase = MissionPhase::Assessing;
+                self.assessment.wanted = true;
+            }
+        }
+        if self.phase == MissionPhase::FlyingAssessment {
+            self.advance_flight(sequence);
+        }
+        match self.phase {
+            MissionPhase::Start | MissionPhase::Assessing => {
+                if self.job_out {
+                    Some(self.hold(sequence, &state, FallbackCause::Preparing))
+                } else {
+                    // The first P1 answers this state (in-process at once; in the pipeline it
+                    // comes later and the deadline's fallback holds).
+                    self.awaiting = Some((sequence, state));
+                    None
+                }
+            }
+            MissionPhase::FlyingAssessment => Some(self.assessment_command(sequence, &state)),
+            MissionPhase::Searching => self.search_state(sequence, state),
+            MissionPhase::Done => Some(self.hold(sequence, &state, FallbackCause::MissionDone)),
+        }
+    }
+
+    /// Marks the waypoints the flight has passed; ends the assessment after the last.
+    fn advance_flight(&mut self, sequence: u64) {
+        let a = &mut self.assessment;
+        if a.next.as_ref().is_some_and(|n| sequence >= n.first_sequence) {
+            a.flight = a.next.take();
+        }
+        let Some(f) = &a.flight else { return };
+        let flown = sequence.saturating_sub(f.first_sequence) as usize;
+        if sequence >= f.first_sequence {
+            for (k, &t) in f.plan.visit_times.iter().enumerate() {
+                if flown >= t {
+                    a.done[f.waypoints[k]] = true;
+                }
+            }
+        }
+        if a.done.iter().all(|d| *d) {
+            eprintln!("[mission] assessment done: every waypoint passed");
+            self.end_assessment();
+        }
+    }
+
+    fn end_assessment(&mut self) {
+        self.phase = MissionPhase::Searching;
+        self.assessment.flight = None;
+        self.assessment.next = None;
+        self.assessment.wanted = false;
+    }
+
+    /// The flight's plan from `sequence` on, rolled out from the measured `state`: fly its step if
+    /// that commits only to safe, seen space, else brake. A plan whose rest is no longer clear on
+    /// the newest map asks for a re-plan.
+    fn assessment_command(&mut self, sequence: u64, state: &AgentState) -> Command {
+        let Some((trajectory, rest_safe, info)) = self.flight_step(sequence, state) else {
+            // Between plans (the first re-plan of a restarted run): hold.
+            return self.hold(sequence, state, FallbackCause::Preparing);
+        };
+        if !rest_safe && !self.job_out && self.assessment.next.is_none() {
+            self.assessment.wanted = true;
+        }
+        if self.commits_safely(state, &trajectory.states[0]) {
+            let status = if self.assessment.flight.as_ref().is_some_and(|f| f.plan.status == SolveStatus::Optimal) {
+                PlannerStatus::Optimal
+            } else {
+                PlannerStatus::TimeLimited
+            };
+            Command { sequence, phase: Phase::Assessment, status, cause: FallbackCause::None, trajectory, solve: info }
+        } else {
+            self.record.unsafe_brakes += 1;
+            let t = self.fallback.braking(state);
+            Command {
+                sequence,
+                phase: Phase::Assessment,
+                status: PlannerStatus::FallbackBraking,
+                cause: FallbackCause::PlanUnsafe,
+                trajectory: t,
+                solve: None,
+            }
+        }
+    }
+
+    /// The flight's controls from `sequence` rolled out from `state`, whether the rest of the plan
+    /// (to its last visit) is clear of the newest map, and the P1 solve on its first step.
+    fn flight_step(&self, sequence: u64, state: &AgentState) -> Option<(Trajectory, bool, Option<SolveInfo>)> {
+        let f = self.assessment.flight.as_ref()?;
+        let i = sequence.saturating_sub(f.first_sequence) as usize;
+        let rest = &f.plan.controls[i.min(f.plan.controls.len())..f.steps.max(i).min(f.plan.controls.len())];
+        if rest.is_empty() {
+            return None;
+        }
+        let mut s = *state;
+        let states: Vec<AgentState> = rest
+            .iter()
+            .map(|u| {
+                s = self.agent.step(&s, &self.agent.clip_control(&s, u));
+                s
+            })
+            .collect();
+        let rest_safe = is_safe(&state.position, &states, &self.fallback.keep_out, &self.scenario.bounds, true);
+        let mut t = Trajectory { len: rest.len().min(self.fallback.horizon).max(1), ..Default::default() };
+        let mut s = *state;
+        for k in 0..t.len {
+            let want = rest.get(k).copied().unwrap_or_else(|| self.agent.braking_control(&s));
+            let u = self.agent.clip_control(&s, &want);
+            s = self.agent.step(&s, &u);
+            t.controls[k] = u;
+            t.states[k] = s;
+        }
+        let info = (i == 0).then(|| SolveInfo {
+            tick_ms: f.plan.solve_ms + f.plan.build_ms,
+            binaries: f.plan.binaries,
+            nodes: f.plan.nodes,
+            ..Default::default()
+        });
+        Some((t, rest_safe, info))
+    }
+
+    /// The step into `first` is clear of the newest map with its braking path, and with a sensing
+    /// range that path stays in the space the map has seen.
+    fn commits_safely(&self, state: &AgentState, first: &AgentState) -> bool {
+        let keep_out = &self.fallback.keep_out;
+        match self.options.sensing_range {
+            Some(range) => {
+                commits_within(&self.agent, state, first, range, self.scenario.agent.safety_margin, keep_out, &self.scenario.bounds)
+            }
+            None => is_safe(&state.position, &stopping_path(&self.agent, first, 20), keep_out, &self.scenario.bounds, true),
+        }
+    }
+
+    fn search_state(&mut self, sequence: u64, state: AgentState) -> Option<Command> {
+        let model_ready = self.model_version > 0;
+        if model_ready {
+            self.visits.observe(&state.position);
+            if self.visits.all_visited() {
+                if self.loop_mission {
+                    return Some(self.restart_search(sequence, &state));
+                }
+                return Some(self.finish(MissionEnd::Complete, sequence, &state));
+            }
+            let open = (0..self.visits.len()).any(|n| !self.visits.flags()[n] && !self.unreachable.iter().any(|(u, _)| *u == n));
+            if !open {
+                return Some(self.finish(MissionEnd::Unreachable, sequence, &state));
+            }
+        }
+        if self.search_steps >= self.max_steps {
+            return Some(self.finish(MissionEnd::MaxSteps, sequence, &state));
+        }
+        self.search_steps += 1;
+        if !model_ready {
+            return Some(self.preparing(sequence, &state));
+        }
+        self.awaiting = Some((sequence, state));
+        None
+    }
+
+    fn finish(&mut self, end: MissionEnd, sequence: u64, state: &AgentState) -> Command {
+        eprintln!("[mission] search over: {}", end.as_str());
+        self.end = Some(end);
+        self.phase = MissionPhase::Done;
+        self.hold(sequence, state, FallbackCause::MissionDone)
+    }
+
+    /// `--loop-mission`: forget the visits and build a fresh model on the latest map.
+    fn restart_search(&mut self, sequence: u64, state: &AgentState) -> Command {
+        eprintln!("[mission] every cuboid visited: searching again (--loop-mission)");
+        self.visits.clear();
+        self.model_version = 0;
+        self.unreachable.clear();
+        self.map_dirty = self.latest_map.is_some();
+        self.search_steps += 1;
+        self.preparing(sequence, state)
+    }
+
+    /// While a model is prepared: the held plan shifted if safe, else a braking hold.
+    fn preparing(&mut self, sequence: u64, state: &AgentState) -> Command {
+        let mut c = self.fallback(sequence, state, FallbackCause::Preparing);
+        if c.status == PlannerStatus::FallbackBraking {
+            c.status = PlannerStatus::Hold;
+        }
+        c
+    }
+
+    /// Braking from `state`, status `hold` (not planning: preparing, mission over, a state that
+    /// cannot be planned on).
+    pub fn hold(&self, sequence: u64, state: &AgentState, cause: FallbackCause) -> Command {
+        Command {
+            sequence,
+            phase: self.wire_phase(),
+            status: PlannerStatus::Hold,
+            cause,
+            trajectory: self.fallback.braking(state),
+            solve: None,
+        }
+    }
+
+    /// The one fallback for `sequence` (its solve failed, was late, or was never started): the
+    /// held plan shifted to it if safe and committing only to seen space, else braking. A state
+    /// that was waiting is answered by this.
+    pub fn fallback(&mut self, sequence: u64, state: &AgentState, cause: FallbackCause) -> Command {
+        if self.awaiting.is_some_and(|(s, _)| s == sequence) {
+            self.awaiting = None;
+        }
+        match self.phase {
+            MissionPhase::Start | MissionPhase::Assessing => return self.hold(sequence, state, cause),
+            MissionPhase::FlyingAssessment => return self.assessment_command(sequence, state),
+            MissionPhase::Done => return self.hold(sequence, state, FallbackCause::MissionDone),
+            MissionPhase::Searching => {}
+        }
+        let (t, mut status) = self.fallback.fallback(state, sequence, self.held.as_ref());
+        let t = if status == PlannerStatus::FallbackShifted && !self.commits_safely(state, &t.states[0]) {
+            status = PlannerStatus::FallbackBraking;
+            self.fallback.braking(state)
+        } else {
+            t
+        };
+        Command { sequence, phase: self.wire_phase(), status, cause, trajectory: t, solve: None }
+    }
+
+    /// The next job to run, if the worker is idle: a P1 (re-)plan, a new map's model, else the
+    /// P2 step of the waiting state (only with `step_time_limit_s`, the time it may take).
+    pub fn next_job(&mut self, step_time_limit_s: Option<f64>) -> Option<Job> {
+        if self.job_out {
+            return None;
+        }
+        let job = self.assess_job().or_else(|| self.map_job()).or_else(|| self.step_job(step_time_limit_s))?;
+        self.job_out = true;
+        Some(job)
+    }
+
+    fn assess_job(&mut self) -> Option<Job> {
+        if !self.assessment.wanted || !matches!(self.phase, MissionPhase::Assessing | MissionPhase::FlyingAssessment) {
+            return None;
+        }
+        let (sequence, state) = self.latest_state?;
+        self.assessment.wanted = false;
+        let remaining: Vec<usize> = (0..self.assessment.waypoints.len()).filter(|j| !self.assessment.done[*j]).collect();
+        if remaining.is_empty() {
+            self.end_assessment();
+            return None;
+        }
+        let asm_limit = self.scenario.assessment.as_ref().map_or(1.0, |a| a.time_limit_s);
+        let (start_sequence, start, warm_start, time_limit_s) = if self.phase == MissionPhase::Assessing {
+            // The first plan: from the state it answers (the vehicle holds until it comes).
+            (sequence, state, None, asm_limit)
+        } else {
+            self.record.p1_replans += 1;
+            let k = self.assessment.lookahead;
+            let (start, warm) = self.predict_flight(sequence, &state, k);
+            (sequence + k, start, Some(warm), self.assessment.replan_time_limit_s)
+        };
+        self.record.p1_solves += 1;
+        eprintln!(
+            "[mission] P1 {}: {} waypoints from {:?}, map v{}",
+            if warm_start.is_some() { "re-plan" } else { "plan" },
+            remaining.len(),
+            start.position.map(|v| (v * 10.0).round() / 10.0),
+            self.map_version()
+        );
+        let waypoints = remaining.iter().map(|j| self.assessment.waypoints[*j]).collect();
+        self.pending_waypoints = remaining;
+        Some(Job::Assess(AssessJob {
+            start_sequence,
+            state: start,
+            waypoints,
+            keep_out: self.fallback.keep_out.clone(),
+            warm_start,
+            time_limit_s,
+        }))
+    }
+
+    /// Where the vehicle will be `k` states after `sequence` (it flies the plan's steps while
+    /// they commit safely, else brakes, as [`Self::assessment_command`] does), and the rest of
+    /// the plan from there (the re-plan's warm start).
+    fn predict_flight(&self, sequence: u64, state: &AgentState, k: u64) -> (AgentState, Vec<Vec3>) {
+        let mut s = *state;
+        let mut seq = sequence;
+        for _ in 0..k {
+            let u = match self.flight_step(seq, &s) {
+                Some((t, _, _)) if self.commits_safely(&s, &t.states[0]) => t.controls[0],
+                _ => self.agent.braking_control(&s),
+            };
+            s = self.agent.step(&s, &u);
+            seq += 1;
+        }
+        let rest = self
+            .assessment
+            .flight
+            .as_ref()
+            .map(|f| {
+                let i = seq.saturating_sub(f.first_sequence) as usize;
+                f.plan.controls.get(i..).map(|c| c.to_vec()).unwrap_or_default()
+            })
+            .unwrap_or_default();
+        (s, rest)
+    }
+
+    fn map_job(&mut self) -> Option<Job> {
+        if !self.map_dirty {
+            return None;
+        }
+        let map = self.latest_map.clone()?;
+        self.map_dirty = false;
+        Some(Job::SetMap(map))
+    }
+
+    fn step_job(&mut self, time_limit_s: Option<f64>) -> Option<Job> {
+        if self.phase != MissionPhase::Searching || self.model_version == 0 {
+            return None;
+        }
+        let (sequence, state) = self.awaiting?;
+        let time_limit_s = time_limit_s?;
+        Some(Job::Step(StepJob { sequence, state, time_limit_s, visited: self.visits.flags().to_vec() }))
+    }
+
+    /// A job's outcome; the answer to the waiting state when it is the one it was for.
+    pub fn on_outcome(&mut self, outcome: Outcome) -> Option<Command> {
+        self.job_out = false;
+        match outcome {
+            Outcome::Assessed { start_sequence, plan } => self.on_assessed(start_sequence, plan),
+            Outcome::MapReady { version, cuboids, preset_visited, .. } => {
+                self.visits.replace(cuboids, &preset_visited);
+                if !self.restore.is_empty() {
+                    self.visits.restore(&self.restore);
+                }
+                // The list numbered the old map's cuboids.
+                self.unreachable.clear();
+                self.model_version = version;
+                None
+            }
+            Outcome::Stepped { sequence, map_version, plan, unreachable, .. } => {
+                if map_version == self.model_version {
+                    if let Some(list) = unreachable {
+                        self.unreachable = list;
+                    }
+                }
+                self.on_stepped(sequence, &plan)
+            }
+            Outcome::Skipped { .. } => None,
+            Outcome::Failed { sequence } => {
+                self.record.p2_no_solution += 1;
+                self.record.p2_no_solution_reason = Some("the solver failed without a plan".into());
+                let (s, state) = self.awaiting.filter(|(s, _)| *s == sequence)?;
+                Some(self.fallback(s, &state, FallbackCause::NoSolution))
+            }
+        }
+    }
+
+    fn on_assessed(&mut self, start_sequence: u64, plan: Box<AssessmentPlan>) -> Option<Command> {
+        if self.record.p1_first.is_none() {
+            self.record.p1_first = Some((*plan).clone());
+        }
+        let waypoints = std::mem::take(&mut self.pending_waypoints);
+        let steps = plan.visit_times.iter().copied().max().unwrap_or(0).min(plan.controls.len());
+        // The first plan answers the waiting state, or starts at the next one.
+        let first_sequence = if self.phase == MissionPhase::Assessing {
+            match (self.awaiting, self.latest_state) {
+                (Some((s, _)), _) => s,
+                (None, Some((s, _))) => s + 1,
+                (None, None) => start_sequence,
+            }
+        } else {
+            start_sequence
+        };
+        let verdict = if !plan.is_usable() {
+            Err(plan.failure.clone().unwrap_or_else(|| format!("P1 {}: no plan", plan.status.as_str())))
+        } else if steps == 0 {
+            Err("P1 plan visits no waypoint".to_string())
+        } else if !self.plan_clear(&plan, steps) {
+            Err(format!("the P1 plan ({:?} formulation) crosses a keep-out box of the map", self.options.formulation))
+        } else {
+            Ok(())
+        };
+        if let Err(why) = verdict {
+            eprintln!("[mission] {why}: not flown; searching on the map as it is");
+            self.record.p1_rejected = Some(why);
+            self.end_assessment();
+            return self.answer_awaiting();
+        }
+        eprintln!("[mission] P1 {} in {:.0} ms: {} steps to the last waypoint", plan.status.as_str(), plan.solve_ms, steps);
+        let flight = Flight { plan, first_sequence, steps, waypoints };
+        if self.phase == MissionPhase::Assessing {
+            self.assessment.flight = Some(flight);
+            self.phase = MissionPhase::FlyingAssessment;
+        } else {
+            self.assessment.next = Some(flight);
+        }
+        self.answer_awaiting()
+    }
+
+    /// The P1 plan's path to its last visit is clear of the newest map (the paper's P1 knows no
+    /// obstacles; the obstacle-aware one may have been solved on an older map).
+    fn plan_clear(&self, plan: &AssessmentPlan, steps: usize) -> bool {
+        is_safe(&plan.start, &plan.states[..steps], &self.fallback.keep_out, &self.scenario.bounds, true)
+    }
+
+    /// The waiting state's answer after the phase changed under it.
+    fn answer_awaiting(&mut self) -> Option<Command> {
+        let (sequence, state) = self.awaiting.take()?;
+        match self.phase {
+            MissionPhase::FlyingAssessment => Some(self.assessment_command(sequence, &state)),
+            MissionPhase::Searching => match self.search_state(sequence, state) {
+                Some(c) => Some(c),
+                // Searching wants a solve; the caller gets the job from next_job.
+                None => None,
+            },
+            _ => Some(self.hold(sequence, &state, FallbackCause::Preparing)),
+        }
+    }
+
+    fn on_stepped(&mut self, sequence: u64, plan: &Plan) -> Option<Command> {
+        let awaiting = self.awaiting.filter(|(s, _)| *s == sequence);
+        if plan.source == PlanSource::Done {
+            // Every cuboid left is visited or unreachable.
+            let (s, state) = awaiting?;
+            self.awaiting = None;
+            return Some(self.finish(MissionEnd::Unreachable, s, &state));
+        }
+        let info = SolveInfo {
+            tick_ms: plan.tick_ms(),
+            binaries: plan.binaries,
+            nodes: plan.nodes,
+            warm_start_accepted: plan.warm_start_accepted,
+            objective_error_bound: plan.objective_error_bound,
+        };
+        if plan.source.has_plan() {
+            let mut held =
+                HeldPlan { first_sequence: sequence, len: plan.controls.len().min(MAX_HORIZON), controls: [[0.0; 3]; MAX_HORIZON] };
+            held.controls[..held.len].copy_from_slice(&plan.controls[..held.len]);
+            if self.held.is_none_or(|h| h.first_sequence <= sequence) {
+                self.held = Some(held);
+            }
+        } else {
+            self.record.p2_no_solution += 1;
+            self.record.p2_no_solution_reason = plan.no_solution.clone();
+        }
+        let (s, state) = awaiting?;
+        self.awaiting = None;
+        if !plan.source.has_plan() {
+            let mut c = self.fallback(s, &state, FallbackCause::NoSolution);
+            c.solve = Some(info);
+            return Some(c);
+        }
+        let mut t = Trajectory { len: plan.controls.len().min(MAX_HORIZON), ..Default::default() };
+        t.controls[..t.len].copy_from_slice(&plan.controls[..t.len]);
+        t.states[..t.len].copy_from_slice(&plan.states[..t.len]);
+        // The model may be a map older than the newest: check on the newest before flying.
+        let safe =
+            is_safe(&state.position, &t.states[..t.len], &self.fallback.keep_out, &self.scenario.bounds, self.options.segment_avoidance)
+                && self.commits_safely(&state, &t.states[0]);
+        if !safe {
+            self.record.unsafe_brakes += 1;
+            let mut c = self.fallback(s, &state, FallbackCause::PlanUnsafe);
+            c.solve = Some(info);
+            return Some(c);
+        }
+        let status = if plan.source == PlanSource::Optimal { PlannerStatus::Optimal } else { PlannerStatus::TimeLimited };
+        Some(Command { sequence: s, phase: Phase::Search, status, cause: FallbackCause::None, trajectory: t, solve: Some(info) })
+    }
+}

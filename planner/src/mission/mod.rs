@@ -1,0 +1,72 @@
+//! The mission: one core that decides where the vehicle goes and what is reported, used alike by
+//! the closed loop in one process (`planner simulate`) and the pipeline's planner process
+//! (`planner node`). They differ only in how a state arrives, where the command goes, and when a
+//! solve runs (in-process, or on the node's solver thread against a deadline).
+//!
+//! - [`options`]: the planner's one typed, validated settings.
+//! - [`core`]: [`MissionCore`], the phases (hold, assessment P1 with re-plans, search P2, done),
+//!   visit bookkeeping and every command handed out.
+//! - [`jobs`]: the planning work as data ([`Job`] -> [`Outcome`]) and the [`Worker`] that runs it.
+//! - [`safety`] and [`fallback`]: the one safety check and the one fallback.
+//! - [`visits`]: `V(n)`, owned by the core.
+//! - [`summary`]: the mission summary (coverage, clearance and first contact, status, reasons).
+//! - [`reveal`]: the mapping stand-in that reveals the ground truth within sensing range.
+//! - [`map`]: wire maps to and from the scenario's boxes.
+
+pub mod core;
+pub mod fallback;
+pub mod jobs;
+pub mod map;
+pub mod options;
+pub mod reveal;
+pub mod safety;
+pub mod summary;
+pub mod visits;
+
+pub use self::core::{Command, MissionCore, MissionEnd, MissionPhase, SolveInfo};
+pub use jobs::{AssessJob, Job, Outcome, StepJob, Worker, WorkerHooks};
+pub use map::{map_sample, scenario_on_map};
+pub use options::{OptionsError, PlannerOptions};
+
+use crate::model::cuboids::SearchCuboid;
+use crate::model::geometry::Aabb;
+use crate::scenario::Scenario;
+
+/// Boxes the agent must keep out of, grown by the safety margin.
+pub fn grown_keep_out(scn: &Scenario) -> Vec<Aabb> {
+    scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin)).collect()
+}
+
+/// A box named by its corners (a map numbers only what has been revealed, so an index would not
+/// name the scenario's box).
+pub fn box_label(kind: &str, b: &Aabb) -> String {
+    format!("{kind} [{:.1}, {:.1}, {:.1}]-[{:.1}, {:.1}, {:.1}]", b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2])
+}
+
+/// Names of the boxes of [`grown_keep_out`], in its order, for messages.
+pub fn keep_out_labels(scn: &Scenario) -> Vec<String> {
+    scn.obstacles
+        .iter()
+        .map(|b| box_label("the obstacle", b))
+        .chain(scn.objects.iter().map(|o| box_label("the object", &o.bounds)))
+        .collect()
+}
+
+/// A finite box around everything in the scenario, for the guidance grid.
+pub fn guidance_area(scn: &Scenario, cuboids: &[SearchCuboid]) -> Aabb {
+    let mut lo = scn.agent.start;
+    let mut hi = scn.agent.start;
+    let boxes = scn.keep_out_boxes();
+    for b in boxes.iter().chain(cuboids.iter().map(|c| &c.bounds)) {
+        for k in 0..3 {
+            lo[k] = lo[k].min(b.min[k]);
+            hi[k] = hi[k].max(b.max[k]);
+        }
+    }
+    let mut area = Aabb::new(lo.map(|v| v - 60.0), hi.map(|v| v + 60.0));
+    for k in 0..3 {
+        area.min[k] = area.min[k].max(scn.bounds.min[k]);
+        area.max[k] = area.max[k].min(scn.bounds.max[k]);
+    }
+    area
+}

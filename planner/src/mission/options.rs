@@ -1,0 +1,190 @@
+//! The planner's settings: one typed, validated set for `planner simulate` and the pipeline's
+//! `planner node` (both build their MPC and P1 from it, so they plan alike).
+
+use thiserror::Error;
+
+use crate::milp::{OptionValue, SolverProfile, SolverSettings};
+use crate::scenario::{CuboidMode, Scenario};
+use crate::search::{Formulation, MpcSettings, P2Options};
+
+/// How the planner plans. `Default` is the product's configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannerOptions {
+    /// (P1) and (P2) as written in the paper, or the compact, obstacle-aware models.
+    pub formulation: Formulation,
+    /// Cuboid sizing; `None` takes the scenario's `search.cuboid_mode`.
+    pub cuboids: Option<CuboidMode>,
+    /// Create binaries only where the reachable boxes allow (P2).
+    pub prune: bool,
+    /// Offer HiGHS the shifted previous plan as a start (P2).
+    pub warm_start: bool,
+    /// Also offer straight pursuits of the target as starts (P2).
+    pub pursuit_start: bool,
+    /// Bound positions to where a plan can beat the warm start, before building (P2).
+    pub incumbent_prune: bool,
+    /// Passes of the incumbent boxes (>= 1).
+    pub incumbent_passes: usize,
+    /// Keep segments between samples out of obstacles (default) or only the samples (paper).
+    pub segment_avoidance: bool,
+    /// Override of the scenario's `search.max_steps`.
+    pub max_steps: Option<usize>,
+    /// HiGHS settings of the P2 solves; `None`: the profile's, with the scenario's time limit.
+    pub solver: Option<SolverSettings>,
+    /// Extra HiGHS options for the P2 solves, applied after the profile's.
+    pub highs_options: Vec<(String, OptionValue)>,
+    /// Base HiGHS settings of the P2 solves.
+    pub solver_profile: SolverProfile,
+    /// Range within which the map holds every box (the mapping's sensing range) [m]; `None`: the
+    /// map is complete from the start. With a range, no step is taken whose braking path leaves
+    /// the space the map has already seen (see `safety::commits_within`).
+    pub sensing_range: Option<f64>,
+}
+
+impl Default for PlannerOptions {
+    fn default() -> Self {
+        Self {
+            formulation: Formulation::Compact,
+            cuboids: None,
+            prune: true,
+            warm_start: true,
+            pursuit_start: true,
+            incumbent_prune: true,
+            incumbent_passes: 1,
+            segment_avoidance: true,
+            max_steps: None,
+            solver: None,
+            highs_options: Vec::new(),
+            solver_profile: SolverProfile::RealTime,
+            sensing_range: None,
+        }
+    }
+}
+
+/// A setting that cannot be used, named with the value.
+#[derive(Debug, Error, PartialEq)]
+pub enum OptionsError {
+    #[error("incumbent passes: expected an integer >= 1, got {0}")]
+    IncumbentPasses(usize),
+    #[error("sensing range: expected a finite range > 0 m, got {0}")]
+    SensingRange(f64),
+    #[error("max steps: expected >= 1, got 0")]
+    MaxSteps,
+    #[error("HiGHS option {name}={value:?}: {why}")]
+    HighsOption { name: String, value: String, why: String },
+}
+
+impl PlannerOptions {
+    /// The paper as written, for comparison: (P1) without obstacles, (P2) with its own binaries, no
+    /// pruning, no warm start, HiGHS defaults, cell-sized cuboids and avoidance at the samples only.
+    pub fn paper() -> Self {
+        Self {
+            formulation: Formulation::Paper,
+            cuboids: Some(CuboidMode::Paper),
+            prune: false,
+            warm_start: false,
+            pursuit_start: false,
+            incumbent_prune: false,
+            segment_avoidance: false,
+            solver_profile: SolverProfile::HighsDefaults,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every field once; HiGHS options are tried on a HiGHS instance, so that a mistyped
+    /// name or value is refused here and not silently by every later solve.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        if self.incumbent_passes < 1 {
+            return Err(OptionsError::IncumbentPasses(self.incumbent_passes));
+        }
+        if let Some(r) = self.sensing_range {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(OptionsError::SensingRange(r));
+            }
+        }
+        if self.max_steps == Some(0) {
+            return Err(OptionsError::MaxSteps);
+        }
+        for (name, value) in &self.highs_options {
+            crate::milp::check_option(name, value).map_err(|why| OptionsError::HighsOption {
+                name: name.clone(),
+                value: format!("{value:?}"),
+                why,
+            })?;
+        }
+        Ok(())
+    }
+
+    /// The cuboid sizing in force for `scn`.
+    pub fn cuboid_mode(&self, scn: &Scenario) -> CuboidMode {
+        self.cuboids.unwrap_or(scn.search.cuboid_mode)
+    }
+
+    pub fn max_steps(&self, scn: &Scenario) -> usize {
+        self.max_steps.unwrap_or(scn.search.max_steps)
+    }
+
+    /// The search MPC's settings for `scn`.
+    pub fn mpc_settings(&self, scn: &Scenario) -> MpcSettings {
+        let mut solver = self.solver.clone().unwrap_or_else(|| self.solver_profile.settings());
+        if self.solver.is_none() {
+            solver.time_limit_s = scn.search.time_limit_s;
+            if self.solver_profile == SolverProfile::RealTime {
+                solver.mip_abs_gap = real_time_abs_gap(scn.search.weights);
+            }
+        }
+        solver.extra.extend(self.highs_options.iter().cloned());
+        MpcSettings {
+            horizon: scn.search.horizon,
+            weights: scn.search.weights,
+            p2: P2Options {
+                formulation: self.formulation,
+                prune: self.prune,
+                segment_avoidance: self.segment_avoidance,
+                incumbent_prune: self.incumbent_prune,
+                incumbent_passes: self.incumbent_passes,
+                ..Default::default()
+            },
+            warm_start: self.warm_start,
+            pursuit_start: self.pursuit_start,
+            solver,
+            guidance_cell: 5.0,
+            stall_ticks: 60,
+        }
+    }
+}
+
+/// Absolute MIP gap of a P2 tick: stop once the incumbent is within this of the bound.
+///
+/// With visit rewards that matter (`c >= 0.01`), half the reward `c` of one cuboid, at most 1.0:
+/// no visit is given up for the gap's sake. With negligible rewards (the paper's fig6 weights,
+/// `c = 0.001`) only the distance term steers, and the gap is `a * 1 m^2`: a plan within 1 m^2 of
+/// the optimum's averaged squared distance to the target (docs/performance.md, rung 6).
+pub fn real_time_abs_gap(weights: [f64; 3]) -> f64 {
+    let [a, _, c] = weights;
+    if c >= 0.01 {
+        (0.5 * c).min(1.0)
+    } else {
+        (a * 1.0).clamp(1e-6, 1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_settings_are_refused_naming_the_field() {
+        assert_eq!(PlannerOptions::default().validate(), Ok(()));
+        let o = PlannerOptions { incumbent_passes: 0, ..Default::default() };
+        assert_eq!(o.validate(), Err(OptionsError::IncumbentPasses(0)));
+        let o = PlannerOptions { sensing_range: Some(-1.0), ..Default::default() };
+        assert_eq!(o.validate(), Err(OptionsError::SensingRange(-1.0)));
+        let o = PlannerOptions { highs_options: vec![("mip_rel_gapp".into(), OptionValue::Float(0.1))], ..Default::default() };
+        let e = o.validate().expect_err("a mistyped HiGHS option name");
+        assert!(e.to_string().contains("mip_rel_gapp"), "{e}");
+        let o = PlannerOptions { highs_options: vec![("presolve".into(), OptionValue::Int(3))], ..Default::default() };
+        assert!(o.validate().is_err(), "presolve takes a string");
+        let o = PlannerOptions { highs_options: vec![("mip_rel_gap".into(), OptionValue::Float(0.1))], ..Default::default() };
+        assert_eq!(o.validate(), Ok(()));
+    }
+}

@@ -1,0 +1,378 @@
+//! The mission summary, computed once from the flown path on the ground truth, for `planner
+//! simulate` and `planner launch` alike: coverage, clearance with the first contact, the status
+//! and its reasons. The status cannot hide a contact: any clearance below 0 is `collision`.
+
+use serde::Serialize;
+
+use super::box_label;
+use crate::model::cuboids::{coverage, SearchCuboid};
+use crate::model::geometry::{Aabb, Vec3};
+use crate::scenario::Scenario;
+use crate::search::Formulation;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissionStatus {
+    /// Every cuboid visited on the ground truth, and no contact.
+    Complete,
+    /// No contact, but cuboids left (the reason says which and why).
+    Incomplete,
+    /// The flown path touched or crossed an obstacle or object (`first_contact` says where).
+    Collision,
+    /// The run stopped before the mission ended (a process died, a timeout, Ctrl-C).
+    Aborted,
+}
+
+impl MissionStatus {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MissionStatus::Complete => "complete",
+            MissionStatus::Incomplete => "incomplete",
+            MissionStatus::Collision => "collision",
+            MissionStatus::Aborted => "aborted",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Default)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl Percentiles {
+    pub fn of(values: &[f64]) -> Self {
+        if values.is_empty() {
+            return Self::default();
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        Self { p50: percentile(&v, 0.5), p99: percentile(&v, 0.99), max: *v.last().unwrap_or(&0.0) }
+    }
+}
+
+/// Nearest-rank percentile of sorted values.
+pub fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Default)]
+pub struct BinaryStats {
+    pub max: usize,
+    pub mean: f64,
+}
+
+impl BinaryStats {
+    pub fn of(values: &[usize]) -> Self {
+        let max = values.iter().copied().max().unwrap_or(0);
+        let mean = if values.is_empty() { 0.0 } else { values.iter().sum::<usize>() as f64 / values.len() as f64 };
+        Self { max, mean }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct UnreachableCuboid {
+    pub cuboid: usize,
+    pub object: usize,
+    pub face: &'static str,
+    pub reason: String,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct AssessmentSummary {
+    pub status: String,
+    pub visit_times: Vec<usize>,
+    pub visit_l1_m: Vec<f64>,
+    pub objective: f64,
+    pub mip_gap: f64,
+    pub solve_ms: f64,
+    pub nodes: i64,
+    pub binaries: usize,
+    /// P1 solves: the first plan and the re-plans after the map gained a box.
+    pub solves: usize,
+    pub replans: usize,
+    /// Why a P1 plan was not flown (the latest), if one was not.
+    pub rejected: Option<String>,
+}
+
+/// Where the flown path first touched a box.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Contact {
+    /// Flight time of the contact from the first flown step [s].
+    pub time_s: f64,
+    /// The step whose segment made it (1-based: the segment into position `step`).
+    pub step: usize,
+    pub position: Vec3,
+    /// The box, by kind and corners.
+    pub keep_out: String,
+    /// Deepest penetration of that box along the whole path [m].
+    pub depth_m: f64,
+}
+
+/// The summary JSON (the pipeline adds its timing beside it).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub status: MissionStatus,
+    pub reason: Option<String>,
+    pub formulation: Formulation,
+    pub cuboid_mode: crate::scenario::CuboidMode,
+    pub prune: bool,
+    pub warm_start: bool,
+    pub assessment_steps: usize,
+    pub search_steps: usize,
+    pub cuboids_total: usize,
+    /// Cuboids of the ground truth the flown path passed through.
+    pub cuboids_visited: usize,
+    /// Fraction of the searched face area imaged from the flown positions inside cuboids.
+    pub coverage: f64,
+    /// Minimum distance of the flown polyline to any obstacle or object box [m] (< 0: contact).
+    pub min_clearance_m: f64,
+    /// The first contact, whenever `min_clearance_m < 0`.
+    pub first_contact: Option<Contact>,
+    /// Search ticks: guidance + model build + solve wall time [ms].
+    pub tick_ms: Percentiles,
+    pub binaries: BinaryStats,
+    pub fallbacks: usize,
+    pub warm_start_accepted: usize,
+    /// Largest bound on the objective error of the linearised squares over all ticks.
+    pub objective_error_bound: f64,
+    pub assessment: Option<AssessmentSummary>,
+    /// Cuboids that could not be searched, each with the reason.
+    pub unreachable: Vec<UnreachableCuboid>,
+}
+
+/// The flown path: the start, then one position per step with its phase.
+#[derive(Clone, Debug, Default)]
+pub struct FlownPath {
+    pub dt: f64,
+    pub start: Vec3,
+    pub positions: Vec<Vec3>,
+    /// Per position: it was reached by a search step (else assessment or hold).
+    pub search: Vec<bool>,
+}
+
+/// What the planner side knows, for the summary.
+#[derive(Clone, Debug, Default)]
+pub struct PlannerFacts {
+    pub assessment_steps: usize,
+    pub search_steps: usize,
+    pub tick_ms: Vec<f64>,
+    pub binaries: Vec<usize>,
+    pub fallbacks: usize,
+    pub warm_start_accepted: usize,
+    pub objective_error_bound: f64,
+    pub assessment: Option<AssessmentSummary>,
+    /// On the scenario's cuboids.
+    pub unreachable: Vec<UnreachableCuboid>,
+    /// How the planner ended ("complete", "max_steps", "unreachable", "error: ...", ...).
+    pub end: String,
+    /// More to say when incomplete (solver trouble).
+    pub notes: Vec<String>,
+}
+
+/// The summary of a mission flown on `scn` (the ground truth) with `cuboids` (its search cuboids).
+pub fn summarize(
+    scn: &Scenario,
+    options: &super::PlannerOptions,
+    cuboids: &[SearchCuboid],
+    path: &FlownPath,
+    facts: &PlannerFacts,
+    abort: Option<&str>,
+) -> Summary {
+    let visited = visited_on(cuboids, path);
+    let mut imaged: Vec<Vec3> = Vec::new();
+    let mut prev = path.start;
+    for (p, search) in path.positions.iter().zip(&path.search) {
+        if *search {
+            if imaged.is_empty() {
+                imaged.push(prev);
+            }
+            imaged.push(*p);
+        }
+        prev = *p;
+    }
+    let cov = if imaged.is_empty() { 0.0 } else { coverage(&scn.objects, cuboids, scn.camera.fov_deg, &imaged).fraction };
+    let boxes = labelled_boxes(scn);
+    let (clearance, first_contact) = clearance_and_contact(path, &boxes);
+    let seen = visited.iter().filter(|v| **v).count();
+    let all = seen == cuboids.len();
+    let unreachable_note = || {
+        if facts.unreachable.is_empty() {
+            String::new()
+        } else {
+            let list: Vec<String> =
+                facts.unreachable.iter().map(|u| format!("cuboid {} (object[{}] {}): {}", u.cuboid, u.object, u.face, u.reason)).collect();
+            format!("; {} unreachable: {}", facts.unreachable.len(), list.join("; "))
+        }
+    };
+    let incomplete_reason = || {
+        format!(
+            "{seen} of {} cuboids visited (planner: {}){}{}",
+            cuboids.len(),
+            facts.end,
+            unreachable_note(),
+            facts.notes.iter().map(|n| format!("; {n}")).collect::<String>()
+        )
+    };
+    let (status, reason) = match (&first_contact, abort) {
+        (Some(c), abort) => (
+            MissionStatus::Collision,
+            Some(format!(
+                "contact with {} at t = {:.0} s (step {}), {:.2} m deep{}",
+                c.keep_out,
+                c.time_s,
+                c.step,
+                c.depth_m,
+                abort.map(|a| format!("; the run was also aborted: {a}")).unwrap_or_default()
+            )),
+        ),
+        (None, Some(a)) => (MissionStatus::Aborted, Some(format!("{a}; so far {}", incomplete_reason()))),
+        (None, None) if all => (MissionStatus::Complete, None),
+        (None, None) => (MissionStatus::Incomplete, Some(incomplete_reason())),
+    };
+    Summary {
+        scenario: scn.name.clone(),
+        status,
+        reason,
+        formulation: options.formulation,
+        cuboid_mode: options.cuboid_mode(scn),
+        prune: options.prune,
+        warm_start: options.warm_start,
+        assessment_steps: facts.assessment_steps,
+        search_steps: facts.search_steps,
+        cuboids_total: cuboids.len(),
+        cuboids_visited: seen,
+        coverage: cov,
+        min_clearance_m: clearance,
+        first_contact,
+        tick_ms: Percentiles::of(&facts.tick_ms),
+        binaries: BinaryStats::of(&facts.binaries),
+        fallbacks: facts.fallbacks,
+        warm_start_accepted: facts.warm_start_accepted,
+        objective_error_bound: facts.objective_error_bound,
+        assessment: facts.assessment.clone(),
+        unreachable: facts.unreachable.clone(),
+    }
+}
+
+/// Per cuboid: a position of the flown search phase lies inside it (`V(n)` on the ground truth).
+pub fn visited_on(cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<bool> {
+    let mut visited = vec![false; cuboids.len()];
+    for (p, _) in path.positions.iter().zip(&path.search).filter(|(_, s)| **s) {
+        for (c, v) in cuboids.iter().zip(visited.iter_mut()) {
+            *v |= c.bounds.contains(p, 1e-9);
+        }
+    }
+    visited
+}
+
+/// The ground truth's boxes with their names.
+fn labelled_boxes(scn: &Scenario) -> Vec<(Aabb, String)> {
+    scn.obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (*b, box_label(&format!("obstacle[{i}]"), b)))
+        .chain(scn.objects.iter().enumerate().map(|(i, o)| (o.bounds, box_label(&format!("object[{i}]"), &o.bounds))))
+        .collect()
+}
+
+/// Minimum signed distance of the flown polyline to the boxes [m], and its first contact.
+pub fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) -> (f64, Option<Contact>) {
+    let mut best = f64::INFINITY;
+    let mut contact: Option<Contact> = None;
+    for (b, _) in boxes {
+        best = best.min(b.signed_distance(&path.start));
+    }
+    let mut prev = path.start;
+    for (i, p) in path.positions.iter().enumerate() {
+        for (b, label) in boxes {
+            let d = b.segment_signed_distance(&prev, p);
+            best = best.min(d);
+            if d < 0.0 {
+                match &mut contact {
+                    None => {
+                        let at = first_point_inside(b, &prev, p);
+                        contact = Some(Contact {
+                            time_s: i as f64 * path.dt + entry_fraction(&prev, p, &at) * path.dt,
+                            step: i + 1,
+                            position: at,
+                            keep_out: label.clone(),
+                            depth_m: -d,
+                        });
+                    }
+                    Some(c) if c.keep_out == *label => c.depth_m = c.depth_m.max(-d),
+                    Some(_) => {}
+                }
+            }
+        }
+        prev = *p;
+    }
+    (best, contact)
+}
+
+/// The first point of the segment `a -> b` inside `bx` (to 1 cm).
+fn first_point_inside(bx: &Aabb, a: &Vec3, b: &Vec3) -> Vec3 {
+    let at = |f: f64| [0, 1, 2].map(|k| a[k] + f * (b[k] - a[k]));
+    let len = crate::model::geometry::dist(a, b);
+    let n = ((len / 0.01).ceil() as usize).clamp(1, 100_000);
+    (0..=n).map(|i| at(i as f64 / n as f64)).find(|p| bx.signed_distance(p) < 0.0).unwrap_or(*b)
+}
+
+fn entry_fraction(a: &Vec3, b: &Vec3, p: &Vec3) -> f64 {
+    let len = crate::model::geometry::dist(a, b);
+    if len <= 0.0 {
+        0.0
+    } else {
+        crate::model::geometry::dist(a, p) / len
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario() -> Scenario {
+        let text = "name = \"t\"\n[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [0.0, 0.0, 10.0]\n[camera]\nfov_deg = 60.0\n[search]\nhorizon = 5\nweights = [0.3, 0.001, 0.001]\nmax_steps = 10\n[[obstacle]]\nmin = [20.0, -5.0, 0.0]\nmax = [30.0, 5.0, 20.0]\n";
+        Scenario::parse(text, std::path::Path::new("t.toml")).expect("scenario")
+    }
+
+    #[test]
+    fn a_path_through_an_obstacle_is_a_collision_with_its_first_contact_even_when_every_cuboid_was_visited() {
+        let scn = scenario();
+        let path =
+            FlownPath { dt: 1.0, start: [0.0, 0.0, 10.0], positions: vec![[10.0, 0.0, 10.0], [40.0, 0.0, 10.0]], search: vec![true, true] };
+        // No cuboids: "every cuboid visited" holds trivially, and the contact must still win.
+        let s = summarize(&scn, &super::super::PlannerOptions::default(), &[], &path, &PlannerFacts::default(), None);
+        assert_eq!(s.status, MissionStatus::Collision);
+        assert!(s.min_clearance_m <= -5.0 + 1e-9, "{}", s.min_clearance_m);
+        let c = s.first_contact.expect("a contact");
+        assert_eq!(c.step, 2);
+        assert!((c.position[0] - 20.0).abs() < 0.02 && c.position[1].abs() < 1e-9, "{:?}", c.position);
+        assert!((c.time_s - (1.0 + 10.0 / 30.0)).abs() < 1e-3, "{}", c.time_s);
+        assert!(c.keep_out.starts_with("obstacle[0] [20.0, -5.0, 0.0]"), "{}", c.keep_out);
+        assert!((c.depth_m - 5.0).abs() < 1e-9);
+        // An abort does not hide it either.
+        let s =
+            summarize(&scn, &super::super::PlannerOptions::default(), &[], &path, &PlannerFacts::default(), Some("planner exited early"));
+        assert_eq!(s.status, MissionStatus::Collision);
+        assert!(s.reason.unwrap().contains("also aborted"));
+    }
+
+    #[test]
+    fn a_clear_path_is_complete_only_with_every_cuboid_and_aborted_when_cut_short() {
+        let scn = scenario();
+        let path = FlownPath { dt: 1.0, start: [0.0, 0.0, 10.0], positions: vec![[0.0, 10.0, 10.0]], search: vec![true] };
+        let s = summarize(&scn, &super::super::PlannerOptions::default(), &[], &path, &PlannerFacts::default(), None);
+        assert_eq!((s.status, s.first_contact.is_none()), (MissionStatus::Complete, true));
+        assert!(s.min_clearance_m > 14.0);
+        let s = summarize(&scn, &super::super::PlannerOptions::default(), &[], &path, &PlannerFacts::default(), Some("timeout"));
+        assert_eq!(s.status, MissionStatus::Aborted);
+        assert!(s.reason.unwrap().starts_with("timeout"));
+    }
+}
