@@ -73,7 +73,7 @@ fn command_ok(c: &CommandSample) -> bool {
     c.layout_version == LAYOUT_VERSION
         && c.phase <= 3
         && c.status <= 4
-        && c.fallback_cause <= 7
+        && c.fallback_cause <= 8
         && c.warm_start_accepted <= 1
         && n <= MAX_HORIZON
         && time_ok(c.monotonic_ns)
@@ -128,7 +128,7 @@ proptest! {
         if plausible {
             c.phase %= 5;
             c.status %= 6;
-            c.fallback_cause %= 9;
+            c.fallback_cause %= 10;
             c.warm_start_accepted &= 1;
             c.horizon %= 40;
             c.monotonic_ns = NOW;

@@ -4,10 +4,12 @@
 
 use std::path::Path;
 
+use planner::mission::summary::MissionStatus;
+use planner::mission::PlannerOptions;
 use planner::model::dynamics::AgentState;
 use planner::scenario::Scenario;
 use planner::search::{Mpc, PlanSource};
-use planner::simulate::{mpc_settings, simulate, SimOptions};
+use planner::simulate::simulate;
 
 const BASE: &str = r#"
 name = "hard"
@@ -39,14 +41,14 @@ fn cuboids_inside_an_obstacle_are_reported_and_the_rest_searched() {
     // A slab in front of the +x face swallows its cuboids (x 190..192) entirely.
     let text = format!("{BASE}\n[[obstacle]]\nmin = [180.0, 100.0, 0.0]\nmax = [200.0, 210.0, 80.0]\n");
     let scn = Scenario::parse(&text, Path::new("hard.toml")).unwrap();
-    let r = simulate(&scn, &SimOptions::default());
+    let r = simulate(&scn, &PlannerOptions::default(), false);
     let s = &r.summary;
-    assert_eq!(s.status, "incomplete");
+    assert_eq!(s.status, MissionStatus::Incomplete);
     let plus_x: Vec<usize> = r.cuboids.iter().enumerate().filter(|(_, c)| c.face.name() == "+x").map(|(i, _)| i).collect();
     assert!(!plus_x.is_empty());
     for n in &plus_x {
         let u = s.unreachable.iter().find(|u| u.cuboid == *n).expect("+x cuboid reported");
-        assert!(u.reason.contains("obstacle[0]"), "{}", u.reason);
+        assert!(u.reason.contains("obstacle [180.0, 100.0, 0.0]-[200.0, 210.0, 80.0]"), "{}", u.reason);
     }
     // Everything else is searched.
     for (n, seen) in r.visited.iter().enumerate() {
@@ -71,8 +73,8 @@ fn an_enclosed_object_has_no_free_path() {
         text += &format!("\n[[obstacle]]\nmin = {min:?}\nmax = {max:?}\n");
     }
     let scn = Scenario::parse(&text, Path::new("enclosed.toml")).unwrap();
-    let r = simulate(&scn, &SimOptions::default());
-    assert_eq!(r.summary.status, "incomplete");
+    let r = simulate(&scn, &PlannerOptions::default(), false);
+    assert_eq!(r.summary.status, MissionStatus::Incomplete);
     assert_eq!(r.summary.unreachable.len(), r.cuboids.len());
     assert!(r.summary.unreachable.iter().all(|u| u.reason.contains("no collision-free path")), "{:?}", r.summary.unreachable);
     assert!(r.summary.min_clearance_m >= 0.0);
@@ -84,14 +86,14 @@ fn an_enclosed_object_has_no_free_path() {
 fn a_state_inside_a_grown_obstacle_plans_its_way_out() {
     let scn = Scenario::parse(BASE, Path::new("hard.toml")).unwrap();
     let cuboids = planner::model::cuboids::search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth);
-    let keep_out = planner::simulate::grown_keep_out(&scn);
+    let keep_out = planner::mission::grown_keep_out(&scn);
     let mut mpc = Mpc::new(
         scn.agent_model(),
-        mpc_settings(&scn, &SimOptions::default()),
+        PlannerOptions::default().mpc_settings(&scn),
         cuboids.iter().map(|c| c.bounds).collect(),
         keep_out.clone(),
         scn.bounds,
-        planner::simulate::guidance_area(&scn, &cuboids),
+        planner::mission::guidance_area(&scn, &cuboids),
     );
     // 0.4 m from the object's -x face: inside the 1 m safety margin, still drifting towards it
     // (the next sample, p + dT v = 139.9, is already fixed by the dynamics).
@@ -99,7 +101,7 @@ fn a_state_inside_a_grown_obstacle_plans_its_way_out() {
     let object = scn.objects[0].bounds;
     let mut prev = x.position;
     for _ in 0..5 {
-        let plan = mpc.step(&x);
+        let plan = mpc.step(&x, &vec![false; cuboids.len()]);
         assert!(matches!(plan.source, PlanSource::Optimal | PlanSource::TimeLimited), "{:?}", plan.source);
         x = mpc.agent.step(&x, &plan.controls[0]);
         assert!(object.segment_signed_distance(&prev, &x.position) > 0.0, "collided: {:?}", x.position);

@@ -2,8 +2,10 @@
 
 use std::path::Path;
 
+use planner::mission::summary::MissionStatus;
+use planner::mission::PlannerOptions;
 use planner::scenario::Scenario;
-use planner::simulate::{simulate, SimOptions};
+use planner::simulate::simulate;
 
 fn load(name: &str) -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name)).unwrap()
@@ -12,7 +14,7 @@ fn load(name: &str) -> Scenario {
 #[test]
 fn p1_on_paper_fig4_reaches_all_seven_waypoints() {
     let scn = load("paper-fig4.toml");
-    let r = simulate(&scn, &SimOptions::default());
+    let r = simulate(&scn, &PlannerOptions::default(), false);
     let a = r.assessment.expect("fig4 has an assessment phase");
     assert!(a.status.has_solution(), "{:?}", a.status);
     assert_eq!(a.visit_l1.len(), 7);
@@ -26,15 +28,15 @@ fn p1_on_paper_fig4_reaches_all_seven_waypoints() {
         let l1: f64 = (0..3).map(|k| (p[k] - w[k]).abs()).sum();
         assert!(l1 <= 1.0, "waypoint {j}: {l1}");
     }
-    assert_eq!(r.summary.status, "complete");
+    assert_eq!(r.summary.status, MissionStatus::Complete);
 }
 
 fn search_completes(name: &str) {
     let scn = load(name);
-    let r = simulate(&scn, &SimOptions::default());
+    let r = simulate(&scn, &PlannerOptions::default(), false);
     let s = &r.summary;
     assert_eq!(s.cuboids_visited, s.cuboids_total, "{name}: {s:?}");
-    assert_eq!(s.status, "complete");
+    assert_eq!(s.status, MissionStatus::Complete);
     assert!(s.min_clearance_m >= 0.0, "{name}: min clearance {}", s.min_clearance_m);
     assert!(s.coverage >= 0.99, "{name}: coverage {}", s.coverage);
     assert_eq!(r.ticks.len(), s.search_steps + s.assessment_steps);

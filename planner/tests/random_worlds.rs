@@ -3,8 +3,10 @@
 
 use std::path::Path;
 
+use planner::mission::summary::MissionStatus;
+use planner::mission::PlannerOptions;
 use planner::scenario::Scenario;
-use planner::simulate::{simulate, SimOptions};
+use planner::simulate::simulate;
 use planner::world_gen::generate;
 
 fn run_seeds(seeds: std::ops::Range<u64>) -> Vec<String> {
@@ -15,19 +17,19 @@ fn run_seeds(seeds: std::ops::Range<u64>) -> Vec<String> {
         let text = generate(seed, objects, obstacles);
         let name = format!("gen-world --seed {seed} --objects {objects} --obstacles {obstacles}");
         let scn = Scenario::parse(&text, Path::new(&name)).unwrap_or_else(|e| panic!("{name}: generated an invalid file: {e}"));
-        let r = simulate(&scn, &SimOptions::default());
+        let r = simulate(&scn, &PlannerOptions::default(), false);
         let s = &r.summary;
         assert!(s.min_clearance_m >= 0.0, "{name}: min clearance {} m", s.min_clearance_m);
         for (n, seen) in r.visited.iter().enumerate() {
             let why = s.unreachable.iter().find(|u| u.cuboid == n);
             assert!(*seen || why.is_some_and(|u| !u.reason.is_empty()), "{name}: cuboid {n} neither visited nor reported");
         }
-        if s.status != "complete" {
+        if s.status != MissionStatus::Complete {
             assert!(s.reason.as_ref().is_some_and(|r| !r.is_empty()), "{name}: incomplete without a reason");
         }
         lines.push(format!(
             "seed {seed}: {} {}/{} visited, {} unreachable, min clearance {:.2} m, {} steps",
-            s.status,
+            s.status.as_str(),
             s.cuboids_visited,
             s.cuboids_total,
             s.unreachable.len(),
