@@ -12,6 +12,13 @@ pub const AREA: [f64; 3] = [500.0, 500.0, 150.0];
 
 /// A scenario TOML with `objects` objects of interest and `obstacles` obstacles, from `seed`.
 pub fn generate(seed: u64, objects: usize, obstacles: usize) -> String {
+    generate_world(seed, objects, obstacles, false)
+}
+
+/// As [`generate`]; with `assessment`, also an `[assessment]` whose waypoints (one per object,
+/// low, beside it) are placed where the straight line from the start crosses the most obstacles,
+/// so that an obstacle-blind P1 would fly through them.
+pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: bool) -> String {
     let mut rng = SplitMix64(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5eed);
     let faces_all = ["-x", "+x", "-y", "+y", "+z"];
     let mut placed: Vec<Aabb> = Vec::new(); // search regions of the objects placed so far
@@ -92,15 +99,53 @@ pub fn generate(seed: u64, objects: usize, obstacles: usize) -> String {
             b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]
         );
     }
+    if assessment && !objs.is_empty() {
+        let boxes: Vec<Aabb> = objs.iter().map(|(b, _, _)| *b).chain(obs.iter().copied()).collect();
+        let mut waypoints = Vec::new();
+        let mut tour = 0.0;
+        let mut from = start;
+        for (b, d, _) in &objs {
+            let c = b.centre();
+            // Beside each side of the object, half way out to its search distance, 15 m up.
+            let candidates =
+                [[b.min[0] - 0.5 * d, c[1]], [b.max[0] + 0.5 * d, c[1]], [c[0], b.min[1] - 0.5 * d], [c[0], b.max[1] + 0.5 * d]]
+                    .map(|[x, y]| [x, y, 15.0]);
+            let free = |p: &[f64; 3]| {
+                (0..2).all(|k| p[k] > 5.0 && p[k] < AREA[k] - 5.0) && !boxes.iter().any(|o| o.inflated(3.0).contains(p, 0.0))
+            };
+            let crossings = |p: &[f64; 3]| obs.iter().filter(|o| o.segment_intersects(&start, p)).count();
+            let best = candidates.iter().filter(|p| free(p)).max_by_key(|p| crossings(p));
+            if let Some(p) = best {
+                tour += crate::model::geometry::dist(&from, p);
+                from = *p;
+                waypoints.push(*p);
+            }
+        }
+        if !waypoints.is_empty() {
+            let list: Vec<String> = waypoints.iter().map(|p| format!("[{:.2}, {:.2}, {:.2}]", p[0], p[1], p[2])).collect();
+            // About 10 m/s along the straight tour, with room for detours round obstacles.
+            let horizon = ((tour / 10.0).ceil() as usize + 15).clamp(20, 80);
+            let _ = writeln!(
+                s,
+                "[assessment]\nhorizon = {horizon}\ntime_limit_s = 20.0\nmip_rel_gap = 0.01\nwaypoints = [{}]\n",
+                list.join(", ")
+            );
+        }
+    }
     s
 }
 
 /// `planner gen-world --seed N --objects K --obstacles M [--out FILE]`.
 pub fn cli(args: &[String]) -> std::process::ExitCode {
-    let usage = "usage: planner gen-world --seed N --objects K --obstacles M [--out FILE]";
+    let usage = "usage: planner gen-world --seed N --objects K --obstacles M [--assessment] [--out FILE]";
     let (mut seed, mut objects, mut obstacles, mut out) = (None, 1usize, 0usize, None::<std::path::PathBuf>);
+    let mut assessment = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
+        if a == "--assessment" {
+            assessment = true;
+            continue;
+        }
         let v = it.next();
         match (a.as_str(), v.map(|v| v.parse::<u64>())) {
             ("--seed", Some(Ok(n))) => seed = Some(n),
@@ -117,7 +162,7 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
         eprintln!("error: gen-world: --seed is required\n{usage}");
         return std::process::ExitCode::from(2);
     };
-    let text = generate(seed, objects, obstacles);
+    let text = generate_world(seed, objects, obstacles, assessment);
     match out {
         Some(path) => {
             if let Err(e) = crate::bench::write_file(&path, &text) {

@@ -485,7 +485,8 @@ fn launch_with_hook(run: &Run, max_steps: u32, hook: &str) -> (ExitStatus, Value
 #[test]
 fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
     let run = Run::new("solverfail", 150, Duration::from_secs(80));
-    let (status, s) = launch_with_hook(&run, 15, "--inject-solver-failure");
+    // 25 steps: the first few are holds while the search model is built (longer on a loaded machine).
+    let (status, s) = launch_with_hook(&run, 25, "--inject-solver-failure");
     assert!(status.success(), "planner launch: {status}");
     assert_eq!(s["status"], "incomplete", "{s:#}");
     let reason = s["reason"].as_str().unwrap_or_default();
@@ -495,7 +496,7 @@ fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
     let causes = &s["pipeline"]["fallback_causes"];
     let preparing = causes["preparing"].as_u64().unwrap_or(0);
     assert!(causes["no_solution"].as_u64().unwrap_or(0) >= 10, "{s:#}");
-    assert_eq!(u(&s, &["fallbacks"]) + preparing, 15, "every search step a flagged fallback (or a hold while preparing): {s:#}");
+    assert_eq!(u(&s, &["fallbacks"]) + preparing, 25, "every search step a flagged fallback (or a hold while preparing): {s:#}");
     assert_eq!(u(&s, &["pipeline", "late_publications"]), 0, "{s:#}");
     assert!(u(&s, &["deadline_misses"]) <= 1, "{s:#}");
     let left = services::leftover_files(&run.prefix);
@@ -513,8 +514,59 @@ fn solver_thread_panic_stops_the_planner_with_the_reason() {
     assert_eq!(s["status"], "aborted", "{s:#}");
     let reason = s["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("planner exited early") && reason.contains("solver thread stopped unexpectedly"), "{reason}");
-    // Stopped within a few ticks of the first search solve, long before the 40 steps.
-    assert!(u(&s, &["search_steps"]) < 10, "{s:#}");
+    // Stopped within a few ticks of the first search solve (the holds before it, while the model
+    // is built, depend on the machine's load), long before the 40 steps.
+    assert!(u(&s, &["pipeline", "solves_started"]) <= 1, "{s:#}");
+    assert!(u(&s, &["fallbacks"]) <= 3, "{s:#}");
+    assert!(u(&s, &["search_steps"]) < 40, "{s:#}");
     let left = services::leftover_files(&run.prefix);
     assert!(left.is_empty(), "{left:?}");
+}
+
+/// The children of `pid` (from `/proc`), with their command lines.
+fn children_of(pid: u32) -> Vec<(u32, String)> {
+    let list = std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children")).unwrap_or_default();
+    list.split_whitespace()
+        .filter_map(|c| c.parse::<u32>().ok())
+        .map(|c| (c, std::fs::read_to_string(format!("/proc/{c}/cmdline")).unwrap_or_default().replace('\0', " ")))
+        .collect()
+}
+
+/// `kill -9` of the planner during `planner launch`: the planner writes no report, and the launch
+/// still writes its summary, `aborted`, naming the dead process and what is known so far (the
+/// flight as the estimator recorded it, the planner's ticks from its flight log).
+#[test]
+fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
+    let run = Run::new("killsummary", 150, Duration::from_secs(80));
+    let summary = run.path("summary.json");
+    let mut cmd = Command::new(bin_dir().join("planner"));
+    cmd.current_dir(repo_root())
+        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--timeout-s", "60", "--rt-priority", "0"])
+        .arg("--out")
+        .arg(&run.out)
+        .arg("--summary-json")
+        .arg(&summary)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .process_group(0);
+    let mut child = cmd.spawn().expect("start planner launch");
+    run.pgid.store(child.id() as i32, Ordering::Relaxed);
+    let log = run.path("planner_report.log.jsonl");
+    // Mid-search: the planner has logged a few solves.
+    wait_for("the planner's first solves", Duration::from_secs(40), || {
+        std::fs::read_to_string(&log).is_ok_and(|t| t.matches("\"record\":\"solve\"").count() >= 3)
+    });
+    let planner = children_of(child.id()).into_iter().find(|(_, c)| c.contains(" node ")).expect("the planner process");
+    // SAFETY: kill(2) on a child of the launch this test started.
+    unsafe { libc::kill(planner.0 as i32, libc::SIGKILL) };
+    let status = child.wait().expect("wait");
+    assert_eq!(status.code(), Some(1), "an aborted launch exits 1: {status}");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("the summary is written")).expect("JSON");
+    assert_eq!(s["status"], "aborted", "{s:#}");
+    let reason = s["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("planner exited early") && reason.contains("signal: 9"), "{reason}");
+    assert!(reason.contains("planner report missing"), "{reason}");
+    assert!(u(&s, &["search_steps"]) >= 3, "the flight so far is kept: {s:#}");
+    assert!(s["min_clearance_m"].as_f64().is_some_and(|c| c >= 0.0), "{s:#}");
+    assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
 }

@@ -642,13 +642,13 @@ impl MissionCore {
         self.job_out = false;
         match outcome {
             Outcome::Assessed { start_sequence, plan } => self.on_assessed(start_sequence, plan),
-            Outcome::MapReady { version, cuboids, preset_visited, .. } => {
+            Outcome::MapReady { version, cuboids, preset_visited, unreachable, .. } => {
                 self.visits.replace(cuboids, &preset_visited);
                 if !self.restore.is_empty() {
                     self.visits.restore(&self.restore);
                 }
-                // The list numbered the old map's cuboids.
-                self.unreachable.clear();
+                // The old list numbered the old map's cuboids.
+                self.unreachable = unreachable;
                 self.model_version = version;
                 None
             }

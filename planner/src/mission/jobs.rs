@@ -49,10 +49,12 @@ pub enum Outcome {
         start_sequence: u64,
         plan: Box<AssessmentPlan>,
     },
+    /// `unreachable`: the cuboids the new model already knows it cannot search (`Mpc::unreachable`).
     MapReady {
         version: u32,
         cuboids: Vec<SearchCuboid>,
         preset_visited: Vec<bool>,
+        unreachable: Vec<(usize, String)>,
         build_ms: f64,
     },
     /// `unreachable`: the cuboids of this map the search gave up on, with the reason
@@ -159,10 +161,11 @@ impl Worker {
             super::guidance_area(&scn, &cuboids),
         );
         mpc.set_keep_out_labels(super::keep_out_labels(&scn));
+        let unreachable = mpc.unreachable();
+        self.unreachable_sent = mpc.unreachable_count();
         self.mpc = Some(mpc);
         self.map_version = map.version;
-        self.unreachable_sent = 0;
-        Outcome::MapReady { version: map.version, cuboids, preset_visited, build_ms: t0.elapsed().as_secs_f64() * 1e3 }
+        Outcome::MapReady { version: map.version, cuboids, preset_visited, unreachable, build_ms: t0.elapsed().as_secs_f64() * 1e3 }
     }
 
     fn step(&mut self, job: StepJob) -> Outcome {

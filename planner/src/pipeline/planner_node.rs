@@ -723,7 +723,13 @@ mod tests {
 
     fn map_ready(cuboids: Vec<Aabb>) -> Outcome {
         let n = cuboids.len();
-        Outcome::MapReady { version: 1, cuboids: cuboids.into_iter().map(cuboid).collect(), preset_visited: vec![false; n], build_ms: 0.0 }
+        Outcome::MapReady {
+            version: 1,
+            cuboids: cuboids.into_iter().map(cuboid).collect(),
+            preset_visited: vec![false; n],
+            unreachable: Vec::new(),
+            build_ms: 0.0,
+        }
     }
 
     fn node_without_map() -> (PlannerNode, Receiver<Job>) {
