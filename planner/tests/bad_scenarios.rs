@@ -149,10 +149,11 @@ fn paper_fig5_unmodified_runs() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The cases above break an embedded copy of the shipped scenario; the copy must be the shipped
+/// file, byte for byte. A missing or unreadable file fails the test (it used to pass silently).
 #[test]
 fn embedded_copy_matches_the_shipped_scenario() {
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-fig5.toml");
-    if let Ok(text) = std::fs::read_to_string(&shipped) {
-        assert_eq!(text, PAPER_FIG5, "scenarios/paper-fig5.toml changed; update PAPER_FIG5");
-    }
+    let text = std::fs::read_to_string(&shipped).unwrap_or_else(|e| panic!("cannot read {}: {e}", shipped.display()));
+    assert_eq!(text, PAPER_FIG5, "scenarios/paper-fig5.toml changed; update PAPER_FIG5");
 }
