@@ -63,9 +63,12 @@ proptest! {
     }
 
     /// The reachable boxes contain every state reached by any control sequence within the
-    /// limits, from any state within the limits.
+    /// limits, from any state within the limits, and they are tight: full throttle on every axis
+    /// (`+u_max`, clipped to the speed limit as the model clips it) reaches the max face of every
+    /// step's box, full reverse the min face, within 1e-9 of the box's scale (so infinite or
+    /// padded boxes fail).
     #[test]
-    fn reachable_boxes_contain_every_feasible_rollout(
+    fn reachable_boxes_contain_every_feasible_rollout_and_full_throttle_reaches_each_face(
         v0 in [-15.0f64..15.0, -15.0f64..15.0, -15.0f64..15.0],
         raw in proptest::collection::vec([-60.0f64..60.0, -60.0f64..60.0, -60.0f64..60.0], 1..15),
         dt in 0.1f64..2.0,
@@ -75,12 +78,28 @@ proptest! {
         let m = AgentModel::new(dt, mass, drag, 15.0, 20.0);
         let x0 = AgentState { position: [0.0; 3], velocity: v0 };
         let boxes = m.reachable_boxes(&x0, raw.len());
+        prop_assert_eq!(boxes.len(), raw.len());
         let mut x = x0;
         for (t, u) in raw.iter().enumerate() {
             let u = m.clip_control(&x, u);
             prop_assert!(u.iter().all(|c| c.abs() <= 20.0 + 1e-9));
             x = m.step(&x, &u);
             prop_assert!(boxes[t].contains(&x.position, 1e-7), "step {t}: {:?} outside {:?}", x.position, boxes[t]);
+        }
+        // Tightness: the extreme rollouts lie on the faces.
+        for sign in [1.0, -1.0] {
+            let mut x = x0;
+            for (t, b) in boxes.iter().enumerate() {
+                let u = m.clip_control(&x, &[sign * m.u_max; 3]);
+                x = m.step(&x, &u);
+                for k in 0..3 {
+                    let face = if sign > 0.0 { b.max[k] } else { b.min[k] };
+                    let tol = 1e-9 * (1.0 + b.max[k].abs() + b.min[k].abs());
+                    prop_assert!(face.is_finite(), "step {t} axis {k}: face {face}");
+                    prop_assert!((x.position[k] - face).abs() <= tol,
+                        "step {t} axis {k}: extreme rollout at {} but the box face is at {face} ({:?})", x.position[k], b);
+                }
+            }
         }
     }
 }
