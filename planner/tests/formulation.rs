@@ -153,23 +153,31 @@ proptest! {
     }
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+/// Cases of `incumbent_boxes_keep_every_plan_at_least_as_good`.
+const INCUMBENT_CASES: u32 = 200;
 
-    /// The incumbent boxes cut off no plan at least as good as the incumbent: of two feasible
-    /// rollouts, with the worse one's objective as the incumbent, both stay points of the smaller
-    /// model, with the objectives they had in the full one. The target sits near the first plan,
-    /// so the incumbent is tight enough to shrink a box in about 40 % of the cases (measured: 154
-    /// of 404 builds, 66 with fewer binaries), with one pass and with four.
-    #[test]
-    fn incumbent_boxes_keep_every_plan_at_least_as_good(
+/// The incumbent boxes cut off no plan at least as good as the incumbent: of two feasible
+/// rollouts, with the worse one's objective as the incumbent, both stay points of the smaller
+/// model, with the objectives they had in the full one, with one pass and with four (whose boxes
+/// lie inside the one-pass boxes). The target sits near the first plan, so the incumbent is tight
+/// enough to shrink a box in about 40 % of the builds (measured: 154 of 404, 66 with fewer
+/// binaries). The test counts the builds that shrank a box and those that lost binaries and
+/// fails unless both happen often (at least a quarter, resp. a twentieth, of the builds): a
+/// cut that never shrinks anything would otherwise pass.
+#[test]
+fn incumbent_boxes_keep_every_plan_at_least_as_good() {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let builds = AtomicUsize::new(0);
+    let shrank = AtomicUsize::new(0);
+    let fewer_binaries = AtomicUsize::new(0);
+    proptest!(ProptestConfig { cases: INCUMBENT_CASES, ..ProptestConfig::default() }, |(
         v0 in vec3(-15.0, 15.0),
         raw_a in proptest::collection::vec(vec3(-40.0, 40.0), 8),
         raw_b in proptest::collection::vec(vec3(-40.0, 40.0), 8),
         cub_offsets in proptest::collection::vec((vec3(-60.0, 60.0), vec3(1.0, 30.0)), 1..12),
         obs_offsets in proptest::collection::vec((vec3(-80.0, 80.0), vec3(2.0, 40.0)), 0..4),
         target in vec3(-10.0, 10.0),
-    ) {
+    )| {
         let m = agent();
         let x0 = AgentState { position: [0.0, 0.0, 500.0], velocity: v0 };
         let horizon = raw_a.len();
@@ -211,6 +219,7 @@ proptest! {
             })
             .collect();
         pb.incumbent = Some(objectives[0].max(objectives[1]));
+        let mut one_pass: Option<Vec<Aabb>> = None;
         for passes in [1, 4] {
             let opt = P2Options { incumbent_passes: passes, ..opt.clone() };
             let cut = P2Model::build(&pb, &opt);
@@ -219,6 +228,14 @@ proptest! {
             for (tau, (c, r)) in cut.reach.iter().zip(&full.reach).enumerate() {
                 prop_assert!((0..3).all(|k| c.min[k] >= r.min[k] && c.max[k] <= r.max[k]), "step {tau}: {c:?} outside {r:?}");
             }
+            // More passes only tighten.
+            if let Some(first) = &one_pass {
+                for (tau, (c, r)) in cut.reach.iter().zip(first).enumerate() {
+                    prop_assert!((0..3).all(|k| c.min[k] >= r.min[k] - 1e-9 && c.max[k] <= r.max[k] + 1e-9), "step {tau}: 4 passes {c:?} outside 1 pass {r:?}");
+                }
+            } else {
+                one_pass = Some(cut.reach.clone());
+            }
             for ((controls, _), j) in plans.iter().zip(&objectives) {
                 let x = cut.start_vector(&pb, &opt, controls);
                 let violation = cut.milp.max_violation(&x);
@@ -226,8 +243,22 @@ proptest! {
                 let j_cut = cut.milp.objective(&x);
                 prop_assert!((j_cut - j).abs() <= 1e-6 * (1.0 + j.abs()), "{passes} passes: objective {j} became {j_cut}");
             }
+            builds.fetch_add(1, Relaxed);
+            let smaller = cut.reach.iter().zip(&full.reach).any(|(c, r)| (0..3).any(|k| c.min[k] > r.min[k] + 1e-6 || c.max[k] < r.max[k] - 1e-6));
+            if smaller {
+                shrank.fetch_add(1, Relaxed);
+            }
+            if cut.num_binaries() < full.num_binaries() {
+                fewer_binaries.fetch_add(1, Relaxed);
+            }
         }
-    }
+    });
+    let (builds, shrank, fewer) = (builds.into_inner(), shrank.into_inner(), fewer_binaries.into_inner());
+    eprintln!("incumbent boxes: {shrank} of {builds} builds shrank a box, {fewer} lost binaries");
+    // At least: cases persisted in formulation.proptest-regressions run first, in addition.
+    assert!(builds >= 2 * INCUMBENT_CASES as usize, "{builds} builds");
+    assert!(4 * shrank >= builds, "only {shrank} of {builds} builds shrank any box");
+    assert!(20 * fewer >= builds, "only {fewer} of {builds} builds lost a binary");
 }
 
 /// The cut is not empty talk: 25 m before one of fig5's cuboids, at rest, with the optimal plan
