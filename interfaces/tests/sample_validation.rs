@@ -6,6 +6,10 @@
 //!   restatement of the wire contract (`docs/interfaces.md`) holds.
 //! - **Corruptions**: a valid sample with one field broken (NaN/inf, out of range, wrong layout
 //!   version, counts above capacity, inverted boxes, unknown enums) is rejected with that reason.
+//! - **Valid maps on purpose** (`valid_map`): random bytes almost never make a valid map, so maps
+//!   are also generated valid by construction (any counts up to capacity, boxes up to the range
+//!   limit, every face mask, garbage past the counts); each is accepted, and each of its entries
+//!   broken in one named way is rejected with that reason.
 
 use std::mem::{size_of, MaybeUninit};
 
@@ -114,7 +118,7 @@ proptest! {
     #[test]
     fn raw_map_bytes(b in raw(size_of::<MapSample>()), counts in (0u32..40, 0u32..70)) {
         let mut m: MapSample = from_bytes(&b);
-        let _ = validate_map(&m, NOW);
+        prop_assert_eq!(validate_map(&m, NOW).is_ok(), map_ok(&m));
         m.object_count = counts.0;
         m.obstacle_count = counts.1;
         m.monotonic_ns = NOW;
@@ -194,5 +198,243 @@ proptest! {
             _ => { s.monotonic_ns = NOW + 2_000_000_000; RejectReason::Timestamp }
         };
         prop_assert_eq!(validate_state(&s, NOW), Err(want));
+    }
+}
+
+/// One valid box: `min < max` on every axis, inside `+-MAX_ABS_POSITION_M` (sometimes exactly on
+/// the limit).
+fn valid_box() -> impl Strategy<Value = WireBox> {
+    let limit = MAX_ABS_POSITION_M;
+    (proptest::array::uniform3(-limit..limit - 1e3), proptest::array::uniform3(1e-3..1e3f64), proptest::array::uniform3(any::<bool>()))
+        .prop_map(move |(lo, size, on_limit)| {
+            let mut b = WireBox { min: lo, max: [0, 1, 2].map(|k| lo[k] + size[k]) };
+            for k in 0..3 {
+                if on_limit[k] {
+                    // Alternate which side touches the limit.
+                    if k % 2 == 0 {
+                        b.min[k] = -limit;
+                    } else {
+                        b.max[k] = limit;
+                        b.min[k] = limit - size[k];
+                    }
+                }
+            }
+            b
+        })
+}
+
+/// One valid object of interest: any non-empty face mask, any subset of it already searched, a
+/// search distance in `(0, MAX_SEARCH_DISTANCE_M]`.
+fn valid_object() -> impl Strategy<Value = WireObject> {
+    (valid_box(), prop_oneof![1e-3..MAX_SEARCH_DISTANCE_M, Just(MAX_SEARCH_DISTANCE_M)], 1u32..64, any::<u32>()).prop_map(
+        |(bounds, search_distance, face_mask, searched)| WireObject {
+            bounds,
+            search_distance,
+            face_mask,
+            searched_mask: searched & face_mask,
+        },
+    )
+}
+
+/// A valid map with `objects` and `obstacles` entries in use (counts drawn up to capacity), any
+/// accepted timestamp, and invalid garbage in every entry past the counts (which must be ignored).
+fn valid_map(min_count: usize) -> impl Strategy<Value = MapSample> {
+    (
+        proptest::collection::vec(valid_object(), min_count..=MAX_OBJECTS),
+        proptest::collection::vec(valid_box(), min_count..=MAX_OBSTACLES),
+        1u64..=NOW + 1_000_000_000,
+        any::<u32>(),
+    )
+        .prop_map(|(objects, obstacles, monotonic_ns, version)| {
+            let garbage = WireBox { min: [f64::NAN; 3], max: [f64::NEG_INFINITY; 3] };
+            let mut m = MapSample {
+                layout_version: LAYOUT_VERSION,
+                version,
+                object_count: objects.len() as u32,
+                obstacle_count: obstacles.len() as u32,
+                monotonic_ns,
+                objects: [WireObject { bounds: garbage, search_distance: -1.0, face_mask: 0, searched_mask: 7 }; MAX_OBJECTS],
+                obstacles: [garbage; MAX_OBSTACLES],
+            };
+            m.objects[..objects.len()].copy_from_slice(&objects);
+            m.obstacles[..obstacles.len()].copy_from_slice(&obstacles);
+            m
+        })
+}
+
+/// One way to break one entry (or field) of a valid map, and the reason validation must give.
+#[derive(Clone, Copy, Debug)]
+enum MapCorruption {
+    LayoutVersion,
+    ZeroTimestamp,
+    FutureTimestamp,
+    TooManyObjects,
+    TooManyObstacles,
+    ObjectCornerNotFinite,
+    ObjectBoxEmpty,
+    ObjectCornerOutOfRange,
+    DistanceNotFinite,
+    DistanceNotPositive,
+    DistanceTooLarge,
+    FaceMaskEmpty,
+    FaceMaskUnknownBit,
+    SearchedNotSubset,
+    ObstacleCornerNotFinite,
+    ObstacleBoxInverted,
+    ObstacleCornerOutOfRange,
+}
+
+impl MapCorruption {
+    const ALL: [MapCorruption; 17] = [
+        MapCorruption::LayoutVersion,
+        MapCorruption::ZeroTimestamp,
+        MapCorruption::FutureTimestamp,
+        MapCorruption::TooManyObjects,
+        MapCorruption::TooManyObstacles,
+        MapCorruption::ObjectCornerNotFinite,
+        MapCorruption::ObjectBoxEmpty,
+        MapCorruption::ObjectCornerOutOfRange,
+        MapCorruption::DistanceNotFinite,
+        MapCorruption::DistanceNotPositive,
+        MapCorruption::DistanceTooLarge,
+        MapCorruption::FaceMaskEmpty,
+        MapCorruption::FaceMaskUnknownBit,
+        MapCorruption::SearchedNotSubset,
+        MapCorruption::ObstacleCornerNotFinite,
+        MapCorruption::ObstacleBoxInverted,
+        MapCorruption::ObstacleCornerOutOfRange,
+    ];
+
+    /// Breaks `m` (object `i`, obstacle `j`, axis `k`, with `bad` a NaN or an infinity) and returns
+    /// the reason validation must give.
+    fn apply(self, m: &mut MapSample, i: usize, j: usize, k: usize, bad: f64) -> RejectReason {
+        let corner = |b: &mut WireBox, v: f64| if k % 2 == 0 { b.min[k] = v } else { b.max[k] = v };
+        match self {
+            MapCorruption::LayoutVersion => {
+                m.layout_version = LAYOUT_VERSION + 1 + k as u32;
+                RejectReason::LayoutVersion
+            }
+            MapCorruption::ZeroTimestamp => {
+                m.monotonic_ns = 0;
+                RejectReason::Timestamp
+            }
+            MapCorruption::FutureTimestamp => {
+                m.monotonic_ns = NOW + 1_000_000_001;
+                RejectReason::Timestamp
+            }
+            MapCorruption::TooManyObjects => {
+                m.object_count = (MAX_OBJECTS + 1 + i) as u32;
+                RejectReason::Capacity
+            }
+            MapCorruption::TooManyObstacles => {
+                m.obstacle_count = (MAX_OBSTACLES + 1 + j) as u32;
+                RejectReason::Capacity
+            }
+            MapCorruption::ObjectCornerNotFinite => {
+                corner(&mut m.objects[i].bounds, bad);
+                RejectReason::NonFinite
+            }
+            MapCorruption::ObjectBoxEmpty => {
+                m.objects[i].bounds.max[k] = m.objects[i].bounds.min[k];
+                RejectReason::EmptyBox
+            }
+            MapCorruption::ObjectCornerOutOfRange => {
+                // Finite, and still min < max: only the range is wrong.
+                if k % 2 == 0 {
+                    m.objects[i].bounds.min[k] = -2.0 * MAX_ABS_POSITION_M;
+                } else {
+                    m.objects[i].bounds.max[k] = 2.0 * MAX_ABS_POSITION_M;
+                }
+                RejectReason::OutOfRange
+            }
+            MapCorruption::DistanceNotFinite => {
+                m.objects[i].search_distance = bad;
+                RejectReason::NonFinite
+            }
+            MapCorruption::DistanceNotPositive => {
+                m.objects[i].search_distance = if k == 0 { 0.0 } else { -m.objects[i].search_distance };
+                RejectReason::NonPositiveDistance
+            }
+            MapCorruption::DistanceTooLarge => {
+                m.objects[i].search_distance = MAX_SEARCH_DISTANCE_M * 1.000001;
+                RejectReason::OutOfRange
+            }
+            MapCorruption::FaceMaskEmpty => {
+                m.objects[i].face_mask = 0;
+                m.objects[i].searched_mask = 0;
+                RejectReason::FaceMask
+            }
+            MapCorruption::FaceMaskUnknownBit => {
+                m.objects[i].face_mask |= 1 << (6 + k);
+                RejectReason::FaceMask
+            }
+            MapCorruption::SearchedNotSubset => {
+                let o = &mut m.objects[i];
+                if o.face_mask == 63 {
+                    o.face_mask = 62;
+                }
+                // The lowest face not in the mask, marked searched.
+                o.searched_mask |= 1 << (!o.face_mask).trailing_zeros();
+                RejectReason::FaceMask
+            }
+            MapCorruption::ObstacleCornerNotFinite => {
+                corner(&mut m.obstacles[j], bad);
+                RejectReason::NonFinite
+            }
+            MapCorruption::ObstacleBoxInverted => {
+                let b = &mut m.obstacles[j];
+                std::mem::swap(&mut b.min[k], &mut b.max[k]);
+                RejectReason::EmptyBox
+            }
+            MapCorruption::ObstacleCornerOutOfRange => {
+                corner(&mut m.obstacles[j], if k % 2 == 0 { -1.5 * MAX_ABS_POSITION_M } else { 1.5 * MAX_ABS_POSITION_M });
+                RejectReason::OutOfRange
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1024, ..ProptestConfig::default() })]
+
+    /// Every map built valid (any counts up to capacity, corners up to the range limit, any face
+    /// masks, garbage past the counts) is accepted, and the independent restatement agrees.
+    #[test]
+    fn valid_maps_are_accepted(m in valid_map(0)) {
+        prop_assert!(map_ok(&m), "the strategy made an invalid map: {:?}", m);
+        prop_assert_eq!(validate_map(&m, NOW), Ok(()));
+    }
+
+    /// A valid map with one entry broken in one named way (any object or obstacle, not only the
+    /// first) is rejected with that reason; the same break past the counts is ignored.
+    #[test]
+    fn valid_maps_with_one_entry_broken_are_rejected_with_its_reason(
+        m in valid_map(1),
+        corruption in proptest::sample::select(MapCorruption::ALL.to_vec()),
+        i in any::<proptest::sample::Index>(),
+        j in any::<proptest::sample::Index>(),
+        k in 0usize..3,
+        bad in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)],
+    ) {
+        prop_assert_eq!(validate_map(&m, NOW), Ok(()));
+        let (i, j) = (i.index(m.object_count as usize), j.index(m.obstacle_count as usize));
+        let mut broken = m;
+        let want = corruption.apply(&mut broken, i, j, k, bad);
+        prop_assert_eq!(validate_map(&broken, NOW), Err(want), "{:?} of object {} / obstacle {}", corruption, i, j);
+        prop_assert!(!map_ok(&broken));
+        // Entries past the counts are not looked at: break the first unused one instead.
+        let per_entry = !matches!(
+            corruption,
+            MapCorruption::LayoutVersion | MapCorruption::ZeroTimestamp | MapCorruption::FutureTimestamp
+                | MapCorruption::TooManyObjects | MapCorruption::TooManyObstacles
+        );
+        if per_entry && (m.object_count as usize) < MAX_OBJECTS && (m.obstacle_count as usize) < MAX_OBSTACLES {
+            let mut unused = m;
+            let (ui, uj) = (m.object_count as usize, m.obstacle_count as usize);
+            unused.objects[ui] = m.objects[0];
+            unused.obstacles[uj] = m.obstacles[0];
+            corruption.apply(&mut unused, ui, uj, k, bad);
+            prop_assert_eq!(validate_map(&unused, NOW), Ok(()), "{:?} past the counts", corruption);
+        }
     }
 }
