@@ -165,4 +165,62 @@ mod tests {
         assert_eq!(load(&path, "s").expect("loads").map(|c| c.search_steps), Some(8), "the newest is on disk after drop");
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    /// A fresh directory for one test, and the checkpoint path in it.
+    fn scratch(tag: &str) -> (PathBuf, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("sar-checkpoint-unit-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("cp.json");
+        (dir, path)
+    }
+
+    #[test]
+    fn a_checkpoint_of_another_format_is_refused_naming_both_formats() {
+        let (dir, path) = scratch("format");
+        // Same fields, another format number (an older planner, or a newer one).
+        for other in [0, CHECKPOINT_FORMAT + 1, u32::MAX] {
+            write_atomic(&path, &Checkpoint { format: other, ..cp() }).expect("write");
+            let e = load(&path, "s").expect_err("another format must be refused");
+            assert!(e.contains(&path.display().to_string()), "{e}");
+            assert!(e.contains(&format!("format {other}")) && e.contains(&format!("writes {CHECKPOINT_FORMAT}")), "{e}");
+        }
+        // Another format whose fields changed (one renamed, one added): refused for its format,
+        // not as a parse error about some field.
+        let later = format!(
+            r#"{{"format": {}, "scenario": "s", "assessment_done": true, "map_version": 2, "steps": 7, "cells": [], "vehicle": 3}}"#,
+            CHECKPOINT_FORMAT + 1
+        );
+        std::fs::write(&path, later).expect("write");
+        let e = load(&path, "s").expect_err("another format must be refused");
+        assert!(e.contains(&format!("format {}", CHECKPOINT_FORMAT + 1)) && e.contains(&format!("writes {CHECKPOINT_FORMAT}")), "{e}");
+        // Another format of another scenario: the format is the reason (its other fields may mean
+        // something else).
+        write_atomic(&path, &Checkpoint { format: CHECKPOINT_FORMAT + 1, scenario: "other".into(), ..cp() }).expect("write");
+        let e = load(&path, "s").expect_err("refused");
+        assert!(e.contains("format"), "{e}");
+        // No format at all: refused, naming the file and the missing field.
+        std::fs::write(&path, r#"{"scenario": "s"}"#).expect("write");
+        let e = load(&path, "s").expect_err("refused");
+        assert!(e.contains(&path.display().to_string()) && e.contains("format"), "{e}");
+        // The format this planner writes, with the same fields: accepted.
+        write_atomic(&path, &cp()).expect("write");
+        assert_eq!(load(&path, "s"), Ok(Some(cp())));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_checkpoint_of_another_scenario_is_refused_naming_both_scenarios() {
+        let (dir, path) = scratch("scenario");
+        write_atomic(&path, &Checkpoint { scenario: "paper-fig5".into(), ..cp() }).expect("write");
+        assert!(load(&path, "paper-fig5").expect("loads").is_some());
+        // The names must match exactly: another scenario, or one that differs only in case or
+        // surrounding space, is refused.
+        for other in ["paper-fig6", "Paper-fig5", "paper-fig5 ", ""] {
+            let e = load(&path, other).expect_err("another scenario's checkpoint must be refused");
+            assert!(e.contains(&path.display().to_string()), "{e}");
+            assert!(e.contains("\"paper-fig5\"") && e.contains(&format!("not {other:?}")), "{other:?}: {e}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
