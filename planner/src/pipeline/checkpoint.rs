@@ -78,10 +78,17 @@ pub fn load(path: &Path, scenario: &str) -> Result<Option<Checkpoint>, String> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(format!("{}: {e}", path.display())),
     };
-    let cp: Checkpoint = serde_json::from_slice(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    if cp.format != CHECKPOINT_FORMAT {
-        return Err(format!("{}: format {} (this planner writes {CHECKPOINT_FORMAT})", path.display(), cp.format));
+    // The format first: another format's fields may differ, and then the reason is the format,
+    // not whichever field fails to parse.
+    #[derive(Deserialize)]
+    struct Format {
+        format: u32,
     }
+    let format = serde_json::from_slice::<Format>(&text).map_err(|e| format!("{}: {e}", path.display()))?.format;
+    if format != CHECKPOINT_FORMAT {
+        return Err(format!("{}: format {format} (this planner writes {CHECKPOINT_FORMAT})", path.display()));
+    }
+    let cp: Checkpoint = serde_json::from_slice(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     if cp.scenario != scenario {
         return Err(format!("{}: checkpoint of scenario {:?}, not {scenario:?}", path.display(), cp.scenario));
     }
