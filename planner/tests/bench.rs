@@ -1,5 +1,6 @@
 //! Every benchmark runs on a tiny setting, so that none can rot. These assert that the outputs
-//! are well-formed (fields, counts, finite numbers), never their speed.
+//! are well-formed (fields, counts, finite numbers) and pin values that a regression of what is
+//! computed would change (what was flown, what was solved, where the plot draws it), never speed.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -47,6 +48,21 @@ fn bench_p2_tiny_writes_the_documented_json() {
     }
     // The paper's model has the paper's binary count (16 cuboids, T = 10, the object as obstacle).
     assert_eq!(configs[0]["binaries"]["max"].as_u64().unwrap(), 1212);
+    // The compact model without pruning: T N = 160 visit binaries, and 6 face binaries for the
+    // cube at each step but the first (from the start, west of the cube at the height of its
+    // lower cells, only its -x face can separate the first segment: imposed without a binary).
+    assert_eq!(configs[1]["binaries"]["max"].as_u64().unwrap(), 160 + 9 * 6);
+    // What was flown. From rest, 165 m west of the cube, every configuration's optimum is full
+    // throttle east: v = 20 / 3.35 = 5.97 m/s after one step and 0.8 * 5.97 + 5.97 = 10.75 after
+    // two, so after three steps x = 60 + 5.97 + 10.75 = 76.72 and the clearance to the cube's
+    // -x face (x = 225; y and z stay within the cube's) is 148.28 m.
+    let full_throttle = 225.0 - 60.0 - (1.0 + 1.8) * 20.0 / 3.35;
+    for c in configs {
+        let clearance = c["min_clearance_m"].as_f64().unwrap();
+        assert!((clearance - full_throttle).abs() < 1e-6, "{}: min clearance {clearance}, full throttle gives {full_throttle}", c["name"]);
+        assert_eq!(c["coverage"].as_f64().unwrap(), 0.0, "{}: no cuboid is within three steps", c["name"]);
+        assert_eq!(c["fallbacks"].as_u64().unwrap(), 0, "{}", c["name"]);
+    }
     assert!(configs[3]["warm_start_accepted"].as_u64().unwrap() >= 1);
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -75,8 +91,29 @@ fn bench_p1_tiny_writes_table_json_and_plot() {
         // T x |J| visit binaries.
         assert_eq!(r["binaries"].as_u64().unwrap(), 20 * k);
     }
+    // What was solved (seeded trials, one thread, fixed HiGHS seed; gaps 1 % or 0.5 m absolute):
+    // with 2 waypoints both trials visit every waypoint (objective 0 m, so at most the 0.5 m
+    // absolute gap); with 3 one trial cannot, its optimum J* is in [3.35, 3.85] m (measured
+    // 3.848 m within the gap), so any accepted solution lies in [3.35, 4.35] m.
+    let objective_max = |r: &serde_json::Value| r["objective_max"].as_f64().unwrap();
+    assert!(objective_max(&rows[0]) <= 0.5, "2 waypoints: {}", rows[0]);
+    assert!((3.34..=4.35).contains(&objective_max(&rows[1])), "3 waypoints: {}", rows[1]);
+    for r in rows {
+        assert_eq!(r["time_limited"].as_u64().unwrap(), 0, "{r}");
+    }
     let plot = std::fs::read_to_string(&svg).unwrap();
     assert!(plot.starts_with("<svg") && plot.trim_end().ends_with("</svg>") && plot.contains("<polyline"));
     assert!(!plot.contains("NaN"));
+    // The plot shows these rows: panel (b), 360 x 280 px from (510, 40), x from 2 to 3 waypoints,
+    // y up to 1.1 times the largest mean objective; the 2-waypoint mean (0 m) sits on the bottom
+    // left corner and the largest at 40 + 280 - 280 / 1.1 = 65.5 px.
+    let means: Vec<f64> = rows.iter().map(|r| r["objective_mean"].as_f64().unwrap()).collect();
+    let top = means.iter().copied().fold(0.0, f64::max) * 1.1;
+    let points: Vec<String> =
+        means.iter().enumerate().map(|(i, m)| format!("{:.1},{:.1}", 510.0 + 360.0 * i as f64, 40.0 + 280.0 - m / top * 280.0)).collect();
+    assert_eq!(points[0], "510.0,320.0");
+    assert_eq!(points[1], "870.0,65.5");
+    let objective_line = format!(r##"<polyline points="{}" fill="none" stroke="#2ca02c""##, points.join(" "));
+    assert!(plot.contains(&objective_line), "{objective_line} not in {plot}");
     let _ = std::fs::remove_dir_all(dir);
 }
