@@ -231,7 +231,8 @@ fn incumbent_boxes_keep_every_plan_at_least_as_good() {
             // More passes only tighten.
             if let Some(first) = &one_pass {
                 for (tau, (c, r)) in cut.reach.iter().zip(first).enumerate() {
-                    prop_assert!((0..3).all(|k| c.min[k] >= r.min[k] - 1e-9 && c.max[k] <= r.max[k] + 1e-9), "step {tau}: 4 passes {c:?} outside 1 pass {r:?}");
+                    let inside = (0..3).all(|k| c.min[k] >= r.min[k] - 1e-9 && c.max[k] <= r.max[k] + 1e-9);
+                    prop_assert!(inside, "step {tau}: 4 passes {c:?} outside 1 pass {r:?}");
                 }
             } else {
                 one_pass = Some(cut.reach.clone());
@@ -244,7 +245,8 @@ fn incumbent_boxes_keep_every_plan_at_least_as_good() {
                 prop_assert!((j_cut - j).abs() <= 1e-6 * (1.0 + j.abs()), "{passes} passes: objective {j} became {j_cut}");
             }
             builds.fetch_add(1, Relaxed);
-            let smaller = cut.reach.iter().zip(&full.reach).any(|(c, r)| (0..3).any(|k| c.min[k] > r.min[k] + 1e-6 || c.max[k] < r.max[k] - 1e-6));
+            let smaller =
+                cut.reach.iter().zip(&full.reach).any(|(c, r)| (0..3).any(|k| c.min[k] > r.min[k] + 1e-6 || c.max[k] < r.max[k] - 1e-6));
             if smaller {
                 shrank.fetch_add(1, Relaxed);
             }
