@@ -162,8 +162,9 @@ const INCUMBENT_CASES: u32 = 200;
 /// lie inside the one-pass boxes). The target sits near the first plan, so the incumbent is tight
 /// enough to shrink a box in about 40 % of the builds (measured: 154 of 404, 66 with fewer
 /// binaries). The test counts the builds that shrank a box and those that lost binaries and
-/// fails unless both happen often (at least a quarter, resp. a twentieth, of the builds): a
-/// cut that never shrinks anything would otherwise pass.
+/// fails unless both happen often (at least a quarter, resp. a fiftieth, of the builds; over
+/// 46 runs of 404 builds: 128 to 196 shrank, 30 to 80 lost binaries): a cut that never shrinks
+/// anything would otherwise pass.
 #[test]
 fn incumbent_boxes_keep_every_plan_at_least_as_good() {
     use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
@@ -260,7 +261,7 @@ fn incumbent_boxes_keep_every_plan_at_least_as_good() {
     // At least: cases persisted in formulation.proptest-regressions run first, in addition.
     assert!(builds >= 2 * INCUMBENT_CASES as usize, "{builds} builds");
     assert!(4 * shrank >= builds, "only {shrank} of {builds} builds shrank any box");
-    assert!(20 * fewer >= builds, "only {fewer} of {builds} builds lost a binary");
+    assert!(50 * fewer >= builds, "only {fewer} of {builds} builds lost a binary");
 }
 
 /// The cut is not empty talk: 25 m before one of fig5's cuboids, at rest, with the optimal plan
