@@ -163,7 +163,7 @@ const INCUMBENT_CASES: u32 = 200;
 /// enough to shrink a box in about 40 % of the builds (measured: 154 of 404, 66 with fewer
 /// binaries). The test counts the builds that shrank a box and those that lost binaries and
 /// fails unless both happen often (at least a quarter, resp. a fiftieth, of the builds; over
-/// 46 runs of 404 builds: 128 to 196 shrank, 30 to 80 lost binaries): a cut that never shrinks
+/// 38 runs of 404 builds: 128 to 196 shrank, 30 to 80 lost binaries): a cut that never shrinks
 /// anything would otherwise pass.
 #[test]
 fn incumbent_boxes_keep_every_plan_at_least_as_good() {
