@@ -259,7 +259,6 @@ fn incumbent_boxes_keep_the_optimum_on_fig6() {
 /// grown +x face, 256, plus 1e-3) at steps 2 and 4 (rollout 256.00099999999986) and z = 64.001
 /// at step 7.
 #[test]
-#[ignore = "known bug: P2Model::start_vector needs 1e-7 beyond the keep-out margin (search/formulation.rs)"]
 fn an_optimal_plan_on_a_keep_out_margin_is_a_feasible_start() {
     let scn = load("paper-fig6.toml");
     let agent = scn.agent_model();

@@ -502,7 +502,9 @@ impl P2Model {
             x[var.0] = if credit { 1.0 } else { 0.0 };
         }
         // Obstacles: pick, per (tau, psi), the first face that separates the sample (and segment).
-        let eps = opt.strict_margin + 1e-7;
+        // An optimal plan sits exactly on the margin (its rows are `>= offset + strict_margin`), so
+        // a sample within half the feasibility tolerance (1e-7) short of it still counts.
+        let eps = opt.strict_margin - 0.5e-7;
         let mut chosen: std::collections::HashMap<(usize, usize), usize> = Default::default();
         for &(tau, psi, l, _) in &self.obstacle_faces {
             if chosen.contains_key(&(tau, psi)) {
