@@ -155,6 +155,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
     facts.end = core.end().map_or("stopped", |e| e.as_str()).to_string();
     facts.unreachable = unreachable_on(&cuboids, core.visits().cuboids(), core.unreachable());
     facts.assessment = assessment_summary(&core);
+    facts.map_cuboids = Some(core.visits().len());
     if let Some(why) = &core.record.p2_no_solution_reason {
         facts.notes.push(format!("{} search solves gave no usable plan (latest: {why})", core.record.p2_no_solution));
     }

@@ -79,9 +79,9 @@ pub fn plan_assessment(
 ///
 /// The paper's P1 ignores obstacles, and a straight dash between waypoints can cross an object of
 /// interest. Avoidance rows for every step and box would multiply P1's binaries, so they are added
-/// lazily: solve, find the (step, box) pairs whose segment `p_{t-1} -> p_t` enters a box, add the
-/// compact separation rows of P2 (`search::formulation::add_separation`) for them and their
-/// neighbouring steps, and solve again, until the trajectory is clear (at most `MAX_ROUNDS`; a plan
+/// lazily: solve, find the boxes that a segment `p_{t-1} -> p_t` enters, add the compact separation
+/// rows of P2 (`search::formulation::add_separation`) for those boxes at every step, and solve
+/// again, until the trajectory is clear (at most `MAX_ROUNDS`; a plan
 /// still colliding then has `collision_free = Some(false)` and a `failure`, and is not flown).
 ///
 /// `warm_start`: controls from `x0` (the rest of the plan being re-planned), offered to HiGHS in
@@ -125,8 +125,11 @@ pub fn plan_assessment_avoiding(
             ));
             return plan;
         }
-        for (t, psi) in hits {
-            for tt in t.saturating_sub(1)..=(t + 1).min(horizon - 1) {
+        // A box that was hit gets rows at every step (those whose reachable box cannot meet it
+        // are skipped when built): rows at the hit steps alone let the next solve slide the
+        // crossing to a neighbouring step, round after round.
+        for psi in hits.iter().map(|(_, psi)| *psi) {
+            for tt in 0..horizon {
                 if !pairs.contains(&(tt, psi)) {
                     pairs.push((tt, psi));
                 }

@@ -174,6 +174,8 @@ pub struct PlannerFacts {
     pub end: String,
     /// More to say when incomplete (solver trouble).
     pub notes: Vec<String>,
+    /// Cuboids on the planner's last map (fewer than the ground truth's: objects never revealed).
+    pub map_cuboids: Option<usize>,
 }
 
 /// The summary of a mission flown on `scn` (the ground truth) with `cuboids` (its search cuboids).
@@ -211,9 +213,14 @@ pub fn summarize(
             format!("; {} unreachable: {}", facts.unreachable.len(), list.join("; "))
         }
     };
+    let unrevealed = facts
+        .map_cuboids
+        .filter(|n| *n < cuboids.len())
+        .map(|n| format!("; {} cuboids belong to objects the map never revealed (the planner's map has {n})", cuboids.len() - n))
+        .unwrap_or_default();
     let incomplete_reason = || {
         format!(
-            "{seen} of {} cuboids visited (planner: {}){}{}",
+            "{seen} of {} cuboids visited (planner: {}){}{unrevealed}{}",
             cuboids.len(),
             facts.end,
             unreachable_note(),

@@ -618,7 +618,8 @@ fn merge(
     } else {
         Vec::<UnreachableCuboid>::new()
     };
-    facts.end = format!("{}, on its map of {} cuboids", planner.end, planner.cuboids.len());
+    facts.end = planner.end.clone();
+    facts.map_cuboids = Some(planner.cuboids.len());
     if let Some(t) = solver_trouble(planner) {
         facts.notes.push(t);
     }
