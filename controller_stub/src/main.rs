@@ -12,13 +12,13 @@ use std::time::Duration;
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
-use planner::model::dynamics::AgentState;
-use planner::pipeline::run_report::{
+use runtime::run_report::{
     add_rejections, close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog,
     Histogram, MissRecord,
 };
-use planner::pipeline::{args, Timing};
-use planner::scenario::Scenario;
+use runtime::{args, Timing};
+use world::model::dynamics::AgentState;
+use world::scenario::Scenario;
 
 const USAGE: &str = "usage: controller_stub --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
        [--rt-priority N (0: none)] [--wake event|spin-then-block] [--spin-us N]";
@@ -63,13 +63,10 @@ fn run(a: &args::Args) -> Result<(), String> {
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g2 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
+    let waiter = runtime::wait::Waiter::new(runtime::wait::WakeMode::from_args(a)?)?;
     let _g3 = waiter.attach(&waitset)?;
 
-    planner::pipeline::realtime::apply(
-        planner::pipeline::realtime::Role::Controller,
-        a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?,
-    );
+    runtime::realtime::apply(runtime::realtime::Role::Controller, a.get("--rt-priority", runtime::realtime::IPC_PRIORITY)?);
     let mut report = ControllerReport::default();
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {
@@ -85,8 +82,8 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut phase = Phase::Hold;
     let mut actuation_sequence = 0u64;
     // A dead estimator or planner is reported, not waited for silently.
-    let mut state_watch = planner::pipeline::liveness::InputWatch::new("controller", "state", 2 * timing.tick_ns());
-    let mut command_watch = planner::pipeline::liveness::InputWatch::new("controller", "command", 2 * timing.tick_ns());
+    let mut state_watch = runtime::liveness::InputWatch::new("controller", "state", 2 * timing.tick_ns());
+    let mut command_watch = runtime::liveness::InputWatch::new("controller", "command", 2 * timing.tick_ns());
 
     let mut send = |cur: &Current,
                     force: [f64; 3],

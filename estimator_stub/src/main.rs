@@ -2,7 +2,7 @@
 //! plant (the paper's discrete model, optional process and measurement noise with a seed); every
 //! `tick_ms` of wall time it advances the plant one `dT` with the latest actuation answering the
 //! previous state and publishes a `StateSample`. It also stands in for the 3D mapping
-//! (`planner::mission::reveal`): through the whole mission it reveals objects of interest
+//! (`world::reveal`): through the whole mission it reveals objects of interest
 //! and obstacles of the scenario (the ground truth) as the vehicle comes within `--sensing-range`
 //! of them, publishing a new `MapSample` version each time; a scenario without an assessment
 //! section is revealed whole at start (the map is known, as in the paper's Figs. 5-6).
@@ -20,13 +20,13 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, StateSample, LAYOUT_VERSION};
-use planner::model::dynamics::{AgentModel, AgentState};
-use planner::pipeline::args;
-use planner::pipeline::run_report::{
+use runtime::args;
+use runtime::run_report::{
     add_rejections, close_flight_log, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog,
     Histogram,
 };
-use planner::scenario::Scenario;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::scenario::Scenario;
 
 const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
        [--process-noise SIGMA_V] [--measurement-noise SIGMA_P] [--sensing-range M] [--report FILE]
@@ -115,7 +115,7 @@ fn spawn_load(fraction: f64, stop: Arc<AtomicBool>) -> Option<std::thread::JoinH
     std::thread::Builder::new()
         .name("load".into())
         .spawn(move || {
-            planner::pipeline::realtime::normal_current_thread();
+            runtime::realtime::normal_current_thread();
             let mut acc = 0u64;
             while !stop.load(Ordering::Relaxed) {
                 let t0 = Instant::now();
@@ -158,10 +158,10 @@ fn run(a: &args::Args) -> Result<(), String> {
     let actuation_rx = actuation_topic.receiver().map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _guard = waitset.attach_notification(actuation_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let waiter = planner::pipeline::wait::Waiter::new(planner::pipeline::wait::WakeMode::from_args(a)?)?;
+    let waiter = runtime::wait::Waiter::new(runtime::wait::WakeMode::from_args(a)?)?;
     let _timer_guard = waiter.attach(&waitset)?;
     // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
-    let tick_timer = planner::pipeline::wait::DeadlineTimer::new()?;
+    let tick_timer = runtime::wait::DeadlineTimer::new()?;
     let _tick_guard = tick_timer.attach(&waitset)?;
 
     // Start the clock only once the planner and the controller listen (no state is lost).
@@ -180,10 +180,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     let stop = Arc::new(AtomicBool::new(false));
     let load_thread = spawn_load(load, stop.clone());
     // After spawning the load thread: it must not inherit the real-time policy.
-    planner::pipeline::realtime::apply(
-        planner::pipeline::realtime::Role::Estimator,
-        a.get("--rt-priority", planner::pipeline::realtime::IPC_PRIORITY)?,
-    );
+    runtime::realtime::apply(runtime::realtime::Role::Estimator, a.get("--rt-priority", runtime::realtime::IPC_PRIORITY)?);
     let mut plant = Plant {
         agent: scn.agent_model(),
         x: AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity },
@@ -192,7 +189,7 @@ fn run(a: &args::Args) -> Result<(), String> {
         measurement_sigma_p: a.get("--measurement-noise", 0.0)?,
     };
     // A mission with an assessment maps as it flies; one without knows its map (Figs. 5-6).
-    let mut mapping = planner::mission::reveal::MapReveal::new(&scn, scn.assessment.is_some().then_some(sensing_range));
+    let mut mapping = world::reveal::MapReveal::new(&scn, scn.assessment.is_some().then_some(sensing_range));
     let mut report = EstimatorReport { load_fraction: load, ..Default::default() };
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {
@@ -205,7 +202,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut latest: Option<ActuationSample> = None;
     let mut sequence = 0u64;
     // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
-    let mut actuation_watch = planner::pipeline::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
+    let mut actuation_watch = runtime::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
     let publish_state = |plant: &mut Plant,
                          sequence: u64,

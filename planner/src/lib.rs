@@ -8,10 +8,10 @@ pub mod assessment;
 pub mod bench;
 pub mod milp;
 pub mod mission;
-pub mod model;
 pub mod pipeline;
 pub mod report;
-pub mod scenario;
 pub mod search;
 pub mod simulate;
 pub mod world_gen;
+
+pub use world::{model, scenario};

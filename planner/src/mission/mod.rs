@@ -16,12 +16,12 @@
 pub mod core;
 pub mod fallback;
 pub mod jobs;
-pub mod map;
 pub mod options;
-pub mod reveal;
 pub mod safety;
 pub mod summary;
 pub mod visits;
+
+pub use world::{map, reveal};
 
 pub use self::core::{Command, MissionCore, MissionEnd, MissionPhase, SolveInfo};
 pub use jobs::{AssessJob, Job, Outcome, StepJob, Worker, WorkerHooks};

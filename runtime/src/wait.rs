@@ -22,7 +22,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::{WaitSetGuard, WaitSetRunError, WaitSetRunResult};
 use interfaces::monotonic_ns;
 
-use super::args::Args;
+use crate::args::Args;
 
 /// Default spin window on each side of the expected time [us].
 pub const DEFAULT_SPIN_US: u64 = 200;
@@ -192,7 +192,7 @@ mod tests {
 
     fn parse(v: &[&str]) -> Result<WakeMode, String> {
         let argv: Vec<String> = v.iter().map(|s| s.to_string()).collect();
-        WakeMode::from_args(&super::super::args::parse(&argv, &["--wake", "--spin-us"], &[])?)
+        WakeMode::from_args(&crate::args::parse(&argv, &["--wake", "--spin-us"], &[])?)
     }
 
     #[test]

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use interfaces::validate::RejectCounters;
 use serde::{Deserialize, Serialize};
 
-use crate::model::geometry::Vec3;
+use crate::Vec3;
 
 /// Rejected samples per topic and reason.
 pub type Rejections = BTreeMap<String, BTreeMap<String, u64>>;
@@ -485,12 +485,12 @@ impl FlightLog {
         let (tx, rx) = crossbeam::channel::bounded::<Vec<u8>>(Self::QUEUE_LINES);
         let shown = path.display().to_string();
         // Read on the creating (IPC) thread: the writer leaves that thread's CPUs if it is pinned.
-        let elsewhere = super::realtime::cpus_outside_current_mask();
+        let elsewhere = crate::realtime::cpus_outside_current_mask();
         let writer = std::thread::Builder::new().name("flight-log".into()).spawn(move || {
             // Threads inherit the creator's policy; the writer must never preempt an IPC thread.
-            super::realtime::normal_current_thread();
+            crate::realtime::normal_current_thread();
             // Nor hold one off: off the IPC core, its write(2)s cannot delay a wake-up there.
-            let _ = super::realtime::pin_current_thread(&elsewhere);
+            let _ = crate::realtime::pin_current_thread(&elsewhere);
             let mut out = std::io::BufWriter::with_capacity(Self::BUFFER_BYTES, file);
             let mut outcome = WriterOutcome { ok: true, longest_write: Duration::ZERO };
             let mut last_flush = Instant::now();
@@ -697,7 +697,7 @@ mod tests {
         values.sort_by(f64::total_cmp);
         let s = h.summary();
         for (q, got) in [(0.5, s.p50), (0.99, s.p99), (0.999, s.p999)] {
-            let want = crate::mission::summary::percentile(&values, q);
+            let want = crate::percentile(&values, q);
             assert!((got - want).abs() <= s.relative_error * want + 1e-9, "q {q}: {got} vs {want}");
         }
         assert_eq!((s.count, s.min, s.max), (10_000, values[0], values[9_999]));

@@ -53,7 +53,7 @@ impl MapReveal {
         self.version += 1;
         let objects: Vec<_> = self.scenario.objects.iter().zip(&self.objects_seen).filter(|(_, s)| **s).map(|(o, _)| o).collect();
         let obstacles: Vec<_> = self.scenario.obstacles.iter().zip(&self.obstacles_seen).filter(|(_, s)| **s).map(|(o, _)| o).collect();
-        Some(super::map_sample(&objects, &obstacles, self.version))
+        Some(crate::map::map_sample(&objects, &obstacles, self.version))
     }
 
     pub fn version(&self) -> u32 {

@@ -1,0 +1,47 @@
+//! The pipeline's process runtime, solver-free: what the planner node, the stubs and any real driver
+//! (a PX4 bridge) link, so that none of them needs HiGHS.
+//!
+//! - [`wait`]: how an IPC thread waits (`--wake event|spin-then-block`), the tick deadline timer.
+//! - [`wake`]: a worker thread's wake-up of the IPC thread's `WaitSet`.
+//! - [`realtime`]: `SCHED_FIFO` for the IPC threads when permitted, CPU pinning, the CPU layout.
+//! - [`liveness`]: notices (and reports) an input that stopped arriving.
+//! - [`run_report`]: each process's report schema, its flight log (JSON lines from a writer
+//!   thread) and the fixed-size latency histograms.
+//! - [`args`]: the processes' command-line arguments.
+
+pub mod args;
+pub mod liveness;
+pub mod realtime;
+pub mod run_report;
+pub mod wait;
+pub mod wake;
+
+/// A position or velocity [m, m/s, ENU].
+pub type Vec3 = [f64; 3];
+
+/// Nearest-rank percentile of sorted values (the value of rank `ceil(q * n)`).
+pub fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+/// Timing of one run, shared by all three processes (the launcher passes the same values).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Wall time per tick (one `dT` of simulated time) [ms].
+    pub tick_ms: f64,
+    /// The command for a state is due `deadline_fraction * tick_ms` after the state's timestamp.
+    pub deadline_fraction: f64,
+}
+
+impl Timing {
+    pub fn tick_ns(&self) -> u64 {
+        (self.tick_ms * 1e6) as u64
+    }
+    pub fn deadline_offset_ns(&self) -> u64 {
+        (self.tick_ms * self.deadline_fraction * 1e6) as u64
+    }
+}
