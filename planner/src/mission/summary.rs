@@ -53,9 +53,6 @@ impl Percentiles {
 }
 
 pub use runtime::percentile;
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
 
 #[derive(Clone, Copy, Debug, Serialize, Default)]
 pub struct BinaryStats {
