@@ -68,7 +68,10 @@ pub struct P1Report {
     pub status: String,
     pub visit_times: Vec<usize>,
     pub visit_l1_m: Vec<f64>,
+    #[serde(deserialize_with = "f64_or_nan")]
     pub objective: f64,
+    /// NaN when HiGHS has no gap (an optimum of 0); JSON writes it as `null`.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub mip_gap: f64,
     pub solve_ms: f64,
     pub nodes: i64,
@@ -153,6 +156,11 @@ pub struct PlannerReport {
     pub state_latency: LatencySummary,
     #[serde(default)]
     pub map_latency: LatencySummary,
+}
+
+/// An `f64` that JSON may carry as `null` (serde_json writes NaN and infinities so).
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// A line of the planner's flight log.

@@ -121,6 +121,8 @@ struct Assessment {
     /// Re-plans: the job starts this many states ahead, from the state predicted there.
     lookahead: u64,
     replan_time_limit_s: f64,
+    /// Map version the P1 job out was made on.
+    job_map_version: u32,
 }
 
 pub struct MissionCore {
@@ -187,6 +189,7 @@ impl MissionCore {
                 wanted: false,
                 lookahead: 1,
                 replan_time_limit_s,
+                job_map_version: 0,
             },
             latest_state: None,
             awaiting: None,
@@ -454,15 +457,19 @@ impl MissionCore {
 
     fn search_state(&mut self, sequence: u64, state: AgentState) -> Option<Command> {
         let model_ready = self.model_version > 0;
+        // Only a model of the newest map can say the search is over (a newer map may add objects).
+        let model_current = model_ready && !self.map_dirty && self.model_version == self.map_version();
         if model_ready {
             self.visits.observe(&state.position);
+        }
+        let open = (0..self.visits.len()).any(|n| !self.visits.flags()[n] && !self.unreachable.iter().any(|(u, _)| *u == n));
+        if model_current {
             if self.visits.all_visited() {
                 if self.loop_mission {
                     return Some(self.restart_search(sequence, &state));
                 }
                 return Some(self.finish(MissionEnd::Complete, sequence, &state));
             }
-            let open = (0..self.visits.len()).any(|n| !self.visits.flags()[n] && !self.unreachable.iter().any(|(u, _)| *u == n));
             if !open {
                 return Some(self.finish(MissionEnd::Unreachable, sequence, &state));
             }
@@ -471,7 +478,8 @@ impl MissionCore {
             return Some(self.finish(MissionEnd::MaxSteps, sequence, &state));
         }
         self.search_steps += 1;
-        if !model_ready {
+        if !model_ready || !open {
+            // No model yet, or nothing left to search on the old one while the newest is built.
             return Some(self.preparing(sequence, &state));
         }
         self.awaiting = Some((sequence, state));
@@ -583,6 +591,7 @@ impl MissionCore {
         );
         let waypoints = remaining.iter().map(|j| self.assessment.waypoints[*j]).collect();
         self.pending_waypoints = remaining;
+        self.assessment.job_map_version = self.map_version();
         Some(Job::Assess(AssessJob {
             start_sequence,
             state: start,
@@ -686,6 +695,14 @@ impl MissionCore {
         } else {
             start_sequence
         };
+        let stale_map = self.assessment.job_map_version != self.map_version();
+        if stale_map && plan.is_usable() && !self.plan_clear(&plan, steps) {
+            // The map grew while it was solved, and the plan crosses what it added: plan again.
+            eprintln!("[mission] the P1 re-plan crosses a box revealed while it was solved: re-planning");
+            self.assessment.wanted = true;
+            self.pending_waypoints = waypoints;
+            return self.answer_awaiting();
+        }
         let verdict = if !plan.is_usable() {
             Err(plan.failure.clone().unwrap_or_else(|| format!("P1 {}: no plan", plan.status.as_str())))
         } else if steps == 0 {

@@ -55,8 +55,9 @@ impl NodeSettings {
             publish_margin_ns: margin,
             min_time_limit_s: 1e-3,
             max_time_limit_s: scenario.search.time_limit_s,
-            // Long enough for a few lazy avoidance rounds of a small P1, short against the flight.
-            replan_time_limit_s: asm_limit.min(3.0),
+            // Five ticks (at least 0.5 s): the vehicle flies on meanwhile, and the re-plan starts
+            // from where it will be then, so a longer solve plans from further along the old plan.
+            replan_time_limit_s: asm_limit.min((5.0 * timing.tick_ms * 1e-3).max(0.5)),
         }
     }
 
