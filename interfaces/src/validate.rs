@@ -101,7 +101,7 @@ impl RejectCounters {
     pub fn record(&mut self, process: &str, sample: &str, reason: RejectReason) {
         let c = &mut self.counts[reason.index()];
         *c += 1;
-        if *c <= 10 || *c % 1000 == 0 {
+        if *c <= 10 || (*c).is_multiple_of(1000) {
             // One write(2) per line: `eprintln!` writes each piece of the format on its own, and
             // processes sharing a log file (the fault tests) then interleave mid-line.
             let line = format!("[{process}] rejected {sample} sample: {reason} ({}; {} so far)\n", reason.as_str(), *c);

@@ -110,7 +110,7 @@ proptest! {
         if small {
             // Make the rest plausible so that each later check gets exercised.
             s.valid &= 1;
-            s.monotonic_ns = s.monotonic_ns % (NOW + 2_000_000_000);
+            s.monotonic_ns %= NOW + 2_000_000_000;
         }
         prop_assert_eq!(validate_state(&s, NOW).is_ok(), state_ok(&s), "{:?}", s);
     }
@@ -308,7 +308,7 @@ impl MapCorruption {
     /// Breaks `m` (object `i`, obstacle `j`, axis `k`, with `bad` a NaN or an infinity) and returns
     /// the reason validation must give.
     fn apply(self, m: &mut MapSample, i: usize, j: usize, k: usize, bad: f64) -> RejectReason {
-        let corner = |b: &mut WireBox, v: f64| if k % 2 == 0 { b.min[k] = v } else { b.max[k] = v };
+        let corner = |b: &mut WireBox, v: f64| if k.is_multiple_of(2) { b.min[k] = v } else { b.max[k] = v };
         match self {
             MapCorruption::LayoutVersion => {
                 m.layout_version = LAYOUT_VERSION + 1 + k as u32;
@@ -340,7 +340,7 @@ impl MapCorruption {
             }
             MapCorruption::ObjectCornerOutOfRange => {
                 // Finite, and still min < max: only the range is wrong.
-                if k % 2 == 0 {
+                if k.is_multiple_of(2) {
                     m.objects[i].bounds.min[k] = -2.0 * MAX_ABS_POSITION_M;
                 } else {
                     m.objects[i].bounds.max[k] = 2.0 * MAX_ABS_POSITION_M;
@@ -387,7 +387,7 @@ impl MapCorruption {
                 RejectReason::EmptyBox
             }
             MapCorruption::ObstacleCornerOutOfRange => {
-                corner(&mut m.obstacles[j], if k % 2 == 0 { -1.5 * MAX_ABS_POSITION_M } else { 1.5 * MAX_ABS_POSITION_M });
+                corner(&mut m.obstacles[j], if k.is_multiple_of(2) { -1.5 * MAX_ABS_POSITION_M } else { 1.5 * MAX_ABS_POSITION_M });
                 RejectReason::OutOfRange
             }
         }

@@ -2,7 +2,7 @@
 //! Unix socket pair is attached to the `WaitSet` (it is a file descriptor, which is all the
 //! `WaitSet` multiplexes), the solver thread writes a byte to the other end after each result.
 
-use std::io::{ErrorKind, Read, Write};
+use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
 use std::os::unix::net::UnixStream;
 
@@ -23,8 +23,7 @@ pub fn wake_pair() -> std::io::Result<(WakeSender, WakeReceiver)> {
     a.set_nonblocking(true)?;
     b.set_nonblocking(true)?;
     // Non-owning: the stream closes the descriptor.
-    let fd = FileDescriptor::non_owning_new(b.as_raw_fd())
-        .ok_or_else(|| std::io::Error::new(ErrorKind::Other, "socket pair descriptor rejected"))?;
+    let fd = FileDescriptor::non_owning_new(b.as_raw_fd()).ok_or_else(|| std::io::Error::other("socket pair descriptor rejected"))?;
     Ok((WakeSender(a), WakeReceiver { stream: b, fd }))
 }
 

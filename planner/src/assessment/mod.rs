@@ -310,9 +310,12 @@ struct P1Vars {
     b: Vec<Vec<Var>>,
     /// `xw+`, `xw-`, `zeta` of (t, j).
     cells: Vec<Vec<WaypointVars>>,
-    /// Avoidance pairs with binaries: (step, keep-out box, (face, binary)).
-    separations: Vec<(usize, usize, Vec<(usize, Var)>)>,
+    /// Avoidance pairs with binaries.
+    separations: Vec<SeparationVars>,
 }
+
+/// (step, keep-out box, (face, binary) per face that can separate).
+type SeparationVars = (usize, usize, Vec<(usize, Var)>);
 
 struct WaypointVars {
     plus: [Var; 3],

@@ -156,7 +156,9 @@ pub fn svg(b: &P1Bench) -> String {
         format!(r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif">"#);
     s += r#"<rect width="100%" height="100%" fill="white"/>"#;
     let xs: Vec<f64> = b.rows.iter().map(|r| r.waypoints as f64).collect();
-    let panels: [(&str, Vec<(&str, &str, Vec<f64>)>); 2] = [
+    // Per panel: its title and its series (name, colour, values).
+    type Series<'a> = (&'a str, &'a str, Vec<f64>);
+    let panels: [(&str, Vec<Series>); 2] = [
         (
             "(a) runtime and explored nodes",
             vec![

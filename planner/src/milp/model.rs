@@ -7,6 +7,9 @@
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Var(pub usize);
 
+/// A row with its violation and terms, from [`Milp::worst_row`].
+pub type WorstRow = (usize, f64, Vec<(usize, f64, f64)>);
+
 /// `min c'x  s.t.  row_lo <= A x <= row_hi,  col_lo <= x <= col_hi,  x_i integer for flagged i`.
 #[derive(Clone, Debug, Default)]
 pub struct Milp {
@@ -109,8 +112,9 @@ impl Milp {
         worst
     }
 
-    /// The worst-violated row: (row index, violation, its terms with values), for diagnostics.
-    pub fn worst_row(&self, x: &[f64]) -> Option<(usize, f64, Vec<(usize, f64, f64)>)> {
+    /// The worst-violated row: (row index, violation, its terms (column, coefficient, value)), for
+    /// diagnostics.
+    pub fn worst_row(&self, x: &[f64]) -> Option<WorstRow> {
         (0..self.num_rows())
             .map(|r| {
                 let a: f64 = self.row(r).iter().map(|(c, k)| k * x[c.0]).sum();

@@ -740,11 +740,7 @@ impl MissionCore {
         let (sequence, state) = self.awaiting.take()?;
         match self.phase {
             MissionPhase::FlyingAssessment => Some(self.assessment_command(sequence, &state)),
-            MissionPhase::Searching => match self.search_state(sequence, state) {
-                Some(c) => Some(c),
-                // Searching wants a solve; the caller gets the job from next_job.
-                None => None,
-            },
+            MissionPhase::Searching => self.search_state(sequence, state),
             _ => Some(self.hold(sequence, &state, FallbackCause::Preparing)),
         }
     }

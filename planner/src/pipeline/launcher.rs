@@ -138,7 +138,7 @@ fn parse(argv: &[String]) -> Result<Options, String> {
     let tick_ms: f64 = a.get("--tick-ms", 100.0)?;
     let deadline_fraction: f64 = a.get("--deadline-fraction", 0.8)?;
     let load: f64 = a.get("--load", 0.0)?;
-    if !(tick_ms >= 1.0) || !(deadline_fraction > 0.0 && deadline_fraction < 1.0) || !(0.0..=1.0).contains(&load) {
+    if !(tick_ms >= 1.0 && deadline_fraction > 0.0 && deadline_fraction < 1.0 && (0.0..=1.0).contains(&load)) {
         return Err("--tick-ms must be >= 1, --deadline-fraction within (0, 1), --load within [0, 1]".into());
     }
     let layout = match a.opt::<String>("--layout")? {
@@ -521,6 +521,7 @@ fn solver_trouble(planner: &PlannerReport) -> Option<String> {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn merge(
     scn: &Scenario,
     opt: &Options,

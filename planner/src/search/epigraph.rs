@@ -14,20 +14,24 @@ pub fn tangent_points(lo: f64, hi: f64, first: f64, growth: f64) -> Vec<f64> {
     let mut pts = vec![0.0];
     let mut g = first;
     // Positive side, up to the first point beyond `hi`.
-    while hi > 0.0 {
-        pts.push(g);
-        if g >= hi {
-            break;
+    if hi > 0.0 {
+        loop {
+            pts.push(g);
+            if g >= hi {
+                break;
+            }
+            g *= growth;
         }
-        g *= growth;
     }
     let mut g = first;
-    while lo < 0.0 {
-        pts.push(-g);
-        if -g <= lo {
-            break;
+    if lo < 0.0 {
+        loop {
+            pts.push(-g);
+            if -g <= lo {
+                break;
+            }
+            g *= growth;
         }
-        g *= growth;
     }
     pts.sort_by(f64::total_cmp);
     // Points beyond the range add rows without tightening anything inside it: keep only the
