@@ -28,7 +28,7 @@ fn main() -> ExitCode {
     args::run_process(
         &argv,
         &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority", "--wake", "--spin-us"],
-        &[],
+        &["--resume"],
         USAGE,
         "controller",
         run,
@@ -70,7 +70,10 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut report = ControllerReport::default();
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {
-        Some(path) => Some(FlightLog::create(&flight_log_path(path)).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?),
+        // A restarted controller (`--resume`) goes on after its predecessor's records.
+        Some(path) => Some(
+            FlightLog::open(&flight_log_path(path), a.has("--resume")).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?,
+        ),
         None => None,
     };
     let (mut state_latency, mut command_latency, mut state_to_command) = (Histogram::new(), Histogram::new(), Histogram::new());

@@ -31,7 +31,7 @@ use world::scenario::Scenario;
 const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
        [--process-noise SIGMA_V] [--measurement-noise SIGMA_P] [--sensing-range M] [--report FILE]
        [--wait-subscribers N] [--startup-timeout-s S] [--max-ticks N] [--rt-priority N (0: none)]
-       [--wake event|spin-then-block] [--spin-us N]";
+       [--wake event|spin-then-block] [--spin-us N] [--resume (after a restart: fly on from the flight log's last state)]";
 
 fn main() -> ExitCode {
     let argv: Vec<String> = std::env::args().skip(1).collect();
@@ -52,7 +52,7 @@ fn main() -> ExitCode {
         "--wake",
         "--spin-us",
     ];
-    args::run_process(&argv, &flags, &[], USAGE, "estimator", run)
+    args::run_process(&argv, &flags, &["--resume"], USAGE, "estimator", run)
 }
 
 /// SplitMix64 with Box-Muller: reproducible Gaussian noise without a dependency.
@@ -181,9 +181,22 @@ fn run(a: &args::Args) -> Result<(), String> {
     let load_thread = spawn_load(load, stop.clone());
     // After spawning the load thread: it must not inherit the real-time policy.
     runtime::realtime::apply(runtime::realtime::Role::Estimator, a.get("--rt-priority", runtime::realtime::IPC_PRIORITY)?);
+    // A restarted stub (`--resume`, as the launcher's supervisor starts it) flies on from the last
+    // state its predecessor recorded, with the sequence after it: the vehicle did not teleport.
+    let resumed = if a.has("--resume") {
+        report_path.as_ref().and_then(|p| runtime::run_report::last_estimator_tick(&flight_log_path(p)))
+    } else {
+        None
+    };
+    if let Some(t) = &resumed {
+        eprintln!("[estimator] resuming after state {} at {:?}", t.sequence, t.position);
+    }
     let mut plant = Plant {
         agent: scn.agent_model(),
-        x: AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity },
+        x: resumed.as_ref().map_or(AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity }, |t| AgentState {
+            position: t.position,
+            velocity: t.velocity,
+        }),
         noise: Noise { state: seed },
         process_sigma_v: a.get("--process-noise", 0.0)?,
         measurement_sigma_p: a.get("--measurement-noise", 0.0)?,
@@ -193,14 +206,16 @@ fn run(a: &args::Args) -> Result<(), String> {
     let mut report = EstimatorReport { load_fraction: load, ..Default::default() };
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {
-        Some(path) => Some(FlightLog::create(&flight_log_path(path)).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?),
+        Some(path) => Some(
+            FlightLog::open(&flight_log_path(path), resumed.is_some()).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?,
+        ),
         None => None,
     };
     let (mut tick_jitter, mut actuation_latency) = (Histogram::new(), Histogram::new());
     let mut rejects = RejectCounters::default();
     let mut seq_check = SequenceCheck::default();
     let mut latest: Option<ActuationSample> = None;
-    let mut sequence = 0u64;
+    let mut sequence = resumed.as_ref().map_or(0, |t| t.sequence + 1);
     // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
     let mut actuation_watch = runtime::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
@@ -256,7 +271,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     eprintln!("[estimator] running (prefix {prefix}, tick {tick_ms} ms, dT {} s, load {load})", plant.agent.dt);
     let start = plant.x.position;
     reveal(&start, &mut report)?;
-    publish_state(&mut plant, 0, &mut report, &mut log, ([0.0; 3], "none"))?;
+    publish_state(&mut plant, sequence, &mut report, &mut log, ([0.0; 3], "none"))?;
     // The actuation answering a state is expected right after it (spin-then-block waits for it).
     let mut published_ns = monotonic_ns();
     let tick_ns = u64::try_from(tick.as_nanos()).unwrap_or(u64::MAX);

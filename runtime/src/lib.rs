@@ -8,9 +8,11 @@
 //! - [`run_report`]: each process's report schema, its flight log (JSON lines from a writer
 //!   thread) and the fixed-size latency histograms.
 //! - [`args`]: the processes' command-line arguments.
+//! - [`process`]: [`process::ProcessSet`], the supervisor that starts, restarts and stops them.
 
 pub mod args;
 pub mod liveness;
+pub mod process;
 pub mod realtime;
 pub mod run_report;
 pub mod wait;

@@ -433,6 +433,15 @@ pub fn read_report_or_log<T: WithFlightLog + Default>(path: &Path) -> (T, Option
     }
 }
 
+/// The last state an estimator recorded in its flight log (to resume its plant after a restart).
+pub fn last_estimator_tick(log: &Path) -> Option<EstimatorTick> {
+    let text = std::fs::read_to_string(log).ok()?;
+    text.lines().rev().find_map(|l| match serde_json::from_str::<EstimatorRecord>(l) {
+        Ok(EstimatorRecord::Tick(t)) => Some(t),
+        _ => None,
+    })
+}
+
 fn add_log_records<T: WithFlightLog>(report: &mut T, log: &Path) -> Result<(), String> {
     let file = std::fs::File::open(log).map_err(|e| format!("{}: {e}", log.display()))?;
     for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
@@ -440,9 +449,10 @@ fn add_log_records<T: WithFlightLog>(report: &mut T, log: &Path) -> Result<(), S
         if line.is_empty() {
             continue;
         }
-        // A killed writer can leave half a line at the end.
+        // A killed writer can leave half a line (then ended by its restarted successor).
         let Ok(record) = serde_json::from_str(&line) else {
-            return Err(format!("{}:{}: not a record", log.display(), n + 1));
+            eprintln!("[report] {}:{}: a cut record, skipped", log.display(), n + 1);
+            continue;
         };
         report.add(record);
     }
@@ -489,7 +499,16 @@ impl FlightLog {
     const BUFFER_BYTES: usize = 64 * 1024;
 
     pub fn create(path: &Path) -> std::io::Result<Self> {
-        let file = std::fs::File::create(path)?;
+        Self::open(path, false)
+    }
+
+    /// As [`Self::create`], but a restarted process (`append`) goes on after its predecessor's
+    /// records (a killed writer's last line may be cut: it is ended first, and skipped on reading).
+    pub fn open(path: &Path, append: bool) -> std::io::Result<Self> {
+        let mut file = std::fs::OpenOptions::new().create(true).write(true).append(append).truncate(!append).open(path)?;
+        if append && std::fs::read(path).is_ok_and(|b| b.last().is_some_and(|c| *c != b'\n')) {
+            file.write_all(b"\n")?;
+        }
         let (tx, rx) = crossbeam::channel::bounded::<Vec<u8>>(Self::QUEUE_LINES);
         let shown = path.display().to_string();
         // Read on the creating (IPC) thread: the writer leaves that thread's CPUs if it is pinned.

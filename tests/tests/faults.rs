@@ -542,6 +542,7 @@ fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
     let mut cmd = Command::new(bin_dir().join("planner"));
     cmd.current_dir(repo_root())
         .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--timeout-s", "60", "--rt-priority", "0"])
+        .args(["--restart", "never"])
         .arg("--out")
         .arg(&run.out)
         .arg("--summary-json")
@@ -569,4 +570,49 @@ fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
     assert!(u(&s, &["search_steps"]) >= 3, "the flight so far is kept: {s:#}");
     assert!(s["min_clearance_m"].as_f64().is_some_and(|c| c >= 0.0), "{s:#}");
     assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
+}
+
+/// One `planner launch` in which each child is killed once (`kill -9`): the supervisor restarts
+/// each (the planner from its checkpoint, the estimator's plant from its last recorded state), and
+/// the mission still completes, the summary counting one restart per process.
+#[test]
+fn every_child_killed_once_is_restarted_and_the_mission_completes() {
+    let run = Run::new("killeach", 150, Duration::from_secs(170));
+    let summary = run.path("summary.json");
+    let mut cmd = Command::new(bin_dir().join("planner"));
+    cmd.current_dir(repo_root())
+        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--timeout-s", "150", "--rt-priority", "0"])
+        .arg("--out")
+        .arg(&run.out)
+        .arg("--summary-json")
+        .arg(&summary)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .process_group(0);
+    let mut child = cmd.spawn().expect("start planner launch");
+    run.pgid.store(child.id() as i32, Ordering::Relaxed);
+    let log = run.path("planner_report.log.jsonl");
+    let solves = || std::fs::read_to_string(&log).map_or(0, |t| t.matches("\"record\":\"solve\"").count());
+    let launch = child.id();
+    let pid_of = |what: &str| children_of(launch).into_iter().find(|(_, c)| c.contains(what)).map(|(p, _)| p);
+    for (what, marker) in [("planner", " node "), ("controller", "controller_stub"), ("estimator", "estimator_stub")] {
+        // Each kill once the search is flying again (a few more solves logged since the last one).
+        let before = solves();
+        wait_for(&format!("solves before killing the {what}"), Duration::from_secs(60), || solves() >= before + 5);
+        let pid = pid_of(marker).unwrap_or_else(|| panic!("the {what} process"));
+        // SAFETY: kill(2) on a child of the launch this test started.
+        unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        wait_for(&format!("the {what} restarted"), Duration::from_secs(20), || pid_of(marker).is_some_and(|p| p != pid));
+    }
+    let status = child.wait().expect("wait");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("the summary")).expect("JSON");
+    assert!(status.success(), "planner launch: {status}: {s:#}");
+    assert_eq!(s["status"], "complete", "{s:#}");
+    for what in ["planner", "controller", "estimator"] {
+        assert_eq!(u(&s, &["pipeline", "restarts", what]), 1, "{what}: {s:#}");
+    }
+    assert!(s["min_clearance_m"].as_f64().is_some_and(|c| c >= 0.0), "{s:#}");
+    assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
+    let left = services::leftover_files(&run.prefix);
+    assert!(left.is_empty(), "{left:?}");
 }

@@ -5,8 +5,8 @@
 //! pipeline's timing).
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode};
+use std::path::PathBuf;
+use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
@@ -28,12 +28,14 @@ use crate::report::svg::write_plots;
 use crate::report::{FlightLog, TickRecord};
 use crate::scenario::{CuboidMode, Scenario};
 use crate::search::Formulation;
+use runtime::process::{ProcessEvent, ProcessSet, ProcessSpec, RestartPolicy};
 
 const USAGE: &str = "usage: planner launch SCENARIO.toml [--tick-ms N] [--deadline-fraction F] [--out DIR] [--summary-json FILE]
                        [--load F] [--prefix P] [--layout ipc-core|float] [--seed S] [--process-noise SIGMA_V]
                        [--measurement-noise SIGMA_P] [--sensing-range M] [--max-steps N] [--timeout-s S]
                        [--solve-delay-ms N] [--inject-solver-failure] [--inject-solver-panic] [--rt-priority N] [--quiet]
-                       [--formulation paper|compact] [--cuboids paper|guaranteed]";
+                       [--formulation paper|compact] [--cuboids paper|guaranteed]
+                       [--restart on-failure|never (default on-failure: a crashed child is restarted, at most 3 times in 60 s)]";
 
 /// The pipeline's timing and counts, beside the `simulate` fields.
 #[derive(Clone, Debug, Serialize)]
@@ -78,6 +80,8 @@ pub struct PipelineStats {
     pub obstacles_revealed: usize,
     /// iceoryx2 files of this prefix left after shutdown (0 on a clean stop).
     pub leftover_iceoryx2_files: usize,
+    /// Restarts per process by the supervisor (`--restart on-failure`).
+    pub restarts: BTreeMap<String, u32>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -109,6 +113,7 @@ struct Options {
     rt_priority: i32,
     /// What the planner plans with (the summary says so).
     planner: PlannerOptions,
+    restart: RestartPolicy,
 }
 
 fn parse(argv: &[String]) -> Result<Options, String> {
@@ -128,6 +133,9 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         "--timeout-s",
         "--solve-delay-ms",
         "--rt-priority",
+        "--formulation",
+        "--cuboids",
+        "--restart",
     ];
     let a = args::parse(argv, &value_flags, &["--quiet", "--inject-solver-failure", "--inject-solver-panic"])?;
     let scenario_path: PathBuf = match a.positional.as_slice() {
@@ -190,6 +198,7 @@ fn parse(argv: &[String]) -> Result<Options, String> {
         passthrough_estimator: est,
         passthrough_planner: pln,
         planner,
+        restart: RestartPolicy::parse(&a.get("--restart", "on-failure".to_string())?)?,
     })
 }
 
@@ -232,32 +241,6 @@ pub fn run(argv: &[String]) -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-fn signal(child: &Child, sig: i32) {
-    // SAFETY: kill(2) on the pid of a child we spawned and have not reaped.
-    unsafe {
-        libc::kill(child.id() as i32, sig);
-    }
-}
-
-/// SIGTERM, then SIGKILL after `grace`; returns whether it exited by itself.
-fn stop_child(name: &str, child: &mut Child, grace: Duration) -> bool {
-    if let Ok(Some(_)) = child.try_wait() {
-        return true;
-    }
-    signal(child, libc::SIGTERM);
-    let t0 = Instant::now();
-    while t0.elapsed() < grace {
-        if let Ok(Some(_)) = child.try_wait() {
-            return true;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    eprintln!("[launch] {name} did not stop within {grace:?}: killed");
-    let _ = child.kill();
-    let _ = child.wait();
-    false
 }
 
 struct Progress {
@@ -309,23 +292,21 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     let _g1 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g2 = waitset.attach_interval(Duration::from_millis(250)).map_err(|e| format!("{e:?}"))?;
 
-    let spawn = |name: &str, program: &Path, extra: &[&str], more: &[String]| -> Result<Child, String> {
-        let mut cmd = Command::new(program);
-        cmd.args(extra).args(common).args(more);
-        cmd.spawn().map_err(|e| format!("cannot start {name} ({}): {e}", program.display()))
-    };
     let planner_report = reports.0.to_string_lossy().to_string();
     let checkpoint = checkpoint.to_string_lossy().to_string();
     let controller_report = reports.1.to_string_lossy().to_string();
     let estimator_report = reports.2.to_string_lossy().to_string();
     let load = format!("{}", opt.load);
-    let mut children: Vec<(&str, Child)> = Vec::new();
-    let started = (|| -> Result<(), String> {
-        children.push((
-            "planner",
-            spawn(
-                "planner",
-                &exe,
+    let argv = |extra: &[&str], more: &[String]| -> Vec<String> {
+        extra.iter().chain(common.iter()).map(|s| s.to_string()).chain(more.iter().cloned()).collect()
+    };
+    // A restarted planner resumes from its checkpoint; a restarted stub goes on after its
+    // predecessor (`--resume`: the estimator's plant from its last recorded state).
+    let specs = vec![
+        ProcessSpec {
+            name: "planner".into(),
+            program: exe.clone(),
+            argv: argv(
                 &[
                     "node",
                     "--deadline-fraction",
@@ -338,33 +319,33 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
                     &solver_cpus,
                 ],
                 &opt.passthrough_planner,
-            )?,
-        ));
-        children.push((
-            "controller",
-            spawn("controller", &bin_dir.join("controller_stub"), &["--deadline-fraction", &df, "--report", &controller_report], &[])?,
-        ));
-        children.push((
-            "estimator",
-            spawn(
-                "estimator",
-                &bin_dir.join("estimator_stub"),
-                &["--load", &load, "--report", &estimator_report],
-                &opt.passthrough_estimator,
-            )?,
-        ));
-        Ok(())
-    })();
+            ),
+        },
+        ProcessSpec {
+            name: "controller".into(),
+            program: bin_dir.join("controller_stub"),
+            argv: argv(&["--deadline-fraction", &df, "--report", &controller_report, "--resume"], &[]),
+        },
+        ProcessSpec {
+            name: "estimator".into(),
+            program: bin_dir.join("estimator_stub"),
+            argv: argv(&["--load", &load, "--report", &estimator_report, "--resume"], &opt.passthrough_estimator),
+        },
+    ];
+    let started = ProcessSet::start(specs, opt.restart);
     // The children have inherited the IPC core; the launcher's own monitoring (a SCHED_OTHER wake-up
     // per command, progress lines) moves off it, beside the solver.
     if started.is_ok() {
         let _ = super::realtime::pin_current_thread(&opt.layout.solver_cpus());
     }
+    let (mut children, mut abort_reason) = match started {
+        Ok(set) => (Some(set), None),
+        Err(e) => (None, Some(e)),
+    };
     let t0 = Instant::now();
     let mut progress =
         Progress { phase: Phase::Hold, visited: 0, total: 0, last_tick_ms: 0.0, commands: 0, fallbacks: 0, last_print: Instant::now() };
     let mut rejects = RejectCounters::default();
-    let mut abort_reason: Option<String> = started.err();
     if !opt.quiet && abort_reason.is_none() {
         eprintln!(
             "[launch] {} at {} ms per tick (deadline {:.0} %), load {}, prefix {}",
@@ -424,9 +405,11 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
         if done {
             break;
         }
-        for (name, child) in children.iter_mut() {
-            if let Ok(Some(status)) = child.try_wait() {
-                abort_reason = Some(format!("{name} exited early ({status})"));
+        for event in children.as_mut().map(|c| c.poll()).unwrap_or_default() {
+            match event {
+                ProcessEvent::Restarting { name, status } => eprintln!("[launch] {name} failed ({status}): restarting it"),
+                ProcessEvent::Restarted { name } => eprintln!("[launch] {name} restarted"),
+                ProcessEvent::Exited { name, status } => abort_reason = Some(format!("{name} exited early ({status})")),
             }
         }
         if opt.timeout.is_some_and(|t| t0.elapsed() > t) {
@@ -436,11 +419,11 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     let wall_s = t0.elapsed().as_secs_f64();
     // Stop the clock first (no new states), give the last state its tick to be answered, then
     // stop the planner and the controller.
-    for (i, (name, child)) in children.iter_mut().enumerate().rev() {
-        stop_child(name, child, Duration::from_secs(5));
-        if i == 2 {
-            std::thread::sleep(Duration::from_secs_f64(opt.tick_ms * 1e-3));
-        }
+    let restarts = children.as_ref().map(|c| c.restarts()).unwrap_or_default();
+    if let Some(set) = children.as_mut() {
+        set.stop("estimator", Duration::from_secs(5));
+        std::thread::sleep(Duration::from_secs_f64(opt.tick_ms * 1e-3));
+        set.stop_all(Duration::from_secs(5));
     }
     drop(_g1);
     drop(_g2);
@@ -448,7 +431,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     drop(command_rx);
     drop(command_topic);
     drop(node);
-    if children.iter_mut().all(|(_, c)| matches!(c.try_wait(), Ok(Some(_)))) {
+    if children.as_ref().is_none_or(|c| c.all_exited()) {
         // SAFETY: every process of this prefix that this launcher started has exited, and the
         // prefix was checked free at start-up.
         if let Err(e) = unsafe { services::remove_domain_segment(&opt.prefix) } {
@@ -479,7 +462,8 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
             None => format!("incomplete records: {why}"),
         });
     }
-    let merged = merge(scn, opt, &planner, &controller, &estimator, abort_reason, wall_s, leftovers.len());
+    let mut merged = merge(scn, opt, &planner, &controller, &estimator, abort_reason, wall_s, leftovers.len());
+    merged.summary.pipeline.restarts = restarts;
     write_outputs(opt, &merged)?;
     let s = &merged.summary;
     eprintln!(
@@ -672,6 +656,7 @@ fn merge(
         objects_revealed: est.objects_revealed,
         obstacles_revealed: est.obstacles_revealed,
         leftover_iceoryx2_files: leftovers,
+        restarts: BTreeMap::new(),
     };
     let summary = LaunchSummary {
         base,

@@ -544,7 +544,8 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     let mut planner = PlannerNode::new(settings, scenario, options, job_tx.clone());
     if let Some(path) = &report_path {
         let log = super::run_report::flight_log_path(path);
-        planner.log = Some(FlightLog::create(&log).map_err(|e| format!("{}: {e}", log.display()))?);
+        // Resumed from a checkpoint: go on after the crashed run's records.
+        planner.log = Some(FlightLog::open(&log, resume_from.is_some()).map_err(|e| format!("{}: {e}", log.display()))?);
     }
     let (mut state_latency, mut map_latency) = (Histogram::new(), Histogram::new());
     planner.report.solver_failure_injected = inject_failure;

@@ -1,0 +1,247 @@
+//! [`ProcessSet`]: starts the pipeline's processes, restarts what crashes by a [`RestartPolicy`],
+//! and stops them all (SIGTERM, then SIGKILL after a grace period) in reverse start order.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+/// One process: a name for messages, the program and its arguments.
+#[derive(Clone, Debug)]
+pub struct ProcessSpec {
+    pub name: String,
+    pub program: PathBuf,
+    pub argv: Vec<String>,
+}
+
+/// What to do when a process exits before it is stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RestartPolicy {
+    /// Any exit before the stop ends the run.
+    Never,
+    /// A process that fails (non-zero status or a signal) is started again after `backoff`, at most
+    /// `max_restarts` times within `window`; one more failure within the window ends the run. A
+    /// process that exits with status 0 on its own is not restarted.
+    OnFailure { max_restarts: u32, window: Duration, backoff: Duration },
+}
+
+impl RestartPolicy {
+    /// The default: 3 restarts within 60 s, 0.5 s apart.
+    pub fn on_failure() -> Self {
+        RestartPolicy::OnFailure { max_restarts: 3, window: Duration::from_secs(60), backoff: Duration::from_millis(500) }
+    }
+
+    pub fn parse(text: &str) -> Result<Self, String> {
+        match text {
+            "never" => Ok(RestartPolicy::Never),
+            "on-failure" => Ok(Self::on_failure()),
+            other => Err(format!("--restart: expected on-failure or never, got {other:?}")),
+        }
+    }
+}
+
+/// What [`ProcessSet::poll`] saw.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ProcessEvent {
+    /// The process failed and will be started again after the backoff.
+    Restarting { name: String, status: String },
+    /// The process was started again.
+    Restarted { name: String },
+    /// The process exited and is not restarted (the run should end).
+    Exited { name: String, status: String },
+}
+
+struct Supervised {
+    spec: ProcessSpec,
+    child: Option<Child>,
+    /// Restart times within the policy's window.
+    restarts: Vec<Instant>,
+    total_restarts: u32,
+    /// A restart is due at this time.
+    restart_at: Option<Instant>,
+}
+
+pub struct ProcessSet {
+    procs: Vec<Supervised>,
+    policy: RestartPolicy,
+}
+
+impl ProcessSet {
+    /// Starts `specs` in order; on a failure to start, the ones already started are stopped.
+    pub fn start(specs: Vec<ProcessSpec>, policy: RestartPolicy) -> Result<Self, String> {
+        let mut set = ProcessSet { procs: Vec::new(), policy };
+        for spec in specs {
+            match spawn(&spec) {
+                Ok(child) => {
+                    set.procs.push(Supervised { spec, child: Some(child), restarts: Vec::new(), total_restarts: 0, restart_at: None })
+                }
+                Err(e) => {
+                    set.stop_all(Duration::from_secs(2));
+                    return Err(e);
+                }
+            }
+        }
+        Ok(set)
+    }
+
+    /// Reaps exited processes and restarts them by the policy; returns what happened.
+    pub fn poll(&mut self) -> Vec<ProcessEvent> {
+        let mut events = Vec::new();
+        let now = Instant::now();
+        for p in &mut self.procs {
+            if let Some(at) = p.restart_at {
+                if now >= at {
+                    p.restart_at = None;
+                    match spawn(&p.spec) {
+                        Ok(child) => {
+                            p.child = Some(child);
+                            p.restarts.push(now);
+                            p.total_restarts += 1;
+                            events.push(ProcessEvent::Restarted { name: p.spec.name.clone() });
+                        }
+                        Err(e) => events.push(ProcessEvent::Exited { name: p.spec.name.clone(), status: e }),
+                    }
+                }
+                continue;
+            }
+            let Some(child) = p.child.as_mut() else { continue };
+            let Ok(Some(status)) = child.try_wait() else { continue };
+            p.child = None;
+            let text = status.to_string();
+            match self.policy {
+                RestartPolicy::OnFailure { max_restarts, window, backoff } if !status.success() => {
+                    p.restarts.retain(|t| now.duration_since(*t) < window);
+                    if (p.restarts.len() as u32) < max_restarts {
+                        p.restart_at = Some(now + backoff);
+                        events.push(ProcessEvent::Restarting { name: p.spec.name.clone(), status: text });
+                    } else {
+                        events.push(ProcessEvent::Exited {
+                            name: p.spec.name.clone(),
+                            status: format!("{text}, after {max_restarts} restarts within {window:?}"),
+                        });
+                    }
+                }
+                _ => events.push(ProcessEvent::Exited { name: p.spec.name.clone(), status: text }),
+            }
+        }
+        events
+    }
+
+    /// Restarts per process.
+    pub fn restarts(&self) -> BTreeMap<String, u32> {
+        self.procs.iter().map(|p| (p.spec.name.clone(), p.total_restarts)).collect()
+    }
+
+    /// The pid of a running process.
+    pub fn pid(&self, name: &str) -> Option<u32> {
+        self.procs.iter().find(|p| p.spec.name == name)?.child.as_ref().map(Child::id)
+    }
+
+    /// Stops one process (SIGTERM, then SIGKILL after `grace`); `false` if it had to be killed.
+    pub fn stop(&mut self, name: &str, grace: Duration) -> bool {
+        let Some(p) = self.procs.iter_mut().find(|p| p.spec.name == name) else { return true };
+        p.restart_at = None;
+        match p.child.take() {
+            Some(mut child) => stop_child(&p.spec.name, &mut child, grace),
+            None => true,
+        }
+    }
+
+    /// Stops every process, the last started first.
+    pub fn stop_all(&mut self, grace: Duration) {
+        let names: Vec<String> = self.procs.iter().rev().map(|p| p.spec.name.clone()).collect();
+        for n in names {
+            self.stop(&n, grace);
+        }
+    }
+
+    /// Every process has exited (after [`Self::stop_all`]).
+    pub fn all_exited(&self) -> bool {
+        self.procs.iter().all(|p| p.child.is_none())
+    }
+}
+
+impl Drop for ProcessSet {
+    fn drop(&mut self) {
+        self.stop_all(Duration::from_secs(2));
+    }
+}
+
+fn spawn(spec: &ProcessSpec) -> Result<Child, String> {
+    Command::new(&spec.program)
+        .args(&spec.argv)
+        .spawn()
+        .map_err(|e| format!("cannot start {} ({}): {e}", spec.name, spec.program.display()))
+}
+
+/// SIGTERM, then SIGKILL after `grace`; returns whether it exited by itself.
+pub fn stop_child(name: &str, child: &mut Child, grace: Duration) -> bool {
+    if let Ok(Some(_)) = child.try_wait() {
+        return true;
+    }
+    // SAFETY: kill(2) on the pid of a child we spawned and have not reaped.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < grace {
+        if let Ok(Some(_)) = child.try_wait() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    eprintln!("[launch] {name} did not stop within {grace:?}: killed");
+    let _ = child.kill();
+    let _ = child.wait();
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sh(name: &str, script: &str) -> ProcessSpec {
+        ProcessSpec { name: name.into(), program: "/bin/sh".into(), argv: vec!["-c".into(), script.into()] }
+    }
+
+    fn poll_until(set: &mut ProcessSet, want: usize) -> Vec<ProcessEvent> {
+        let mut seen = Vec::new();
+        let t0 = Instant::now();
+        while seen.len() < want && t0.elapsed() < Duration::from_secs(10) {
+            seen.extend(set.poll());
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        seen
+    }
+
+    #[test]
+    fn a_failing_process_is_restarted_up_to_the_limit_then_reported() {
+        let policy = RestartPolicy::OnFailure { max_restarts: 2, window: Duration::from_secs(60), backoff: Duration::from_millis(10) };
+        let mut set = ProcessSet::start(vec![sh("crash", "exit 3"), sh("calm", "sleep 30")], policy).unwrap();
+        let events = poll_until(&mut set, 5);
+        let names: Vec<&str> = events
+            .iter()
+            .map(|e| match e {
+                ProcessEvent::Restarting { .. } => "restarting",
+                ProcessEvent::Restarted { .. } => "restarted",
+                ProcessEvent::Exited { .. } => "exited",
+            })
+            .collect();
+        assert_eq!(names, ["restarting", "restarted", "restarting", "restarted", "exited"], "{events:?}");
+        assert!(matches!(&events[4], ProcessEvent::Exited { name, status } if name == "crash" && status.contains("after 2 restarts")));
+        assert_eq!(set.restarts()["crash"], 2);
+        assert_eq!(set.restarts()["calm"], 0);
+        assert!(set.pid("calm").is_some());
+        set.stop_all(Duration::from_secs(2));
+        assert!(set.all_exited());
+    }
+
+    #[test]
+    fn a_clean_exit_or_the_never_policy_is_not_restarted() {
+        let mut set = ProcessSet::start(vec![sh("done", "exit 0")], RestartPolicy::on_failure()).unwrap();
+        assert_eq!(poll_until(&mut set, 1), vec![ProcessEvent::Exited { name: "done".into(), status: "exit status: 0".into() }]);
+        let mut set = ProcessSet::start(vec![sh("crash", "exit 1")], RestartPolicy::Never).unwrap();
+        assert_eq!(poll_until(&mut set, 1), vec![ProcessEvent::Exited { name: "crash".into(), status: "exit status: 1".into() }]);
+        assert_eq!(set.restarts()["crash"], 0);
+    }
+}
