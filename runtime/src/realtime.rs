@@ -4,13 +4,19 @@
 //! the permission (no `CAP_SYS_NICE`) everything runs under `SCHED_OTHER` and the pipeline still
 //! works, with larger latency outliers on a busy machine.
 
+use nix::sched::{sched_getaffinity, sched_setaffinity, CpuSet};
+use nix::unistd::{sysconf, Pid, SysconfVar};
+
 /// Default `SCHED_FIFO` priority of the IPC threads (1..=99; low, below kernel threads).
 pub const IPC_PRIORITY: i32 = 20;
 
 /// Puts the calling thread under `SCHED_FIFO` at `priority`; `Err` names why not.
+///
+/// Raw libc: nix has no `sched_setscheduler` (nor `pthread_setschedparam`). On Linux pid 0 names
+/// the calling thread, not the process, which is what the IPC threads need.
 pub fn raise_current_thread(priority: i32) -> Result<(), String> {
     let param = libc::sched_param { sched_priority: priority };
-    // SAFETY: pid 0 is the calling thread; `param` is a valid sched_param.
+    // SAFETY: pid 0 is the calling thread; `param` is a valid sched_param that outlives the call.
     let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
     if rc == 0 {
         Ok(())
@@ -22,7 +28,7 @@ pub fn raise_current_thread(priority: i32) -> Result<(), String> {
 /// Puts the calling thread back under `SCHED_OTHER` (threads inherit the policy of their parent).
 pub fn normal_current_thread() {
     let param = libc::sched_param { sched_priority: 0 };
-    // SAFETY: as above.
+    // SAFETY: as in `raise_current_thread` (raw libc for the same reason).
     unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
 }
 
@@ -77,14 +83,27 @@ pub fn apply(role: Role, base: i32) {
 }
 
 /// `sched_setaffinity` mask of `cpus`; `Err` names a CPU outside the mask's range.
+///
+/// Returns the raw libc mask (a spawner passes it to `sched_setaffinity` in a `pre_exec` closure),
+/// which nix's `CpuSet` does not give out, so this one builds it with libc.
 pub fn cpu_set(cpus: &[usize]) -> Result<libc::cpu_set_t, String> {
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays within it (checked below).
+    // SAFETY: a zeroed cpu_set_t is a valid empty set.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     for &c in cpus {
         if c >= libc::CPU_SETSIZE as usize {
             return Err(format!("CPU {c} out of range"));
         }
+        // SAFETY: `c` is below CPU_SETSIZE (checked above), so the bit lies inside `set`.
         unsafe { libc::CPU_SET(c, &mut set) };
+    }
+    Ok(set)
+}
+
+/// nix's mask of `cpus`; `Err` names a CPU outside the mask's range (as [`cpu_set`] does).
+fn nix_cpu_set(cpus: &[usize]) -> Result<CpuSet, String> {
+    let mut set = CpuSet::new();
+    for &c in cpus {
+        set.set(c).map_err(|_| format!("CPU {c} out of range"))?;
     }
     Ok(set)
 }
@@ -95,12 +114,9 @@ pub fn pin_current_thread(cpus: &[usize]) -> Result<(), String> {
     if cpus.is_empty() {
         return Ok(());
     }
-    let set = cpu_set(cpus)?;
-    // SAFETY: pid 0 is the calling thread; `set` is a valid cpu_set_t.
-    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) } != 0 {
-        return Err(format!("sched_setaffinity {cpus:?}: {}", std::io::Error::last_os_error()));
-    }
-    Ok(())
+    let set = nix_cpu_set(cpus)?;
+    // Pid 0 is the calling thread.
+    sched_setaffinity(Pid::from_raw(0), &set).map_err(|e| format!("sched_setaffinity {cpus:?}: {}", std::io::Error::from(e)))
 }
 
 /// Online CPUs outside the calling thread's affinity mask (empty when it may run anywhere).
@@ -109,23 +125,18 @@ pub fn pin_current_thread(cpus: &[usize]) -> Result<(), String> {
 /// (this machine's boots with `Dynamic Preempt: none`), a `SCHED_OTHER` thread inside a `write(2)`
 /// on the IPC core holds off a `SCHED_FIFO` wake-up there until the system call returns.
 pub fn cpus_outside_current_mask() -> Vec<usize> {
-    // SAFETY: a zeroed cpu_set_t is valid; pid 0 is the calling thread.
-    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-    if unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) } != 0 {
+    let Ok(set) = sched_getaffinity(Pid::from_raw(0)) else {
         return vec![];
-    }
-    (0..cpu_count().min(libc::CPU_SETSIZE as usize)).filter(|&c| !unsafe { libc::CPU_ISSET(c, &set) }).collect()
+    };
+    (0..cpu_count().min(CpuSet::count())).filter(|&c| !set.is_set(c).unwrap_or(true)).collect()
 }
 
 /// Online CPUs of the machine (not of the calling thread's mask: a process started on the IPC
 /// core still places its solver on the others).
 pub fn cpu_count() -> usize {
-    // SAFETY: sysconf has no preconditions.
-    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
-    if n >= 1 {
-        n as usize
-    } else {
-        1
+    match sysconf(SysconfVar::_NPROCESSORS_ONLN) {
+        Ok(Some(n)) if n >= 1 => n as usize,
+        _ => 1,
     }
 }
 
@@ -209,4 +220,44 @@ pub fn parse_cpu_list(flag: &str, list: &str) -> Result<Vec<usize>, String> {
         return Err(format!("{flag}: CPU {c} not available (this machine has {})", cpu_count()));
     }
     Ok(cpus)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_masks_refuse_cpus_outside_the_set() {
+        let past = libc::CPU_SETSIZE as usize;
+        assert_eq!(cpu_set(&[past]).unwrap_err(), format!("CPU {past} out of range"));
+        assert_eq!(pin_current_thread(&[past]).unwrap_err(), format!("CPU {past} out of range"));
+        assert!(cpu_set(&[0, past - 1]).is_ok());
+        assert_eq!(pin_current_thread(&[]), Ok(()));
+    }
+
+    #[test]
+    fn a_pinned_thread_sees_the_other_cpus_outside_its_mask() {
+        let n = cpu_count();
+        assert!(n >= std::thread::available_parallelism().map_or(1, |p| p.get()));
+        // A thread of its own, so the test harness's threads keep their mask.
+        let (outside_before, outside_after) = std::thread::spawn(|| {
+            let before = cpus_outside_current_mask();
+            pin_current_thread(&[0]).unwrap();
+            (before, cpus_outside_current_mask())
+        })
+        .join()
+        .unwrap();
+        assert!(outside_before.iter().all(|&c| c < n));
+        assert_eq!(outside_after, (1..n).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn sched_fifo_is_granted_or_refused_with_a_reason() {
+        std::thread::spawn(|| match raise_current_thread(1) {
+            Ok(()) => normal_current_thread(),
+            Err(e) => assert!(!e.is_empty()),
+        })
+        .join()
+        .unwrap();
+    }
 }
