@@ -2,10 +2,11 @@
 //! scenario file. Obstacles may cover search cuboids on purpose: the planner must then report
 //! those cuboids as unreachable with a reason instead of failing.
 
-use std::fmt::Write;
-
 use crate::bench::SplitMix64;
-use crate::model::geometry::Aabb;
+use crate::model::geometry::{Aabb, Vec3};
+use crate::scenario::{
+    AgentConfig, AssessmentConfig, BoundsConfig, CameraConfig, CuboidMode, Face, ObjectConfig, ObstacleConfig, ScenarioFile, SearchConfig,
+};
 
 /// Size of the generated surveillance area [m].
 pub const AREA: [f64; 3] = [500.0, 500.0, 150.0];
@@ -20,7 +21,7 @@ pub fn generate(seed: u64, objects: usize, obstacles: usize) -> String {
 /// so that an obstacle-blind P1 would fly through them.
 pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: bool) -> String {
     let mut rng = SplitMix64(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5eed);
-    let faces_all = ["-x", "+x", "-y", "+y", "+z"];
+    let faces_all = [Face::MinusX, Face::PlusX, Face::MinusY, Face::PlusY, Face::PlusZ];
     let mut placed: Vec<Aabb> = Vec::new(); // search regions of the objects placed so far
     let mut objs = Vec::new();
     for _ in 0..objects {
@@ -35,7 +36,7 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
             if b.max[2] + reach > AREA[2] || placed.iter().any(|p| p.intersects(&region)) {
                 continue;
             }
-            let mut faces: Vec<&str> = faces_all.iter().copied().filter(|_| rng.uniform(0.0, 1.0) < 0.5).collect();
+            let mut faces: Vec<Face> = faces_all.iter().copied().filter(|_| rng.uniform(0.0, 1.0) < 0.5).collect();
             if faces.is_empty() {
                 faces.push(faces_all[(rng.next_u64() % 4) as usize]);
             }
@@ -66,39 +67,9 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
             break;
         }
     }
-    let mut s = String::new();
-    let _ = writeln!(s, "# Random world: seed {seed}, {} objects, {} obstacles (planner gen-world).", objs.len(), obs.len());
-    let _ = writeln!(s, "name = \"random-{seed}\"\n");
-    let _ = writeln!(
-        s,
-        "[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [{:.2}, {:.2}, {:.2}]\nsafety_margin = 1.0\n",
-        start[0], start[1], start[2]
-    );
-    let _ = writeln!(s, "[camera]\nfov_deg = 60.0\n");
-    let _ = writeln!(s, "[search]\nhorizon = 10\nweights = [0.3, 0.001, 1.5]\nmax_steps = 300\n");
-    let _ = writeln!(s, "[bounds]\nmin = [0.0, 0.0, 0.0]\nmax = [{:.1}, {:.1}, {:.1}]\n", AREA[0], AREA[1], AREA[2]);
-    for (b, d, faces) in &objs {
-        let f: Vec<String> = faces.iter().map(|f| format!("\"{f}\"")).collect();
-        let _ = writeln!(
-            s,
-            "[[object]]\nmin = [{:.2}, {:.2}, {:.2}]\nmax = [{:.2}, {:.2}, {:.2}]\ndistance = {:.2}\nfaces = [{}]\n",
-            b.min[0],
-            b.min[1],
-            b.min[2],
-            b.max[0],
-            b.max[1],
-            b.max[2],
-            d,
-            f.join(", ")
-        );
-    }
-    for b in &obs {
-        let _ = writeln!(
-            s,
-            "[[obstacle]]\nmin = [{:.2}, {:.2}, {:.2}]\nmax = [{:.2}, {:.2}, {:.2}]\n",
-            b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]
-        );
-    }
+    let comment = format!("# Random world: seed {seed}, {} objects, {} obstacles (planner gen-world).", objs.len(), obs.len());
+    let corners = |b: &Aabb| (round3(&b.min), round3(&b.max));
+    let mut assessment_section = None;
     if assessment && !objs.is_empty() {
         let boxes: Vec<Aabb> = objs.iter().map(|(b, _, _)| *b).chain(obs.iter().copied()).collect();
         let mut waypoints = Vec::new();
@@ -122,17 +93,67 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
             }
         }
         if !waypoints.is_empty() {
-            let list: Vec<String> = waypoints.iter().map(|p| format!("[{:.2}, {:.2}, {:.2}]", p[0], p[1], p[2])).collect();
             // About 10 m/s along the straight tour, with room for detours round obstacles.
             let horizon = ((tour / 10.0).ceil() as usize + 15).clamp(20, 80);
-            let _ = writeln!(
-                s,
-                "[assessment]\nhorizon = {horizon}\ntime_limit_s = 20.0\nmip_rel_gap = 0.01\nwaypoints = [{}]\n",
-                list.join(", ")
-            );
+            assessment_section = Some(AssessmentConfig {
+                horizon,
+                waypoints: Some(waypoints.iter().map(round3).collect()),
+                time_limit_s: 20.0,
+                mip_rel_gap: 0.01,
+            });
         }
     }
-    s
+    let file = ScenarioFile {
+        name: format!("random-{seed}"),
+        agent: AgentConfig {
+            dt: 1.0,
+            mass: 3.35,
+            drag: 0.2,
+            u_max: 20.0,
+            v_max: 15.0,
+            start: round3(&start),
+            start_velocity: [0.0; 3],
+            safety_margin: 1.0,
+        },
+        camera: CameraConfig { fov_deg: 60.0 },
+        search: SearchConfig {
+            horizon: 10,
+            weights: [0.3, 0.001, 1.5],
+            max_steps: 300,
+            cuboid_mode: CuboidMode::default(),
+            cuboid_depth: 2.0,
+            time_limit_s: 2.0,
+        },
+        assessment: assessment_section,
+        bounds: Some(BoundsConfig { min: [0.0; 3], max: AREA }),
+        objects: objs
+            .iter()
+            .map(|(b, d, faces)| {
+                let (min, max) = corners(b);
+                ObjectConfig { min, max, distance: round2(*d), faces: faces.clone() }
+            })
+            .collect(),
+        obstacles: obs
+            .iter()
+            .map(|b| {
+                let (min, max) = corners(b);
+                ObstacleConfig { min, max }
+            })
+            .collect(),
+    };
+    // Plain data (finite numbers, strings, arrays, tables) always serializes.
+    let text = toml::to_string(&file).expect("a generated scenario serializes to TOML");
+    format!("{comment}\n{text}")
+}
+
+/// `x` to 2 decimals exactly as `{:.2}` writes it (so the files stay short and a world is the same
+/// as when it was written with `format!`).
+fn round2(x: f64) -> f64 {
+    format!("{x:.2}").parse().expect("a formatted f64 parses")
+}
+
+fn round3(v: &Vec3) -> Vec3 {
+    v.map(round2)
 }
 
 /// `planner gen-world --seed N --objects K --obstacles M [--out FILE]`.
@@ -174,4 +195,65 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
         None => print!("{text}"),
     }
     std::process::ExitCode::SUCCESS
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+    use crate::scenario::Scenario;
+
+    macro_rules! fixture {
+        ($file:literal, $seed:expr, $objects:expr, $obstacles:expr, $assessment:expr) => {
+            ($file, include_str!(concat!("../tests/fixtures/gen-world/", $file)), $seed, $objects, $obstacles, $assessment)
+        };
+    }
+
+    /// `planner gen-world` output as written with `format!` before the serde rewrite: (file, text,
+    /// seed, objects, obstacles, assessment).
+    const FIXTURES: [(&str, &str, u64, usize, usize, bool); 7] = [
+        fixture!("seed1-o1-b0.toml", 1, 1, 0, false),
+        fixture!("seed7-o3-b5.toml", 7, 3, 5, false),
+        fixture!("seed3-o2-b2.toml", 3, 2, 2, false),
+        fixture!("seed42-o4-b12-assessment.toml", 42, 4, 12, true),
+        fixture!("seed2026-o6-b20-assessment.toml", 2026, 6, 20, true),
+        fixture!("seed5-o2-b8-assessment.toml", 5, 2, 8, true),
+        fixture!("seed11-o0-b3-assessment.toml", 11, 0, 3, true),
+    ];
+
+    /// Everything the planner takes from a scenario (agent, camera, search, assessment, bounds,
+    /// objects, obstacles) plus the P1 waypoints it derives, as one comparable value.
+    fn world(file: &str, text: &str) -> serde_json::Value {
+        let scn = Scenario::parse(text, Path::new(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let mut v = serde_json::to_value(&scn).unwrap();
+        v["assessment_waypoints"] = serde_json::to_value(scn.assessment_waypoints()).unwrap();
+        v
+    }
+
+    #[test]
+    fn the_serde_file_is_the_same_world_as_the_format_file() {
+        for (file, old, seed, objects, obstacles, assessment) in FIXTURES {
+            let new = generate_world(seed, objects, obstacles, assessment);
+            assert_eq!(world(file, &new), world(file, old), "{file}: a different world\n{new}");
+            assert_eq!(new.lines().next(), old.lines().next(), "{file}: leading comment");
+            assert_eq!(new.contains("[assessment]"), old.contains("[assessment]"), "{file}");
+            assert_eq!(new.matches("[[object]]").count(), old.matches("[[object]]").count(), "{file}");
+            assert_eq!(new.matches("[[obstacle]]").count(), old.matches("[[obstacle]]").count(), "{file}");
+        }
+        // The fixtures cover worlds with and without an assessment section, obstacles and objects.
+        let olds: Vec<&str> = FIXTURES.iter().map(|f| f.1).collect();
+        assert!(olds.iter().any(|t| t.contains("[assessment]")) && olds.iter().any(|t| !t.contains("[assessment]")));
+        assert!(olds.iter().any(|t| !t.contains("[[obstacle]]")) && olds.iter().any(|t| !t.contains("[[object]]")));
+    }
+
+    #[test]
+    fn numbers_keep_at_most_two_decimals() {
+        let text = generate_world(42, 4, 12, true);
+        for number in text.lines().skip(1).flat_map(|l| l.split(|c: char| !(c.is_ascii_digit() || c == '.'))) {
+            if let Some((_, decimals)) = number.split_once('.') {
+                assert!(decimals.len() <= 2 || number == "0.001", "{number:?} in\n{text}");
+            }
+        }
+    }
 }

@@ -146,7 +146,7 @@ pub struct AssessmentConfig {
     /// P1 horizon `T` [steps].
     pub horizon: usize,
     /// Waypoints; default one above each object's top centre (at its search distance).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub waypoints: Option<Vec<Vec3>>,
     /// HiGHS time limit for the P1 solve [s].
     #[serde(default = "default_assessment_time_limit")]
@@ -196,13 +196,13 @@ pub struct ScenarioFile {
     pub agent: AgentConfig,
     pub camera: CameraConfig,
     pub search: SearchConfig,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub assessment: Option<AssessmentConfig>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bounds: Option<BoundsConfig>,
-    #[serde(default, rename = "object")]
+    #[serde(default, rename = "object", skip_serializing_if = "Vec::is_empty")]
     pub objects: Vec<ObjectConfig>,
-    #[serde(default, rename = "obstacle")]
+    #[serde(default, rename = "obstacle", skip_serializing_if = "Vec::is_empty")]
     pub obstacles: Vec<ObstacleConfig>,
 }
 
