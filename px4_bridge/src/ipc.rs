@@ -1,0 +1,155 @@
+//! The IPC thread (the process's main thread): publishes one `StateSample` per tick from the
+//! latest vehicle state, receives the planner's `CommandSample`s and the `MapSample`s, until
+//! SIGINT / SIGTERM end the `WaitSet`.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use interfaces::validate::{validate_command, validate_map, validate_state, RejectCounters, SequenceCheck};
+use interfaces::{monotonic_ns, services, StateSample, LAYOUT_VERSION};
+
+use crate::shared::{Shared, PUBLISHED_KEPT};
+
+#[derive(Clone, Debug)]
+pub struct IpcConfig {
+    pub prefix: String,
+    pub tick_ns: u64,
+    /// The planner's dT [s] (`sim_time_s = sequence * dt`).
+    pub dt_s: f64,
+}
+
+#[derive(Default, Debug)]
+pub struct IpcResult {
+    pub states_published: u64,
+    pub states_refused_stale: u64,
+    pub states_suppressed_heartbeat_lost: u64,
+    pub commands_received: u64,
+    pub commands_stale: u64,
+    pub maps_received: u64,
+    pub command_rejects: RejectCounters,
+}
+
+/// Runs until a termination request; `ready` is called once the ports exist.
+pub fn run(cfg: &IpcConfig, shared: &Arc<Shared>, ready: impl FnOnce()) -> Result<IpcResult, String> {
+    let node = services::create_node("px4_bridge", &cfg.prefix).map_err(|e| e.to_string())?;
+    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
+    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
+    let map_topic = services::map(&node).map_err(|e| e.to_string())?;
+    let command_rx = command_topic.receiver().map_err(|e| e.to_string())?;
+    let map_rx = map_topic.receiver().map_err(|e| e.to_string())?;
+    let state_tx = state_topic.sender().map_err(|e| e.to_string())?;
+    let waitset = services::waitset().map_err(|e| e.to_string())?;
+    let _g1 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    ready();
+
+    let mut out = IpcResult::default();
+    let mut command_seq = SequenceCheck::default();
+    let mut map_rejects = RejectCounters::default();
+    let mut map_version = 0u32;
+    let mut sequence = 0u64;
+    let mut last_published_rx_ns = 0u64;
+    let mut next_tick = monotonic_ns() + cfg.tick_ns;
+    loop {
+        let now = monotonic_ns();
+        let timeout = Duration::from_nanos(next_tick.saturating_sub(now));
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
+            Ok(_) => {}
+            Err(e) => return Err(format!("waitset: {e:?}")),
+        }
+        command_rx
+            .drain(|c| {
+                let now = monotonic_ns();
+                match validate_command(&c, now).and_then(|_| command_seq.accept_stamped(c.sequence, c.monotonic_ns)) {
+                    Ok(_) => {
+                        out.commands_received += 1;
+                        let mut st = shared.lock();
+                        let newer = st.command.as_ref().is_none_or(|(old, _)| c.state_sequence >= old.state_sequence);
+                        if st.published_state(c.state_sequence).is_some() && newer {
+                            st.command = Some((c, now));
+                            st.command_new = true;
+                            st.last_command_ns = Some(now);
+                            drop(st);
+                            shared.wake.notify_all();
+                        } else {
+                            // Still a sign of life of the planner.
+                            st.last_command_ns = Some(now);
+                            out.commands_stale += 1;
+                        }
+                    }
+                    Err(r) => out.command_rejects.record("px4_bridge", "command", r),
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        map_rx
+            .drain(|m| match validate_map(&m, monotonic_ns()) {
+                Ok(()) if m.version > map_version => {
+                    map_version = m.version;
+                    out.maps_received += 1;
+                    let mut st = shared.lock();
+                    st.objects = m.objects[..m.object_count as usize].iter().map(|o| o.bounds).collect();
+                }
+                Ok(()) => {}
+                Err(r) => map_rejects.record("px4_bridge", "map", r),
+            })
+            .map_err(|e| e.to_string())?;
+
+        let now = monotonic_ns();
+        if now < next_tick {
+            continue;
+        }
+        next_tick += cfg.tick_ns;
+        if next_tick <= now {
+            next_tick = now + cfg.tick_ns;
+        }
+        // One state per tick: the latest vehicle state if it is fresh.
+        let sample = {
+            let mut st = shared.lock();
+            if st.machine.last_heartbeat_ns.is_none() {
+                continue;
+            }
+            if !st.machine.autopilot_alive(now) {
+                out.states_suppressed_heartbeat_lost += 1;
+                continue;
+            }
+            let Some(v) = st.vehicle else { continue };
+            if now.saturating_sub(v.received_ns) > cfg.tick_ns || v.received_ns <= last_published_rx_ns {
+                out.states_refused_stale += 1;
+                if out.states_refused_stale <= 10 || out.states_refused_stale % 100 == 0 {
+                    eprintln!(
+                        "[px4_bridge] state refused: {:.0} ms old at the tick ({} so far)",
+                        now.saturating_sub(v.received_ns) as f64 * 1e-6,
+                        out.states_refused_stale
+                    );
+                }
+                continue;
+            }
+            let s = StateSample {
+                layout_version: LAYOUT_VERSION,
+                valid: 1,
+                sequence,
+                monotonic_ns: v.received_ns,
+                sim_time_s: sequence as f64 * cfg.dt_s,
+                position: v.position,
+                velocity: v.velocity,
+            };
+            if validate_state(&s, now).is_err() {
+                st.drops.non_finite_states += 1;
+                continue;
+            }
+            if st.published.len() == PUBLISHED_KEPT {
+                st.published.pop_front();
+            }
+            st.published.push_back(s);
+            s
+        };
+        sequence += 1;
+        last_published_rx_ns = sample.monotonic_ns;
+        state_tx.send(&sample).map_err(|e| e.to_string())?;
+        out.states_published += 1;
+    }
+    Ok(out)
+}

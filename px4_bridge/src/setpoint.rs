@@ -1,0 +1,399 @@
+//! The setpoint thread: streams SET_POSITION_TARGET_LOCAL_NED at `--setpoint-hz` on an absolute
+//! schedule of its own (a late or dead planner never starves it), plus one extra setpoint right
+//! after a new command arrives; runs the mode machine and sends its requests, the 1 Hz HEARTBEAT
+//! and the SET_MESSAGE_INTERVAL requests.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::Duration;
+
+use interfaces::{monotonic_ns, CommandSample, Phase, PlannerStatus, StateSample, WireBox};
+use mavlink::dialects::common::{self as mav, MavMessage};
+use mavlink::MavHeader;
+
+use crate::frames::{vec_enu_to_ned, yaw_enu_to_ned, Origin};
+use crate::framing::encode;
+use crate::interp::{along_plan, Kinematic};
+use crate::link::LinkTx;
+use crate::mode::Action;
+use crate::px4_modes::Px4Mode;
+use crate::report::{Histogram, StreamStats};
+use crate::shared::{Shared, State};
+
+#[derive(Clone, Copy, Debug)]
+pub struct StreamConfig {
+    pub period_ns: u64,
+    /// Seconds between two entries of a plan (the planner's dT = one tick in real time).
+    pub plan_dt_s: f64,
+    /// A state's deadline after its timestamp.
+    pub deadline_offset_ns: u64,
+    pub origin: Origin,
+    /// Our own (system, component); system `None`: the autopilot's.
+    pub sysid: Option<u32>,
+    pub compid: u8,
+    /// ODOMETRY / LOCAL_POSITION_NED rate asked for [Hz].
+    pub state_hz: f64,
+}
+
+/// What the thread measured.
+#[derive(Default)]
+pub struct StreamResult {
+    pub stats: StreamStats,
+    pub latency: Histogram,
+    pub commands_flown: u64,
+    pub deadline_holds: u64,
+}
+
+/// The setpoint chosen for one send, in ENU.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Chosen {
+    pub kinematic: Kinematic,
+    pub yaw: f64,
+    /// The command it comes from (sequence, publication time), or `None` for a hold.
+    pub command: Option<(u64, u64)>,
+}
+
+/// The plan to fly now, if any: the command answering the latest state, or (until that state's
+/// deadline) the one answering the state before it.
+pub fn plan_to_fly<'a>(
+    now: u64,
+    latest: Option<&StateSample>,
+    command: Option<&'a CommandSample>,
+    deadline_offset_ns: u64,
+) -> Result<&'a CommandSample, bool> {
+    // Err(true): a hold because the latest state had no answer by its deadline.
+    let (Some(latest), Some(c)) = (latest, command) else {
+        return Err(latest.is_some_and(|s| now >= s.monotonic_ns + deadline_offset_ns));
+    };
+    let late = now >= latest.monotonic_ns + deadline_offset_ns;
+    let answers_latest = c.state_sequence == latest.sequence;
+    let answers_previous = c.state_sequence + 1 == latest.sequence && !late;
+    if !(answers_latest || answers_previous) {
+        return Err(late);
+    }
+    let holding = c.phase == Phase::Hold as u32 || c.phase == Phase::Done as u32 || c.status == PlannerStatus::Hold as u32;
+    if holding || c.horizon == 0 {
+        return Err(false);
+    }
+    Ok(c)
+}
+
+/// ENU yaw looking at the nearest object (at the closest point of its box), else `held`.
+pub fn yaw_towards_objects(position: [f64; 3], objects: &[WireBox], held: f64) -> f64 {
+    let mut best: Option<(f64, [f64; 2])> = None;
+    for b in objects {
+        let cx = position[0].clamp(b.min[0], b.max[0]);
+        let cy = position[1].clamp(b.min[1], b.max[1]);
+        let d = ((cx - position[0]).powi(2) + (cy - position[1]).powi(2)).sqrt();
+        if best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, [cx - position[0], cy - position[1]]));
+        }
+    }
+    match best {
+        Some((d, dir)) if d > 0.5 => dir[1].atan2(dir[0]),
+        _ => held,
+    }
+}
+
+pub struct Streamer {
+    cfg: StreamConfig,
+    tx: LinkTx,
+    shared: Arc<Shared>,
+    t0_ns: u64,
+    /// The hold setpoint (latched where the vehicle was when the hold began).
+    hold: Option<(Kinematic, f64)>,
+    held_yaw: Option<f64>,
+    last_flown: Option<u64>,
+    last_counted_hold: Option<u64>,
+    next_heartbeat_ns: u64,
+    interval_requests_left: u32,
+    next_interval_ns: u64,
+    result: StreamResult,
+}
+
+impl Streamer {
+    pub fn new(cfg: StreamConfig, tx: LinkTx, shared: Arc<Shared>) -> Self {
+        let t0_ns = monotonic_ns();
+        Self {
+            cfg,
+            tx,
+            shared,
+            t0_ns,
+            hold: None,
+            held_yaw: None,
+            last_flown: None,
+            last_counted_hold: None,
+            next_heartbeat_ns: 0,
+            interval_requests_left: 3,
+            next_interval_ns: 0,
+            result: StreamResult::default(),
+        }
+    }
+
+    /// Streams until `shared.stop`; returns what it measured.
+    pub fn run(mut self) -> StreamResult {
+        let period = self.cfg.period_ns;
+        let mut next = monotonic_ns() + period;
+        loop {
+            let shared = self.shared.clone();
+            let mut st = shared.lock();
+            // Sleep until the next slot, a new command or the stop.
+            loop {
+                if shared.stop.load(Ordering::Relaxed) {
+                    return self.result;
+                }
+                let now = monotonic_ns();
+                if now >= next || st.command_new {
+                    break;
+                }
+                st = shared.wake.wait_timeout(st, Duration::from_nanos(next - now)).unwrap_or_else(|e| e.into_inner()).0;
+            }
+            let now = monotonic_ns();
+            let scheduled = now >= next;
+            let immediate = std::mem::take(&mut st.command_new);
+            let mut frames: Vec<Vec<u8>> = Vec::with_capacity(4);
+            let mut carried: Option<(u64, u64)> = None;
+            if let Some((sys, comp)) = st.autopilot {
+                let header = MavHeader { system_id: self.cfg.sysid.unwrap_or(sys), component_id: self.cfg.compid, sequence: 0 };
+                let (have_position, last_command_ns) = (st.vehicle.is_some(), st.last_command_ns);
+                let action = st.machine.step(now, have_position, last_command_ns);
+                if let Some(a) = action {
+                    frames.push(encode(header, &command_for(a, sys as u8, comp)));
+                }
+                if now >= self.next_heartbeat_ns {
+                    self.next_heartbeat_ns = now + 1_000_000_000;
+                    frames.push(encode(header, &own_heartbeat()));
+                }
+                if self.interval_requests_left > 0 && now >= self.next_interval_ns {
+                    self.interval_requests_left -= 1;
+                    self.next_interval_ns = now + 1_000_000_000;
+                    let us = (1e6 / self.cfg.state_hz) as f32;
+                    for (id, interval_us) in [(331u32, us), (32, us), (245, 500_000.0)] {
+                        frames.push(encode(header, &set_message_interval(sys as u8, comp, id, interval_us)));
+                    }
+                }
+                // An immediate send is only worth it for a command that is flown.
+                let stream_now = st.machine.streaming() && (scheduled || (immediate && st.machine.following_plan()));
+                if stream_now {
+                    let chosen = self.choose(&mut st, now);
+                    carried = chosen.command;
+                    let boot_ms = ((now - self.t0_ns) / 1_000_000) as u32;
+                    frames.push(encode(header, &self.setpoint_message(&chosen, sys as u8, comp, boot_ms)));
+                }
+                if stream_now && !scheduled {
+                    self.result.stats.immediate += 1;
+                }
+                let streamed = stream_now;
+                drop(st);
+                let mut ok = true;
+                for f in &frames {
+                    if let Err(e) = self.tx.send(f) {
+                        ok = false;
+                        if self.result.stats.send_errors < 10 {
+                            eprintln!("[px4_bridge] send error: {e}");
+                        }
+                    }
+                }
+                let sent_ns = monotonic_ns();
+                if streamed {
+                    if ok {
+                        self.result.stats.record(sent_ns);
+                    } else {
+                        self.result.stats.send_errors += 1;
+                    }
+                    if let Some((seq, published_ns)) = carried {
+                        if self.last_flown != Some(seq) {
+                            self.last_flown = Some(seq);
+                            self.result.commands_flown += 1;
+                            self.result.latency.record(sent_ns.saturating_sub(published_ns) as f64 * 1e-3);
+                        }
+                    }
+                }
+            } else {
+                drop(st);
+            }
+            if scheduled {
+                next += period;
+                if next <= monotonic_ns() {
+                    // Fell behind (a stalled core): restart the schedule from now.
+                    next = monotonic_ns() + period;
+                }
+            }
+        }
+    }
+
+    /// The setpoint for now: along the plan when there is one to fly, else the hold.
+    fn choose(&mut self, st: &mut State, now: u64) -> Chosen {
+        let vehicle = st.vehicle;
+        let yaw_now = vehicle.and_then(|v| v.yaw);
+        let held_yaw = *self.held_yaw.get_or_insert(yaw_now.unwrap_or(0.0));
+        if st.machine.following_plan() {
+            let latest = st.published.back().copied();
+            let command = st.command.as_ref().map(|(c, _)| c);
+            match plan_to_fly(now, latest.as_ref(), command, self.cfg.deadline_offset_ns) {
+                Ok(c) => {
+                    let state = st.published_state(c.state_sequence).copied();
+                    if let Some(s) = state {
+                        let n = c.horizon as usize;
+                        let tau = now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-9;
+                        let k = along_plan(
+                            s.position,
+                            s.velocity,
+                            &c.planned_positions[..n],
+                            &c.planned_velocities[..n],
+                            self.cfg.plan_dt_s,
+                            tau,
+                        );
+                        let yaw = yaw_towards_objects(k.position, &st.objects, held_yaw);
+                        self.hold = None;
+                        self.held_yaw = Some(yaw);
+                        return Chosen { kinematic: k, yaw, command: Some((c.sequence, c.monotonic_ns)) };
+                    }
+                }
+                Err(true) => {
+                    let seq = latest.map(|s| s.sequence);
+                    if self.last_counted_hold != seq {
+                        self.last_counted_hold = seq;
+                        self.result.deadline_holds += 1;
+                    }
+                }
+                Err(false) => {}
+            }
+        }
+        // A hold where the vehicle is now (latched, so that the hold does not drift with it).
+        let (k, yaw) = *self.hold.get_or_insert_with(|| {
+            let p = vehicle.map_or([0.0; 3], |v| v.position);
+            (Kinematic::hold(p), held_yaw)
+        });
+        Chosen { kinematic: k, yaw, command: None }
+    }
+
+    fn setpoint_message(&self, c: &Chosen, target_system: u8, target_component: u8, time_boot_ms: u32) -> MavMessage {
+        let p = self.cfg.origin.enu_to_ned(c.kinematic.position);
+        let v = vec_enu_to_ned(c.kinematic.velocity);
+        let a = vec_enu_to_ned(c.kinematic.acceleration);
+        MavMessage::SET_POSITION_TARGET_LOCAL_NED(mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
+            time_boot_ms,
+            x: p[0] as f32,
+            y: p[1] as f32,
+            z: p[2] as f32,
+            vx: v[0] as f32,
+            vy: v[1] as f32,
+            vz: v[2] as f32,
+            afx: a[0] as f32,
+            afy: a[1] as f32,
+            afz: a[2] as f32,
+            yaw: yaw_enu_to_ned(c.yaw) as f32,
+            yaw_rate: 0.0,
+            // Position, velocity, acceleration (not force) and yaw are used; the yaw rate is not.
+            type_mask: SETPOINT_TYPE_MASK,
+            target_system,
+            target_component,
+            coordinate_frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+        })
+    }
+}
+
+/// Position + velocity + acceleration + yaw; yaw rate ignored (bit 11, 2048).
+pub const SETPOINT_TYPE_MASK: mav::PositionTargetTypemask = mav::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+
+pub fn own_heartbeat() -> MavMessage {
+    MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: mav::MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+        autopilot: mav::MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: mav::MavModeFlag::empty(),
+        system_status: mav::MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
+}
+
+fn command_long(target_system: u8, target_component: u8, command: mav::MavCmd, params: [f32; 7], confirmation: u8) -> MavMessage {
+    MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
+        param1: params[0],
+        param2: params[1],
+        param3: params[2],
+        param4: params[3],
+        param5: params[4],
+        param6: params[5],
+        param7: params[6],
+        command,
+        target_system,
+        target_component,
+        confirmation,
+    })
+}
+
+pub fn set_message_interval(target_system: u8, target_component: u8, message_id: u32, interval_us: f32) -> MavMessage {
+    command_long(
+        target_system,
+        target_component,
+        mav::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        [message_id as f32, interval_us, 0.0, 0.0, 0.0, 0.0, 0.0],
+        0,
+    )
+}
+
+/// DO_SET_MODE with PX4's custom main and sub mode.
+pub fn set_mode(target_system: u8, target_component: u8, mode: Px4Mode, attempt: u32) -> MavMessage {
+    let base = mav::MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits() as f32;
+    command_long(
+        target_system,
+        target_component,
+        mav::MavCmd::MAV_CMD_DO_SET_MODE,
+        [base, mode.main as f32, mode.sub as f32, 0.0, 0.0, 0.0, 0.0],
+        attempt.saturating_sub(1).min(255) as u8,
+    )
+}
+
+fn command_for(a: Action, target_system: u8, target_component: u8) -> MavMessage {
+    match a {
+        Action::SetMode { mode, attempt } => set_mode(target_system, target_component, mode, attempt),
+        Action::Arm { attempt } => command_long(
+            target_system,
+            target_component,
+            mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            attempt.saturating_sub(1).min(255) as u8,
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use interfaces::LAYOUT_VERSION;
+
+    fn state(seq: u64, ns: u64) -> StateSample {
+        StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence: seq, monotonic_ns: ns, ..Default::default() }
+    }
+
+    fn cmd(state_seq: u64) -> CommandSample {
+        CommandSample { state_sequence: state_seq, phase: Phase::Search as u32, status: 0, horizon: 3, ..Default::default() }
+    }
+
+    #[test]
+    fn the_plan_for_the_latest_state_is_flown_and_the_previous_one_until_the_deadline() {
+        let off = 80;
+        let s = state(5, 1000);
+        assert!(plan_to_fly(1010, Some(&s), Some(&cmd(5)), off).is_ok());
+        assert!(plan_to_fly(1010, Some(&s), Some(&cmd(4)), off).is_ok(), "before the deadline");
+        assert_eq!(plan_to_fly(1080, Some(&s), Some(&cmd(4)), off).err(), Some(true), "deadline passed: hold");
+        assert_eq!(plan_to_fly(1010, Some(&s), Some(&cmd(3)), off).err(), Some(false));
+        assert_eq!(plan_to_fly(1090, Some(&s), None, off).err(), Some(true));
+        let mut hold = cmd(5);
+        hold.status = PlannerStatus::Hold as u32;
+        assert_eq!(plan_to_fly(1010, Some(&s), Some(&hold), off).err(), Some(false));
+    }
+
+    #[test]
+    fn yaw_looks_at_the_nearest_face() {
+        let b = WireBox { min: [10.0, -5.0, 0.0], max: [20.0, 5.0, 10.0] };
+        // West of the box: look east (ENU yaw 0).
+        assert!(yaw_towards_objects([0.0, 0.0, 5.0], &[b], 1.0).abs() < 1e-12);
+        // North of it: look south (-pi/2).
+        assert!((yaw_towards_objects([15.0, 20.0, 5.0], &[b], 1.0) + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        // No map: the held yaw.
+        assert_eq!(yaw_towards_objects([0.0; 3], &[], 1.25), 1.25);
+    }
+}

@@ -1,0 +1,93 @@
+//! What the bridge's three threads share: the link thread writes the vehicle's state and feeds
+//! the mode machine, the IPC thread publishes states and stores commands, the setpoint thread
+//! streams. One mutex; every critical section is short and never does I/O.
+
+use std::collections::VecDeque;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Condvar, Mutex, MutexGuard};
+
+use interfaces::{CommandSample, StateSample, WireBox};
+
+use crate::mode::ModeMachine;
+use crate::report::DropCounters;
+
+/// Where the latest vehicle state came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StateSource {
+    Odometry,
+    LocalPositionNed,
+}
+
+/// The vehicle's latest state, converted to the scenario's ENU frame.
+#[derive(Clone, Copy, Debug)]
+pub struct VehicleState {
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    /// ENU yaw [rad] (counter-clockwise from east), when the autopilot sent an attitude.
+    pub yaw: Option<f64>,
+    /// `CLOCK_MONOTONIC` at receipt [ns].
+    pub received_ns: u64,
+    pub source: StateSource,
+}
+
+/// States published this run, newest last (the commands answer them).
+pub const PUBLISHED_KEPT: usize = 64;
+
+pub struct State {
+    pub machine: ModeMachine,
+    /// The autopilot's (system, component), once its HEARTBEAT came.
+    pub autopilot: Option<(u32, u8)>,
+    pub vehicle: Option<VehicleState>,
+    pub published: VecDeque<StateSample>,
+    /// The latest accepted command and its receipt time.
+    pub command: Option<(CommandSample, u64)>,
+    /// Set by the IPC thread when a command arrives, cleared by the setpoint thread.
+    pub command_new: bool,
+    pub last_command_ns: Option<u64>,
+    /// Boxes of the map's objects (the yaw looks at the nearest one).
+    pub objects: Vec<WireBox>,
+    pub drops: DropCounters,
+    pub states_received: u64,
+    pub message_interval_acks: u64,
+}
+
+pub struct Shared {
+    pub state: Mutex<State>,
+    /// Wakes the setpoint thread (a new command, the stop).
+    pub wake: Condvar,
+    pub stop: AtomicBool,
+}
+
+impl Shared {
+    pub fn new(machine: ModeMachine) -> Self {
+        Shared {
+            state: Mutex::new(State {
+                machine,
+                autopilot: None,
+                vehicle: None,
+                published: VecDeque::with_capacity(PUBLISHED_KEPT),
+                command: None,
+                command_new: false,
+                last_command_ns: None,
+                objects: Vec::new(),
+                drops: DropCounters::default(),
+                states_received: 0,
+                message_interval_acks: 0,
+            }),
+            wake: Condvar::new(),
+            stop: AtomicBool::new(false),
+        }
+    }
+
+    /// The lock; a panicked thread does not take the others down with it.
+    pub fn lock(&self) -> MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl State {
+    /// The published state with this sequence.
+    pub fn published_state(&self, sequence: u64) -> Option<&StateSample> {
+        self.published.iter().rev().find(|s| s.sequence == sequence)
+    }
+}

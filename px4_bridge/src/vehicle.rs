@@ -1,0 +1,196 @@
+//! The link thread: reads the autopilot's bytes, parses frames, learns the autopilot, and turns its
+//! messages into the shared vehicle state (ENU) and mode-machine inputs.
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use mavlink::dialects::common::{self as mav, MavMessage};
+use mavlink::MavHeader;
+
+use crate::frames::{rotate, vec_ned_to_enu, yaw_ned_to_enu, yaw_of, Origin};
+use crate::framing::Parser;
+use crate::link::{LinkRx, LinkTx};
+use crate::shared::{Shared, State, StateSource, VehicleState};
+
+/// ODOMETRY newer than this is preferred over LOCAL_POSITION_NED.
+const ODOMETRY_PREFERRED_NS: u64 = 500_000_000;
+/// An autopilot timestamp this much older than the latest is a reboot, not a reordering.
+const RESET_JUMP_US: u64 = 10_000_000;
+
+pub struct VehicleLink {
+    pub origin: Origin,
+    /// Only this system is the autopilot (`--autopilot-sysid`); otherwise the first PX4-like one.
+    pub autopilot_sysid: Option<u32>,
+    last_odometry_ns: Option<u64>,
+    last_odometry_us: Option<u64>,
+    last_local_ms: Option<u32>,
+}
+
+impl VehicleLink {
+    pub fn new(origin: Origin, autopilot_sysid: Option<u32>) -> Self {
+        Self { origin, autopilot_sysid, last_odometry_ns: None, last_odometry_us: None, last_local_ms: None }
+    }
+
+    /// Runs until `shared.stop`.
+    pub fn run(mut self, mut rx: LinkRx, tx: LinkTx, shared: Arc<Shared>) {
+        let mut parser = Parser::new();
+        let mut buf = vec![0u8; 65536];
+        while !shared.stop.load(Ordering::Relaxed) {
+            let (n, source) = match rx.recv(&mut buf) {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("[px4_bridge] link read error: {e}");
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                    continue;
+                }
+            };
+            if n == 0 {
+                continue;
+            }
+            let now = interfaces::monotonic_ns();
+            parser.push(&buf[..n]);
+            let mut st = shared.lock();
+            while let Some(frame) = parser.next_frame() {
+                self.handle(&mut st, now, frame.header, frame.message, source, &tx);
+            }
+            if rx.is_datagram() {
+                parser.end_of_datagram();
+            }
+            st.drops.parse = parser.counters;
+        }
+    }
+
+    fn handle(&mut self, st: &mut State, now: u64, h: MavHeader, msg: MavMessage, source: crate::link::Source, tx: &LinkTx) {
+        let Some((sys, comp)) = st.autopilot else {
+            match &msg {
+                MavMessage::HEARTBEAT(hb) if is_autopilot(hb) && self.autopilot_sysid.is_none_or(|s| s == h.system_id) => {
+                    st.autopilot = Some((h.system_id, h.component_id));
+                    if let Some(addr) = source {
+                        tx.set_peer(addr);
+                    }
+                    eprintln!(
+                        "[px4_bridge] autopilot: system {} component {} ({:?}){}",
+                        h.system_id,
+                        h.component_id,
+                        hb.autopilot,
+                        source.map_or(String::new(), |a| format!(" at {a}"))
+                    );
+                    self.on_heartbeat(st, now, hb);
+                }
+                _ => st.drops.other_systems += 1,
+            }
+            return;
+        };
+        if h.system_id != sys || h.component_id != comp {
+            st.drops.other_systems += 1;
+            return;
+        }
+        match msg {
+            MavMessage::HEARTBEAT(hb) => {
+                // A PX4 restarted elsewhere (new port) is answered there.
+                if let Some(addr) = source {
+                    tx.set_peer(addr);
+                }
+                self.on_heartbeat(st, now, &hb)
+            }
+            MavMessage::ODOMETRY(o) => self.on_odometry(st, now, &o),
+            MavMessage::LOCAL_POSITION_NED(l) => self.on_local_position(st, now, &l),
+            MavMessage::COMMAND_ACK(a) => {
+                let command = a.command as u32 as u16;
+                if command == mav::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as u32 as u16 {
+                    st.message_interval_acks += 1;
+                }
+                st.machine.on_ack(now, command, a.result as u32 as u8);
+            }
+            _ => st.drops.unused_messages += 1,
+        }
+    }
+
+    fn on_heartbeat(&mut self, st: &mut State, now: u64, hb: &mav::HEARTBEAT_DATA) {
+        let armed = hb.base_mode.contains(mav::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+        st.machine.on_heartbeat(now, hb.custom_mode, armed);
+    }
+
+    fn on_odometry(&mut self, st: &mut State, now: u64, o: &mav::ODOMETRY_DATA) {
+        use mav::MavFrame::*;
+        if !matches!(o.frame_id, MAV_FRAME_LOCAL_NED | MAV_FRAME_LOCAL_FRD) {
+            st.drops.unsupported_frames += 1;
+            return;
+        }
+        let p = [o.x as f64, o.y as f64, o.z as f64];
+        let v = [o.vx as f64, o.vy as f64, o.vz as f64];
+        let q = [o.q[0] as f64, o.q[1] as f64, o.q[2] as f64, o.q[3] as f64];
+        let q_ok = q.iter().all(|c| c.is_finite()) && (q.iter().map(|c| c * c).sum::<f64>() - 1.0).abs() < 0.1;
+        #[allow(deprecated)]
+        let v_ned = match o.child_frame_id {
+            MAV_FRAME_BODY_FRD => {
+                if !q_ok {
+                    st.drops.non_finite_states += 1;
+                    return;
+                }
+                rotate(q, v)
+            }
+            MAV_FRAME_LOCAL_NED | MAV_FRAME_LOCAL_FRD | MAV_FRAME_BODY_NED => v,
+            _ => {
+                st.drops.unsupported_frames += 1;
+                return;
+            }
+        };
+        // NaN covariances are "unknown" in MAVLink: only the position and velocity must be finite.
+        if !p.iter().chain(v_ned.iter()).all(|c| c.is_finite()) {
+            st.drops.non_finite_states += 1;
+            return;
+        }
+        if let Some(last) = self.last_odometry_us {
+            if o.time_usec <= last && last - o.time_usec < RESET_JUMP_US {
+                st.drops.out_of_order_states += 1;
+                return;
+            }
+        }
+        self.last_odometry_us = Some(o.time_usec);
+        self.last_odometry_ns = Some(now);
+        st.states_received += 1;
+        st.vehicle = Some(VehicleState {
+            position: self.origin.ned_to_enu(p),
+            velocity: vec_ned_to_enu(v_ned),
+            yaw: q_ok.then(|| yaw_ned_to_enu(yaw_of(q))),
+            received_ns: now,
+            source: StateSource::Odometry,
+        });
+    }
+
+    fn on_local_position(&mut self, st: &mut State, now: u64, l: &mav::LOCAL_POSITION_NED_DATA) {
+        let p = [l.x as f64, l.y as f64, l.z as f64];
+        let v = [l.vx as f64, l.vy as f64, l.vz as f64];
+        if !p.iter().chain(v.iter()).all(|c| c.is_finite()) {
+            st.drops.non_finite_states += 1;
+            return;
+        }
+        if let Some(last) = self.last_local_ms {
+            if l.time_boot_ms <= last && last - l.time_boot_ms < (RESET_JUMP_US / 1000) as u32 {
+                st.drops.out_of_order_states += 1;
+                return;
+            }
+        }
+        self.last_local_ms = Some(l.time_boot_ms);
+        if self.last_odometry_ns.is_some_and(|t| now.saturating_sub(t) < ODOMETRY_PREFERRED_NS) {
+            return;
+        }
+        st.states_received += 1;
+        let yaw = st.vehicle.and_then(|v| v.yaw);
+        st.vehicle = Some(VehicleState {
+            position: self.origin.ned_to_enu(p),
+            velocity: vec_ned_to_enu(v),
+            yaw,
+            received_ns: now,
+            source: StateSource::LocalPositionNed,
+        });
+    }
+}
+
+/// A flight controller's HEARTBEAT (not a GCS, an onboard computer or a peripheral).
+fn is_autopilot(hb: &mav::HEARTBEAT_DATA) -> bool {
+    use mav::MavType::*;
+    hb.autopilot != mav::MavAutopilot::MAV_AUTOPILOT_INVALID
+        && !matches!(hb.mavtype, MAV_TYPE_GCS | MAV_TYPE_ONBOARD_CONTROLLER | MAV_TYPE_GIMBAL | MAV_TYPE_CAMERA | MAV_TYPE_ADSB)
+}
