@@ -93,8 +93,10 @@ impl Histogram {
 pub struct DropCounters {
     #[serde(flatten)]
     pub parse: ParseCounters,
-    /// Frames from a system or component other than the autopilot (or before it was known).
+    /// Frames from a system or component other than the autopilot.
     pub other_systems: u64,
+    /// Frames before the autopilot's first HEARTBEAT (its identity unknown yet).
+    pub before_autopilot: u64,
     /// ODOMETRY / LOCAL_POSITION_NED with a NaN (or infinite) position, velocity or needed attitude.
     pub non_finite_states: u64,
     /// ODOMETRY in a frame the bridge does not convert.

@@ -77,7 +77,7 @@ impl VehicleLink {
                     );
                     self.on_heartbeat(st, now, hb);
                 }
-                _ => st.drops.other_systems += 1,
+                _ => st.drops.before_autopilot += 1,
             }
             return;
         };
