@@ -104,6 +104,9 @@ pub struct Streamer {
     hold: Option<(Kinematic, f64)>,
     held_yaw: Option<f64>,
     last_flown: Option<u64>,
+    /// When the plan began to be followed (commands published before wait for OFFBOARD, and their
+    /// latency says nothing about the bridge).
+    following_since_ns: Option<u64>,
     last_counted_hold: Option<u64>,
     next_heartbeat_ns: u64,
     interval_requests_left: u32,
@@ -122,6 +125,7 @@ impl Streamer {
             hold: None,
             held_yaw: None,
             last_flown: None,
+            following_since_ns: None,
             last_counted_hold: None,
             next_heartbeat_ns: 0,
             interval_requests_left: 3,
@@ -205,7 +209,9 @@ impl Streamer {
                         if self.last_flown != Some(seq) {
                             self.last_flown = Some(seq);
                             self.result.commands_flown += 1;
-                            self.result.latency.record(sent_ns.saturating_sub(published_ns) as f64 * 1e-3);
+                            if self.following_since_ns.is_some_and(|t| published_ns >= t) {
+                                self.result.latency.record(sent_ns.saturating_sub(published_ns) as f64 * 1e-3);
+                            }
                         }
                     }
                 }
@@ -228,6 +234,7 @@ impl Streamer {
         let yaw_now = vehicle.and_then(|v| v.yaw);
         let held_yaw = *self.held_yaw.get_or_insert(yaw_now.unwrap_or(0.0));
         if st.machine.following_plan() {
+            self.following_since_ns.get_or_insert(now);
             let latest = st.published.back().copied();
             let command = st.command.as_ref().map(|(c, _)| c);
             match plan_to_fly(now, latest.as_ref(), command, self.cfg.deadline_offset_ns) {
