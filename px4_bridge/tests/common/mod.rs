@@ -122,9 +122,18 @@ pub struct TestPlanner {
 }
 
 impl TestPlanner {
+    /// Records the states, answers none.
+    pub fn listen(prefix: &str) -> Self {
+        Self::with(prefix, [0.0; 3], 0.0, 1.0, false)
+    }
+
     pub fn start(prefix: &str, goal: [f64; 3], speed: f64, dt: f64) -> Self {
+        Self::with(prefix, goal, speed, dt, true)
+    }
+
+    fn with(prefix: &str, goal: [f64; 3], speed: f64, dt: f64, answer: bool) -> Self {
         let view = Arc::new(Mutex::new(PlannerView::default()));
-        let answering = Arc::new(AtomicBool::new(true));
+        let answering = Arc::new(AtomicBool::new(answer));
         let stop = Arc::new(AtomicBool::new(false));
         let (v, a, s, prefix) = (view.clone(), answering.clone(), stop.clone(), prefix.to_string());
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();

@@ -1,0 +1,57 @@
+//! The bridge's MAVLink checked against an independent implementation, pymavlink: a Python peer
+//! (`tests/pymavlink_peer.py`) plays the autopilot with pymavlink-encoded frames and decodes and
+//! checks every frame the bridge sends. pymavlink must be installed (`python3 -m pip install
+//! pymavlink`): without it this test FAILS, it never passes silently.
+
+mod common;
+
+use std::process::Command;
+use std::time::Duration;
+
+use common::*;
+
+const S: Duration = Duration::from_secs(1);
+
+#[test]
+fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
+    let probe = Command::new("python3").args(["-c", "import pymavlink"]).output();
+    match probe {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => panic!(
+            "pymavlink is not installed (`python3 -c 'import pymavlink'`: {}): install it with `python3 -m pip install pymavlink`",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => panic!("python3 not found ({e}): install python3 and `python3 -m pip install pymavlink`"),
+    }
+    let dir = scratch("pymavlink");
+    let port = free_port();
+    let prefix = prefix("pymavlink");
+    let br = dir.join("bridge.json");
+    let listener = TestPlanner::listen(&prefix);
+    let mut bridge =
+        spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--origin", "100,200,0", "--planner-loss-s", "60"]), &dir, "bridge");
+    wait_log(&dir, "bridge", "ready", 10 * S);
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/pymavlink_peer.py");
+    let out = Command::new("python3").arg(&script).arg(port.to_string()).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    eprintln!("pymavlink peer: {stdout}{}", String::from_utf8_lossy(&out.stderr));
+    let state = listener.view.lock().unwrap().latest;
+    let states = listener.view.lock().unwrap().states;
+    drop(listener);
+    stop(&mut bridge, 5 * S);
+    assert!(out.status.success(), "pymavlink found problems: {stdout}");
+    let b = read_json(&br);
+    eprintln!("bridge drops: {}", b["drops"]);
+    // pymavlink's ODOMETRY (NED 5,-3,-12, heading east, 1 m/s forward) as the scenario's ENU state.
+    let s = state.expect("a state from pymavlink's ODOMETRY");
+    eprintln!("{states} states; the last: position {:?}, velocity {:?}", s.position, s.velocity);
+    let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-4);
+    assert!(close(s.position, [97.0, 205.0, 12.0]), "{:?}", s.position);
+    assert!(close(s.velocity, [1.0, 0.0, 0.0]), "{:?}", s.velocity);
+    assert!(states >= 10);
+    let d = &b["drops"];
+    for k in ["crc_failures", "unknown_messages", "non_finite_states", "other_systems"] {
+        assert!(d[k].as_u64().unwrap() >= 1, "{k} not counted: {d}");
+    }
+    assert_eq!(d["decode_errors"], 0);
+}
