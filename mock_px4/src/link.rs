@@ -123,19 +123,14 @@ impl FaultyLink {
     /// returns the inbound datagrams that are due.
     pub fn poll(&mut self, now: u64) -> Vec<(Vec<u8>, SocketAddr)> {
         let mut buf = [0u8; 2048];
-        loop {
-            match self.socket.recv_from(&mut buf) {
-                Ok((n, addr)) => {
-                    self.counters.datagrams_in += 1;
-                    match self.fate(now) {
-                        Some(due) => {
-                            self.order += 1;
-                            self.inbound.push(Queued { due_ns: due, order: self.order, bytes: buf[..n].to_vec(), addr });
-                        }
-                        None => self.counters.lost_in += 1,
-                    }
+        while let Ok((n, addr)) = self.socket.recv_from(&mut buf) {
+            self.counters.datagrams_in += 1;
+            match self.fate(now) {
+                Some(due) => {
+                    self.order += 1;
+                    self.inbound.push(Queued { due_ns: due, order: self.order, bytes: buf[..n].to_vec(), addr });
                 }
-                Err(_) => break,
+                None => self.counters.lost_in += 1,
             }
         }
         while self.outbound.peek().is_some_and(|q| q.due_ns <= now) {

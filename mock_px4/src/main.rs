@@ -3,6 +3,9 @@
 //! enforces PX4's offboard rules ([`px4`]) over a UDP link with injected faults ([`link`]).
 //! One thread, a 1 ms loop; see docs/px4.md.
 
+// Per-axis vector arithmetic reads best indexed.
+#![allow(clippy::needless_range_loop)]
+
 mod args;
 mod link;
 mod messages;

@@ -220,7 +220,7 @@ mod tests {
         assert_eq!(p.counters.crc_failures, 1);
         assert_eq!(p.counters.unknown_messages, 1);
         // The noise and the rest of the bad frame (a marker byte inside it may end as a cut frame).
-        assert!(p.counters.garbage_bytes >= 2 && p.counters.garbage_bytes as usize <= 2 + bad_crc.len() - 1);
+        assert!(p.counters.garbage_bytes >= 2 && (p.counters.garbage_bytes as usize) < 2 + bad_crc.len());
 
         // In a stream (serial), a corrupted frame costs the bytes up to the next good frame.
         let mut p = Parser::new();

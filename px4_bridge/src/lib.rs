@@ -5,6 +5,9 @@
 //! streams setpoints and runs the mode machine ([`mode`]), the main thread ([`ipc`]) publishes
 //! states and receives commands. They share [`shared::Shared`].
 
+// Per-axis vector arithmetic reads best indexed.
+#![allow(clippy::needless_range_loop)]
+
 pub mod args;
 pub mod frames;
 pub mod framing;

@@ -32,10 +32,11 @@ fn secs_ns(s: f64) -> u64 {
 }
 
 fn run(a: &Args) -> Result<(), String> {
-    if !(a.setpoint_hz > 2.0 && a.setpoint_hz <= 500.0) {
+    if !(2.0..=500.0).contains(&a.setpoint_hz) || a.setpoint_hz == 2.0 {
         return Err(format!("--setpoint-hz {} must be within (2, 500] (PX4 needs more than 2 Hz)", a.setpoint_hz));
     }
-    if !(a.tick_ms > 0.0) || !(a.deadline_fraction > 0.0 && a.deadline_fraction <= 1.0) {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    if !positive(a.tick_ms) || !positive(a.deadline_fraction) || a.deadline_fraction > 1.0 {
         return Err("--tick-ms must be > 0 and --deadline-fraction within (0, 1]".into());
     }
     let address = Address::parse(&a.mavlink)?;

@@ -1,6 +1,6 @@
 //! Helpers of the bridge's system tests: real binaries, real UDP sockets, real iceoryx2 (a unique
 //! prefix per test), waits on conditions with deadlines.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
