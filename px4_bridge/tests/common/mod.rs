@@ -85,8 +85,10 @@ pub fn read_json(path: &Path) -> serde_json::Value {
 }
 
 pub fn bridge_args(port: u16, prefix: &str, report: &Path, extra: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> =
-        ["--mavlink", &format!("udpin:127.0.0.1:{port}"), "--prefix", prefix, "--tick-ms", "100"].iter().map(|s| s.to_string()).collect();
+    let mut v: Vec<String> = ["--mavlink", &format!("udpin:127.0.0.1:{port}"), "--prefix", prefix].iter().map(|s| s.to_string()).collect();
+    if !extra.contains(&"--tick-ms") {
+        v.extend(["--tick-ms".to_string(), "100".to_string()]);
+    }
     v.push("--report".into());
     v.push(report.display().to_string());
     v.extend(extra.iter().map(|s| s.to_string()));
