@@ -63,6 +63,9 @@ pub struct Args {
     /// ODOMETRY / LOCAL_POSITION_NED rate asked for with SET_MESSAGE_INTERVAL [Hz].
     #[arg(long, default_value_t = 30.0)]
     pub state_hz: f64,
+    /// SCHED_FIFO base priority of the bridge's threads (they run at base + 1; 0: SCHED_OTHER).
+    #[arg(long, default_value_t = 20)]
+    pub rt_priority: i32,
     /// JSON report written at exit.
     #[arg(long)]
     pub report: Option<std::path::PathBuf>,

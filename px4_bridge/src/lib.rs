@@ -16,6 +16,7 @@ pub mod ipc;
 pub mod link;
 pub mod mode;
 pub mod px4_modes;
+pub mod realtime;
 pub mod report;
 pub mod setpoint;
 pub mod shared;

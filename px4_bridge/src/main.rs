@@ -65,12 +65,27 @@ fn run(a: &Args) -> Result<(), String> {
     let link_thread = {
         let (shared, tx) = (shared.clone(), tx.clone());
         let v = VehicleLink::new(origin, a.autopilot_sysid);
-        std::thread::Builder::new().name("mavlink-rx".into()).spawn(move || v.run(rx, tx, shared)).map_err(|e| e.to_string())?
+        let rt = a.rt_priority;
+        std::thread::Builder::new()
+            .name("mavlink-rx".into())
+            .spawn(move || {
+                px4_bridge::realtime::raise("link thread", rt);
+                v.run(rx, tx, shared)
+            })
+            .map_err(|e| e.to_string())?
     };
     let stream_thread = {
         let s = Streamer::new(stream_cfg, tx, shared.clone());
-        std::thread::Builder::new().name("setpoints".into()).spawn(move || s.run()).map_err(|e| e.to_string())?
+        let rt = a.rt_priority;
+        std::thread::Builder::new()
+            .name("setpoints".into())
+            .spawn(move || {
+                px4_bridge::realtime::raise("setpoint thread", rt);
+                s.run()
+            })
+            .map_err(|e| e.to_string())?
     };
+    px4_bridge::realtime::raise("IPC thread", a.rt_priority);
     let ipc_cfg = ipc::IpcConfig { prefix: a.prefix.clone(), tick_ns, dt_s: a.tick_ms * 1e-3 };
     let ipc_result = ipc::run(&ipc_cfg, &shared, || {
         eprintln!("[px4_bridge] ready (prefix {}, {}, tick {} ms, setpoints {} Hz)", a.prefix, a.mavlink, a.tick_ms, a.setpoint_hz);
