@@ -113,7 +113,11 @@ impl VehicleLink {
 
     fn on_odometry(&mut self, st: &mut State, now: u64, o: &mav::ODOMETRY_DATA) {
         use mav::MavFrame::*;
-        if !matches!(o.frame_id, MAV_FRAME_LOCAL_NED | MAV_FRAME_LOCAL_FRD) {
+        // PX4 >= 1.14: LOCAL_NED (LOCAL_FRD without a heading reference, taken as NED); before:
+        // ESTIM_NED (18, now RESERVED_18 in the common dialect, same meaning).
+        #[allow(deprecated)]
+        let local = matches!(o.frame_id, MAV_FRAME_LOCAL_NED | MAV_FRAME_LOCAL_FRD | MAV_FRAME_RESERVED_18);
+        if !local {
             st.drops.unsupported_frames += 1;
             return;
         }
@@ -121,6 +125,7 @@ impl VehicleLink {
         let v = [o.vx as f64, o.vy as f64, o.vz as f64];
         let q = [o.q[0] as f64, o.q[1] as f64, o.q[2] as f64, o.q[3] as f64];
         let q_ok = q.iter().all(|c| c.is_finite()) && (q.iter().map(|c| c * c).sum::<f64>() - 1.0).abs() < 0.1;
+        // PX4 >= 1.14 sends the velocity in LOCAL_NED; older versions in BODY_FRD.
         #[allow(deprecated)]
         let v_ned = match o.child_frame_id {
             MAV_FRAME_BODY_FRD => {

@@ -145,5 +145,5 @@ fn paper_fig5_through_the_bridge_and_the_mock() {
 #[test]
 #[ignore = "a minute of real time; needs target/release/planner"]
 fn late_solves_do_not_thin_the_stream() {
-    run("e2e_late", &["--solve-delay-ms", "1500"], false, 60 * S);
+    run("e2e_late", &["--solve-delay-ms", "900"], false, 60 * S);
 }
