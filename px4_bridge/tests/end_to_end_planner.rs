@@ -147,3 +147,51 @@ fn paper_fig5_through_the_bridge_and_the_mock() {
 fn late_solves_do_not_thin_the_stream() {
     run("e2e_late", &["--solve-delay-ms", "900"], false, 60 * S);
 }
+
+#[test]
+#[ignore = "a minute of real time; needs target/release/planner"]
+fn kill_9_of_the_planner_mid_search_holds_then_loiters() {
+    let name = "e2e_kill_planner";
+    let dir = scratch(name);
+    let port = free_port();
+    let prefix = prefix(name);
+    let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
+    let mapper = Mapper::start(&prefix);
+    let listener = TestPlanner::listen(&prefix);
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--origin", ORIGIN, "--tick-ms", "1000"]), &dir, "bridge");
+    let planner_args: Vec<String> =
+        ["node", "--scenario", &scenario(), "--prefix", &prefix, "--tick-ms", "1000"].iter().map(|s| s.to_string()).collect();
+    let mut planner = spawn(&planner_bin(), &planner_args, &dir, "planner");
+    let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &[]), &dir, "mock");
+    wait_log(&dir, "bridge", "offboard: OFFBOARD", 20 * S);
+    wait_for("mid-search", 300 * S, || {
+        mapper.last_command.lock().unwrap().is_some_and(|c| c.cuboids_visited >= 2 && c.phase == Phase::Search as u32)
+    });
+    wait_for("moving", 30 * S, || listener.speed().is_some_and(|v| v > 1.0));
+    let speed_at_kill = listener.speed().unwrap();
+    planner.kill().unwrap(); // SIGKILL
+    let killed = std::time::Instant::now();
+    planner.wait().unwrap();
+    wait_log(&dir, "mock", "OFFBOARD -> AUTO.LOITER", 10 * S);
+    let to_loiter = killed.elapsed().as_secs_f64();
+    let at_loiter = listener.position().unwrap();
+    let rest = wait_for("at rest", 30 * S, || listener.speed().is_some_and(|v| v < 0.1));
+    let rest_at = listener.position().unwrap();
+    drop(listener);
+    stop(&mut bridge, 5 * S);
+    stop(&mut mock, 5 * S);
+    drop(mapper);
+    let b = read_json(&br);
+    let m = read_json(&mr);
+    eprintln!(
+        "{name}: speed {speed_at_kill:.2} m/s at the kill; LOITER in the mock {to_loiter:.3} s after the kill; at rest {:.2} s later, {:.2} m on",
+        rest.as_secs_f64(),
+        (0..3).map(|i| (rest_at[i] - at_loiter[i]).powi(2)).sum::<f64>().sqrt()
+    );
+    eprintln!("{name}: bridge failsafes {} deadline holds {} stream {}", b["failsafes"], b["deadline_holds"], b["setpoint_stream"]);
+    eprintln!("{name}: mock failsafes {} timeline {}", m["failsafes"], m["mode_timeline"]);
+    assert!(to_loiter <= 3.5, "{to_loiter} s");
+    assert_eq!(b["failsafes"][0]["kind"], "planner_loss");
+    assert!(m["failsafes"].as_array().unwrap().is_empty());
+    assert!(b["setpoint_stream"]["largest_gap_ms"].as_f64().unwrap() <= 100.0);
+}
