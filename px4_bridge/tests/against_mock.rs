@@ -212,3 +212,38 @@ fn ten_percent_loss_and_50_ms_jitter_complete_without_a_failsafe() {
     assert!(f(&m, &["link", "lost_in"]) > 0.0 && f(&m, &["link", "lost_out"]) > 0.0, "faults were injected");
     assert_eq!(m["final_mode"], "OFFBOARD");
 }
+
+#[test]
+fn arms_only_when_asked() {
+    let _g = serial();
+    // Without --arm: the bridge primes, says it waits for the operator, and never asks for OFFBOARD.
+    let dir = scratch("no_arm");
+    let port = free_port();
+    let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix("no_arm"), &br, &[]), &dir, "bridge");
+    let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &["--disarmed"]), &dir, "mock");
+    wait_log(&dir, "bridge", "waiting for the operator to arm", 10 * S);
+    // The window in which a bridge that arms on its own would do it.
+    std::thread::sleep(3 * S);
+    stop(&mut bridge, 5 * S);
+    stop(&mut mock, 5 * S);
+    let m = read_json(&mr);
+    assert_eq!(m["arm_requests"], 0);
+    assert!(m["mode_requests"].as_array().unwrap().is_empty());
+    assert_eq!(m["armed"], false);
+
+    // With --arm: armed, then OFFBOARD.
+    let dir = scratch("arm");
+    let port = free_port();
+    let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix("arm"), &br, &["--arm", "--planner-loss-s", "60"]), &dir, "bridge");
+    let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &["--disarmed"]), &dir, "mock");
+    wait_log(&dir, "mock", "-> OFFBOARD", 10 * S);
+    stop(&mut bridge, 5 * S);
+    stop(&mut mock, 5 * S);
+    let m = read_json(&mr);
+    assert_eq!(m["arm_requests"], 1);
+    assert_eq!(m["armed"], true);
+    let b = read_json(&br);
+    eprintln!("with --arm: first HEARTBEAT -> OFFBOARD ack {} s", b["first_heartbeat_to_offboard_ack_s"]);
+}
