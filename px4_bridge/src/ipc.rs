@@ -29,6 +29,8 @@ pub struct IpcResult {
     pub commands_stale: u64,
     pub maps_received: u64,
     pub command_rejects: RejectCounters,
+    /// Command publication -> its receipt here [us] (the iceoryx2 hop and the planner's send).
+    pub command_receive_latency: crate::report::Histogram,
 }
 
 /// Runs until a termination request; `ready` is called once the ports exist.
@@ -66,6 +68,7 @@ pub fn run(cfg: &IpcConfig, shared: &Arc<Shared>, ready: impl FnOnce()) -> Resul
                 match validate_command(&c, now).and_then(|_| command_seq.accept_stamped(c.sequence, c.monotonic_ns)) {
                     Ok(_) => {
                         out.commands_received += 1;
+                        out.command_receive_latency.record(now.saturating_sub(c.monotonic_ns) as f64 * 1e-3);
                         let mut st = shared.lock();
                         let newer = st.command.as_ref().is_none_or(|(old, _)| c.state_sequence >= old.state_sequence);
                         if st.published_state(c.state_sequence).is_some() && newer {

@@ -126,6 +126,7 @@ fn run(a: &Args) -> Result<(), String> {
         deadline_holds: stream.deadline_holds,
         maps_received: ipc.maps_received,
         command_to_setpoint_latency: stream.latency.summary(),
+        command_receive_latency: ipc.command_receive_latency.summary(),
         message_interval_acks: st.message_interval_acks,
     };
     let s = &rep.setpoint_stream;

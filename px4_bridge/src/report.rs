@@ -139,6 +139,8 @@ pub struct Report {
     pub maps_received: u64,
     /// Command publication (`CommandSample::monotonic_ns`) to the first setpoint that carries it.
     pub command_to_setpoint_latency: HistogramSummary,
+    /// Command publication to its receipt by the bridge's IPC thread (part of the above).
+    pub command_receive_latency: HistogramSummary,
     pub message_interval_acks: u64,
 }
 

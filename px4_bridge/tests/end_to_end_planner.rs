@@ -121,6 +121,7 @@ fn run(name: &str, planner_extra: &[&str], until_done: bool, window: Duration) {
         "{name}: time to OFFBOARD ack {} s, HEARTBEAT {} s",
         b["first_heartbeat_to_offboard_ack_s"], b["first_heartbeat_to_offboard_heartbeat_s"]
     );
+    eprintln!("{name}: command receive latency {}", b["command_receive_latency"]);
     eprintln!(
         "{name}: latency {} deadline holds {} commands flown {}",
         b["command_to_setpoint_latency"], b["deadline_holds"], b["commands_flown"]
