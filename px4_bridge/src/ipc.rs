@@ -119,12 +119,14 @@ pub fn run(cfg: &IpcConfig, shared: &Arc<Shared>, ready: impl FnOnce()) -> Resul
                 continue;
             }
             let Some(v) = st.vehicle else { continue };
-            if now.saturating_sub(v.received_ns) > cfg.tick_ns || v.received_ns <= last_published_rx_ns {
+            // Its age: since its receipt, plus the link delay it already had (beyond the least).
+            let age = now.saturating_sub(v.received_ns) + v.age_at_receipt_ns;
+            if age > cfg.tick_ns || v.received_ns <= last_published_rx_ns {
                 out.states_refused_stale += 1;
                 if out.states_refused_stale <= 10 || out.states_refused_stale % 100 == 0 {
                     eprintln!(
                         "[px4_bridge] state refused: {:.0} ms old at the tick ({} so far)",
-                        now.saturating_sub(v.received_ns) as f64 * 1e-6,
+                        age as f64 * 1e-6,
                         out.states_refused_stale
                     );
                 }

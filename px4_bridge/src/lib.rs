@@ -8,6 +8,7 @@
 // Per-axis vector arithmetic reads best indexed.
 #![allow(clippy::needless_range_loop)]
 
+pub mod age;
 pub mod args;
 pub mod frames;
 pub mod framing;

@@ -27,6 +27,8 @@ pub struct VehicleState {
     pub yaw: Option<f64>,
     /// `CLOCK_MONOTONIC` at receipt [ns].
     pub received_ns: u64,
+    /// How old it already was at receipt (link delay beyond the least seen) [ns].
+    pub age_at_receipt_ns: u64,
     pub source: StateSource,
 }
 

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use mavlink::dialects::common::{self as mav, MavMessage};
 use mavlink::MavHeader;
 
+use crate::age::AgeEstimator;
 use crate::frames::{rotate, vec_ned_to_enu, yaw_ned_to_enu, yaw_of, Origin};
 use crate::framing::Parser;
 use crate::link::{LinkRx, LinkTx};
@@ -24,11 +25,21 @@ pub struct VehicleLink {
     last_odometry_ns: Option<u64>,
     last_odometry_us: Option<u64>,
     last_local_ms: Option<u32>,
+    odometry_age: AgeEstimator,
+    local_age: AgeEstimator,
 }
 
 impl VehicleLink {
     pub fn new(origin: Origin, autopilot_sysid: Option<u32>) -> Self {
-        Self { origin, autopilot_sysid, last_odometry_ns: None, last_odometry_us: None, last_local_ms: None }
+        Self {
+            origin,
+            autopilot_sysid,
+            last_odometry_ns: None,
+            last_odometry_us: None,
+            last_local_ms: None,
+            odometry_age: AgeEstimator::default(),
+            local_age: AgeEstimator::default(),
+        }
     }
 
     /// Runs until `shared.stop`.
@@ -154,12 +165,14 @@ impl VehicleLink {
         }
         self.last_odometry_us = Some(o.time_usec);
         self.last_odometry_ns = Some(now);
+        let age_at_receipt_ns = self.odometry_age.age_at_receipt(now, o.time_usec.saturating_mul(1000));
         st.states_received += 1;
         st.vehicle = Some(VehicleState {
             position: self.origin.ned_to_enu(p),
             velocity: vec_ned_to_enu(v_ned),
             yaw: q_ok.then(|| yaw_ned_to_enu(yaw_of(q))),
             received_ns: now,
+            age_at_receipt_ns,
             source: StateSource::Odometry,
         });
     }
@@ -178,6 +191,7 @@ impl VehicleLink {
             }
         }
         self.last_local_ms = Some(l.time_boot_ms);
+        let age_at_receipt_ns = self.local_age.age_at_receipt(now, l.time_boot_ms as u64 * 1_000_000);
         if self.last_odometry_ns.is_some_and(|t| now.saturating_sub(t) < ODOMETRY_PREFERRED_NS) {
             return;
         }
@@ -188,6 +202,7 @@ impl VehicleLink {
             velocity: vec_ned_to_enu(v),
             yaw,
             received_ns: now,
+            age_at_receipt_ns,
             source: StateSource::LocalPositionNed,
         });
     }

@@ -247,3 +247,26 @@ fn arms_only_when_asked() {
     let b = read_json(&br);
     eprintln!("with --arm: first HEARTBEAT -> OFFBOARD ack {} s", b["first_heartbeat_to_offboard_ack_s"]);
 }
+
+#[test]
+fn states_delayed_by_more_than_a_tick_are_refused_and_counted() {
+    let _g = serial();
+    let dir = scratch("stale");
+    let port = free_port();
+    let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
+    let listener = TestPlanner::listen(&prefix("stale"));
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix("stale"), &br, &["--planner-loss-s", "60"]), &dir, "bridge");
+    // Up to 300 ms of extra delay per datagram: the link delay beyond the least seen exceeds the
+    // 100 ms tick for about two thirds of the states.
+    let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &["--jitter-ms", "300", "--seed", "5"]), &dir, "mock");
+    wait_log(&dir, "bridge", "state refused", 10 * S);
+    wait_for("states published too", 10 * S, || listener.view.lock().unwrap().states >= 5);
+    let published = listener.view.lock().unwrap().states;
+    drop(listener);
+    stop(&mut bridge, 5 * S);
+    stop(&mut mock, 5 * S);
+    let b = read_json(&br);
+    let (refused, sent) = (b["states_refused_stale"].as_u64().unwrap(), b["states_published"].as_u64().unwrap());
+    eprintln!("300 ms jitter: {sent} states published ({published} received by the test), {refused} refused as older than a tick");
+    assert!(refused >= 5 && sent >= 5);
+}
