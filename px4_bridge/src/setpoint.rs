@@ -111,6 +111,8 @@ pub struct Streamer {
     next_heartbeat_ns: u64,
     interval_requests_left: u32,
     next_interval_ns: u64,
+    /// MAVLink packet sequence of our frames (every frame of the bridge is sent from here).
+    seq: u8,
     result: StreamResult,
 }
 
@@ -130,6 +132,7 @@ impl Streamer {
             next_heartbeat_ns: 0,
             interval_requests_left: 3,
             next_interval_ns: 0,
+            seq: 0,
             result: StreamResult::default(),
         }
     }
@@ -158,31 +161,37 @@ impl Streamer {
             let mut frames: Vec<Vec<u8>> = Vec::with_capacity(4);
             let mut carried: Option<(u64, u64)> = None;
             if let Some((sys, comp)) = st.autopilot {
-                let header = MavHeader { system_id: self.cfg.sysid.unwrap_or(sys), component_id: self.cfg.compid, sequence: 0 };
+                let (system_id, component_id) = (self.cfg.sysid.unwrap_or(sys), self.cfg.compid);
+                let header = move |seq: &mut u8| {
+                    *seq = seq.wrapping_add(1);
+                    MavHeader { system_id, component_id, sequence: *seq }
+                };
                 let (have_position, last_command_ns) = (st.vehicle.is_some(), st.last_command_ns);
                 let action = st.machine.step(now, have_position, last_command_ns);
-                if let Some(a) = action {
-                    frames.push(encode(header, &command_for(a, sys as u8, comp)));
-                }
-                if now >= self.next_heartbeat_ns {
-                    self.next_heartbeat_ns = now + 1_000_000_000;
-                    frames.push(encode(header, &own_heartbeat()));
-                }
-                if self.interval_requests_left > 0 && now >= self.next_interval_ns {
-                    self.interval_requests_left -= 1;
-                    self.next_interval_ns = now + 1_000_000_000;
-                    let us = (1e6 / self.cfg.state_hz) as f32;
-                    for (id, interval_us) in [(331u32, us), (32, us), (245, 500_000.0)] {
-                        frames.push(encode(header, &set_message_interval(sys as u8, comp, id, interval_us)));
-                    }
-                }
+                // The setpoint first (its latency is measured at the end of the sends).
                 // An immediate send is only worth it for a command that is flown.
                 let stream_now = st.machine.streaming() && (scheduled || (immediate && st.machine.following_plan()));
                 if stream_now {
                     let chosen = self.choose(&mut st, now);
                     carried = chosen.command;
                     let boot_ms = ((now - self.t0_ns) / 1_000_000) as u32;
-                    frames.push(encode(header, &self.setpoint_message(&chosen, sys as u8, comp, boot_ms)));
+                    let m = self.setpoint_message(&chosen, sys as u8, comp, boot_ms);
+                    frames.push(encode(header(&mut self.seq), &m));
+                }
+                if let Some(a) = action {
+                    frames.push(encode(header(&mut self.seq), &command_for(a, sys as u8, comp)));
+                }
+                if now >= self.next_heartbeat_ns {
+                    self.next_heartbeat_ns = now + 1_000_000_000;
+                    frames.push(encode(header(&mut self.seq), &own_heartbeat()));
+                }
+                if self.interval_requests_left > 0 && now >= self.next_interval_ns {
+                    self.interval_requests_left -= 1;
+                    self.next_interval_ns = now + 1_000_000_000;
+                    let us = (1e6 / self.cfg.state_hz) as f32;
+                    for (id, interval_us) in [(331u32, us), (32, us), (245, 500_000.0)] {
+                        frames.push(encode(header(&mut self.seq), &set_message_interval(sys as u8, comp, id, interval_us)));
+                    }
                 }
                 if stream_now && !scheduled {
                     self.result.stats.immediate += 1;

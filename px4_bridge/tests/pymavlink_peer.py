@@ -38,6 +38,7 @@ rx.robust_parsing = True  # bad CRCs come back as BAD_DATA: counted, and the che
 failures = []
 seen = {"heartbeat": 0, "setpoint": 0, "set_message_interval": 0, "do_set_mode": 0, "bad_data": 0, "other": 0}
 interval_ids = set()
+last_seq = None
 first_setpoint = None
 offboard_at = None
 mode = LOITER
@@ -69,7 +70,7 @@ def heartbeat(mav=tx, custom=None):
 
 
 def handle(m):
-    global first_setpoint, offboard_at, mode
+    global first_setpoint, offboard_at, mode, last_seq
     now = time.monotonic()
     t = m.get_type()
     if t == "BAD_DATA":
@@ -77,6 +78,9 @@ def handle(m):
         check(False, "a frame of the bridge failed pymavlink's CRC/decoding: %r" % (m,))
         return
     hdr = m.get_header()
+    # Localhost UDP loses nothing: the packet sequence must count up by one, modulo 256.
+    check(last_seq is None or hdr.seq == (last_seq + 1) % 256, "sequence %s after %s" % (hdr.seq, last_seq))
+    last_seq = hdr.seq
     check(hdr.srcComponent == 191, "bridge component id %d, expected 191" % hdr.srcComponent)
     check(hdr.srcSystem == 1, "bridge system id %d, expected the autopilot's (1)" % hdr.srcSystem)
     if t == "HEARTBEAT":
