@@ -34,6 +34,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 #[test]
 fn takes_over_from_loiter_without_a_jump_and_streams_steadily_without_any_command() {
     let _g = serial();
+    let _clean = PrefixCleanup(prefix("takeover"));
     let dir = scratch("takeover");
     let port = free_port();
     let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
@@ -76,6 +77,7 @@ fn takes_over_from_loiter_without_a_jump_and_streams_steadily_without_any_comman
 #[test]
 fn planner_loss_holds_then_asks_for_loiter_and_the_vehicle_stops() {
     let _g = serial();
+    let _clean = PrefixCleanup(prefix("planner_loss"));
     let dir = scratch("planner_loss");
     let port = free_port();
     let prefix = prefix("planner_loss");
@@ -127,6 +129,7 @@ fn planner_loss_holds_then_asks_for_loiter_and_the_vehicle_stops() {
 #[test]
 fn kill_9_of_the_bridge_makes_the_mock_failsafe_within_1_1_s() {
     let _g = serial();
+    let _clean = PrefixCleanup(prefix("kill_bridge"));
     let dir = scratch("kill_bridge");
     let port = free_port();
     let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
@@ -154,6 +157,7 @@ fn kill_9_of_the_bridge_makes_the_mock_failsafe_within_1_1_s() {
 #[test]
 fn the_pilots_posctl_is_final() {
     let _g = serial();
+    let _clean = PrefixCleanup(prefix("pilot"));
     let dir = scratch("pilot");
     let port = free_port();
     let prefix = prefix("pilot");
@@ -186,6 +190,7 @@ fn the_pilots_posctl_is_final() {
 #[test]
 fn ten_percent_loss_and_50_ms_jitter_complete_without_a_failsafe() {
     let _g = serial();
+    let _clean = PrefixCleanup(prefix("faults"));
     let dir = scratch("faults");
     let port = free_port();
     let prefix = prefix("faults");
@@ -216,6 +221,8 @@ fn ten_percent_loss_and_50_ms_jitter_complete_without_a_failsafe() {
 #[test]
 fn arms_only_when_asked() {
     let _g = serial();
+    let _clean = PrefixCleanup(prefix("no_arm"));
+    let _clean_arm = PrefixCleanup(prefix("arm"));
     // Without --arm: the bridge primes, says it waits for the operator, and never asks for OFFBOARD.
     let dir = scratch("no_arm");
     let port = free_port();
@@ -251,6 +258,7 @@ fn arms_only_when_asked() {
 #[test]
 fn states_delayed_by_more_than_a_tick_are_refused_and_counted() {
     let _g = serial();
+    let _clean = PrefixCleanup(prefix("stale"));
     let dir = scratch("stale");
     let port = free_port();
     let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));

@@ -84,6 +84,7 @@ fn clearance(p: [f64; 3]) -> f64 {
 }
 
 fn run(name: &str, planner_extra: &[&str], until_done: bool, window: Duration) {
+    let _clean = PrefixCleanup(prefix(name));
     let dir = scratch(name);
     let port = free_port();
     let prefix = prefix(name);
@@ -153,6 +154,7 @@ fn late_solves_do_not_thin_the_stream() {
 #[ignore = "a minute of real time; needs target/release/planner"]
 fn kill_9_of_the_planner_mid_search_holds_then_loiters() {
     let name = "e2e_kill_planner";
+    let _clean = PrefixCleanup(prefix(name));
     let dir = scratch(name);
     let port = free_port();
     let prefix = prefix(name);

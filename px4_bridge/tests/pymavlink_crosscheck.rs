@@ -24,6 +24,7 @@ fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
         Err(e) => panic!("python3 not found ({e}): install python3 and `python3 -m pip install pymavlink`"),
     }
     let dir = scratch("pymavlink");
+    let _clean = PrefixCleanup(prefix("pymavlink"));
     let port = free_port();
     let prefix = prefix("pymavlink");
     let br = dir.join("bridge.json");

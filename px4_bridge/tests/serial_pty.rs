@@ -57,6 +57,7 @@ struct Seen {
 fn the_bridge_flies_over_a_serial_link() {
     let (master, slave_path, _slave) = pty();
     let dir = scratch("serial");
+    let _clean = PrefixCleanup(prefix("serial"));
     let br = dir.join("bridge.json");
     let address = format!("serial:{slave_path}:921600");
     let mut bridge = spawn(

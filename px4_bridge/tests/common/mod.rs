@@ -5,6 +5,7 @@
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -37,10 +38,52 @@ pub fn free_port() -> u16 {
     UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
+/// A child process that is killed if the test ends (or fails) while it still runs.
+pub struct Proc(pub Child);
+
+impl std::ops::Deref for Proc {
+    type Target = Child;
+    fn deref(&self) -> &Child {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Proc {
+    fn deref_mut(&mut self) -> &mut Child {
+        &mut self.0
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
 /// Spawns `bin` with its stderr in `dir/<name>.log`.
-pub fn spawn(bin: &Path, args: &[String], dir: &Path, name: &str) -> Child {
+pub fn spawn(bin: &Path, args: &[String], dir: &Path, name: &str) -> Proc {
     let log = std::fs::File::create(dir.join(format!("{name}.log"))).unwrap();
-    Command::new(bin).args(args).stdout(Stdio::null()).stderr(log).spawn().unwrap_or_else(|e| panic!("{}: {e}", bin.display()))
+    Proc(Command::new(bin).args(args).stdout(Stdio::null()).stderr(log).spawn().unwrap_or_else(|e| panic!("{}: {e}", bin.display())))
+}
+
+/// Removes what the test's processes left under its iceoryx2 prefix (a killed process leaves its
+/// node; every run leaves the global management segment) when dropped: create it first in a
+/// test, so that it drops after the processes.
+pub struct PrefixCleanup(pub String);
+
+impl Drop for PrefixCleanup {
+    fn drop(&mut self) {
+        // A node of the prefix removes the dead nodes' resources.
+        drop(services::create_node("cleanup", &self.0));
+        // SAFETY: the test's processes of this prefix have exited (their `Proc`s dropped first).
+        let _ = unsafe { services::remove_domain_segment(&self.0) };
+        for f in services::leftover_files(&self.0) {
+            let _ = std::fs::remove_file(f);
+        }
+    }
 }
 
 pub fn log(dir: &Path, name: &str) -> String {
