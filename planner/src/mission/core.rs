@@ -24,6 +24,11 @@ use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
 use crate::search::{Plan, PlanSource};
 
+/// A waypoint counts as passed within this L1 distance [m] beyond the plan's own visit distance.
+pub const WAYPOINT_REACHED_M: f64 = 5.0;
+/// P1 re-plans of one mission at most; the assessment then ends and the search flies the map as it is.
+pub const MAX_P1_REPLANS: usize = 20;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MissionPhase {
     /// Nothing decided yet (no state seen).
@@ -328,7 +333,7 @@ impl MissionCore {
             }
         }
         if self.phase == MissionPhase::FlyingAssessment {
-            self.advance_flight(sequence);
+            self.advance_flight(sequence, &state.position);
         }
         match self.phase {
             MissionPhase::Start | MissionPhase::Assessing => {
@@ -348,23 +353,36 @@ impl MissionCore {
     }
 
     /// Marks the waypoints the flight has passed; ends the assessment after the last.
-    fn advance_flight(&mut self, sequence: u64) {
+    /// Marks the waypoints the vehicle has passed (its measured position came within
+    /// [`WAYPOINT_REACHED_M`] of the plan's own visit distance: a plan flown late or braked on
+    /// does not pass them by the clock); ends the assessment after the last. A plan run out with
+    /// waypoints left asks for a re-plan (at most [`MAX_P1_REPLANS`] in all).
+    fn advance_flight(&mut self, sequence: u64, position: &Vec3) {
         let a = &mut self.assessment;
         if a.next.as_ref().is_some_and(|n| sequence >= n.first_sequence) {
             a.flight = a.next.take();
         }
         let Some(f) = &a.flight else { return };
-        let flown = sequence.saturating_sub(f.first_sequence) as usize;
-        if sequence >= f.first_sequence {
-            for (k, &t) in f.plan.visit_times.iter().enumerate() {
-                if flown >= t {
-                    a.done[f.waypoints[k]] = true;
-                }
+        for (k, &j) in f.waypoints.iter().enumerate() {
+            // A plan that cannot get near a waypoint does not make it passed from afar.
+            let planned = f.plan.visit_l1.get(k).copied().unwrap_or(0.0).min(20.0);
+            let l1: f64 = (0..3).map(|i| (position[i] - a.waypoints[j][i]).abs()).sum();
+            if l1 <= planned + WAYPOINT_REACHED_M {
+                a.done[j] = true;
             }
         }
+        let exhausted = sequence >= f.first_sequence + f.steps as u64;
         if a.done.iter().all(|d| *d) {
             eprintln!("[mission] assessment done: every waypoint passed");
             self.end_assessment();
+        } else if exhausted && a.next.is_none() && !self.job_out {
+            if self.record.p1_replans >= MAX_P1_REPLANS {
+                eprintln!("[mission] assessment ended with waypoints left after {MAX_P1_REPLANS} re-plans");
+                self.record.p1_rejected.get_or_insert_with(|| format!("waypoints left after {MAX_P1_REPLANS} P1 re-plans"));
+                self.end_assessment();
+            } else {
+                self.assessment.wanted = true;
+            }
         }
     }
 
@@ -713,6 +731,14 @@ impl MissionCore {
             Ok(())
         };
         if let Err(why) = verdict {
+            if self.phase == MissionPhase::FlyingAssessment && self.record.p1_replans < MAX_P1_REPLANS {
+                // A failed re-plan (its short time limit, most often): fly on while the current
+                // plan is safe (each step is checked) and plan again.
+                eprintln!("[mission] {why}: not flown; re-planning");
+                self.record.p1_rejected = Some(why);
+                self.assessment.wanted = true;
+                return self.answer_awaiting();
+            }
             eprintln!("[mission] {why}: not flown; searching on the map as it is");
             self.record.p1_rejected = Some(why);
             self.end_assessment();
