@@ -463,6 +463,9 @@ fn launch_with_hook(run: &Run, max_steps: u32, hook: &str) -> (ExitStatus, Value
             "60",
             "--rt-priority",
             "0",
+            // The planner's own reaction to its solver is under test, not the supervisor's restarts.
+            "--restart",
+            "never",
         ])
         .arg("--out")
         .arg(&run.out)
