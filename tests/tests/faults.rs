@@ -443,43 +443,37 @@ fn bad_and_stale_samples_are_rejected_or_held_with_a_counted_reason() {
 
 /// `planner launch` of the scenario at a 150 ms tick for `max_steps` with one solver test hook;
 /// returns its exit status and summary (the watchdog must not have fired).
-fn launch_with_hook(run: &Run, max_steps: u32, hook: &str) -> (ExitStatus, Value) {
-    let summary = run.path("summary.json");
-    let steps = max_steps.to_string();
+/// Starts `planner launch` of fig5 for `run` at 150 ms ticks with `extra` flags, its summary going
+/// to the run's `summary.json`; the watchdog covers its process group.
+fn spawn_launch(run: &Run, extra: &[&str]) -> Child {
     let mut cmd = Command::new(bin_dir().join("planner"));
     cmd.current_dir(repo_root())
-        .args([
-            "launch",
-            SCENARIO,
-            "--prefix",
-            &run.prefix,
-            "--quiet",
-            "--tick-ms",
-            "150",
-            "--max-steps",
-            &steps,
-            hook,
-            "--timeout-s",
-            "60",
-            "--rt-priority",
-            "0",
-            // The planner's own reaction to its solver is under test, not the supervisor's restarts.
-            "--restart",
-            "never",
-        ])
+        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--rt-priority", "0"])
+        .args(extra)
         .arg("--out")
         .arg(&run.out)
         .arg("--summary-json")
-        .arg(&summary)
+        .arg(run.path("summary.json"))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .process_group(0);
-    let mut child = cmd.spawn().expect("start planner launch");
+    let child = cmd.spawn().expect("start planner launch");
     run.pgid.store(child.id() as i32, Ordering::Relaxed);
+    child
+}
+
+/// The run's summary JSON.
+fn summary_of(run: &Run) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(run.path("summary.json")).expect("the summary is written")).expect("summary parses")
+}
+
+fn launch_with_hook(run: &Run, max_steps: u32, hook: &str) -> (ExitStatus, Value) {
+    let steps = max_steps.to_string();
+    // The planner's own reaction to its solver is under test, not the supervisor's restarts.
+    let mut child = spawn_launch(run, &["--max-steps", &steps, hook, "--timeout-s", "60", "--restart", "never"]);
     let status = child.wait().expect("wait");
     assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
-    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("summary")).expect("summary parses");
-    (status, s)
+    (status, summary_of(run))
 }
 
 /// The solver fails on every tick (the `--inject-solver-failure` test hook): every search step
@@ -541,20 +535,7 @@ fn children_of(pid: u32) -> Vec<(u32, String)> {
 #[test]
 fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
     let run = Run::new("killsummary", 150, Duration::from_secs(80));
-    let summary = run.path("summary.json");
-    let mut cmd = Command::new(bin_dir().join("planner"));
-    cmd.current_dir(repo_root())
-        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--timeout-s", "60", "--rt-priority", "0"])
-        .args(["--restart", "never"])
-        .arg("--out")
-        .arg(&run.out)
-        .arg("--summary-json")
-        .arg(&summary)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .process_group(0);
-    let mut child = cmd.spawn().expect("start planner launch");
-    run.pgid.store(child.id() as i32, Ordering::Relaxed);
+    let mut child = spawn_launch(&run, &["--timeout-s", "60", "--restart", "never"]);
     let log = run.path("planner_report.log.jsonl");
     // Mid-search: the planner has logged a few solves.
     wait_for("the planner's first solves", Duration::from_secs(40), || {
@@ -565,7 +546,7 @@ fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
     unsafe { libc::kill(planner.0 as i32, libc::SIGKILL) };
     let status = child.wait().expect("wait");
     assert_eq!(status.code(), Some(1), "an aborted launch exits 1: {status}");
-    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("the summary is written")).expect("JSON");
+    let s = summary_of(&run);
     assert_eq!(s["status"], "aborted", "{s:#}");
     let reason = s["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("planner exited early") && reason.contains("signal: 9"), "{reason}");
@@ -581,19 +562,7 @@ fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
 #[test]
 fn every_child_killed_once_is_restarted_and_the_mission_completes() {
     let run = Run::new("killeach", 150, Duration::from_secs(170));
-    let summary = run.path("summary.json");
-    let mut cmd = Command::new(bin_dir().join("planner"));
-    cmd.current_dir(repo_root())
-        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--timeout-s", "150", "--rt-priority", "0"])
-        .arg("--out")
-        .arg(&run.out)
-        .arg("--summary-json")
-        .arg(&summary)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .process_group(0);
-    let mut child = cmd.spawn().expect("start planner launch");
-    run.pgid.store(child.id() as i32, Ordering::Relaxed);
+    let mut child = spawn_launch(&run, &["--timeout-s", "150"]);
     let log = run.path("planner_report.log.jsonl");
     let solves = || std::fs::read_to_string(&log).map_or(0, |t| t.matches("\"record\":\"solve\"").count());
     let launch = child.id();
@@ -608,7 +577,7 @@ fn every_child_killed_once_is_restarted_and_the_mission_completes() {
         wait_for(&format!("the {what} restarted"), Duration::from_secs(20), || pid_of(marker).is_some_and(|p| p != pid));
     }
     let status = child.wait().expect("wait");
-    let s: Value = serde_json::from_str(&std::fs::read_to_string(&summary).expect("the summary")).expect("JSON");
+    let s = summary_of(&run);
     assert!(status.success(), "planner launch: {status}: {s:#}");
     assert_eq!(s["status"], "complete", "{s:#}");
     for what in ["planner", "controller", "estimator"] {
