@@ -5,34 +5,23 @@
 //! counts a deadline miss. It measures the per-hop latencies it sees (estimator -> controller,
 //! planner -> controller) and state publication -> command reception.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
+use runtime::cli::ControllerArgs;
 use runtime::run_report::{
     add_rejections, close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog,
     Histogram, MissRecord,
 };
-use runtime::{args, Timing};
+use runtime::Timing;
 use world::model::dynamics::AgentState;
 use world::scenario::Scenario;
 
-const USAGE: &str = "usage: controller_stub --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
-       [--rt-priority N (0: none)] [--wake event|spin-then-block] [--spin-us N]";
-
 fn main() -> ExitCode {
-    let argv: Vec<String> = std::env::args().skip(1).collect();
-    args::run_process(
-        &argv,
-        &["--scenario", "--prefix", "--tick-ms", "--deadline-fraction", "--report", "--rt-priority", "--wake", "--spin-us"],
-        &["--resume"],
-        USAGE,
-        "controller",
-        run,
-    )
+    runtime::cli::run_main("controller", |a: ControllerArgs| run(&a))
 }
 
 /// The state being answered.
@@ -43,15 +32,17 @@ struct Current {
     answered: bool,
 }
 
-fn run(a: &args::Args) -> Result<(), String> {
-    let scenario_path: PathBuf = a.required::<String>("--scenario")?.into();
-    let scn = Scenario::load(&scenario_path).map_err(|e| e.to_string())?;
-    let prefix: String = a.required("--prefix")?;
-    let timing = Timing { tick_ms: a.required("--tick-ms")?, deadline_fraction: a.get("--deadline-fraction", 0.8)? };
-    let report_path: Option<PathBuf> = a.opt::<String>("--report")?.map(Into::into);
+fn run(a: &ControllerArgs) -> Result<(), String> {
+    let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
+    let prefix = &a.prefix;
+    let timing = Timing { tick_ms: a.tick_ms, deadline_fraction: a.deadline_fraction };
+    if !(timing.tick_ms > 0.0 && timing.deadline_fraction > 0.0 && timing.deadline_fraction < 1.0) {
+        return Err("--tick-ms must be > 0 and --deadline-fraction within (0, 1)".into());
+    }
+    let report_path = a.report.clone();
     let agent = scn.agent_model();
 
-    let node = services::create_node("controller", &prefix).map_err(|e| e.to_string())?;
+    let node = services::create_node("controller", prefix).map_err(|e| e.to_string())?;
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
     let command_topic = services::command(&node).map_err(|e| e.to_string())?;
     let actuation_topic = services::actuation(&node).map_err(|e| e.to_string())?;
@@ -63,17 +54,17 @@ fn run(a: &args::Args) -> Result<(), String> {
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g2 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let waiter = runtime::wait::Waiter::new(runtime::wait::WakeMode::from_args(a)?)?;
+    let waiter = runtime::wait::Waiter::new(a.wake.mode())?;
     let _g3 = waiter.attach(&waitset)?;
 
-    runtime::realtime::apply(runtime::realtime::Role::Controller, a.get("--rt-priority", runtime::realtime::IPC_PRIORITY)?);
+    runtime::realtime::apply(runtime::realtime::Role::Controller, a.rt_priority);
     let mut report = ControllerReport::default();
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {
         // A restarted controller (`--resume`) goes on after its predecessor's records.
-        Some(path) => Some(
-            FlightLog::open(&flight_log_path(path), a.has("--resume")).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?,
-        ),
+        Some(path) => {
+            Some(FlightLog::open(&flight_log_path(path), a.resume).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?)
+        }
         None => None,
     };
     let (mut state_latency, mut command_latency, mut state_to_command) = (Histogram::new(), Histogram::new(), Histogram::new());

@@ -10,7 +10,6 @@
 //! `--load F` burns the fraction F of one core on a second thread (duty cycle of 10 ms), standing in
 //! for a real estimator's CPU use.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -20,7 +19,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, StateSample, LAYOUT_VERSION};
-use runtime::args;
+use runtime::cli::EstimatorArgs;
 use runtime::run_report::{
     add_rejections, close_flight_log, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog,
     Histogram,
@@ -28,31 +27,10 @@ use runtime::run_report::{
 use world::model::dynamics::{AgentModel, AgentState};
 use world::scenario::Scenario;
 
-const USAGE: &str = "usage: estimator_stub --scenario FILE --prefix P --tick-ms N [--load F] [--seed S]
-       [--process-noise SIGMA_V] [--measurement-noise SIGMA_P] [--sensing-range M] [--report FILE]
-       [--wait-subscribers N] [--startup-timeout-s S] [--max-ticks N] [--rt-priority N (0: none)]
-       [--wake event|spin-then-block] [--spin-us N] [--resume (after a restart: fly on from the flight log's last state)]";
+mod map_only;
 
 fn main() -> ExitCode {
-    let argv: Vec<String> = std::env::args().skip(1).collect();
-    let flags = [
-        "--scenario",
-        "--prefix",
-        "--tick-ms",
-        "--load",
-        "--seed",
-        "--process-noise",
-        "--measurement-noise",
-        "--sensing-range",
-        "--report",
-        "--wait-subscribers",
-        "--startup-timeout-s",
-        "--max-ticks",
-        "--rt-priority",
-        "--wake",
-        "--spin-us",
-    ];
-    args::run_process(&argv, &flags, &["--resume"], USAGE, "estimator", run)
+    runtime::cli::run_main("estimator", |a: EstimatorArgs| if a.map_only { map_only::run(&a) } else { run(&a) })
 }
 
 /// SplitMix64 with Box-Muller: reproducible Gaussian noise without a dependency.
@@ -132,24 +110,16 @@ fn spawn_load(fraction: f64, stop: Arc<AtomicBool>) -> Option<std::thread::JoinH
         .ok()
 }
 
-fn run(a: &args::Args) -> Result<(), String> {
-    let scenario_path: PathBuf = a.required::<String>("--scenario")?.into();
-    let scn = Scenario::load(&scenario_path).map_err(|e| e.to_string())?;
-    let prefix: String = a.required("--prefix")?;
-    let tick_ms: f64 = a.required("--tick-ms")?;
-    let load: f64 = a.get("--load", 0.0)?;
-    let seed: u64 = a.get("--seed", 1)?;
-    let sensing_range: f64 = a.get("--sensing-range", 100.0)?;
-    let report_path: Option<PathBuf> = a.opt::<String>("--report")?.map(Into::into);
-    let wait_subscribers: usize = a.get("--wait-subscribers", 2)?;
-    let startup_timeout = Duration::from_secs_f64(a.get("--startup-timeout-s", 30.0)?);
-    let max_ticks: u64 = a.get("--max-ticks", u64::MAX)?;
-    if !(tick_ms > 0.0) || !(0.0..=1.0).contains(&load) || !(sensing_range > 0.0) {
-        return Err("--tick-ms and --sensing-range must be > 0, --load within [0, 1]".into());
-    }
+fn run(a: &EstimatorArgs) -> Result<(), String> {
+    a.validate()?;
+    let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
+    let (prefix, tick_ms, load, sensing_range) = (&a.prefix, a.tick_ms, a.load, a.sensing_range);
+    let report_path = a.report.clone();
+    let startup_timeout = Duration::from_secs_f64(a.startup_timeout_s);
+    let (wait_subscribers, max_ticks) = (a.wait_subscribers, a.max_ticks.unwrap_or(u64::MAX));
     let tick = Duration::from_secs_f64(tick_ms * 1e-3);
 
-    let node = services::create_node("estimator", &prefix).map_err(|e| e.to_string())?;
+    let node = services::create_node("estimator", prefix).map_err(|e| e.to_string())?;
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
     let map_topic = services::map(&node).map_err(|e| e.to_string())?;
     let actuation_topic = services::actuation(&node).map_err(|e| e.to_string())?;
@@ -158,7 +128,7 @@ fn run(a: &args::Args) -> Result<(), String> {
     let actuation_rx = actuation_topic.receiver().map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _guard = waitset.attach_notification(actuation_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let waiter = runtime::wait::Waiter::new(runtime::wait::WakeMode::from_args(a)?)?;
+    let waiter = runtime::wait::Waiter::new(a.wake.mode())?;
     let _timer_guard = waiter.attach(&waitset)?;
     // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
     let tick_timer = runtime::wait::DeadlineTimer::new()?;
@@ -180,14 +150,11 @@ fn run(a: &args::Args) -> Result<(), String> {
     let stop = Arc::new(AtomicBool::new(false));
     let load_thread = spawn_load(load, stop.clone());
     // After spawning the load thread: it must not inherit the real-time policy.
-    runtime::realtime::apply(runtime::realtime::Role::Estimator, a.get("--rt-priority", runtime::realtime::IPC_PRIORITY)?);
+    runtime::realtime::apply(runtime::realtime::Role::Estimator, a.rt_priority);
     // A restarted stub (`--resume`, as the launcher's supervisor starts it) flies on from the last
     // state its predecessor recorded, with the sequence after it: the vehicle did not teleport.
-    let resumed = if a.has("--resume") {
-        report_path.as_ref().and_then(|p| runtime::run_report::last_estimator_tick(&flight_log_path(p)))
-    } else {
-        None
-    };
+    let resumed =
+        if a.resume { report_path.as_ref().and_then(|p| runtime::run_report::last_estimator_tick(&flight_log_path(p))) } else { None };
     if let Some(t) = &resumed {
         eprintln!("[estimator] resuming after state {} at {:?}", t.sequence, t.position);
     }
@@ -197,9 +164,9 @@ fn run(a: &args::Args) -> Result<(), String> {
             position: t.position,
             velocity: t.velocity,
         }),
-        noise: Noise { state: seed },
-        process_sigma_v: a.get("--process-noise", 0.0)?,
-        measurement_sigma_p: a.get("--measurement-noise", 0.0)?,
+        noise: Noise { state: a.seed },
+        process_sigma_v: a.process_noise,
+        measurement_sigma_p: a.measurement_noise,
     };
     // A mission with an assessment maps as it flies; one without knows its map (Figs. 5-6).
     let mut mapping = world::reveal::MapReveal::new(&scn, scn.assessment.is_some().then_some(sensing_range));

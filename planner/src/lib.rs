@@ -6,6 +6,7 @@
 
 pub mod assessment;
 pub mod bench;
+pub mod cli;
 pub mod milp;
 pub mod mission;
 pub mod pipeline;

@@ -157,32 +157,28 @@ fn round3(v: &Vec3) -> Vec3 {
 }
 
 /// `planner gen-world --seed N --objects K --obstacles M [--out FILE]`.
-pub fn cli(args: &[String]) -> std::process::ExitCode {
-    let usage = "usage: planner gen-world --seed N --objects K --obstacles M [--assessment] [--out FILE]";
-    let (mut seed, mut objects, mut obstacles, mut out) = (None, 1usize, 0usize, None::<std::path::PathBuf>);
-    let mut assessment = false;
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        if a == "--assessment" {
-            assessment = true;
-            continue;
-        }
-        let v = it.next();
-        match (a.as_str(), v.map(|v| v.parse::<u64>())) {
-            ("--seed", Some(Ok(n))) => seed = Some(n),
-            ("--objects", Some(Ok(n))) if (n as usize) <= crate::scenario::MAX_OBJECTS => objects = n as usize,
-            ("--obstacles", Some(Ok(n))) if (n as usize) <= crate::scenario::MAX_OBSTACLES => obstacles = n as usize,
-            ("--out", Some(_)) => out = v.map(Into::into),
-            _ => {
-                eprintln!("error: gen-world: bad or incomplete flag {a} {}\n{usage}", v.map_or("", |v| v.as_str()));
-                return std::process::ExitCode::from(2);
-            }
-        }
-    }
-    let Some(seed) = seed else {
-        eprintln!("error: gen-world: --seed is required\n{usage}");
-        return std::process::ExitCode::from(2);
-    };
+/// `planner gen-world`.
+#[derive(clap::Args, Debug, Clone, PartialEq)]
+pub struct GenWorldArgs {
+    /// Seed of the world (the same seed gives the same world).
+    #[arg(long)]
+    pub seed: u64,
+    /// Objects of interest.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(0..=crate::scenario::MAX_OBJECTS as u64))]
+    pub objects: u64,
+    /// Obstacles.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=crate::scenario::MAX_OBSTACLES as u64))]
+    pub obstacles: u64,
+    /// Adds an assessment (P1) through waypoints near the objects, on a map that starts empty.
+    #[arg(long)]
+    pub assessment: bool,
+    /// Writes the TOML here (default: standard output).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+}
+
+pub fn cli(a: &GenWorldArgs) -> std::process::ExitCode {
+    let (seed, objects, obstacles, assessment, out) = (a.seed, a.objects as usize, a.obstacles as usize, a.assessment, a.out.clone());
     let text = generate_world(seed, objects, obstacles, assessment);
     match out {
         Some(path) => {

@@ -7,10 +7,10 @@
 //! - [`liveness`]: notices (and reports) an input that stopped arriving.
 //! - [`run_report`]: each process's report schema, its flight log (JSON lines from a writer
 //!   thread) and the fixed-size latency histograms.
-//! - [`args`]: the processes' command-line arguments.
+//! - [`cli`]: the processes' typed command lines (clap), and their way back into an argv.
 //! - [`process`]: [`process::ProcessSet`], the supervisor that starts, restarts and stops them.
 
-pub mod args;
+pub mod cli;
 pub mod liveness;
 pub mod process;
 pub mod realtime;

@@ -12,6 +12,16 @@ pub struct ProcessSpec {
     pub name: String,
     pub program: PathBuf,
     pub argv: Vec<String>,
+    /// Restarted by the policy when it fails. A vehicle link is not: after the PX4 bridge dies the
+    /// autopilot's own failsafe holds, and taking OFFBOARD back is the operator's decision.
+    pub restartable: bool,
+}
+
+impl ProcessSpec {
+    /// A restartable process started with `args` (its typed command line).
+    pub fn new(name: &str, program: PathBuf, args: &impl crate::cli::ProcessArgs) -> Self {
+        ProcessSpec { name: name.into(), program, argv: args.to_argv(), restartable: true }
+    }
 }
 
 /// What to do when a process exits before it is stopped.
@@ -109,7 +119,7 @@ impl ProcessSet {
             p.child = None;
             let text = status.to_string();
             match self.policy {
-                RestartPolicy::OnFailure { max_restarts, window, backoff } if !status.success() => {
+                RestartPolicy::OnFailure { max_restarts, window, backoff } if !status.success() && p.spec.restartable => {
                     p.restarts.retain(|t| now.duration_since(*t) < window);
                     if (p.restarts.len() as u32) < max_restarts {
                         p.restart_at = Some(now + backoff);
@@ -201,7 +211,7 @@ mod tests {
     use super::*;
 
     fn sh(name: &str, script: &str) -> ProcessSpec {
-        ProcessSpec { name: name.into(), program: "/bin/sh".into(), argv: vec!["-c".into(), script.into()] }
+        ProcessSpec { name: name.into(), program: "/bin/sh".into(), argv: vec!["-c".into(), script.into()], restartable: true }
     }
 
     fn poll_until(set: &mut ProcessSet, want: usize) -> Vec<ProcessEvent> {
@@ -243,5 +253,8 @@ mod tests {
         let mut set = ProcessSet::start(vec![sh("crash", "exit 1")], RestartPolicy::Never).unwrap();
         assert_eq!(poll_until(&mut set, 1), vec![ProcessEvent::Exited { name: "crash".into(), status: "exit status: 1".into() }]);
         assert_eq!(set.restarts()["crash"], 0);
+        let link = ProcessSpec { restartable: false, ..sh("link", "exit 1") };
+        let mut set = ProcessSet::start(vec![link], RestartPolicy::on_failure()).unwrap();
+        assert_eq!(poll_until(&mut set, 1), vec![ProcessEvent::Exited { name: "link".into(), status: "exit status: 1".into() }]);
     }
 }

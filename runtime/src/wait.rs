@@ -22,8 +22,6 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::{WaitSetGuard, WaitSetRunError, WaitSetRunResult};
 use interfaces::monotonic_ns;
 
-use crate::args::Args;
-
 /// Default spin window on each side of the expected time [us].
 pub const DEFAULT_SPIN_US: u64 = 200;
 
@@ -36,17 +34,6 @@ pub enum WakeMode {
 }
 
 impl WakeMode {
-    /// From `--wake event|spin-then-block` and `--spin-us N` (the window, default 200 us).
-    pub fn from_args(a: &Args) -> Result<Self, String> {
-        let spin_us: u64 = a.get("--spin-us", DEFAULT_SPIN_US)?;
-        match a.opt::<String>("--wake")?.as_deref() {
-            None | Some("event") => Ok(Self::Event),
-            Some("spin-then-block") if spin_us > 0 => Ok(Self::SpinThenBlock { window_ns: spin_us * 1000 }),
-            Some("spin-then-block") => Err("--spin-us must be > 0".into()),
-            Some(other) => Err(format!("--wake: expected event or spin-then-block, got {other:?}")),
-        }
-    }
-
     pub fn as_str(&self) -> &'static str {
         match self {
             Self::Event => "event",
@@ -183,23 +170,5 @@ impl Waiter {
         // The window closed without the sample: events only, for the rest of the timeout (also
         // when none is left: the WaitSet call is where SIGTERM is noticed).
         block(Duration::from_nanos(give_up.saturating_sub(monotonic_ns())))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn parse(v: &[&str]) -> Result<WakeMode, String> {
-        let argv: Vec<String> = v.iter().map(|s| s.to_string()).collect();
-        WakeMode::from_args(&crate::args::parse(&argv, &["--wake", "--spin-us"], &[])?)
-    }
-
-    #[test]
-    fn wake_flags_parse() {
-        assert_eq!(parse(&[]), Ok(WakeMode::Event));
-        assert_eq!(parse(&["--wake", "spin-then-block"]), Ok(WakeMode::SpinThenBlock { window_ns: 200_000 }));
-        assert_eq!(parse(&["--wake", "spin-then-block", "--spin-us", "150"]), Ok(WakeMode::SpinThenBlock { window_ns: 150_000 }));
-        assert!(parse(&["--wake", "poll"]).is_err());
     }
 }

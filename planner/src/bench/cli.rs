@@ -5,36 +5,144 @@ use std::process::ExitCode;
 
 use crate::scenario::Scenario;
 
-pub const USAGE: &str = "usage:
-  planner bench p2 --scenario S.toml [--configs paper,compact,compact+prune,compact+prune+warm]
-                   (also: paper+tuned-highs, compact+prune+warm+highs-defaults)
-                   [--max-steps N] [--json FILE]
-  planner bench p1 [--trials N] [--waypoints 2..10] [--horizon T] [--time-limit S] [--seed N]
-                   [--json FILE] [--svg FILE] [--fig4 scenarios/paper-fig4.toml]
-  planner bench ipc [--samples N (10000)] [--warmup N (200)] [--tick-ms N (3)] [--wakes event,spin-then-block]
-                    [--loads 0,0.5] [--spin-us N (200)] [--pinning ipc-core|split|planner-alone|float] [--rt-priority N (20)]
-                    [--scenario S.toml] [--json FILE] [--work-dir DIR]
-  planner bench soak [--ticks N (3000)] [--tick-ms N (100)] [--load F (0.5)] [--layout ipc-core|float]
-                     [--scenario scenarios/integrated-fig6.toml] [--rss-from-tick N (100)] [--rt-priority N]
-                     [--json FILE] [--work-dir DIR] [--keep-work-dir (also without a deadline miss)]";
-
-pub(super) fn usage(msg: &str) -> ExitCode {
-    eprintln!("error: {msg}\n{USAGE}");
-    ExitCode::from(2)
+/// `planner bench NAME`.
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub bench: Bench,
 }
 
-/// The flags of `planner bench NAME` (no positional arguments), or the usage error.
-pub(super) fn parse_flags(
-    name: &str,
-    args: &[String],
-    values: &[&str],
-    switches: &[&str],
-) -> Result<crate::pipeline::args::Args, ExitCode> {
-    match crate::pipeline::args::parse(args, values, switches) {
-        Ok(a) if a.positional.is_empty() => Ok(a),
-        Ok(a) => Err(usage(&format!("bench {name}: unexpected {:?}", a.positional))),
-        Err(e) => Err(usage(&format!("bench {name}: {e}"))),
-    }
+#[derive(clap::Subcommand, Debug)]
+pub enum Bench {
+    /// P2 tick times, steps and coverage per configuration on one scenario, in one run.
+    P2(P2Args),
+    /// The P1 study of the paper's Fig. 7 (solve time against waypoints), and Fig. 4.
+    P1(P1Args),
+    /// Per-hop IPC latency and CPU of the three processes, per wake-up and load.
+    Ipc(IpcArgs),
+    /// A long pipeline run: deadline misses, memory growth, tick times.
+    Soak(SoakArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct P2Args {
+    /// The scenario (TOML).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Comma-separated configurations (paper, compact, compact+prune, compact+prune+warm;
+    /// also paper+tuned-highs, compact+prune+warm+highs-defaults, paper-as-written).
+    #[arg(long)]
+    pub configs: Option<String>,
+    /// Override of the scenario's `search.max_steps`.
+    #[arg(long)]
+    pub max_steps: Option<usize>,
+    /// Writes the result as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct P1Args {
+    /// Trials per waypoint count.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub trials: Option<u64>,
+    /// Waypoint counts, A..B.
+    #[arg(long)]
+    pub waypoints: Option<String>,
+    /// P1 horizon [steps].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub horizon: Option<u64>,
+    /// HiGHS time limit per solve [s].
+    #[arg(long)]
+    pub time_limit: Option<f64>,
+    /// Seed of the random waypoints.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Writes the result as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Writes the Fig. 7 plot here.
+    #[arg(long)]
+    pub svg: Option<PathBuf>,
+    /// Also solves the paper's Fig. 4 scenario (e.g. scenarios/paper-fig4.toml).
+    #[arg(long)]
+    pub fig4: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct IpcArgs {
+    /// Measured samples per configuration.
+    #[arg(long, default_value_t = 10_000)]
+    pub samples: usize,
+    /// Ticks before measuring.
+    #[arg(long, default_value_t = 200)]
+    pub warmup: usize,
+    /// Wall time per tick [ms].
+    #[arg(long, default_value_t = 3.0)]
+    pub tick_ms: f64,
+    /// Comma-separated wake-ups: event, spin-then-block.
+    #[arg(long, default_value = "event,spin-then-block")]
+    pub wakes: String,
+    /// Comma-separated estimator loads (fractions of a core).
+    #[arg(long, default_value = "0,0.5")]
+    pub loads: String,
+    /// Spin window of spin-then-block [us].
+    #[arg(long, default_value_t = crate::pipeline::wait::DEFAULT_SPIN_US)]
+    pub spin_us: u64,
+    /// Process placement: ipc-core, split, planner-alone or float.
+    #[arg(long, default_value = "ipc-core")]
+    pub pinning: String,
+    /// SCHED_FIFO priority of the IPC threads (0: none).
+    #[arg(long, default_value_t = crate::pipeline::realtime::IPC_PRIORITY)]
+    pub rt_priority: i32,
+    /// The scenario the processes load (default scenarios/paper-fig5.toml).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Writes the result as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Reports and logs of the runs (default: a temporary directory).
+    #[arg(long)]
+    pub work_dir: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct SoakArgs {
+    /// States the estimator publishes.
+    #[arg(long, default_value_t = 3000)]
+    pub ticks: u64,
+    /// Wall time per tick [ms].
+    #[arg(long, default_value_t = 100.0)]
+    pub tick_ms: f64,
+    /// The estimator's load (fraction of a core).
+    #[arg(long, default_value_t = 0.5)]
+    pub load: f64,
+    /// CPU layout, as `planner launch --layout`.
+    #[arg(long, value_parser = ["ipc-core", "float"])]
+    pub layout: Option<String>,
+    /// The scenario (default scenarios/integrated-fig6.toml).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// The first RSS sample once this state is answered.
+    #[arg(long, default_value_t = 100)]
+    pub rss_from_tick: u64,
+    /// SCHED_FIFO priority of the IPC threads (0: none).
+    #[arg(long, default_value_t = crate::pipeline::realtime::IPC_PRIORITY)]
+    pub rt_priority: i32,
+    /// Writes the result as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Reports and logs of the run (default: a temporary directory).
+    #[arg(long)]
+    pub work_dir: Option<PathBuf>,
+    /// Keep the work directory also without a deadline miss.
+    #[arg(long)]
+    pub keep_work_dir: bool,
+}
+
+pub(super) fn usage(msg: &str) -> ExitCode {
+    eprintln!("error: {msg} (planner bench --help lists the flags)");
+    ExitCode::from(2)
 }
 
 /// The usage error when a pipeline benchmark's scenario file is not there.
@@ -53,39 +161,26 @@ fn write_or_fail(path: &Path, text: &str) -> Result<(), ExitCode> {
     })
 }
 
-pub fn main(args: &[String]) -> ExitCode {
-    match args.first().map(String::as_str) {
-        Some("p2") => p2(&args[1..]),
-        Some("p1") => p1(&args[1..]),
-        Some("ipc") => super::ipc::cli(&args[1..]),
-        Some("soak") => super::soak::cli(&args[1..]),
-        _ => usage("bench: expected p2, p1, ipc or soak"),
+pub fn main(args: &BenchArgs) -> ExitCode {
+    match &args.bench {
+        Bench::P2(a) => p2(a),
+        Bench::P1(a) => p1(a),
+        Bench::Ipc(a) => super::ipc::cli(a),
+        Bench::Soak(a) => super::soak::cli(a),
     }
 }
 
-fn p2(args: &[String]) -> ExitCode {
-    let (mut scenario, mut json, mut max_steps) = (None::<PathBuf>, None::<PathBuf>, None);
-    let mut configs: Vec<String> = super::p2::CONFIGURATIONS.iter().map(|s| s.to_string()).collect();
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        match (a.as_str(), it.next()) {
-            ("--scenario", Some(v)) => scenario = Some(v.into()),
-            ("--json", Some(v)) => json = Some(v.into()),
-            ("--max-steps", Some(v)) => match v.parse() {
-                Ok(n) => max_steps = Some(n),
-                Err(_) => return usage("--max-steps: expected a number"),
-            },
-            ("--configs", Some(v)) => {
-                configs = v.split(',').map(str::to_string).collect();
-                let known = |c: &str| super::p2::CONFIGURATIONS.contains(&c) || super::p2::EXTRA_CONFIGURATIONS.contains(&c);
-                if let Some(bad) = configs.iter().find(|c| !known(c.as_str())) {
-                    return usage(&format!("--configs: unknown configuration {bad}"));
-                }
-            }
-            (flag, _) => return usage(&format!("bench p2: unknown or incomplete flag {flag}")),
-        }
+fn p2(a: &P2Args) -> ExitCode {
+    let configs: Vec<String> = match &a.configs {
+        None => super::p2::CONFIGURATIONS.iter().map(|s| s.to_string()).collect(),
+        Some(v) => v.split(',').map(str::to_string).collect(),
+    };
+    let known = |c: &str| super::p2::CONFIGURATIONS.contains(&c) || super::p2::EXTRA_CONFIGURATIONS.contains(&c);
+    if let Some(bad) = configs.iter().find(|c| !known(c.as_str())) {
+        return usage(&format!("--configs: unknown configuration {bad}"));
     }
-    let Some(path) = scenario else { return usage("bench p2: --scenario is required") };
+    let (path, json, max_steps) = (a.scenario.clone(), a.json.clone(), a.max_steps);
+
     let scn = match Scenario::load(&path) {
         Ok(s) => s,
         Err(e) => {
@@ -104,42 +199,30 @@ fn p2(args: &[String]) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-fn p1(args: &[String]) -> ExitCode {
+fn p1(a: &P1Args) -> ExitCode {
     let mut cfg = super::p1::P1BenchConfig::default();
-    let (mut json, mut svg, mut fig4) = (None::<PathBuf>, None::<PathBuf>, None::<PathBuf>);
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let v = it.next();
-        let num = |v: Option<&String>| v.and_then(|s| s.parse::<f64>().ok());
-        match (a.as_str(), v) {
-            ("--trials", Some(_)) => match num(v) {
-                Some(n) if n >= 1.0 => cfg.trials = n as usize,
-                _ => return usage("--trials: expected a number >= 1"),
-            },
-            ("--horizon", Some(_)) => match num(v) {
-                Some(n) if n >= 1.0 => cfg.horizon = n as usize,
-                _ => return usage("--horizon: expected a number >= 1"),
-            },
-            ("--time-limit", Some(_)) => match num(v) {
-                Some(n) if n > 0.0 => cfg.time_limit_s = n,
-                _ => return usage("--time-limit: expected seconds > 0"),
-            },
-            ("--seed", Some(_)) => match num(v) {
-                Some(n) => cfg.seed = n as u64,
-                _ => return usage("--seed: expected a number"),
-            },
-            ("--waypoints", Some(r)) => {
-                match r.split_once("..").and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?))) {
-                    Some((a, b)) if a >= 1 && a <= b => cfg.waypoint_counts = (a..=b).collect(),
-                    _ => return usage("--waypoints: expected A..B, e.g. 2..10"),
-                }
-            }
-            ("--json", Some(f)) => json = Some(f.into()),
-            ("--svg", Some(f)) => svg = Some(f.into()),
-            ("--fig4", Some(f)) => fig4 = Some(f.into()),
-            (flag, _) => return usage(&format!("bench p1: unknown or incomplete flag {flag}")),
+    if let Some(n) = a.trials {
+        cfg.trials = n as usize;
+    }
+    if let Some(n) = a.horizon {
+        cfg.horizon = n as usize;
+    }
+    if let Some(t) = a.time_limit {
+        if !(t > 0.0) {
+            return usage("--time-limit: expected seconds > 0");
+        }
+        cfg.time_limit_s = t;
+    }
+    if let Some(seed) = a.seed {
+        cfg.seed = seed;
+    }
+    if let Some(r) = &a.waypoints {
+        match r.split_once("..").and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?))) {
+            Some((a, b)) if a >= 1 && a <= b => cfg.waypoint_counts = (a..=b).collect(),
+            _ => return usage("--waypoints: expected A..B, e.g. 2..10"),
         }
     }
+    let (json, svg, fig4) = (a.json.clone(), a.svg.clone(), a.fig4.clone());
     let result = super::p1::run(&cfg, true);
     println!("{}", super::p1::markdown(&result));
     let mut fig4_report = None;

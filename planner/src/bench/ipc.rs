@@ -7,6 +7,10 @@
 //! IPC thread over the measured samples (`/proc/<pid>/task/<pid>/schedstat`).
 
 use std::path::PathBuf;
+
+use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
+
+use crate::cli::NodeArgs;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -236,35 +240,36 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let report = |name: &str| dir.join(format!("{name}_report.json"));
     let mut monitor = Monitor::new(&prefix)?;
-    let common = |extra: &[&str]| -> Vec<String> {
-        let mut v: Vec<String> = extra.iter().map(|x| x.to_string()).collect();
-        v.extend(
-            [
-                "--scenario",
-                &s.scenario.to_string_lossy(),
-                "--prefix",
-                &prefix,
-                "--tick-ms",
-                &s.tick_ms.to_string(),
-                "--rt-priority",
-                &s.rt_priority.to_string(),
-                "--wake",
-                wake,
-                "--spin-us",
-                &s.spin_us.to_string(),
-            ]
-            .map(String::from),
-        );
-        v
+    let wake_args = runtime::cli::WakeArgs {
+        wake: if wake == "spin-then-block" { runtime::cli::WakeKind::SpinThenBlock } else { runtime::cli::WakeKind::Event },
+        spin_us: s.spin_us,
     };
-    let total_ticks = (s.warmup + s.samples + 2).to_string();
     // The planner answers at once here, so its solver thread idles; placed as in the pipeline anyway.
-    let solver_cpus = crate::pipeline::realtime::cpu_list_arg(&place.solver);
-    let planner_args =
-        common(&["node", "--answer-immediately", "--report", &report("planner").to_string_lossy(), "--solver-cpus", &solver_cpus]);
-    let controller_args = common(&["--report", &report("controller").to_string_lossy()]);
-    let estimator_args =
-        common(&["--load", &load.to_string(), "--max-ticks", &total_ticks, "--report", &report("estimator").to_string_lossy()]);
+    let planner_args = NodeArgs {
+        answer_immediately: true,
+        report: Some(report("planner")),
+        solver_cpus: crate::pipeline::realtime::cpu_list_arg(&place.solver),
+        rt_priority: s.rt_priority,
+        wake: wake_args.clone(),
+        ..NodeArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
+    }
+    .to_argv();
+    let controller_args = ControllerArgs {
+        report: Some(report("controller")),
+        rt_priority: s.rt_priority,
+        wake: wake_args.clone(),
+        ..ControllerArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
+    }
+    .to_argv();
+    let estimator_args = EstimatorArgs {
+        load,
+        max_ticks: Some((s.warmup + s.samples + 2) as u64),
+        report: Some(report("estimator")),
+        rt_priority: s.rt_priority,
+        wake: wake_args,
+        ..EstimatorArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
+    }
+    .to_argv();
     // The subscribers first (the estimator starts its clock once they are there).
     let planner = procs::spawn(&planner_exe, &planner_args, &place.processes[1], &dir.join("planner.log"))?;
     let controller = match procs::spawn(&bin.join("controller_stub"), &controller_args, &place.processes[2], &dir.join("controller.log")) {
@@ -400,44 +405,26 @@ pub fn markdown(r: &IpcResult) -> String {
 }
 
 /// `planner bench ipc [flags]`.
-pub fn cli(args: &[String]) -> std::process::ExitCode {
+pub fn cli(a: &super::cli::IpcArgs) -> std::process::ExitCode {
     use super::cli::usage;
     use std::process::ExitCode;
-    let flags = [
-        "--scenario",
-        "--tick-ms",
-        "--samples",
-        "--warmup",
-        "--wakes",
-        "--loads",
-        "--spin-us",
-        "--pinning",
-        "--rt-priority",
-        "--json",
-        "--work-dir",
-    ];
-    let a = match super::cli::parse_flags("ipc", args, &flags, &[]) {
-        Ok(a) => a,
-        Err(code) => return code,
-    };
     let d = IpcSettings::default();
     let parsed = (|| -> Result<(IpcSettings, Option<PathBuf>), String> {
         let s = IpcSettings {
-            scenario: a.get::<String>("--scenario", d.scenario.to_string_lossy().into())?.into(),
-            tick_ms: a.get("--tick-ms", d.tick_ms)?,
-            samples: a.get("--samples", d.samples)?,
-            warmup: a.get("--warmup", d.warmup)?,
-            wakes: a.opt::<String>("--wakes")?.map_or(d.wakes.clone(), |v| v.split(',').map(str::to_string).collect()),
-            loads: match a.opt::<String>("--loads")? {
-                None => d.loads.clone(),
-                Some(v) => {
-                    v.split(',').map(|x| x.parse::<f64>().map_err(|_| format!("--loads: bad number {x:?}"))).collect::<Result<_, _>>()?
-                }
-            },
-            spin_us: a.get("--spin-us", d.spin_us)?,
-            pinning: a.get("--pinning", d.pinning.clone())?,
-            rt_priority: a.get("--rt-priority", d.rt_priority)?,
-            work_dir: a.get::<String>("--work-dir", d.work_dir.to_string_lossy().into())?.into(),
+            scenario: a.scenario.clone().unwrap_or(d.scenario.clone()),
+            tick_ms: a.tick_ms,
+            samples: a.samples,
+            warmup: a.warmup,
+            wakes: a.wakes.split(',').map(str::to_string).collect(),
+            loads: a
+                .loads
+                .split(',')
+                .map(|x| x.parse::<f64>().map_err(|_| format!("--loads: bad number {x:?}")))
+                .collect::<Result<_, _>>()?,
+            spin_us: a.spin_us,
+            pinning: a.pinning.clone(),
+            rt_priority: a.rt_priority,
+            work_dir: a.work_dir.clone().unwrap_or(d.work_dir.clone()),
         };
         if !(s.tick_ms > 0.0) || s.samples == 0 || s.spin_us == 0 || s.wakes.is_empty() || s.loads.is_empty() {
             return Err("--tick-ms, --samples and --spin-us must be > 0; --wakes and --loads not empty".into());
@@ -449,7 +436,7 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
             return Err(format!("--loads: {l} outside [0, 1]"));
         }
         placement(&s.pinning)?;
-        Ok((s, a.opt::<String>("--json")?.map(Into::into)))
+        Ok((s, a.json.clone()))
     })();
     let (settings, json) = match parsed {
         Ok(x) => x,

@@ -11,7 +11,10 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
+use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
+
 use super::Quantiles;
+use crate::cli::NodeArgs;
 use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 
 /// Planner RSS growth allowed after the first ticks [KiB].
@@ -119,46 +122,30 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     // The harness (command monitor, /proc sampling) stays off the IPC core, beside the solver.
     let _ = crate::pipeline::realtime::pin_current_thread(&s.layout.solver_cpus());
     let mut monitor = Monitor::new(&prefix)?;
-    let common = |extra: &[String]| -> Vec<String> {
-        let mut v = extra.to_vec();
-        let scenario = s.scenario.to_string_lossy().to_string();
-        v.extend(
-            [
-                "--scenario",
-                &scenario,
-                "--prefix",
-                &prefix,
-                "--tick-ms",
-                &s.tick_ms.to_string(),
-                "--rt-priority",
-                &s.rt_priority.to_string(),
-            ]
-            .map(String::from),
-        );
-        v
-    };
-    let arg = |x: &str| x.to_string();
-    let solver_cpus = crate::pipeline::realtime::cpu_list_arg(&s.layout.solver_cpus());
-    let planner_args = common(&[
-        arg("node"),
-        arg("--loop-mission"),
-        arg("--max-steps"),
-        arg("1000000000"),
-        arg("--report"),
-        report("planner").to_string_lossy().into(),
-        arg("--solver-cpus"),
-        solver_cpus,
-    ]);
+    let planner_args = NodeArgs {
+        loop_mission: true,
+        report: Some(report("planner")),
+        solver_cpus: crate::pipeline::realtime::cpu_list_arg(&s.layout.solver_cpus()),
+        rt_priority: s.rt_priority,
+        plan: crate::cli::PlanFlags { max_steps: Some(1_000_000_000), ..Default::default() },
+        ..NodeArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
+    }
+    .to_argv();
     let cpus = s.layout.process_cpus();
-    let controller_args = common(&[arg("--report"), report("controller").to_string_lossy().into()]);
-    let estimator_args = common(&[
-        arg("--load"),
-        s.load.to_string(),
-        arg("--max-ticks"),
-        s.ticks.saturating_sub(1).to_string(),
-        arg("--report"),
-        report("estimator").to_string_lossy().into(),
-    ]);
+    let controller_args = ControllerArgs {
+        report: Some(report("controller")),
+        rt_priority: s.rt_priority,
+        ..ControllerArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
+    }
+    .to_argv();
+    let estimator_args = EstimatorArgs {
+        load: s.load,
+        max_ticks: Some(s.ticks.saturating_sub(1)),
+        report: Some(report("estimator")),
+        rt_priority: s.rt_priority,
+        ..EstimatorArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
+    }
+    .to_argv();
     let planner = procs::spawn(&planner_exe, &planner_args, &cpus, &s.work_dir.join("planner.log"))?;
     let controller = procs::spawn(&bin.join("controller_stub"), &controller_args, &cpus, &s.work_dir.join("controller.log"));
     let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &cpus, &s.work_dir.join("estimator.log"));
@@ -354,33 +341,28 @@ pub fn markdown(r: &SoakResult) -> String {
 }
 
 /// `planner bench soak [flags]`.
-pub fn cli(args: &[String]) -> std::process::ExitCode {
+pub fn cli(a: &super::cli::SoakArgs) -> std::process::ExitCode {
     use super::cli::usage;
     use std::process::ExitCode;
-    let flags = ["--scenario", "--tick-ms", "--ticks", "--load", "--rss-from-tick", "--layout", "--rt-priority", "--json", "--work-dir"];
-    let a = match super::cli::parse_flags("soak", args, &flags, &["--keep-work-dir"]) {
-        Ok(a) => a,
-        Err(code) => return code,
-    };
     let d = SoakSettings::default();
     let parsed = (|| -> Result<(SoakSettings, Option<PathBuf>), String> {
         let s = SoakSettings {
-            scenario: a.get::<String>("--scenario", d.scenario.to_string_lossy().into())?.into(),
-            tick_ms: a.get("--tick-ms", d.tick_ms)?,
-            ticks: a.get("--ticks", d.ticks)?,
-            load: a.get("--load", d.load)?,
-            rss_from_tick: a.get("--rss-from-tick", d.rss_from_tick)?,
-            layout: match a.opt::<String>("--layout")? {
+            scenario: a.scenario.clone().unwrap_or(d.scenario.clone()),
+            tick_ms: a.tick_ms,
+            ticks: a.ticks,
+            load: a.load,
+            rss_from_tick: a.rss_from_tick,
+            layout: match &a.layout {
                 None => d.layout,
-                Some(v) => crate::pipeline::realtime::Layout::parse(&v)?,
+                Some(v) => crate::pipeline::realtime::Layout::parse(v)?,
             },
-            rt_priority: a.get("--rt-priority", d.rt_priority)?,
-            work_dir: a.get::<String>("--work-dir", d.work_dir.to_string_lossy().into())?.into(),
+            rt_priority: a.rt_priority,
+            work_dir: a.work_dir.clone().unwrap_or(d.work_dir.clone()),
         };
         if !(s.tick_ms > 0.0) || s.ticks < 2 || !(0.0..=1.0).contains(&s.load) {
             return Err("--tick-ms must be > 0, --ticks >= 2, --load within [0, 1]".into());
         }
-        Ok((s, a.opt::<String>("--json")?.map(Into::into)))
+        Ok((s, a.json.clone()))
     })();
     let (settings, json) = match parsed {
         Ok(x) => x,
@@ -402,7 +384,7 @@ pub fn cli(args: &[String]) -> std::process::ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    if result.misses.is_empty() && !a.has("--keep-work-dir") {
+    if result.misses.is_empty() && !a.keep_work_dir {
         let _ = std::fs::remove_dir_all(&settings.work_dir);
     } else {
         eprintln!("[bench soak] logs, reports and flight logs kept in {}", settings.work_dir.display());

@@ -3,8 +3,9 @@
 //!
 //! - [`planner_node`]: the planner process, a thin IPC loop around [`planner_node::PlannerNode`]
 //!   (plain logic with the clock passed in) and the solver thread ([`solver`]).
-//! - [`launcher`]: `planner launch`: spawns the three processes, shows progress, merges their
-//!   reports into the trajectory CSV, the plots and the summary JSON.
+//! - [`launch`]: `planner launch`: starts the planner and the vehicle's processes (stubs or PX4)
+//!   under one supervisor, records the flown path, merges the reports into the CSV, the plots and
+//!   the summary JSON.
 //! - [`checkpoint`]: the planner's mission progress on disk, for a restart after a crash.
 //!
 //! The process runtime (waiting, waking, real-time scheduling, liveness, reports, arguments) is the
@@ -12,7 +13,7 @@
 
 pub mod checkpoint;
 
-pub use runtime::{args, liveness, realtime, run_report, wait, wake, Timing};
-pub mod launcher;
+pub use runtime::{liveness, realtime, run_report, wait, wake, Timing};
+pub mod launch;
 pub mod planner_node;
 pub mod solver;

@@ -8,7 +8,6 @@
 //! when it is not back by `deadline - margin`, the mission's fallback is published, flagged.
 
 use std::collections::VecDeque;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -24,7 +23,8 @@ use super::run_report::{
     ResumeReport, SolveRecord,
 };
 use super::wake::wake_pair;
-use super::{args, Timing};
+use super::Timing;
+use crate::cli::NodeArgs;
 use crate::mission::{Command, Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
 use crate::model::dynamics::AgentState;
 use crate::model::geometry::Aabb;
@@ -459,61 +459,30 @@ impl PlannerNode {
     }
 }
 
-const USAGE: &str = "usage: planner node --scenario FILE --prefix P --tick-ms N [--deadline-fraction F] [--report FILE]
-                    [--max-steps N] [--solve-delay-ms N] [--rt-priority N (0: none)]
-                    [--wake event|spin-then-block] [--spin-us N] [--answer-immediately] [--loop-mission]
-                    [--checkpoint FILE] [--solver-cpus LIST] [--inject-solver-failure (test hook)]
-                    [--inject-solver-panic (test hook)] [--formulation paper|compact] [--cuboids paper|guaranteed]
-                    [--sensing-range M (the map's sensing range: no step commits beyond it)]";
-
 /// `planner node ...`: the planner process.
-pub fn run(argv: &[String]) -> ExitCode {
-    args::run_process(
-        argv,
-        &[
-            "--scenario",
-            "--prefix",
-            "--tick-ms",
-            "--deadline-fraction",
-            "--report",
-            "--max-steps",
-            "--solve-delay-ms",
-            "--rt-priority",
-            "--wake",
-            "--spin-us",
-            "--checkpoint",
-            "--solver-cpus",
-            "--formulation",
-            "--cuboids",
-            "--sensing-range",
-        ],
-        &["--answer-immediately", "--loop-mission", "--inject-solver-failure", "--inject-solver-panic"],
-        USAGE,
-        "planner",
-        run_node,
-    )
+pub fn run(a: &NodeArgs) -> ExitCode {
+    match run_node(a) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[planner] error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
-fn run_node(a: &args::Args) -> Result<(), String> {
-    let scenario_path: PathBuf = a.required::<String>("--scenario")?.into();
-    let scenario = Scenario::load(&scenario_path).map_err(|e| e.to_string())?;
-    let prefix: String = a.required("--prefix")?;
-    let timing = Timing { tick_ms: a.required("--tick-ms")?, deadline_fraction: a.get("--deadline-fraction", 0.8)? };
-    let report_path: Option<PathBuf> = a.opt::<String>("--report")?.map(Into::into);
+fn run_node(a: &NodeArgs) -> Result<(), String> {
+    let scenario = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
+    let prefix = &a.prefix;
+    let timing = Timing { tick_ms: a.tick_ms, deadline_fraction: a.deadline_fraction };
+    if !(timing.tick_ms > 0.0 && timing.deadline_fraction > 0.0 && timing.deadline_fraction < 1.0) {
+        return Err("--tick-ms must be > 0 and --deadline-fraction within (0, 1)".into());
+    }
+    let report_path = a.report.clone();
     let settings = NodeSettings::new(timing, &scenario);
-    let mut options = PlannerOptions { max_steps: a.opt("--max-steps")?, sensing_range: a.opt("--sensing-range")?, ..Default::default() };
-    if let Some(f) = a.opt::<String>("--formulation")? {
-        options.formulation = crate::search::Formulation::parse(&f)?;
-    }
-    if let Some(c) = a.opt::<String>("--cuboids")? {
-        options.cuboids = Some(crate::scenario::CuboidMode::parse(&c)?);
-    }
-    options.validate().map_err(|e| e.to_string())?;
-    let solve_delay_ms = a.get("--solve-delay-ms", 0u64)?;
-    let inject_failure = a.has("--inject-solver-failure");
-    let inject_panic = a.has("--inject-solver-panic");
-    let solver_cpus = super::realtime::parse_cpu_list("--solver-cpus", &a.get("--solver-cpus", String::new())?)?;
-    let checkpoint_path: Option<PathBuf> = a.opt::<String>("--checkpoint")?.map(Into::into);
+    let options = a.plan.options().map_err(|e| e.to_string())?;
+    let (solve_delay_ms, inject_failure, inject_panic) = (a.solve_delay_ms, a.inject_solver_failure, a.inject_solver_panic);
+    let solver_cpus = super::realtime::parse_cpu_list("--solver-cpus", &a.solver_cpus)?;
+    let checkpoint_path = a.checkpoint.clone();
     let resume_from = match &checkpoint_path {
         None => None,
         Some(path) => checkpoint::load(path, &scenario.name).unwrap_or_else(|e| {
@@ -522,7 +491,7 @@ fn run_node(a: &args::Args) -> Result<(), String> {
         }),
     };
 
-    let node = services::create_node("planner", &prefix).map_err(|e| e.to_string())?;
+    let node = services::create_node("planner", prefix).map_err(|e| e.to_string())?;
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
     let map_topic = services::map(&node).map_err(|e| e.to_string())?;
     let command_topic = services::command(&node).map_err(|e| e.to_string())?;
@@ -564,16 +533,16 @@ fn run_node(a: &args::Args) -> Result<(), String> {
     }
     let mut state_watch = InputWatch::new("planner", "state", 2 * timing.tick_ns());
     // After spawning the solver thread: it must not inherit the real-time policy.
-    super::realtime::apply(super::realtime::Role::Planner, a.get("--rt-priority", super::realtime::IPC_PRIORITY)?);
+    super::realtime::apply(super::realtime::Role::Planner, a.rt_priority);
 
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| format!("{e:?}"))?;
     let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| format!("{e:?}"))?;
-    let waiter = super::wait::Waiter::new(super::wait::WakeMode::from_args(a)?)?;
+    let waiter = super::wait::Waiter::new(a.wake.mode())?;
     let _g4 = waiter.attach(&waitset)?;
-    let answer_immediately = a.has("--answer-immediately");
-    planner.set_loop_mission(a.has("--loop-mission"));
+    let answer_immediately = a.answer_immediately;
+    planner.set_loop_mission(a.loop_mission);
     // The next state is expected one tick after the last (spin-then-block waits for it).
     let mut last_state_ns: Option<u64> = None;
     let (mut state_rejects, mut map_rejects) = (RejectCounters::default(), RejectCounters::default());

@@ -1,0 +1,445 @@
+//! The `planner` command line: one clap struct per subcommand. The launcher writes the planner
+//! node's command line from [`NodeArgs`] ([`NodeArgs::to_argv`]), so a flag is spelled once.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use runtime::cli::{parse_xyz, WakeArgs};
+use runtime::realtime::IPC_PRIORITY;
+use serde::{Deserialize, Serialize};
+
+use crate::milp::{OptionValue, SolverProfile};
+use crate::mission::options::OptionsError;
+use crate::mission::PlannerOptions;
+use crate::scenario::CuboidMode;
+use crate::search::Formulation;
+
+/// The search planner: the paper's P1 (assessment) and P2 (rolling-horizon search) for a UAV.
+#[derive(Parser, Debug)]
+#[command(name = "planner", version)]
+pub struct PlannerCli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// The closed loop in one process: the mission core, the plant and the map stand-in.
+    Simulate(SimulateArgs),
+    /// The pipeline: the planner node, the vehicle (stubs or PX4) and the map stand-in as
+    /// separate processes over iceoryx2, supervised; one summary at the end.
+    Launch(LaunchArgs),
+    /// The planner process of the pipeline (started by `launch`).
+    Node(NodeArgs),
+    /// Benchmarks: p2, p1, ipc, soak.
+    Bench(crate::bench::cli::BenchArgs),
+    /// A random scenario (objects, obstacles, optionally an assessment) as TOML.
+    GenWorld(crate::world_gen::GenWorldArgs),
+}
+
+/// How the planner plans: the flags shared by `simulate`, `launch` and `node`.
+#[derive(clap::Args, Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct PlanFlags {
+    /// (P1) and (P2) as the paper writes them, or the compact obstacle-aware models (default).
+    #[arg(long, value_parser = ["paper", "compact"])]
+    pub formulation: Option<String>,
+    /// Cuboid sizing: the paper's cell-sized cuboids, or ones that guarantee the cell is imaged
+    /// (default: the scenario's `search.cuboid_mode`).
+    #[arg(long, value_parser = ["paper", "guaranteed"])]
+    pub cuboids: Option<String>,
+    /// Every setting as the paper has it (no pruning, no warm start, HiGHS defaults, cell-sized
+    /// cuboids, avoidance at the samples); the other flags still apply on top.
+    #[arg(long)]
+    pub paper: bool,
+    /// The map's sensing range [m]: no step commits beyond what the map has seen.
+    #[arg(long)]
+    pub sensing_range: Option<f64>,
+    /// Create every P2 binary, not only those within the reachable boxes.
+    #[arg(long)]
+    pub no_prune: bool,
+    /// Do not offer HiGHS the shifted previous plan as a start.
+    #[arg(long)]
+    pub no_warm_start: bool,
+    /// Do not offer straight pursuits of the target as starts.
+    #[arg(long)]
+    pub no_pursuit_start: bool,
+    /// Do not bound positions to where a plan can beat the warm start.
+    #[arg(long)]
+    pub no_incumbent_prune: bool,
+    /// Passes of the incumbent boxes (>= 1; default 1).
+    #[arg(long)]
+    pub incumbent_passes: Option<usize>,
+    /// Base HiGHS settings of the P2 solves (default real-time).
+    #[arg(long, value_parser = ["defaults", "real-time"])]
+    pub highs_profile: Option<String>,
+    /// Keep only the samples out of obstacles, as the paper does (default: the segments too).
+    #[arg(long)]
+    pub sample_avoidance: bool,
+    /// An extra HiGHS option for the P2 solves (repeatable); a wrong name or value is refused.
+    #[arg(long, value_name = "NAME=VALUE", value_parser = parse_highs_option)]
+    pub highs: Vec<String>,
+    /// Override of the scenario's `search.max_steps`.
+    #[arg(long)]
+    pub max_steps: Option<usize>,
+}
+
+fn parse_highs_option(s: &str) -> Result<String, String> {
+    match s.split_once('=') {
+        Some((k, _)) if !k.is_empty() => Ok(s.to_string()),
+        _ => Err(format!("{s:?}: expected NAME=VALUE (a HiGHS option)")),
+    }
+}
+
+impl PlanFlags {
+    /// The validated options (HiGHS checks the `--highs` options here).
+    pub fn options(&self) -> Result<PlannerOptions, OptionsError> {
+        let mut o = if self.paper { PlannerOptions::paper() } else { PlannerOptions::default() };
+        if let Some(f) = &self.formulation {
+            o.formulation = if f == "paper" { Formulation::Paper } else { Formulation::Compact };
+        }
+        if let Some(c) = &self.cuboids {
+            o.cuboids = Some(if c == "paper" { CuboidMode::Paper } else { CuboidMode::Guaranteed });
+        }
+        o.sensing_range = self.sensing_range;
+        o.prune &= !self.no_prune;
+        o.warm_start &= !self.no_warm_start;
+        o.pursuit_start &= !self.no_pursuit_start;
+        o.incumbent_prune &= !self.no_incumbent_prune;
+        o.segment_avoidance &= !self.sample_avoidance;
+        if let Some(n) = self.incumbent_passes {
+            o.incumbent_passes = n;
+        }
+        match self.highs_profile.as_deref() {
+            Some("defaults") => o.solver_profile = SolverProfile::HighsDefaults,
+            Some(_) => o.solver_profile = SolverProfile::RealTime,
+            None => {}
+        }
+        for kv in &self.highs {
+            let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
+            o.highs_options.push((k.to_string(), OptionValue::parse(v)));
+        }
+        o.max_steps = self.max_steps;
+        o.validate()?;
+        Ok(o)
+    }
+}
+
+/// `planner simulate SCENARIO.toml`.
+#[derive(clap::Args, Clone, Debug, PartialEq)]
+pub struct SimulateArgs {
+    /// The scenario (TOML).
+    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub plan: PlanFlags,
+    /// Writes trajectory.csv and the plots (SVG) here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Writes the summary JSON here (default: standard output).
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `planner node`: the planner process of the pipeline.
+#[derive(clap::Args, Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct NodeArgs {
+    /// The scenario (TOML).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// iceoryx2 prefix of the run.
+    #[arg(long)]
+    pub prefix: String,
+    /// Wall time per tick [ms].
+    #[arg(long)]
+    pub tick_ms: f64,
+    /// A state's command is due this fraction of a tick after the state's timestamp.
+    #[arg(long, default_value_t = 0.8)]
+    pub deadline_fraction: f64,
+    /// JSON report written at exit (its flight log beside it, as it goes).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Mission progress, written every tick; a restarted planner resumes from it.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// CPUs of the solver thread, e.g. `1` or `0-1` (default: not pinned).
+    #[arg(long, default_value = "")]
+    pub solver_cpus: String,
+    /// Test hook: every P2 solve takes this much longer [ms].
+    #[arg(long, default_value_t = 0)]
+    pub solve_delay_ms: u64,
+    /// SCHED_FIFO priority of the IPC thread (0: SCHED_OTHER).
+    #[arg(long, default_value_t = IPC_PRIORITY)]
+    pub rt_priority: i32,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub wake: WakeArgs,
+    /// Answer each state as soon as its command is known (benchmarks of the IPC path).
+    #[arg(long)]
+    pub answer_immediately: bool,
+    /// Start the mission again when it is done (soak benchmarks).
+    #[arg(long)]
+    pub loop_mission: bool,
+    /// Test hook: every P2 solve fails.
+    #[arg(long)]
+    pub inject_solver_failure: bool,
+    /// Test hook: the solver thread panics on its first P2 solve.
+    #[arg(long)]
+    pub inject_solver_panic: bool,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub plan: PlanFlags,
+}
+
+impl NodeArgs {
+    pub fn new(scenario: PathBuf, prefix: &str, tick_ms: f64) -> Self {
+        NodeArgs {
+            scenario,
+            prefix: prefix.into(),
+            tick_ms,
+            deadline_fraction: 0.8,
+            report: None,
+            checkpoint: None,
+            solver_cpus: String::new(),
+            solve_delay_ms: 0,
+            rt_priority: IPC_PRIORITY,
+            wake: WakeArgs::default(),
+            answer_immediately: false,
+            loop_mission: false,
+            inject_solver_failure: false,
+            inject_solver_panic: false,
+            plan: PlanFlags::default(),
+        }
+    }
+
+    /// `node` and the flags: the planner binary's command line for this process.
+    pub fn to_argv(&self) -> Vec<String> {
+        std::iter::once("node".to_string()).chain(runtime::cli::to_argv(self)).collect()
+    }
+}
+
+/// The vehicle the pipeline flies.
+#[derive(ValueEnum, Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Vehicle {
+    /// The estimator stub (plant and map) and the controller stub.
+    #[default]
+    Stub,
+    /// The PX4 bridge and the mock autopilot (MAVLink over UDP on this machine), the map stand-in.
+    MockPx4,
+    /// The PX4 bridge to whatever autopilot is at `--mavlink`, the map stand-in; real time.
+    Mavlink,
+}
+
+/// What the supervisor does when a child fails.
+#[derive(ValueEnum, Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    /// Restart it (at most 3 times in 60 s, 0.5 s apart); the planner resumes from its checkpoint.
+    #[default]
+    OnFailure,
+    /// End the run.
+    Never,
+}
+
+/// `planner launch SCENARIO.toml`.
+#[derive(clap::Args, Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct LaunchArgs {
+    /// The scenario (TOML).
+    #[serde(skip)]
+    pub scenario: PathBuf,
+    /// The vehicle: the stubs, the mock autopilot over MAVLink, or a real autopilot.
+    #[arg(long, value_enum, default_value_t = Vehicle::Stub)]
+    pub vehicle: Vehicle,
+    /// Wall time per tick [ms] (default 100 with the stubs; with a PX4 vehicle a tick is the
+    /// scenario's dT, real time, and only that value is accepted).
+    #[arg(long)]
+    pub tick_ms: Option<f64>,
+    /// A state's command is due this fraction of a tick after the state's timestamp.
+    #[arg(long, default_value_t = 0.8)]
+    pub deadline_fraction: f64,
+    /// Writes trajectory.csv, the plots, the processes' reports and flight logs here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Writes the summary JSON here (default: standard output).
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
+    /// Fraction of one core the estimator stub burns (a real estimator's CPU use).
+    #[arg(long, default_value_t = 0.0)]
+    pub load: f64,
+    /// iceoryx2 prefix of the run.
+    #[arg(long, default_value = "sar_")]
+    pub prefix: String,
+    /// CPU layout: every IPC thread on one core and the solver on the others, or no pinning
+    /// (default: ipc-core on a machine with two or more CPUs).
+    #[arg(long, value_parser = ["ipc-core", "float"])]
+    pub layout: Option<String>,
+    /// Seed of the estimator stub's noise.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Process noise of the estimator stub's plant: sigma of the velocity per step [m/s].
+    #[arg(long)]
+    pub process_noise: Option<f64>,
+    /// Measurement noise of the estimator stub: sigma of the published position [m].
+    #[arg(long)]
+    pub measurement_noise: Option<f64>,
+    /// End the run after this long [s] (the summary says aborted).
+    #[arg(long)]
+    pub timeout_s: Option<f64>,
+    /// Test hook: every P2 solve takes this much longer [ms].
+    #[arg(long)]
+    pub solve_delay_ms: Option<u64>,
+    /// Test hook: every P2 solve fails.
+    #[arg(long)]
+    pub inject_solver_failure: bool,
+    /// Test hook: the solver thread panics on its first P2 solve.
+    #[arg(long)]
+    pub inject_solver_panic: bool,
+    /// SCHED_FIFO priority of the IPC threads (0: SCHED_OTHER).
+    #[arg(long, default_value_t = IPC_PRIORITY)]
+    pub rt_priority: i32,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+    /// What the supervisor does when a child fails.
+    #[arg(long, value_enum, default_value_t = Restart::OnFailure)]
+    pub restart: Restart,
+    /// `--vehicle mavlink`: the autopilot's MAVLink address (udpin:HOST:PORT, serial:DEVICE:BAUD, ...).
+    #[arg(long, default_value = "udpin:0.0.0.0:14540")]
+    pub mavlink: String,
+    /// `--vehicle mavlink`: scenario (ENU) coordinates of PX4's local origin.
+    #[arg(long, value_parser = parse_xyz)]
+    pub origin: Option<[f64; 3]>,
+    /// `--vehicle mavlink`: arm the vehicle (otherwise the operator arms it).
+    #[arg(long)]
+    pub arm: bool,
+    /// `--vehicle mock-px4`: loss probability per datagram of the mock's link.
+    #[arg(long, default_value_t = 0.0)]
+    pub mock_loss: f64,
+    /// `--vehicle mock-px4`: fixed delay per datagram of the mock's link [ms].
+    #[arg(long, default_value_t = 0.0)]
+    pub mock_delay_ms: f64,
+    /// `--vehicle mock-px4`: extra uniform delay in [0, J] ms per datagram.
+    #[arg(long, default_value_t = 0.0)]
+    pub mock_jitter_ms: f64,
+    /// `--vehicle mock-px4`, test hook: the pilot switches to POSCTL this long after OFFBOARD [s].
+    #[arg(long)]
+    pub pilot_posctl_after_s: Option<f64>,
+    /// With a PX4 vehicle: no planner command for this long in OFFBOARD and the bridge asks for
+    /// AUTO.LOITER [s].
+    #[arg(long, default_value_t = 3.0)]
+    pub planner_loss_s: f64,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub plan: PlanFlags,
+}
+
+impl LaunchArgs {
+    /// `launch SCENARIO` and the flags: the planner binary's command line for this run.
+    pub fn to_argv(&self) -> Vec<String> {
+        ["launch".to_string(), self.scenario.display().to_string()].into_iter().chain(runtime::cli::to_argv(self)).collect()
+    }
+}
+
+/// The whole command line, parsed (for the tests of [`LaunchArgs::to_argv`] and
+/// [`NodeArgs::to_argv`]).
+pub fn parse(argv: &[String]) -> Result<PlannerCli, clap::Error> {
+    PlannerCli::try_parse_from(std::iter::once("planner".to_string()).chain(argv.iter().cloned()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn every_plan_flag() -> PlanFlags {
+        PlanFlags {
+            formulation: Some("paper".into()),
+            cuboids: Some("guaranteed".into()),
+            paper: true,
+            sensing_range: Some(80.0),
+            no_prune: true,
+            no_warm_start: true,
+            no_pursuit_start: true,
+            no_incumbent_prune: true,
+            incumbent_passes: Some(3),
+            highs_profile: Some("defaults".into()),
+            sample_avoidance: true,
+            highs: vec!["mip_rel_gap=0.01".into(), "threads=1".into()],
+            max_steps: Some(40),
+        }
+    }
+
+    #[test]
+    fn the_node_command_line_round_trips_with_every_flag_set() {
+        let mut a = NodeArgs::new("s.toml".into(), "p_", 250.0);
+        let Command::Node(back) = parse(&a.to_argv()).unwrap().command else { panic!("not node") };
+        assert_eq!(back, a);
+        a.deadline_fraction = 0.7;
+        a.report = Some("r.json".into());
+        a.checkpoint = Some("c.json".into());
+        a.solver_cpus = "1".into();
+        a.solve_delay_ms = 900;
+        a.rt_priority = 0;
+        a.wake = WakeArgs { wake: runtime::cli::WakeKind::SpinThenBlock, spin_us: 120 };
+        a.answer_immediately = true;
+        a.loop_mission = true;
+        a.inject_solver_failure = true;
+        a.inject_solver_panic = true;
+        a.plan = every_plan_flag();
+        let Command::Node(back) = parse(&a.to_argv()).unwrap().command else { panic!("not node") };
+        assert_eq!(back, a, "{:?}", a.to_argv());
+    }
+
+    #[test]
+    fn the_launch_command_line_round_trips_with_every_flag_set() {
+        let Command::Launch(defaults) = parse(&["launch".into(), "x.toml".into()]).unwrap().command else { panic!() };
+        let a = LaunchArgs {
+            scenario: "s.toml".into(),
+            vehicle: Vehicle::MockPx4,
+            tick_ms: Some(1000.0),
+            deadline_fraction: 0.6,
+            out: Some("o".into()),
+            summary_json: Some("s.json".into()),
+            load: 0.5,
+            prefix: "q_".into(),
+            layout: Some("float".into()),
+            seed: Some(3),
+            process_noise: Some(0.2),
+            measurement_noise: Some(0.5),
+            timeout_s: Some(60.0),
+            solve_delay_ms: Some(1500),
+            inject_solver_failure: true,
+            inject_solver_panic: true,
+            rt_priority: 0,
+            quiet: true,
+            restart: Restart::Never,
+            mavlink: "udpin:127.0.0.1:14999".into(),
+            origin: Some([60.0, 230.0, 0.0]),
+            arm: true,
+            mock_loss: 0.1,
+            mock_delay_ms: 5.0,
+            mock_jitter_ms: 50.0,
+            pilot_posctl_after_s: Some(10.0),
+            planner_loss_s: 2.0,
+            plan: every_plan_flag(),
+        };
+        assert_ne!(defaults, a);
+        let Command::Launch(back) = parse(&a.to_argv()).unwrap().command else { panic!("not launch") };
+        assert_eq!(back, a, "{:?}", a.to_argv());
+    }
+
+    #[test]
+    fn plan_flags_build_the_options_and_refuse_bad_values() {
+        let o = PlanFlags::default().options().unwrap();
+        assert_eq!(o, PlannerOptions::default());
+        let paper = PlanFlags { paper: true, max_steps: Some(10), ..Default::default() }.options().unwrap();
+        assert_eq!(paper, PlannerOptions { max_steps: Some(10), ..PlannerOptions::paper() });
+        let no_prune = PlanFlags { no_prune: true, cuboids: Some("paper".into()), ..Default::default() }.options().unwrap();
+        assert!(!no_prune.prune && no_prune.warm_start && no_prune.cuboids == Some(CuboidMode::Paper));
+        assert!(PlanFlags { incumbent_passes: Some(0), ..Default::default() }.options().is_err());
+        assert!(PlanFlags { highs: vec!["no_such_option=1".into()], ..Default::default() }.options().is_err());
+        assert!(parse(&["simulate".into(), "s.toml".into(), "--formulation".into(), "tight".into()]).is_err());
+        assert!(parse(&["simulate".into(), "s.toml".into(), "--highs".into(), "novalue".into()]).is_err());
+    }
+}

@@ -1,0 +1,285 @@
+//! The processes' reports and the recorded states merged into the trajectory CSV, the plots and
+//! the summary (through the one `summarize` that `simulate` uses too).
+
+use std::collections::BTreeMap;
+
+use super::recorder::StateRecorder;
+use super::{LaunchSummary, Options, PipelineStats};
+use crate::mission::summary::{summarize, visited_on, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
+use crate::model::cuboids::{search_cuboids, SearchCuboid};
+use crate::model::geometry::Aabb;
+use crate::pipeline::run_report::{ControllerReport, EstimatorReport, PlannerReport};
+use crate::report::csv::write_trajectory_csv;
+use crate::report::svg::write_plots;
+use crate::report::{FlightLog, TickRecord};
+use crate::scenario::Scenario;
+
+pub(super) struct Merged {
+    pub summary: LaunchSummary,
+    ticks: Vec<TickRecord>,
+    log: FlightLog,
+}
+
+fn phase_name(p: &str) -> &'static str {
+    match p {
+        "assessment" => "assessment",
+        "search" => "search",
+        "done" => "done",
+        _ => "hold",
+    }
+}
+
+/// What went wrong with the solver, for the summary's reason.
+fn solver_trouble(planner: &PlannerReport) -> Option<String> {
+    let hook = if planner.solver_failure_injected { " (injected: --inject-solver-failure)" } else { "" };
+    let usable = planner.solves.iter().filter(|s| s.on_time).count();
+    if planner.solves_failed > 0 {
+        let every = if usable == 0 { "; no solve gave a plan: every search step flew the flagged fallback" } else { "" };
+        Some(format!("the solver failed on {} of {} solves{hook}{every}", planner.solves_failed, planner.solves_started))
+    } else if planner.solves_started > 0 && usable == 0 {
+        Some(format!("none of {} solves came back in time: every search step flew the flagged fallback", planner.solves_started))
+    } else {
+        planner.no_solution_reason.as_ref().map(|r| format!("latest unusable search solve: {r}"))
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn merge(
+    scn: &Scenario,
+    opt: &Options,
+    planner: &PlannerReport,
+    controller: &ControllerReport,
+    est: &EstimatorReport,
+    recorder: &StateRecorder,
+    abort: Option<String>,
+    wall_s: f64,
+    leftovers: usize,
+) -> Merged {
+    let by_state: BTreeMap<u64, &crate::pipeline::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
+    // The flown path is the recorded states; where the simulation knows the truth (the estimator
+    // stub's plant, also under measurement noise) each position is the truth of that state.
+    let truth: BTreeMap<u64, &crate::pipeline::run_report::EstimatorTick> = est.ticks.iter().map(|t| (t.sequence, t)).collect();
+    struct Flown {
+        sequence: u64,
+        position: [f64; 3],
+        velocity: [f64; 3],
+        applied_force: [f64; 3],
+        applied_source: String,
+    }
+    let recorded = recorder.states();
+    let flown: Vec<Flown> = recorded
+        .iter()
+        .map(|r| match truth.get(&r.sequence) {
+            Some(t) => Flown {
+                sequence: r.sequence,
+                position: t.position,
+                velocity: t.velocity,
+                applied_force: t.applied_force,
+                applied_source: t.applied_source.clone(),
+            },
+            None => Flown {
+                sequence: r.sequence,
+                position: r.position,
+                velocity: r.velocity,
+                applied_force: [0.0; 3],
+                applied_source: "command".into(),
+            },
+        })
+        .collect();
+    let path_source = if !recorded.is_empty() && recorded.iter().all(|r| truth.contains_key(&r.sequence)) {
+        "plant truth (estimator stub) at the recorded states"
+    } else if recorded.iter().any(|r| truth.contains_key(&r.sequence)) {
+        "recorded states, plant truth where known"
+    } else {
+        "recorded states (state service)"
+    };
+    let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, opt.planner.cuboid_mode(scn), scn.search.cuboid_depth);
+    let mut ticks = Vec::new();
+    let start = flown.first().map_or(scn.agent.start, |t| t.position);
+    let mut path = FlownPath { dt: scn.agent.dt, start, ..Default::default() };
+    let mut facts = PlannerFacts::default();
+    let (mut holds, mut causes) = (0, BTreeMap::<String, u64>::new());
+    let has_assessment = scn.assessment.is_some();
+    for w in flown.windows(2) {
+        let (from, to) = (&w[0], &w[1]);
+        let pt = by_state.get(&from.sequence);
+        let phase = pt.map_or("hold", |t| phase_name(&t.phase));
+        let search = phase == "search";
+        match phase {
+            "search" => facts.search_steps += 1,
+            "assessment" => facts.assessment_steps += 1,
+            _ if has_assessment && facts.search_steps == 0 => facts.assessment_steps += 1,
+            _ => {}
+        }
+        if let Some(t) = pt {
+            if search && (t.status == "fallback_shifted" || t.status == "fallback_braking") {
+                facts.fallbacks += 1;
+            }
+            if t.status == "hold" {
+                holds += 1;
+            }
+            if t.cause != "none" {
+                *causes.entry(t.cause.clone()).or_default() += 1;
+            }
+        }
+        path.positions.push(to.position);
+        path.search.push(search);
+        ticks.push(TickRecord {
+            step: ticks.len(),
+            phase,
+            position: to.position,
+            velocity: to.velocity,
+            control: to.applied_force,
+            visited: 0,
+            tick_ms: pt.map_or(0.0, |t| t.tick_ms),
+            binaries: pt.map_or(0, |t| t.binaries as usize),
+            status: match to.applied_source.as_str() {
+                "command" => pt.map_or("unknown".to_string(), |t| t.status.clone()),
+                other => format!("controller_{other}"),
+            },
+            warm_start_accepted: pt.is_some_and(|t| t.warm_start_accepted),
+            nodes: pt.map_or(0, |t| t.nodes as i64),
+        });
+    }
+    // The CSV's running count of visited cuboids, on the ground truth.
+    let mut seen = vec![false; cuboids.len()];
+    for (t, search) in ticks.iter_mut().zip(&path.search) {
+        if *search {
+            for (c, v) in cuboids.iter().zip(seen.iter_mut()) {
+                *v |= c.bounds.contains(&t.position, 1e-9);
+            }
+        }
+        t.visited = seen.iter().filter(|v| **v).count();
+    }
+    facts.tick_ms = planner.solves.iter().map(|s| s.tick_ms).collect();
+    facts.binaries = planner.solves.iter().map(|s| s.binaries).collect();
+    facts.warm_start_accepted = planner.solves.iter().filter(|s| s.warm_start_accepted).count();
+    facts.objective_error_bound = planner.solves.iter().map(|s| s.objective_error_bound).fold(0.0, f64::max);
+    facts.assessment = planner.p1.as_ref().map(|p| AssessmentSummary {
+        status: p.status.clone(),
+        visit_times: p.visit_times.clone(),
+        visit_l1_m: p.visit_l1_m.clone(),
+        objective: p.objective,
+        mip_gap: p.mip_gap,
+        solve_ms: p.solve_ms,
+        nodes: p.nodes,
+        binaries: p.binaries,
+        solves: p.solves,
+        replans: p.replans,
+        rejected: p.rejected.clone(),
+    });
+    // The planner numbers the cuboids of its map; the summary numbers the scenario's.
+    let model: Vec<SearchCuboid> = planner
+        .cuboids
+        .iter()
+        .filter_map(|(min, max, _)| cuboids.iter().find(|c| c.bounds.min == *min && c.bounds.max == *max).cloned())
+        .collect();
+    facts.unreachable = if model.len() == planner.cuboids.len() {
+        crate::simulate::unreachable_on(&cuboids, &model, &planner.unreachable)
+    } else {
+        Vec::<UnreachableCuboid>::new()
+    };
+    facts.end = planner.end.clone();
+    facts.map_cuboids = Some(planner.cuboids.len());
+    if let Some(t) = solver_trouble(planner) {
+        facts.notes.push(t);
+    }
+    // A process that stopped on an error wrote why into its report.
+    let abort = abort.map(|r| match planner.end.strip_prefix("error: ") {
+        Some(why) => format!("{r}: planner: {why}"),
+        None => r,
+    });
+    let base: Summary = summarize(scn, &opt.planner, &cuboids, &path, &facts, abort.as_deref());
+    let visited = visited_on(&cuboids, &path);
+    let mut ipc = BTreeMap::new();
+    ipc.insert("state_estimator_to_planner".to_string(), Percentiles::of(&planner.state_latency_us));
+    ipc.insert("state_estimator_to_controller".to_string(), Percentiles::of(&controller.state_latency_us));
+    ipc.insert("map_estimator_to_planner".to_string(), Percentiles::of(&planner.map_latency_us));
+    ipc.insert("command_planner_to_controller".to_string(), Percentiles::of(&controller.command_latency_us));
+    ipc.insert("actuation_controller_to_estimator".to_string(), Percentiles::of(&est.actuation_latency_us));
+    let mut rejected = planner.rejected.clone();
+    for (topic, reasons) in controller.rejected.iter().chain(&est.rejected) {
+        for (r, n) in reasons {
+            *rejected.entry(topic.clone()).or_default().entry(r.clone()).or_default() += n;
+        }
+    }
+    crate::pipeline::run_report::add_rejections(&mut rejected, "state (launcher)", &recorder.rejects);
+    let pipeline = PipelineStats {
+        prefix: opt.prefix.clone(),
+        tick_ms_setting: opt.tick_ms,
+        deadline_fraction: opt.deadline_fraction,
+        load: opt.load,
+        wall_s,
+        states_published: if est.states_published > 0 { est.states_published } else { recorder.len() as u64 },
+        states_answered: planner.ticks.len() as u64,
+        commands_published: planner.commands_published,
+        commands_applied: controller.commands_applied,
+        late_publications: planner.late_publications,
+        late_commands: controller.late_commands,
+        missing_actuations: est.missing_actuations,
+        holds,
+        fallback_causes: causes,
+        unsafe_brakes: planner.unsafe_brakes,
+        solves_started: planner.solves_started,
+        solves_late: planner.solves_late,
+        solves_failed: planner.solves_failed,
+        solver_failure_injected: planner.solver_failure_injected,
+        stale_holds: planner.stale_holds,
+        rejected_samples: rejected,
+        estimator_tick_jitter_us: Percentiles::of(&est.tick_jitter_us),
+        planner_cuboids_visited: planner.cuboids.iter().filter(|c| c.2).count(),
+        planner_cuboids_total: planner.cuboids.len(),
+        map_version: planner.map_version,
+        objects_revealed: est.objects_revealed,
+        obstacles_revealed: est.obstacles_revealed,
+        leftover_iceoryx2_files: leftovers,
+        restarts: BTreeMap::new(),
+        vehicle: opt.vehicle,
+        states_recorded: recorder.len(),
+        path_source,
+    };
+    let summary = LaunchSummary {
+        base,
+        deadline_misses: controller.deadline_misses,
+        ipc_latency_us: ipc,
+        state_to_command_us: Percentiles::of(&controller.state_to_command_us),
+        pipeline,
+        vehicle: None,
+    };
+    let log = FlightLog {
+        scenario: scn.name.clone(),
+        bounds: Some(scn.bounds),
+        objects: scn.objects.iter().map(|o| o.bounds).collect(),
+        obstacles: scn.obstacles.clone(),
+        cuboids: cuboids.iter().zip(&visited).map(|(c, v)| (c.bounds, *v)).collect::<Vec<(Aabb, bool)>>(),
+        start,
+        phases: path.search.iter().map(|s| if *s { "search" } else { "assessment" }).collect(),
+        positions: path.positions,
+        waypoints: if has_assessment { scn.assessment_waypoints() } else { Vec::new() },
+        last_plan: planner.last_plan.clone(),
+    };
+    Merged { summary, ticks, log }
+}
+
+pub(super) fn write_outputs(opt: &Options, m: &Merged) -> Result<(), String> {
+    if let Some(dir) = &opt.out {
+        write_trajectory_csv(&dir.join("trajectory.csv"), &m.ticks).map_err(|e| format!("{}: {e}", dir.display()))?;
+        eprintln!("[out] {}", dir.join("trajectory.csv").display());
+        for f in write_plots(dir, &m.log).map_err(|e| format!("{}: cannot write plots: {e}", dir.display()))? {
+            eprintln!("[out] {}", f.display());
+        }
+    }
+    let json = serde_json::to_string_pretty(&m.summary).map_err(|e| e.to_string())?;
+    match &opt.summary_json {
+        Some(f) => {
+            if let Some(parent) = f.parent().filter(|p| !p.as_os_str().is_empty()) {
+                let _ = std::fs::create_dir_all(parent);
+            }
+            let tmp = f.with_extension("json.tmp");
+            std::fs::write(&tmp, json + "\n").and_then(|_| std::fs::rename(&tmp, f)).map_err(|e| format!("{}: {e}", f.display()))?;
+            eprintln!("[out] {}", f.display());
+        }
+        None => println!("{json}"),
+    }
+    Ok(())
+}

@@ -1,0 +1,449 @@
+//! `planner launch SCENARIO.toml ...`: starts the planner (`planner node`) and the vehicle's
+//! processes ([`processes`]: the stubs, or the PX4 bridge with the mock or a real autopilot, and
+//! the map stand-in) with one iceoryx2 prefix under one supervisor, shows mission progress from
+//! the command stream, records the flown path from the state service ([`recorder`]), stops them
+//! when the mission is over (or on Ctrl-C, the timeout, a child that cannot be restarted), and
+//! merges their reports into the trajectory CSV, the plots and the summary JSON ([`merge`]: the
+//! `simulate` fields, the pipeline's timing and, with a PX4 vehicle, [`vehicle`]).
+
+mod merge;
+mod processes;
+mod recorder;
+pub mod vehicle;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use interfaces::validate::{validate_command, RejectCounters};
+use interfaces::{monotonic_ns, services, Phase, PlannerStatus};
+use serde::Serialize;
+
+use super::run_report::{read_report_or_log, ControllerReport, EstimatorReport, PlannerReport, Rejections};
+use crate::cli::{LaunchArgs, PlanFlags, Restart, Vehicle};
+use crate::mission::summary::{MissionStatus, Percentiles, Summary};
+use crate::mission::PlannerOptions;
+use crate::scenario::Scenario;
+use processes::RunFiles;
+use recorder::StateRecorder;
+use runtime::process::{ProcessEvent, ProcessSet, RestartPolicy};
+use vehicle::VehicleStats;
+
+/// The pipeline's timing and counts, beside the `simulate` fields.
+#[derive(Clone, Debug, Serialize)]
+pub struct PipelineStats {
+    pub prefix: String,
+    pub tick_ms_setting: f64,
+    pub deadline_fraction: f64,
+    pub load: f64,
+    pub wall_s: f64,
+    pub states_published: u64,
+    pub states_answered: u64,
+    pub commands_published: u64,
+    pub commands_applied: u64,
+    /// Commands the planner published after their deadline.
+    pub late_publications: u64,
+    /// Commands that reached the controller after their deadline.
+    pub late_commands: u64,
+    /// Steps the plant took without an actuation (its failsafe braked).
+    pub missing_actuations: u64,
+    pub holds: u64,
+    /// Published commands per fallback cause (search phase and holds).
+    pub fallback_causes: BTreeMap<String, u64>,
+    /// Commands that braked because the plan in hand was unsafe on the newest map.
+    pub unsafe_brakes: usize,
+    pub solves_started: u64,
+    /// Solves that came back after their deadline (their state got a fallback).
+    pub solves_late: u64,
+    /// Solves that failed without a plan (their state got the flagged fallback, cause `no_solution`).
+    pub solves_failed: u64,
+    /// The solver-failure test hook (`--inject-solver-failure`) was on.
+    pub solver_failure_injected: bool,
+    /// States older than a tick on arrival, answered with a hold (cause `stale_state`).
+    pub stale_holds: u64,
+    pub rejected_samples: Rejections,
+    /// Estimator tick lateness against its schedule [us].
+    pub estimator_tick_jitter_us: Percentiles,
+    /// The planner's own view at the end (on the map it was given).
+    pub planner_cuboids_visited: usize,
+    pub planner_cuboids_total: usize,
+    pub map_version: u32,
+    pub objects_revealed: usize,
+    pub obstacles_revealed: usize,
+    /// iceoryx2 files of this prefix left after shutdown (0 on a clean stop).
+    pub leftover_iceoryx2_files: usize,
+    /// Restarts per process by the supervisor (`--restart on-failure`).
+    pub restarts: BTreeMap<String, u32>,
+    /// The vehicle the run flew (`--vehicle`).
+    pub vehicle: Vehicle,
+    /// States the launcher's recorder took from the state service (the flown path).
+    pub states_recorded: usize,
+    /// Where the summary's path and clearance come from: the plant's truth (the estimator stub
+    /// knows it, also under measurement noise) or the recorded states (any other vehicle).
+    pub path_source: &'static str,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LaunchSummary {
+    #[serde(flatten)]
+    pub base: Summary,
+    /// States for which the controller had no fresh command by the deadline (it held).
+    pub deadline_misses: u64,
+    /// Per hop: receive time - publication time [us].
+    pub ipc_latency_us: BTreeMap<String, Percentiles>,
+    /// State publication -> command received by the controller [us].
+    pub state_to_command_us: Percentiles,
+    pub pipeline: PipelineStats,
+    /// With a PX4 vehicle: the setpoint stream, time to OFFBOARD, mode changes, failsafes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<VehicleStats>,
+}
+
+/// The launch's settings, checked.
+pub(crate) struct Options {
+    pub scenario_path: PathBuf,
+    pub vehicle: Vehicle,
+    pub tick_ms: f64,
+    pub deadline_fraction: f64,
+    pub out: Option<PathBuf>,
+    pub summary_json: Option<PathBuf>,
+    pub load: f64,
+    pub prefix: String,
+    pub layout: super::realtime::Layout,
+    pub timeout: Option<Duration>,
+    pub quiet: bool,
+    pub seed: Option<u64>,
+    pub process_noise: Option<f64>,
+    pub measurement_noise: Option<f64>,
+    pub solve_delay_ms: u64,
+    pub inject_solver_failure: bool,
+    pub inject_solver_panic: bool,
+    pub rt_priority: i32,
+    pub mavlink: String,
+    pub origin: Option<[f64; 3]>,
+    pub arm: bool,
+    pub mock_loss: f64,
+    pub mock_delay_ms: f64,
+    pub mock_jitter_ms: f64,
+    pub pilot_posctl_after_s: Option<f64>,
+    pub planner_loss_s: f64,
+    /// The planner's flags as given (passed on to the node) and what they make.
+    pub plan_flags: PlanFlags,
+    pub planner: PlannerOptions,
+    pub restart: RestartPolicy,
+}
+
+impl Options {
+    fn new(a: LaunchArgs, scn: &Scenario) -> Result<Self, String> {
+        let real_time_ms = scn.agent.dt * 1e3;
+        let tick_ms = match (a.vehicle, a.tick_ms) {
+            (Vehicle::Stub, t) => t.unwrap_or(100.0),
+            (_, None) => real_time_ms,
+            (_, Some(t)) if (t - real_time_ms).abs() < 1e-6 => t,
+            (_, Some(t)) => {
+                return Err(format!("--tick-ms {t}: a PX4 vehicle flies in real time, a tick is the scenario's dT ({real_time_ms} ms)"))
+            }
+        };
+        let (deadline_fraction, load) = (a.deadline_fraction, a.load);
+        if !(tick_ms >= 1.0 && deadline_fraction > 0.0 && deadline_fraction < 1.0 && (0.0..=1.0).contains(&load)) {
+            return Err("--tick-ms must be >= 1, --deadline-fraction within (0, 1), --load within [0, 1]".into());
+        }
+        if !(0.0..=1.0).contains(&a.mock_loss) || !(a.mock_delay_ms >= 0.0) || !(a.mock_jitter_ms >= 0.0) || !(a.planner_loss_s > 0.0) {
+            return Err("--mock-loss within [0, 1], --mock-delay-ms and --mock-jitter-ms >= 0, --planner-loss-s > 0".into());
+        }
+        let layout = match &a.layout {
+            None => super::realtime::Layout::for_this_machine(),
+            Some(name) => super::realtime::Layout::parse(name)?,
+        };
+        let mut plan_flags = a.plan.clone();
+        // The stand-in maps gradually only for a mission with an assessment; the planner then must
+        // not commit beyond the same range. A map whole from the start has nothing to keep within.
+        plan_flags.sensing_range = if scn.assessment.is_some() { Some(a.plan.sensing_range.unwrap_or(100.0)) } else { None };
+        let planner = plan_flags.options().map_err(|e| e.to_string())?;
+        Ok(Options {
+            scenario_path: a.scenario,
+            vehicle: a.vehicle,
+            tick_ms,
+            deadline_fraction,
+            out: a.out,
+            summary_json: a.summary_json,
+            load,
+            prefix: a.prefix,
+            layout,
+            timeout: a.timeout_s.map(Duration::from_secs_f64),
+            quiet: a.quiet,
+            seed: a.seed,
+            process_noise: a.process_noise,
+            measurement_noise: a.measurement_noise,
+            solve_delay_ms: a.solve_delay_ms.unwrap_or(0),
+            inject_solver_failure: a.inject_solver_failure,
+            inject_solver_panic: a.inject_solver_panic,
+            rt_priority: a.rt_priority,
+            mavlink: a.mavlink,
+            origin: a.origin,
+            arm: a.arm,
+            mock_loss: a.mock_loss,
+            mock_delay_ms: a.mock_delay_ms,
+            mock_jitter_ms: a.mock_jitter_ms,
+            pilot_posctl_after_s: a.pilot_posctl_after_s,
+            planner_loss_s: a.planner_loss_s,
+            plan_flags,
+            planner,
+            restart: match a.restart {
+                Restart::OnFailure => RestartPolicy::on_failure(),
+                Restart::Never => RestartPolicy::Never,
+            },
+        })
+    }
+}
+
+pub fn run(a: LaunchArgs) -> ExitCode {
+    let scn = match Scenario::load(&a.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let opt = match Options::new(a, &scn) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match launch(&opt, &scn) {
+        Ok(summary) => {
+            if summary.base.status == MissionStatus::Aborted {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("[launch] error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+struct Progress {
+    phase: Phase,
+    visited: u32,
+    total: u32,
+    last_tick_ms: f64,
+    commands: u64,
+    fallbacks: u64,
+    last_print: Instant,
+}
+
+fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
+    // The launcher (and every child, by inheritance) on the IPC core; the planner moves its solver
+    // thread to the others (`--solver-cpus`).
+    super::realtime::pin_current_thread(&opt.layout.process_cpus()).map_err(|e| format!("--layout {}: {e}", opt.layout.as_str()))?;
+    let solver_cpus = super::realtime::cpu_list_arg(&opt.layout.solver_cpus());
+    let run_dir = match &opt.out {
+        Some(d) => d.clone(),
+        None => std::env::temp_dir().join(format!("sar-launch-{}", opt.prefix.trim_end_matches('_'))),
+    };
+    std::fs::create_dir_all(&run_dir).map_err(|e| format!("{}: {e}", run_dir.display()))?;
+    let files = RunFiles::in_dir(&run_dir);
+    // A launch is a new mission: no progress of an earlier one is taken over.
+    for r in files.all() {
+        let _ = std::fs::remove_file(r);
+        let _ = std::fs::remove_file(super::run_report::flight_log_path(r));
+    }
+
+    // The monitor's node first: it also removes what dead processes of this prefix left behind.
+    let node = services::create_node("launcher", &opt.prefix).map_err(|e| e.to_string())?;
+    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
+    let command_rx = command_topic.receiver().map_err(|e| e.to_string())?;
+    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
+    if state_topic.publisher_count() > 0 || command_topic.publisher_count() > 0 {
+        return Err(format!("iceoryx2 prefix {} is in use by a live run; pass another --prefix", opt.prefix));
+    }
+    // The recorder subscribes before any child starts: the estimator's first state is recorded.
+    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
+    let mut recorder = StateRecorder::default();
+    let waitset = services::waitset().map_err(|e| e.to_string())?;
+    let _g1 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g2 = waitset.attach_interval(Duration::from_millis(250)).map_err(|e| format!("{e:?}"))?;
+    let _g3 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
+
+    let specs = processes::specs(opt, scn, &files, solver_cpus)?;
+    let started = ProcessSet::start(specs, opt.restart);
+    // The children have inherited the IPC core; the launcher's own monitoring (a SCHED_OTHER wake-up
+    // per command, progress lines) moves off it, beside the solver.
+    if started.is_ok() {
+        let _ = super::realtime::pin_current_thread(&opt.layout.solver_cpus());
+    }
+    let (mut children, mut abort_reason) = match started {
+        Ok(set) => (Some(set), None),
+        Err(e) => (None, Some(e)),
+    };
+    let t0 = Instant::now();
+    let mut progress =
+        Progress { phase: Phase::Hold, visited: 0, total: 0, last_tick_ms: 0.0, commands: 0, fallbacks: 0, last_print: Instant::now() };
+    let mut rejects = RejectCounters::default();
+    if !opt.quiet && abort_reason.is_none() {
+        eprintln!(
+            "[launch] {} at {} ms per tick (deadline {:.0} %), load {}, prefix {}",
+            scn.name,
+            opt.tick_ms,
+            opt.deadline_fraction * 100.0,
+            opt.load,
+            opt.prefix
+        );
+    }
+    while abort_reason.is_none() {
+        recorder.drain(&state_rx);
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_secs(1)) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
+                abort_reason = Some("interrupted (SIGINT/SIGTERM)".into());
+                break;
+            }
+            Ok(_) => {}
+            Err(e) => {
+                abort_reason = Some(format!("waitset: {e:?}"));
+                break;
+            }
+        }
+        let mut done = false;
+        let _ = command_rx.drain(|c| match validate_command(&c, monotonic_ns()) {
+            Ok(()) => {
+                progress.commands += 1;
+                let phase = Phase::from_wire(c.phase).unwrap_or(Phase::Hold);
+                if PlannerStatus::from_wire(c.status).is_some_and(|s| s.is_fallback()) {
+                    progress.fallbacks += 1;
+                }
+                if phase != progress.phase && !opt.quiet {
+                    eprintln!("[launch] {:>6.1} s  phase {} (state {})", t0.elapsed().as_secs_f64(), phase.as_str(), c.state_sequence);
+                }
+                progress.phase = phase;
+                progress.visited = c.cuboids_visited;
+                progress.total = c.cuboids_total;
+                if c.solve_us > 0 {
+                    progress.last_tick_ms = c.solve_us as f64 * 1e-3;
+                }
+                done |= phase == Phase::Done;
+            }
+            Err(r) => rejects.record("launcher", "command", r),
+        });
+        if !opt.quiet && progress.last_print.elapsed() >= Duration::from_secs(2) {
+            progress.last_print = Instant::now();
+            eprintln!(
+                "[launch] {:>6.1} s  {:<10}  cuboids {:>3}/{:<3}  commands {:>5}  fallbacks {:>4}  last solve {:>6.1} ms",
+                t0.elapsed().as_secs_f64(),
+                progress.phase.as_str(),
+                progress.visited,
+                progress.total,
+                progress.commands,
+                progress.fallbacks,
+                progress.last_tick_ms
+            );
+        }
+        if done {
+            break;
+        }
+        for event in children.as_mut().map(|c| c.poll()).unwrap_or_default() {
+            match event {
+                ProcessEvent::Restarting { name, status } => eprintln!("[launch] {name} failed ({status}): restarting it"),
+                ProcessEvent::Restarted { name } => eprintln!("[launch] {name} restarted"),
+                ProcessEvent::Exited { name, status } => abort_reason = Some(format!("{name} exited early ({status})")),
+            }
+        }
+        if opt.timeout.is_some_and(|t| t0.elapsed() > t) {
+            abort_reason = Some(format!("timeout after {:?}", opt.timeout.unwrap_or_default()));
+        }
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    // Stop the clock first (no new states), give the last state its tick to be answered, then
+    // stop the planner and the controller.
+    let restarts = children.as_ref().map(|c| c.restarts()).unwrap_or_default();
+    if let Some(set) = children.as_mut() {
+        // The source of states first: the estimator stub, or the mock autopilot (a real vehicle
+        // goes on flying: the bridge, stopped, leaves it to its failsafe hold).
+        set.stop("estimator", Duration::from_secs(5));
+        set.stop("mock_px4", Duration::from_secs(5));
+        std::thread::sleep(Duration::from_secs_f64(opt.tick_ms * 1e-3));
+        recorder.drain(&state_rx);
+        set.stop_all(Duration::from_secs(5));
+    }
+    recorder.drain(&state_rx);
+    drop(_g1);
+    drop(_g2);
+    drop(_g3);
+    drop(waitset);
+    drop(command_rx);
+    drop(state_rx);
+    drop(command_topic);
+    drop(state_topic);
+    drop(node);
+    if children.as_ref().is_none_or(|c| c.all_exited()) {
+        // SAFETY: every process of this prefix that this launcher started has exited, and the
+        // prefix was checked free at start-up.
+        if let Err(e) = unsafe { services::remove_domain_segment(&opt.prefix) } {
+            eprintln!("[launch] warning: {e}");
+        }
+    }
+    let leftovers = services::leftover_files(&opt.prefix);
+    if !leftovers.is_empty() {
+        eprintln!("[launch] warning: {} iceoryx2 files of prefix {} left, e.g. {}", leftovers.len(), opt.prefix, leftovers[0].display());
+    }
+    if let Some(r) = &abort_reason {
+        eprintln!("[launch] aborted: {r}");
+    }
+    // A process that wrote no report (killed) still leaves its flight log: the summary is always
+    // written, with what is known, and says which report was missing.
+    let (planner, p_note): (PlannerReport, _) = read_report_or_log(&files.planner);
+    let mut notes: Vec<String> = p_note.map(|n| format!("planner report missing ({n})")).into_iter().collect();
+    let (controller, estimator): (ControllerReport, EstimatorReport) = match opt.vehicle {
+        Vehicle::Stub => {
+            let (c, c_note) = read_report_or_log(&files.controller);
+            let (e, e_note) = read_report_or_log(&files.estimator);
+            notes.extend(
+                [("controller", c_note), ("estimator", e_note)]
+                    .into_iter()
+                    .filter_map(|(w, n)| n.map(|n| format!("{w} report missing ({n})"))),
+            );
+            (c, e)
+        }
+        _ => {
+            let (m, m_note): (EstimatorReport, _) = read_report_or_log(&files.mapper);
+            notes.extend(m_note.map(|n| format!("map stand-in report missing ({n})")));
+            (ControllerReport::default(), m)
+        }
+    };
+    let vehicle = match opt.vehicle {
+        Vehicle::Stub => None,
+        Vehicle::MockPx4 => Some(vehicle::vehicle_stats(&files.bridge, Some(&files.mock))),
+        Vehicle::Mavlink => Some(vehicle::vehicle_stats(&files.bridge, None)),
+    };
+    if vehicle.as_ref().is_some_and(|v| !v.bridge_report) {
+        notes.push("bridge report missing".into());
+    }
+    if !notes.is_empty() {
+        eprintln!("[launch] {}", notes.join("; "));
+        let why = notes.join("; ");
+        abort_reason = Some(match abort_reason.take() {
+            Some(r) => format!("{r}; {why}"),
+            None => format!("incomplete records: {why}"),
+        });
+    }
+    let mut merged = merge::merge(scn, opt, &planner, &controller, &estimator, &recorder, abort_reason, wall_s, leftovers.len());
+    merged.summary.pipeline.restarts = restarts;
+    merged.summary.vehicle = vehicle;
+    merge::write_outputs(opt, &merged)?;
+    let s = &merged.summary;
+    eprintln!(
+        "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, deadline misses {}, fallbacks {}, state->command p99 {:.0} us",
+        s.base.scenario,
+        s.base.status.as_str(),
+        s.base.assessment_steps, s.base.search_steps, s.base.cuboids_visited, s.base.cuboids_total, s.base.coverage,
+        s.base.min_clearance_m, s.deadline_misses, s.base.fallbacks, s.state_to_command_us.p99
+    );
+    Ok(merged.summary)
+}

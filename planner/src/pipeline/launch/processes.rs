@@ -1,0 +1,179 @@
+//! The processes of one `planner launch`, per vehicle, as typed command lines.
+//!
+//! | `--vehicle` | processes |
+//! |---|---|
+//! | `stub` | planner node, controller stub, estimator stub (plant and map) |
+//! | `mock-px4` | planner node, map stand-in (`estimator_stub --map-only`), PX4 bridge, mock autopilot |
+//! | `mavlink` | planner node, map stand-in, PX4 bridge to `--mavlink` |
+
+use std::path::{Path, PathBuf};
+
+use runtime::cli::{BridgeArgs, ControllerArgs, EstimatorArgs, MockPx4Args};
+use runtime::process::ProcessSpec;
+
+use super::Options;
+use crate::cli::{NodeArgs, Vehicle};
+use crate::scenario::Scenario;
+
+/// Where each process writes its report (its flight log beside it).
+pub struct RunFiles {
+    pub planner: PathBuf,
+    pub checkpoint: PathBuf,
+    pub controller: PathBuf,
+    pub estimator: PathBuf,
+    pub mapper: PathBuf,
+    pub bridge: PathBuf,
+    pub mock: PathBuf,
+}
+
+impl RunFiles {
+    pub fn in_dir(dir: &Path) -> Self {
+        RunFiles {
+            planner: dir.join("planner_report.json"),
+            checkpoint: dir.join("planner_checkpoint.json"),
+            controller: dir.join("controller_report.json"),
+            estimator: dir.join("estimator_report.json"),
+            mapper: dir.join("mapper_report.json"),
+            bridge: dir.join("bridge_report.json"),
+            mock: dir.join("mock_px4_report.json"),
+        }
+    }
+
+    pub fn all(&self) -> [&PathBuf; 7] {
+        [&self.planner, &self.checkpoint, &self.controller, &self.estimator, &self.mapper, &self.bridge, &self.mock]
+    }
+}
+
+/// PX4's local origin in scenario coordinates: `--origin`, or for the mock the scenario's start on
+/// the ground, so that the mock (loitering at the start, as after a takeoff) starts at NED
+/// (0, 0, -z).
+pub(crate) fn px4_origin(opt: &Options, scn: &Scenario) -> [f64; 3] {
+    match (opt.vehicle, opt.origin) {
+        (_, Some(o)) => o,
+        (Vehicle::MockPx4, None) => [scn.agent.start[0], scn.agent.start[1], 0.0],
+        _ => [0.0; 3],
+    }
+}
+
+/// ENU scenario coordinates to PX4's local NED (the bridge's conversion, inverted).
+fn enu_to_ned(p: [f64; 3], origin: [f64; 3]) -> [f64; 3] {
+    [p[1] - origin[1], p[0] - origin[0], -(p[2] - origin[2])]
+}
+
+/// A free UDP port on the loopback for the bridge-mock link.
+fn free_udp_port() -> Result<u16, String> {
+    let s = std::net::UdpSocket::bind("127.0.0.1:0").map_err(|e| format!("no free UDP port: {e}"))?;
+    s.local_addr().map(|a| a.port()).map_err(|e| e.to_string())
+}
+
+pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus: String) -> Result<Vec<ProcessSpec>, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
+    let bin_dir = exe.parent().ok_or("no binary directory")?.to_path_buf();
+    let scenario = opt.scenario_path.clone();
+    let node = NodeArgs {
+        deadline_fraction: opt.deadline_fraction,
+        report: Some(files.planner.clone()),
+        checkpoint: Some(files.checkpoint.clone()),
+        solver_cpus,
+        solve_delay_ms: opt.solve_delay_ms,
+        rt_priority: opt.rt_priority,
+        inject_solver_failure: opt.inject_solver_failure,
+        inject_solver_panic: opt.inject_solver_panic,
+        plan: opt.plan_flags.clone(),
+        ..NodeArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
+    };
+    // A restarted planner resumes from its checkpoint; a restarted stub goes on after its
+    // predecessor (`--resume`: the estimator's plant from its last recorded state).
+    let mut specs = vec![ProcessSpec { name: "planner".into(), program: exe.clone(), argv: node.to_argv(), restartable: true }];
+    let sensing_range = opt.planner.sensing_range.unwrap_or(100.0);
+    match opt.vehicle {
+        Vehicle::Stub => {
+            let controller = ControllerArgs {
+                deadline_fraction: opt.deadline_fraction,
+                report: Some(files.controller.clone()),
+                rt_priority: opt.rt_priority,
+                resume: true,
+                ..ControllerArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
+            };
+            let mut estimator = EstimatorArgs {
+                load: opt.load,
+                sensing_range,
+                report: Some(files.estimator.clone()),
+                rt_priority: opt.rt_priority,
+                resume: true,
+                // The planner, the controller and the launcher's recorder: no state is lost.
+                wait_subscribers: 3,
+                ..EstimatorArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
+            };
+            if let Some(s) = opt.seed {
+                estimator.seed = s;
+            }
+            estimator.process_noise = opt.process_noise.unwrap_or(0.0);
+            estimator.measurement_noise = opt.measurement_noise.unwrap_or(0.0);
+            specs.push(ProcessSpec::new("controller", bin_dir.join("controller_stub"), &controller));
+            specs.push(ProcessSpec::new("estimator", bin_dir.join("estimator_stub"), &estimator));
+        }
+        Vehicle::MockPx4 | Vehicle::Mavlink => {
+            let mapper = EstimatorArgs {
+                map_only: true,
+                sensing_range,
+                report: Some(files.mapper.clone()),
+                rt_priority: 0,
+                ..EstimatorArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
+            };
+            specs.push(ProcessSpec::new("mapper", bin_dir.join("estimator_stub"), &mapper));
+            let origin = px4_origin(opt, scn);
+            let port = if opt.vehicle == Vehicle::MockPx4 { Some(free_udp_port()?) } else { None };
+            let bridge = BridgeArgs {
+                mavlink: port.map_or(opt.mavlink.clone(), |p| format!("udpin:127.0.0.1:{p}")),
+                prefix: opt.prefix.clone(),
+                tick_ms: opt.tick_ms,
+                deadline_fraction: opt.deadline_fraction,
+                origin,
+                planner_loss_s: opt.planner_loss_s,
+                arm: opt.arm,
+                rt_priority: opt.rt_priority,
+                report: Some(files.bridge.clone()),
+                ..BridgeArgs::default()
+            };
+            // Not restarted: after the bridge dies the autopilot's failsafe holds the vehicle, and
+            // taking OFFBOARD back is the operator's call.
+            specs.push(ProcessSpec { restartable: false, ..ProcessSpec::new("bridge", bin_dir.join("px4_bridge"), &bridge) });
+            if let Some(port) = port {
+                let a = &scn.agent;
+                let mock = MockPx4Args {
+                    remote: format!("127.0.0.1:{port}"),
+                    bind: "127.0.0.1:0".into(),
+                    start: enu_to_ned(a.start, origin),
+                    mass: a.mass,
+                    drag: a.drag,
+                    dt: a.dt,
+                    u_max: a.u_max,
+                    v_max: a.v_max,
+                    loss: opt.mock_loss,
+                    delay_ms: opt.mock_delay_ms,
+                    jitter_ms: opt.mock_jitter_ms,
+                    pilot_posctl_after_offboard_s: opt.pilot_posctl_after_s,
+                    report: Some(files.mock.clone()),
+                    ..MockPx4Args::default()
+                };
+                specs.push(ProcessSpec { restartable: false, ..ProcessSpec::new("mock_px4", bin_dir.join("mock_px4"), &mock) });
+            }
+        }
+    }
+    Ok(specs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn enu_to_ned_inverts_the_bridges_conversion() {
+        // The bridge: x_enu = y_ned + ox, y_enu = x_ned + oy, z_enu = -z_ned + oz.
+        let origin = [60.0, 230.0, 0.0];
+        let ned = enu_to_ned([70.0, 200.0, 30.0], origin);
+        assert_eq!(ned, [-30.0, 10.0, -30.0]);
+        assert_eq!([ned[1] + origin[0], ned[0] + origin[1], -ned[2] + origin[2]], [70.0, 200.0, 30.0]);
+    }
+}

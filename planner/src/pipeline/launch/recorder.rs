@@ -1,0 +1,50 @@
+//! The launcher's recorder of the state service: the flown trajectory as the vehicle's estimator
+//! published it, whichever process that is (the estimator stub, the PX4 bridge, a real driver).
+
+use std::collections::BTreeMap;
+
+use interfaces::services::Receiver;
+use interfaces::validate::{validate_state, RejectCounters};
+use interfaces::{monotonic_ns, StateSample};
+
+use crate::model::geometry::Vec3;
+
+/// One published state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RecordedState {
+    pub sequence: u64,
+    pub position: Vec3,
+    pub velocity: Vec3,
+}
+
+#[derive(Default)]
+pub struct StateRecorder {
+    /// By sequence: a restarted publisher that sends a sequence again replaces it.
+    states: BTreeMap<u64, RecordedState>,
+    /// Valid-flag 0 samples (e.g. the bridge with the autopilot lost): not part of the path.
+    pub invalid: u64,
+    pub rejects: RejectCounters,
+}
+
+impl StateRecorder {
+    /// Takes every state waiting on `rx` (call on each wake-up of the launcher's WaitSet).
+    pub fn drain(&mut self, rx: &Receiver<StateSample>) {
+        let _ = rx.drain(|s| match validate_state(&s, monotonic_ns()) {
+            Ok(()) if s.valid == 1 => {
+                self.states.insert(s.sequence, RecordedState { sequence: s.sequence, position: s.position, velocity: s.velocity });
+            }
+            Ok(()) => self.invalid += 1,
+            Err(r) => self.rejects.record("launcher", "state", r),
+        });
+    }
+
+    /// The states in sequence order.
+    pub fn states(&self) -> Vec<RecordedState> {
+        self.states.values().copied().collect()
+    }
+
+    #[allow(clippy::len_without_is_empty)]
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+}

@@ -1,0 +1,218 @@
+//! The PX4 bridge's and the mock autopilot's command lines (the launcher starts both for
+//! `--vehicle mock-px4`).
+
+use clap::Parser;
+use serde::{Deserialize, Serialize};
+
+use super::{parse_xyz, ProcessArgs};
+
+#[derive(Parser, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[command(name = "px4_bridge", version)]
+pub struct BridgeArgs {
+    /// MAVLink address: udpin:HOST:PORT, udpout:HOST:PORT, udpbcast:HOST:PORT or serial:DEVICE:BAUD.
+    #[arg(long, default_value = "udpin:0.0.0.0:14540")]
+    pub mavlink: String,
+    /// iceoryx2 prefix of the run (the planner's --prefix).
+    #[arg(long, default_value = "sar_")]
+    pub prefix: String,
+    /// Planner tick [ms]: one StateSample per tick (in real time a tick is the scenario's dT).
+    #[arg(long, default_value_t = 1000.0)]
+    pub tick_ms: f64,
+    /// Seconds between the plan's entries (default: one tick).
+    #[arg(long)]
+    pub plan_dt_s: Option<f64>,
+    /// A state's deadline as a fraction of the tick (the planner's --deadline-fraction).
+    #[arg(long, default_value_t = 0.8)]
+    pub deadline_fraction: f64,
+    /// Scenario (ENU) coordinates of PX4's local origin.
+    #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
+    pub origin: [f64; 3],
+    /// Setpoint stream rate [Hz].
+    #[arg(long, default_value_t = 20.0)]
+    pub setpoint_hz: f64,
+    /// No planner command for this long in OFFBOARD: ask for AUTO.LOITER [s].
+    #[arg(long, default_value_t = 3.0)]
+    pub planner_loss_s: f64,
+    /// No autopilot HEARTBEAT for this long: the autopilot is lost, no states are published [s].
+    #[arg(long, default_value_t = 3.0)]
+    pub heartbeat_loss_s: f64,
+    /// Hold setpoints streamed before OFFBOARD is asked for [s] (PX4 needs a stream first).
+    #[arg(long, default_value_t = 1.0)]
+    pub prime_s: f64,
+    /// Requests for OFFBOARD (and for arming, and for LOITER) before giving up.
+    #[arg(long, default_value_t = 5)]
+    pub max_attempts: u32,
+    /// Arm the vehicle (COMPONENT_ARM_DISARM) before asking for OFFBOARD; without it the bridge
+    /// waits for the operator to arm.
+    #[arg(long)]
+    pub arm: bool,
+    /// Only this system is the autopilot (default: the first flight controller's HEARTBEAT).
+    #[arg(long)]
+    pub autopilot_sysid: Option<u32>,
+    /// Our MAVLink system id (default: the autopilot's, as a companion computer on the vehicle).
+    #[arg(long)]
+    pub sysid: Option<u32>,
+    /// Our MAVLink component id (191: MAV_COMP_ID_ONBOARD_COMPUTER).
+    #[arg(long, default_value_t = 191)]
+    pub compid: u8,
+    /// ODOMETRY / LOCAL_POSITION_NED rate asked for with SET_MESSAGE_INTERVAL [Hz].
+    #[arg(long, default_value_t = 30.0)]
+    pub state_hz: f64,
+    /// SCHED_FIFO base priority of the bridge's threads (they run at base + 1; 0: SCHED_OTHER).
+    #[arg(long, default_value_t = 20)]
+    pub rt_priority: i32,
+    /// JSON report written at exit.
+    #[arg(long)]
+    pub report: Option<std::path::PathBuf>,
+}
+
+impl ProcessArgs for BridgeArgs {}
+
+impl Default for BridgeArgs {
+    fn default() -> Self {
+        BridgeArgs::parse_from(["px4_bridge"])
+    }
+}
+
+#[derive(Parser, Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[command(name = "mock_px4", version)]
+pub struct MockPx4Args {
+    /// Where telemetry goes (the bridge's udpin address; PX4 SITL's offboard link sends to 14540).
+    #[arg(long, default_value = "127.0.0.1:14540")]
+    pub remote: String,
+    /// Local UDP address (PX4 SITL sends from 14580; port 0 picks a free one).
+    #[arg(long, default_value = "0.0.0.0:14580")]
+    pub bind: String,
+    /// Our MAVLink system id.
+    #[arg(long, default_value_t = 1)]
+    pub sysid: u8,
+    /// Start position, local NED [m] (PX4's local frame).
+    #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
+    pub start: [f64; 3],
+    /// Start yaw, NED (clockwise from north) [deg].
+    #[arg(long, default_value_t = 0.0)]
+    pub start_yaw_deg: f64,
+    /// Start mode: loiter (AUTO.LOITER, armed, in the air, as after a takeoff), posctl, altctl,
+    /// manual; add --disarmed to start on the ground.
+    #[arg(long, default_value = "loiter")]
+    pub start_mode: String,
+    /// Start disarmed on the ground (the bridge's --arm or an operator must arm).
+    #[arg(long)]
+    pub disarmed: bool,
+    /// The paper's agent: mass [kg], drag eta per dT, dT [s], force limit [N], speed limit [m/s].
+    #[arg(long, default_value_t = 3.35)]
+    pub mass: f64,
+    #[arg(long, default_value_t = 0.2)]
+    pub drag: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub dt: f64,
+    #[arg(long, default_value_t = 20.0)]
+    pub u_max: f64,
+    #[arg(long, default_value_t = 15.0)]
+    pub v_max: f64,
+    /// Internal integration step [ms].
+    #[arg(long, default_value_t = 10.0)]
+    pub step_ms: f64,
+    /// ODOMETRY and LOCAL_POSITION_NED rate [Hz] (SET_MESSAGE_INTERVAL may change it within 30-50 Hz).
+    #[arg(long, default_value_t = 30.0)]
+    pub state_hz: f64,
+    /// COM_OF_LOSS_T: offboard setpoint loss time [s].
+    #[arg(long, default_value_t = 1.0)]
+    pub of_loss_t: f64,
+    /// Link faults: loss probability per datagram (both directions).
+    #[arg(long, default_value_t = 0.0)]
+    pub loss: f64,
+    /// Link faults: fixed delay per datagram [ms].
+    #[arg(long, default_value_t = 0.0)]
+    pub delay_ms: f64,
+    /// Link faults: extra uniform delay in [0, J] ms per datagram.
+    #[arg(long, default_value_t = 0.0)]
+    pub jitter_ms: f64,
+    /// Seed of the fault generator.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Test hook, the pilot: switch to POSCTL this long after the first entry into OFFBOARD [s].
+    /// (The mock also accepts MAV_CMD_DO_SET_MODE from any system, as PX4 does from a GCS.)
+    #[arg(long)]
+    pub pilot_posctl_after_offboard_s: Option<f64>,
+    /// Stop after this long [s] (default: at SIGINT / SIGTERM).
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// JSON report written at exit.
+    #[arg(long)]
+    pub report: Option<std::path::PathBuf>,
+}
+
+impl ProcessArgs for MockPx4Args {}
+
+impl Default for MockPx4Args {
+    fn default() -> Self {
+        MockPx4Args::parse_from(["mock_px4"])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn round_trip<A: ProcessArgs + PartialEq + std::fmt::Debug>(a: &A) {
+        let argv = a.to_argv();
+        let back = A::try_parse_from(std::iter::once("p".to_string()).chain(argv.clone())).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
+        assert_eq!(&back, a, "{argv:?}");
+    }
+
+    #[test]
+    fn every_bridge_flag_survives_the_round_trip() {
+        let mut a = BridgeArgs::default();
+        assert_eq!(a.mavlink, "udpin:0.0.0.0:14540");
+        round_trip(&a);
+        a.mavlink = "udpin:127.0.0.1:15000".into();
+        a.prefix = "x_".into();
+        a.tick_ms = 250.0;
+        a.plan_dt_s = Some(1.0);
+        a.deadline_fraction = 0.7;
+        a.origin = [60.0, 230.5, -1.0];
+        a.setpoint_hz = 25.0;
+        a.planner_loss_s = 2.0;
+        a.heartbeat_loss_s = 4.0;
+        a.prime_s = 1.5;
+        a.max_attempts = 7;
+        a.arm = true;
+        a.autopilot_sysid = Some(3);
+        a.sysid = Some(4);
+        a.compid = 190;
+        a.state_hz = 40.0;
+        a.rt_priority = 0;
+        a.report = Some("b.json".into());
+        round_trip(&a);
+    }
+
+    #[test]
+    fn every_mock_flag_survives_the_round_trip() {
+        let mut a = MockPx4Args::default();
+        round_trip(&a);
+        a.remote = "127.0.0.1:15000".into();
+        a.bind = "127.0.0.1:0".into();
+        a.sysid = 2;
+        a.start = [1.0, 2.0, -10.0];
+        a.start_yaw_deg = 90.0;
+        a.start_mode = "posctl".into();
+        a.disarmed = true;
+        a.mass = 2.0;
+        a.drag = 0.3;
+        a.dt = 0.5;
+        a.u_max = 10.0;
+        a.v_max = 5.0;
+        a.step_ms = 5.0;
+        a.state_hz = 50.0;
+        a.of_loss_t = 0.5;
+        a.loss = 0.1;
+        a.delay_ms = 10.0;
+        a.jitter_ms = 50.0;
+        a.seed = 7;
+        a.pilot_posctl_after_offboard_s = Some(3.0);
+        a.duration_s = Some(9.0);
+        a.report = Some("m.json".into());
+        round_trip(&a);
+    }
+}

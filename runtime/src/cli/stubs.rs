@@ -1,0 +1,199 @@
+//! The stubs' command lines.
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use serde::{Deserialize, Serialize};
+
+use super::{ProcessArgs, WakeArgs};
+use crate::realtime::IPC_PRIORITY;
+
+/// Stands in for the state estimator and the vehicle (the simulated plant), and for the 3D mapping
+/// (reveals the scenario's objects and obstacles as the vehicle comes within sensing range).
+/// With `--map-only` it is the mapping stand-in alone, revealing from the states another process
+/// publishes (a real vehicle's, through the PX4 bridge).
+#[derive(Parser, Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[command(name = "estimator_stub", version)]
+pub struct EstimatorArgs {
+    /// The scenario (TOML): the plant's agent, the start, the ground truth to reveal.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// iceoryx2 prefix of the run (every process of one run has the same).
+    #[arg(long)]
+    pub prefix: String,
+    /// Wall time per tick (one dT of simulated time) [ms].
+    #[arg(long)]
+    pub tick_ms: f64,
+    /// Fraction of one core burnt on a second thread, standing in for a real estimator's CPU use.
+    #[arg(long, default_value_t = 0.0)]
+    pub load: f64,
+    /// Seed of the noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Process noise: sigma of the velocity disturbance per step [m/s].
+    #[arg(long, default_value_t = 0.0)]
+    pub process_noise: f64,
+    /// Measurement noise: sigma of the published position [m].
+    #[arg(long, default_value_t = 0.0)]
+    pub measurement_noise: f64,
+    /// The mapping stand-in's sensing range [m] (a mission without an assessment is mapped whole).
+    #[arg(long, default_value_t = 100.0)]
+    pub sensing_range: f64,
+    /// JSON report written at exit (its flight log beside it, as it goes).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// State subscribers to wait for before the clock starts (no state is lost).
+    #[arg(long, default_value_t = 2)]
+    pub wait_subscribers: usize,
+    /// Give up waiting for the subscribers after this long [s].
+    #[arg(long, default_value_t = 30.0)]
+    pub startup_timeout_s: f64,
+    /// Stop after this many states.
+    #[arg(long)]
+    pub max_ticks: Option<u64>,
+    /// SCHED_FIFO priority of the IPC thread (0: SCHED_OTHER).
+    #[arg(long, default_value_t = IPC_PRIORITY)]
+    pub rt_priority: i32,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub wake: WakeArgs,
+    /// After a restart: fly on from the flight log's last state, with the sequence after it.
+    #[arg(long)]
+    pub resume: bool,
+    /// The mapping stand-in only: no plant, no states; maps from the published states.
+    #[arg(long)]
+    pub map_only: bool,
+}
+
+impl ProcessArgs for EstimatorArgs {}
+
+impl EstimatorArgs {
+    pub fn new(scenario: PathBuf, prefix: &str, tick_ms: f64) -> Self {
+        EstimatorArgs {
+            scenario,
+            prefix: prefix.into(),
+            tick_ms,
+            load: 0.0,
+            seed: 1,
+            process_noise: 0.0,
+            measurement_noise: 0.0,
+            sensing_range: 100.0,
+            report: None,
+            wait_subscribers: 2,
+            startup_timeout_s: 30.0,
+            max_ticks: None,
+            rt_priority: IPC_PRIORITY,
+            wake: WakeArgs::default(),
+            resume: false,
+            map_only: false,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.tick_ms > 0.0) || !(self.sensing_range > 0.0) || !(0.0..=1.0).contains(&self.load) {
+            return Err("--tick-ms and --sensing-range must be > 0, --load within [0, 1]".into());
+        }
+        if !(self.process_noise >= 0.0) || !(self.measurement_noise >= 0.0) || !(self.startup_timeout_s > 0.0) {
+            return Err("--process-noise and --measurement-noise must be >= 0, --startup-timeout-s > 0".into());
+        }
+        Ok(())
+    }
+}
+
+/// Stands in for the flight controller: forwards the command answering each state to the plant,
+/// or holds (brakes to hover) when none has arrived by the state's deadline.
+#[derive(Parser, Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[command(name = "controller_stub", version)]
+pub struct ControllerArgs {
+    /// The scenario (TOML): the agent's model for the hold.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// iceoryx2 prefix of the run.
+    #[arg(long)]
+    pub prefix: String,
+    /// Wall time per tick [ms].
+    #[arg(long)]
+    pub tick_ms: f64,
+    /// A state's command is due this fraction of a tick after the state's timestamp.
+    #[arg(long, default_value_t = 0.8)]
+    pub deadline_fraction: f64,
+    /// JSON report written at exit (its flight log beside it, as it goes).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// SCHED_FIFO priority of the IPC thread (0: SCHED_OTHER).
+    #[arg(long, default_value_t = IPC_PRIORITY)]
+    pub rt_priority: i32,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub wake: WakeArgs,
+    /// After a restart: go on after the predecessor's flight-log records.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+impl ProcessArgs for ControllerArgs {}
+
+impl ControllerArgs {
+    pub fn new(scenario: PathBuf, prefix: &str, tick_ms: f64) -> Self {
+        ControllerArgs {
+            scenario,
+            prefix: prefix.into(),
+            tick_ms,
+            deadline_fraction: 0.8,
+            report: None,
+            rt_priority: IPC_PRIORITY,
+            wake: WakeArgs::default(),
+            resume: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::WakeKind;
+
+    fn round_trip<A: ProcessArgs + PartialEq + std::fmt::Debug>(a: &A) {
+        let argv = a.to_argv();
+        let back = A::try_parse_from(std::iter::once("p".to_string()).chain(argv.clone())).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
+        assert_eq!(&back, a, "{argv:?}");
+    }
+
+    #[test]
+    fn every_estimator_flag_survives_the_round_trip() {
+        let mut a = EstimatorArgs::new("s.toml".into(), "p_", 250.0);
+        round_trip(&a);
+        a.load = 0.5;
+        a.seed = 9;
+        a.process_noise = 0.2;
+        a.measurement_noise = 0.5;
+        a.sensing_range = 60.0;
+        a.report = Some("r.json".into());
+        a.wait_subscribers = 3;
+        a.startup_timeout_s = 5.0;
+        a.max_ticks = Some(40);
+        a.rt_priority = 0;
+        a.wake = WakeArgs { wake: WakeKind::SpinThenBlock, spin_us: 90 };
+        a.resume = true;
+        a.map_only = true;
+        round_trip(&a);
+    }
+
+    #[test]
+    fn every_controller_flag_survives_the_round_trip() {
+        let mut a = ControllerArgs::new("s.toml".into(), "p_", 100.0);
+        round_trip(&a);
+        a.deadline_fraction = 0.6;
+        a.report = Some("c.json".into());
+        a.rt_priority = 5;
+        a.wake = WakeArgs { wake: WakeKind::SpinThenBlock, spin_us: 300 };
+        a.resume = true;
+        round_trip(&a);
+    }
+
+    #[test]
+    fn a_missing_required_flag_is_refused() {
+        assert!(EstimatorArgs::try_parse_from(["e", "--prefix", "p", "--tick-ms", "1"]).is_err());
+        assert!(ControllerArgs::try_parse_from(["c", "--scenario", "s", "--prefix", "p", "--tick-ms", "x"]).is_err());
+    }
+}
