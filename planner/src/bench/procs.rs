@@ -73,16 +73,7 @@ pub fn vm_rss_kib(pid: u32) -> Option<u64> {
 
 /// SIGTERM, then SIGKILL after `grace`; true when it exited by itself in time.
 pub fn stop(child: &mut Child, grace: Duration) -> bool {
-    if let Ok(Some(_)) = child.try_wait() {
-        return true;
-    }
-    // SAFETY: kill(2) on a child we started and have not reaped.
-    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-    wait_for(child, grace) || {
-        let _ = child.kill();
-        let _ = child.wait();
-        false
-    }
+    runtime::process::stop_child("benchmark child", child, grace)
 }
 
 /// Waits up to `limit` for `child` to exit.
