@@ -17,8 +17,20 @@ fn main() -> ExitCode {
         Command::Simulate(a) => run_simulate(&a),
         Command::Bench(a) => planner::bench::cli::main(&a),
         Command::GenWorld(a) => planner::world_gen::cli(&a),
-        Command::Launch(a) => planner::pipeline::launch::run(a),
-        Command::Node(a) => planner::pipeline::planner_node::run(&a),
+        Command::Launch(a) => match planner::pipeline::launch::run(a) {
+            Ok(_) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("[launch] error: {e}");
+                e.exit_code()
+            }
+        },
+        Command::Node(a) => match planner::pipeline::planner_node::run(&a) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("[planner] error: {e}");
+                ExitCode::FAILURE
+            }
+        },
     }
 }
 

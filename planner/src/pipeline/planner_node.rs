@@ -8,7 +8,6 @@
 //! when it is not back by `deadline - margin`, the mission's fallback is published, flagged.
 
 use std::collections::VecDeque;
-use std::process::ExitCode;
 use std::time::Duration;
 
 use crossbeam::channel::{unbounded, Sender, TryRecvError};
@@ -459,18 +458,8 @@ impl PlannerNode {
     }
 }
 
-/// `planner node ...`: the planner process.
-pub fn run(a: &NodeArgs) -> ExitCode {
-    match run_node(a) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("[planner] error: {e}");
-            ExitCode::FAILURE
-        }
-    }
-}
-
-fn run_node(a: &NodeArgs) -> Result<(), String> {
+/// `planner node ...`: the planner process, until SIGTERM or the end of its input.
+pub fn run(a: &NodeArgs) -> Result<(), String> {
     let scenario = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     let prefix = &a.prefix;
     let timing = Timing { tick_ms: a.tick_ms, deadline_fraction: a.deadline_fraction };

@@ -200,34 +200,38 @@ impl Options {
     }
 }
 
-pub fn run(a: LaunchArgs) -> ExitCode {
-    let scn = match Scenario::load(&a.scenario) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let opt = match Options::new(a, &scn) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    match launch(&opt, &scn) {
-        Ok(summary) => {
-            if summary.base.status == MissionStatus::Aborted {
-                ExitCode::FAILURE
-            } else {
-                ExitCode::SUCCESS
-            }
-        }
-        Err(e) => {
-            eprintln!("[launch] error: {e}");
-            ExitCode::FAILURE
+/// Why `planner launch` did not end with a mission summary that is not `aborted`.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// The command line or the scenario (exit status 2).
+    #[error("{0}")]
+    Input(String),
+    /// The run could not be set up or its outputs not written.
+    #[error("{0}")]
+    Run(String),
+    /// The summary was written and says `aborted`.
+    #[error("the mission was aborted: {0}")]
+    Aborted(String),
+}
+
+impl LaunchError {
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            LaunchError::Input(_) => ExitCode::from(2),
+            _ => ExitCode::FAILURE,
         }
     }
+}
+
+/// `planner launch`: runs the mission; the summary is written in every case but an input error.
+pub fn run(a: LaunchArgs) -> Result<LaunchSummary, LaunchError> {
+    let scn = Scenario::load(&a.scenario).map_err(|e| LaunchError::Input(e.to_string()))?;
+    let opt = Options::new(a, &scn).map_err(LaunchError::Input)?;
+    let summary = launch(&opt, &scn).map_err(LaunchError::Run)?;
+    if summary.base.status == MissionStatus::Aborted {
+        return Err(LaunchError::Aborted(summary.base.reason.clone().unwrap_or_default()));
+    }
+    Ok(summary)
 }
 
 struct Progress {
