@@ -3,9 +3,11 @@
 //! - [`scenario`]: the scenario file (TOML, validated with the bad key named).
 //! - [`model`]: geometry, the agent's dynamics (`x_t = Phi x_{t-1} + Gamma u_{t-1}`), the camera
 //!   (`r(d) = 2 d tan(phi/2)`), search cuboids and their coverage.
+//! - [`coverage`]: the camera coverage of a flown path, with occlusion (the summary's `coverage`).
 //! - [`map`]: wire maps ([`interfaces::MapSample`]) to and from the scenario's boxes.
 //! - [`reveal`]: the mapping stand-in that reveals the ground truth within sensing range.
 
+pub mod coverage;
 pub mod map;
 pub mod model;
 pub mod reveal;
