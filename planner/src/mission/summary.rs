@@ -1,6 +1,10 @@
 //! The mission summary, computed once from the flown path on the ground truth, for `planner
 //! simulate` and `planner launch` alike: coverage, clearance with the first contact, the status
 //! and its reasons. The status cannot hide a contact: any clearance below 0 is `collision`.
+//!
+//! `coverage` is the camera's ([`world::coverage`]): the flown path sampled at 10 Hz, the gimbal on
+//! the face whose zone holds the UAV, occlusion checked. `cuboid_coverage` keeps the older measure
+//! (footprints of flown steps inside cuboids, no occlusion) so the two can be compared.
 
 use serde::Serialize;
 
@@ -9,6 +13,7 @@ use crate::model::cuboids::{coverage, SearchCuboid};
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
 use crate::search::Formulation;
+use world::coverage::{camera_coverage, sample_path, CameraCoverage, CoverageSettings, FaceCoverage, FaceGrid};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -122,8 +127,23 @@ pub struct Summary {
     pub cuboids_total: usize,
     /// Cuboids of the ground truth the flown path passed through.
     pub cuboids_visited: usize,
-    /// Fraction of the searched face area imaged from the flown positions inside cuboids.
+    /// Share of all searched face area the camera imaged along the flown path, at the resolution
+    /// band around `d` and with a clear line of sight (`world::coverage`).
     pub coverage: f64,
+    /// Share of the imageable face area imaged (all area less `occluded_fraction`).
+    pub imageable_coverage: f64,
+    /// Share of the searched face area that no admissible camera position can image.
+    pub occluded_fraction: f64,
+    /// The older measure: footprints of flown search steps lying inside a cuboid of the face, the
+    /// camera square to it, no occlusion (`model::cuboids::coverage`).
+    pub cuboid_coverage: f64,
+    /// `coverage` per face, with the boxes that hide any occluded area.
+    pub coverage_per_face: Vec<FaceCoverage>,
+    /// Face grid and camera-sample sizes behind `coverage`.
+    pub coverage_settings: CoverageSettings,
+    /// The rasterised faces (imaged / not / occluded), for the face-coverage picture.
+    #[serde(skip)]
+    pub face_grids: Vec<FaceGrid>,
     /// Minimum distance of the flown polyline to any obstacle or object box [m] (< 0: contact).
     pub min_clearance_m: f64,
     /// The first contact, whenever `min_clearance_m < 0`.
@@ -192,7 +212,8 @@ pub fn summarize(
         }
         prev = *p;
     }
-    let cov = if imaged.is_empty() { 0.0 } else { coverage(&scn.objects, cuboids, scn.camera.fov_deg, &imaged).fraction };
+    let cuboid_coverage = if imaged.is_empty() { 0.0 } else { coverage(&scn.objects, cuboids, scn.camera.fov_deg, &imaged).fraction };
+    let camera = flown_camera_coverage(scn, path);
     let boxes = labelled_boxes(scn);
     let (clearance, first_contact) = clearance_and_contact(path, &boxes);
     let seen = visited.iter().filter(|v| **v).count();
@@ -248,7 +269,13 @@ pub fn summarize(
         search_steps: facts.search_steps,
         cuboids_total: cuboids.len(),
         cuboids_visited: seen,
-        coverage: cov,
+        coverage: camera.fraction,
+        imageable_coverage: camera.imageable_fraction,
+        occluded_fraction: camera.occluded_fraction,
+        cuboid_coverage,
+        coverage_per_face: camera.per_face,
+        coverage_settings: camera.settings,
+        face_grids: camera.grids,
         min_clearance_m: clearance,
         first_contact,
         tick_ms: Percentiles::of(&facts.tick_ms),
@@ -259,6 +286,14 @@ pub fn summarize(
         assessment: facts.assessment.clone(),
         unreachable: facts.unreachable.clone(),
     }
+}
+
+/// The camera coverage of the whole flown path (every phase: the camera images whatever it flies
+/// past), on the ground truth, the path sampled at [`CoverageSettings::sample_hz`].
+pub fn flown_camera_coverage(scn: &Scenario, path: &FlownPath) -> CameraCoverage {
+    let settings = CoverageSettings::default();
+    let samples = sample_path(&path.start, &path.positions, path.dt, settings.sample_hz);
+    camera_coverage(scn, &samples, &settings)
 }
 
 /// Per cuboid: a position of the flown search phase lies inside it (`V(n)` on the ground truth).
