@@ -68,7 +68,9 @@ fn run_simulate(a: &SimulateArgs) -> ExitCode {
             eprintln!("error: {}: cannot write trajectory.csv: {e}", dir.display());
             return ExitCode::FAILURE;
         }
-        match write_plots(dir, &result.log) {
+        match write_plots(dir, &result.log)
+            .and_then(|f| planner::report::face_coverage::with_face_coverage(f, dir, &s.scenario, &s.face_grids))
+        {
             Ok(files) => {
                 eprintln!("[out] {}", dir.join("trajectory.csv").display());
                 for f in files {

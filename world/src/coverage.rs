@@ -88,7 +88,8 @@ impl FaceGrid {
     /// Point indices along one lateral axis whose centres lie in `[lo, hi]`.
     fn index_range(&self, axis: usize, lo: f64, hi: f64) -> std::ops::Range<usize> {
         let (i, j) = lateral_axes(self.face.axis());
-        let (min, c, n) = if axis == 0 { (self.rect.min[i], self.cell()[0], self.n[0]) } else { (self.rect.min[j], self.cell()[1], self.n[1]) };
+        let (min, c, n) =
+            if axis == 0 { (self.rect.min[i], self.cell()[0], self.n[0]) } else { (self.rect.min[j], self.cell()[1], self.n[1]) };
         let first = ((lo - min) / c - 0.5).ceil().max(0.0) as usize;
         let last = ((hi - min) / c - 0.5).floor();
         if last < 0.0 {
