@@ -11,7 +11,7 @@ use crate::assessment::AssessmentPlan;
 use crate::mission::reveal::MapReveal;
 use crate::mission::summary::{summarize, visited_on, AssessmentSummary, FlownPath, PlannerFacts, Summary, UnreachableCuboid};
 use crate::mission::{Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
-use crate::model::cuboids::{search_cuboids, SearchCuboid};
+use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
 use crate::model::dynamics::AgentState;
 use crate::report::{FlightLog, TickRecord};
 use crate::scenario::Scenario;
@@ -151,7 +151,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
             );
         }
     }
-    let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, opt.cuboid_mode(scn), scn.search.cuboid_depth);
+    let cuboids = scenario_cuboids(scn, opt.cuboid_mode(scn));
     facts.end = core.end().map_or("stopped", |e| e.as_str()).to_string();
     facts.unreachable = unreachable_on(&cuboids, core.visits().cuboids(), core.unreachable());
     facts.assessment = assessment_summary(&core);

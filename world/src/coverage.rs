@@ -52,7 +52,8 @@ pub struct FaceGrid {
 }
 
 impl FaceGrid {
-    fn new(object: usize, face: Face, bounds: &Aabb, grid_m: f64) -> Self {
+    /// The face `face` of `bounds` (or a flat cell of it) rasterised at `grid_m` or finer.
+    pub fn new(object: usize, face: Face, bounds: &Aabb, grid_m: f64) -> Self {
         let rect = face_rect(bounds, face);
         let (i, j) = lateral_axes(face.axis());
         let count = |len: f64| ((len / grid_m) - 1e-9).ceil().max(1.0) as usize;
@@ -81,7 +82,7 @@ impl FaceGrid {
     }
 
     /// Camera distance from the face plane, positive in front of the face.
-    fn depth_of(&self, p: &Vec3) -> f64 {
+    pub fn depth_of(&self, p: &Vec3) -> f64 {
         self.face.sign() * (p[self.face.axis()] - self.plane())
     }
 
@@ -116,7 +117,7 @@ pub fn resolution_band(d: f64, w: f64) -> [f64; 2] {
 
 /// Per face: the scenario's boxes that can stand between a camera in the face's zone and the face
 /// (obstacles and the other objects), as indices into [`Scenario::keep_out_boxes`].
-fn blockers_of(scn: &Scenario, grid: &FaceGrid, band: [f64; 2]) -> Vec<usize> {
+pub fn blockers_of(scn: &Scenario, grid: &FaceGrid, band: [f64; 2]) -> Vec<usize> {
     let k = grid.face.axis();
     let (i, j) = lateral_axes(k);
     let reach = 0.5 * footprint_side(band[1], scn.camera.fov_deg);

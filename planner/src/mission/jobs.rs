@@ -8,7 +8,7 @@ use interfaces::MapSample;
 
 use super::options::PlannerOptions;
 use crate::assessment::{plan_assessment, plan_assessment_avoiding, AssessmentPlan};
-use crate::model::cuboids::{search_cuboids, SearchCuboid};
+use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
 use crate::model::dynamics::AgentState;
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
@@ -143,7 +143,7 @@ impl Worker {
         // not shrink below them (the soak's planner RSS jumped with the mission loops).
         self.mpc = None;
         let scn = super::scenario_on_map(&self.scenario, map);
-        let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, self.options.cuboid_mode(&scn), scn.search.cuboid_depth);
+        let cuboids = scenario_cuboids(&scn, self.options.cuboid_mode(&scn));
         // Faces the map marks as searched: their cuboids start visited.
         let preset_visited: Vec<bool> = cuboids
             .iter()

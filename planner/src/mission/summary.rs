@@ -9,7 +9,7 @@
 use serde::Serialize;
 
 use super::box_label;
-use crate::model::cuboids::{coverage, SearchCuboid};
+use crate::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchCuboid};
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
 use crate::search::Formulation;
@@ -139,6 +139,11 @@ pub struct Summary {
     pub cuboid_coverage: f64,
     /// `coverage` per face, with the boxes that hide any occluded area.
     pub coverage_per_face: Vec<FaceCoverage>,
+    /// Face area no position can image, with the box that hides it ("object[0] -x: 444.0 m^2
+    /// hidden by obstacle[0] [...]").
+    pub unimageable: Vec<String>,
+    /// Cuboids of the ground truth moved or dropped because their cell was hidden from them.
+    pub cuboid_adjustments: Vec<CuboidAdjustment>,
     /// Face grid and camera-sample sizes behind `coverage`.
     pub coverage_settings: CoverageSettings,
     /// The rasterised faces (imaged / not / occluded), for the face-coverage picture.
@@ -214,6 +219,12 @@ pub fn summarize(
     }
     let cuboid_coverage = if imaged.is_empty() { 0.0 } else { coverage(&scn.objects, cuboids, scn.camera.fov_deg, &imaged).fraction };
     let camera = flown_camera_coverage(scn, path);
+    let unimageable = camera
+        .per_face
+        .iter()
+        .flat_map(|f| f.hidden_by.iter().map(move |(by, area)| format!("object[{}] {}: {area:.1} m^2 hidden by {by}", f.object, f.face)))
+        .collect();
+    let (_, cuboid_adjustments) = visible_cuboids(scn, options.cuboid_mode(scn));
     let boxes = labelled_boxes(scn);
     let (clearance, first_contact) = clearance_and_contact(path, &boxes);
     let seen = visited.iter().filter(|v| **v).count();
@@ -274,6 +285,8 @@ pub fn summarize(
         occluded_fraction: camera.occluded_fraction,
         cuboid_coverage,
         coverage_per_face: camera.per_face,
+        unimageable,
+        cuboid_adjustments,
         coverage_settings: camera.settings,
         face_grids: camera.grids,
         min_clearance_m: clearance,

@@ -8,7 +8,8 @@ use serde::Serialize;
 
 use super::camera::footprint_side;
 use super::geometry::{Aabb, Vec3};
-use crate::scenario::{CuboidMode, Face, ObjectOfInterest};
+use crate::coverage::{blockers_of, first_blocker, imageable, keep_out_label, resolution_band, CoverageSettings, FaceGrid};
+use crate::scenario::{CuboidMode, Face, ObjectOfInterest, Scenario};
 
 /// Smallest lateral tolerance a `guaranteed` cuboid is given [m]; faces are split one cell finer
 /// than the paper's count when needed to keep it.
@@ -113,6 +114,119 @@ pub fn search_cuboids(objects: &[ObjectOfInterest], fov_deg: f64, mode: CuboidMo
         }
     }
     out
+}
+
+/// A cuboid from which its cell could not be fully seen, and what was done with it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CuboidAdjustment {
+    pub object: usize,
+    pub face: &'static str,
+    /// The face cell of the cuboid.
+    pub cell: Aabb,
+    /// `moved` (by `shift`, to where it sees every imageable point of the cell) or `dropped` (no
+    /// such place within a footprint's half-side).
+    pub action: &'static str,
+    /// Lateral shift of a moved cuboid [m] (zero when dropped).
+    pub shift: Vec3,
+    /// The box that hid the cell from the generated cuboid.
+    pub hidden_by: String,
+    /// Share of the cell that no admissible position can image (not asked of any cuboid).
+    pub occluded_fraction: f64,
+}
+
+/// Spacing of the cell points tested from a cuboid [m].
+const CELL_TEST_GRID_M: f64 = 1.0;
+/// Step of the lateral shifts tried for a cuboid that cannot see its cell [m].
+const SHIFT_STEP_M: f64 = 1.0;
+
+/// Where the cell is hidden from the cuboid `bounds`: tested from its 8 corners and centre (those
+/// inside a grown keep-out box are skipped: the UAV is never there), on the cell's imageable
+/// points `targets`. Every target inside a test position's footprint `r(delta)` (camera_model)
+/// must be in line of sight, and in `guaranteed` mode every target must be inside it.
+fn hidden_from(scn: &Scenario, grid: &FaceGrid, bounds: &Aabb, targets: &[Vec3], blockers: &[usize], mode: CuboidMode) -> Option<usize> {
+    let boxes = scn.keep_out_boxes();
+    let margin = scn.agent.safety_margin;
+    let (i, j) = lateral_axes(grid.face.axis());
+    let positions = (0..8).map(|c| [0, 1, 2].map(|a| if c >> a & 1 == 1 { bounds.max[a] } else { bounds.min[a] })).chain([bounds.centre()]);
+    for p in positions.filter(|p| !boxes.iter().any(|b| b.inflated(margin).contains_strictly(p, 0.0))) {
+        let half = 0.5 * footprint_side(grid.depth_of(&p), scn.camera.fov_deg) + 1e-9;
+        for q in targets {
+            let inside = (q[i] - p[i]).abs() <= half && (q[j] - p[j]).abs() <= half;
+            if !inside && mode == CuboidMode::Guaranteed {
+                // The footprint no longer holds the cell: the nearest box in the way is still the reason.
+                return Some(first_blocker(&p, &grid.point(0, 0), &boxes, blockers).unwrap_or(usize::MAX));
+            }
+            if inside {
+                if let Some(n) = first_blocker(&p, q, &boxes, blockers) {
+                    return Some(n);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// The scenario's search cuboids with none that cannot see its cell (issue 14 item 2): each
+/// cuboid of [`search_cuboids`] is tested with [`hidden_from`] against the points of its cell that
+/// some admissible position can image ([`imageable`]); one that fails is moved laterally by the
+/// smallest shift (1 m steps, up to half a footprint) that passes and keeps its centre out of the
+/// grown keep-out boxes, else dropped. Both are listed.
+pub fn visible_cuboids(scn: &Scenario, mode: CuboidMode) -> (Vec<SearchCuboid>, Vec<CuboidAdjustment>) {
+    let settings = CoverageSettings::default();
+    let boxes = scn.keep_out_boxes();
+    let margin = scn.agent.safety_margin;
+    let mut kept = Vec::new();
+    let mut adjustments = Vec::new();
+    for c in search_cuboids(&scn.objects, scn.camera.fov_deg, mode, scn.search.cuboid_depth) {
+        let grid = FaceGrid::new(c.object, c.face, &c.cell, CELL_TEST_GRID_M);
+        let blockers = blockers_of(scn, &grid, resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth));
+        if blockers.is_empty() {
+            kept.push(c);
+            continue;
+        }
+        let points: Vec<Vec3> = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b)).collect();
+        let targets: Vec<Vec3> = points.iter().copied().filter(|q| imageable(scn, &grid, q, &blockers, &settings).is_ok()).collect();
+        let Some(hider) = hidden_from(scn, &grid, &c.bounds, &targets, &blockers, mode) else {
+            kept.push(c);
+            continue;
+        };
+        let (i, j) = lateral_axes(c.face.axis());
+        let reach = (0.5 * footprint_side(c.depth_range[0], scn.camera.fov_deg) / SHIFT_STEP_M).floor() as i64;
+        let mut shifts: Vec<(i64, i64)> = (-reach..=reach).flat_map(|u| (-reach..=reach).map(move |v| (u, v))).filter(|s| *s != (0, 0)).collect();
+        shifts.sort_by_key(|(u, v)| (u * u + v * v, *u, *v));
+        let moved = shifts.into_iter().find_map(|(u, v)| {
+            let mut shift = [0.0; 3];
+            shift[i] = u as f64 * SHIFT_STEP_M;
+            shift[j] = v as f64 * SHIFT_STEP_M;
+            let b = Aabb::new([0, 1, 2].map(|k| c.bounds.min[k] + shift[k]), [0, 1, 2].map(|k| c.bounds.max[k] + shift[k]));
+            let free = !boxes.iter().any(|o| o.inflated(margin).contains(&b.centre(), 0.0));
+            (free && hidden_from(scn, &grid, &b, &targets, &blockers, mode).is_none()).then_some((b, shift))
+        });
+        let hidden_by = if hider < boxes.len() { keep_out_label(scn, hider) } else { "the footprint (the cell is wider than it)".into() };
+        let occluded_fraction = 1.0 - targets.len() as f64 / points.len().max(1) as f64;
+        let face = c.face.name();
+        match moved {
+            Some((bounds, shift)) => {
+                adjustments.push(CuboidAdjustment { object: c.object, face, cell: c.cell, action: "moved", shift, hidden_by, occluded_fraction });
+                kept.push(SearchCuboid { bounds, ..c });
+            }
+            None => adjustments.push(CuboidAdjustment {
+                object: c.object,
+                face,
+                cell: c.cell,
+                action: "dropped",
+                shift: [0.0; 3],
+                hidden_by,
+                occluded_fraction,
+            }),
+        }
+    }
+    (kept, adjustments)
+}
+
+/// The search cuboids the mission plans with: [`visible_cuboids`] of the scenario (or map).
+pub fn scenario_cuboids(scn: &Scenario, mode: CuboidMode) -> Vec<SearchCuboid> {
+    visible_cuboids(scn, mode).0
 }
 
 /// Area of the union of axis-aligned rectangles `[x0, x1] x [y0, y1]` (coordinate compression).

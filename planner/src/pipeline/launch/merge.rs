@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
 use crate::mission::summary::{summarize, visited_on, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
-use crate::model::cuboids::{search_cuboids, SearchCuboid};
+use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
 use crate::model::geometry::Aabb;
 use crate::pipeline::run_report::{ControllerReport, EstimatorReport, PlannerReport};
 use crate::report::csv::write_trajectory_csv;
@@ -93,7 +93,7 @@ pub(super) fn merge(
     } else {
         "recorded states (state service)"
     };
-    let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, opt.planner.cuboid_mode(scn), scn.search.cuboid_depth);
+    let cuboids = scenario_cuboids(scn, opt.planner.cuboid_mode(scn));
     let mut ticks = Vec::new();
     let start = flown.first().map_or(scn.agent.start, |t| t.position);
     let mut path = FlownPath { dt: scn.agent.dt, start, ..Default::default() };
