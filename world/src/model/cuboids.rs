@@ -123,8 +123,8 @@ pub struct CuboidAdjustment {
     pub face: &'static str,
     /// The face cell of the cuboid.
     pub cell: Aabb,
-    /// `moved` (by `shift`, to where it sees every imageable point of the cell) or `dropped` (no
-    /// such place within a footprint's half-side).
+    /// `moved` (by `shift`, to where it sees every imageable point of the cell), `split` (a
+    /// quarter of a hidden cell, given its own cuboid, which sees it) or `dropped` (none of these).
     pub action: &'static str,
     /// Lateral shift of a moved cuboid [m] (zero when dropped).
     pub shift: Vec3,
@@ -166,62 +166,138 @@ fn hidden_from(scn: &Scenario, grid: &FaceGrid, bounds: &Aabb, targets: &[Vec3],
     None
 }
 
+/// The cuboid of `cell` (a flat face cell) at camera distances `depth_range`, sized as
+/// [`search_cuboids`] sizes it in `mode`.
+fn cuboid_for(object: usize, face: Face, cell: Aabb, depth_range: [f64; 2], mode: CuboidMode, fov_deg: f64) -> SearchCuboid {
+    let k = face.axis();
+    let (i, j) = lateral_axes(k);
+    let plane = cell.min[k];
+    let mut cub = cell;
+    let (n0, n1) = (plane + face.sign() * depth_range[0], plane + face.sign() * depth_range[1]);
+    cub.min[k] = n0.min(n1);
+    cub.max[k] = n0.max(n1);
+    if mode == CuboidMode::Guaranteed {
+        let r_lo = footprint_side(depth_range[0], fov_deg); // (camera_model)
+        for a in [i, j] {
+            let (c, w) = (0.5 * (cell.min[a] + cell.max[a]), 0.5 * (r_lo - (cell.max[a] - cell.min[a])));
+            cub.min[a] = c - w;
+            cub.max[a] = c + w;
+        }
+    }
+    SearchCuboid { object, face, cell, bounds: cub, depth_range }
+}
+
+/// Times a hidden cell is split into quarters before its cuboid is dropped (30 m -> 7.5 m cells).
+const MAX_SPLITS: usize = 2;
+
 /// The scenario's search cuboids with none that cannot see its cell (issue 14 item 2): each
 /// cuboid of [`search_cuboids`] is tested with [`hidden_from`] against the points of its cell that
-/// some admissible position can image ([`imageable`]); one that fails is moved laterally by the
+/// some admissible position can image ([`imageable`]). One that fails is moved laterally by the
 /// smallest shift (1 m steps, up to half a footprint) that passes and keeps its centre out of the
-/// grown keep-out boxes, else dropped. Both are listed.
+/// grown keep-out boxes; else its cell is split into quarters, each with its own cuboid, tested
+/// the same way (at most [`MAX_SPLITS`] times; a quarter with nothing imageable gets no cuboid);
+/// what still fails is dropped. Every change is listed.
 pub fn visible_cuboids(scn: &Scenario, mode: CuboidMode) -> (Vec<SearchCuboid>, Vec<CuboidAdjustment>) {
-    let settings = CoverageSettings::default();
-    let boxes = scn.keep_out_boxes();
-    let margin = scn.agent.safety_margin;
     let mut kept = Vec::new();
     let mut adjustments = Vec::new();
     for c in search_cuboids(&scn.objects, scn.camera.fov_deg, mode, scn.search.cuboid_depth) {
-        let grid = FaceGrid::new(c.object, c.face, &c.cell, CELL_TEST_GRID_M);
-        let blockers = blockers_of(scn, &grid, resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth));
-        if blockers.is_empty() {
-            kept.push(c);
-            continue;
-        }
-        let points: Vec<Vec3> = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b)).collect();
-        let targets: Vec<Vec3> = points.iter().copied().filter(|q| imageable(scn, &grid, q, &blockers, &settings).is_ok()).collect();
-        let Some(hider) = hidden_from(scn, &grid, &c.bounds, &targets, &blockers, mode) else {
-            kept.push(c);
-            continue;
-        };
-        let (i, j) = lateral_axes(c.face.axis());
-        let reach = (0.5 * footprint_side(c.depth_range[0], scn.camera.fov_deg) / SHIFT_STEP_M).floor() as i64;
-        let mut shifts: Vec<(i64, i64)> = (-reach..=reach).flat_map(|u| (-reach..=reach).map(move |v| (u, v))).filter(|s| *s != (0, 0)).collect();
-        shifts.sort_by_key(|(u, v)| (u * u + v * v, *u, *v));
-        let moved = shifts.into_iter().find_map(|(u, v)| {
-            let mut shift = [0.0; 3];
-            shift[i] = u as f64 * SHIFT_STEP_M;
-            shift[j] = v as f64 * SHIFT_STEP_M;
-            let b = Aabb::new([0, 1, 2].map(|k| c.bounds.min[k] + shift[k]), [0, 1, 2].map(|k| c.bounds.max[k] + shift[k]));
-            let free = !boxes.iter().any(|o| o.inflated(margin).contains(&b.centre(), 0.0));
-            (free && hidden_from(scn, &grid, &b, &targets, &blockers, mode).is_none()).then_some((b, shift))
-        });
-        let hidden_by = if hider < boxes.len() { keep_out_label(scn, hider) } else { "the footprint (the cell is wider than it)".into() };
-        let occluded_fraction = 1.0 - targets.len() as f64 / points.len().max(1) as f64;
-        let face = c.face.name();
-        match moved {
-            Some((bounds, shift)) => {
-                adjustments.push(CuboidAdjustment { object: c.object, face, cell: c.cell, action: "moved", shift, hidden_by, occluded_fraction });
-                kept.push(SearchCuboid { bounds, ..c });
-            }
-            None => adjustments.push(CuboidAdjustment {
-                object: c.object,
-                face,
-                cell: c.cell,
-                action: "dropped",
-                shift: [0.0; 3],
-                hidden_by,
-                occluded_fraction,
-            }),
-        }
+        place_visible(scn, mode, c, 0, &mut kept, &mut adjustments);
     }
     (kept, adjustments)
+}
+
+fn place_visible(
+    scn: &Scenario,
+    mode: CuboidMode,
+    c: SearchCuboid,
+    splits: usize,
+    kept: &mut Vec<SearchCuboid>,
+    adjustments: &mut Vec<CuboidAdjustment>,
+) {
+    let settings = CoverageSettings::default();
+    let boxes = scn.keep_out_boxes();
+    let margin = scn.agent.safety_margin;
+    let grid = FaceGrid::new(c.object, c.face, &c.cell, CELL_TEST_GRID_M);
+    let blockers = blockers_of(scn, &grid, resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth));
+    if blockers.is_empty() {
+        kept.push(c);
+        return;
+    }
+    let points: Vec<Vec3> = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b)).collect();
+    let targets: Vec<Vec3> = points.iter().copied().filter(|q| imageable(scn, &grid, q, &blockers, &settings).is_ok()).collect();
+    if targets.is_empty() && splits > 0 {
+        return;
+    }
+    let Some(hider) = hidden_from(scn, &grid, &c.bounds, &targets, &blockers, mode) else {
+        if splits > 0 {
+            adjustments.push(adjustment(scn, &c, "split", [0.0; 3], None, &targets, &points));
+        }
+        kept.push(c);
+        return;
+    };
+    let (i, j) = lateral_axes(c.face.axis());
+    let reach = (0.5 * footprint_side(c.depth_range[0], scn.camera.fov_deg) / SHIFT_STEP_M).floor() as i64;
+    let mut shifts: Vec<(i64, i64)> =
+        (-reach..=reach).flat_map(|u| (-reach..=reach).map(move |v| (u, v))).filter(|s| *s != (0, 0)).collect();
+    shifts.sort_by_key(|(u, v)| (u * u + v * v, *u, *v));
+    let moved = shifts.into_iter().find_map(|(u, v)| {
+        let mut shift = [0.0; 3];
+        shift[i] = u as f64 * SHIFT_STEP_M;
+        shift[j] = v as f64 * SHIFT_STEP_M;
+        let b = Aabb::new([0, 1, 2].map(|k| c.bounds.min[k] + shift[k]), [0, 1, 2].map(|k| c.bounds.max[k] + shift[k]));
+        let free = !boxes.iter().any(|o| o.inflated(margin).contains(&b.centre(), 0.0));
+        (free && hidden_from(scn, &grid, &b, &targets, &blockers, mode).is_none()).then_some((b, shift))
+    });
+    if let Some((bounds, shift)) = moved {
+        adjustments.push(adjustment(scn, &c, "moved", shift, Some(hider), &targets, &points));
+        kept.push(SearchCuboid { bounds, ..c });
+        return;
+    }
+    if splits < MAX_SPLITS {
+        let mid = [0.5 * (c.cell.min[i] + c.cell.max[i]), 0.5 * (c.cell.min[j] + c.cell.max[j])];
+        for (lo_i, lo_j) in [(true, true), (false, true), (true, false), (false, false)] {
+            let mut q = c.cell;
+            if lo_i {
+                q.max[i] = mid[0]
+            } else {
+                q.min[i] = mid[0]
+            }
+            if lo_j {
+                q.max[j] = mid[1]
+            } else {
+                q.min[j] = mid[1]
+            }
+            let sub = cuboid_for(c.object, c.face, q, c.depth_range, mode, scn.camera.fov_deg);
+            place_visible(scn, mode, sub, splits + 1, kept, adjustments);
+        }
+        return;
+    }
+    adjustments.push(adjustment(scn, &c, "dropped", [0.0; 3], Some(hider), &targets, &points));
+}
+
+fn adjustment(
+    scn: &Scenario,
+    c: &SearchCuboid,
+    action: &'static str,
+    shift: Vec3,
+    hider: Option<usize>,
+    targets: &[Vec3],
+    points: &[Vec3],
+) -> CuboidAdjustment {
+    let hidden_by = match hider {
+        Some(n) if n < scn.keep_out_boxes().len() => keep_out_label(scn, n),
+        Some(_) => "the footprint (the cell is wider than it)".into(),
+        None => "(a quarter of a hidden cell, which it sees)".into(),
+    };
+    CuboidAdjustment {
+        object: c.object,
+        face: c.face.name(),
+        cell: c.cell,
+        action,
+        shift,
+        hidden_by,
+        occluded_fraction: 1.0 - targets.len() as f64 / points.len().max(1) as f64,
+    }
 }
 
 /// The search cuboids the mission plans with: [`visible_cuboids`] of the scenario (or map).
