@@ -430,6 +430,58 @@ mod tests {
         assert!((coverage(&[o], &cubs, 60.0, &centres).fraction - 1.0).abs() < 1e-9);
     }
 
+    fn fig5_cube_with(obstacles: &str) -> Scenario {
+        let text = format!(
+            "name = \"t\"\n[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [60.0, 230.0, 10.0]\n\
+             [camera]\nfov_deg = 60.0\n[search]\nhorizon = 5\nweights = [0.3, 0.001, 1.5]\nmax_steps = 10\n\
+             [bounds]\nmin = [0.0, 0.0, 0.0]\nmax = [600.0, 400.0, 120.0]\n\
+             [[object]]\nmin = [225.0, 180.0, 0.0]\nmax = [285.0, 240.0, 60.0]\ndistance = 27.0\nfaces = [\"-x\", \"+y\", \"+x\", \"-y\"]\n{obstacles}"
+        );
+        Scenario::parse(&text, std::path::Path::new("t.toml")).expect("scenario")
+    }
+
+    #[test]
+    fn cuboids_that_see_their_cells_are_left_alone() {
+        // An obstacle far from every zone changes nothing.
+        let scn = fig5_cube_with("[[obstacle]]\nmin = [500.0, 20.0, 0.0]\nmax = [520.0, 40.0, 30.0]\n");
+        for mode in [CuboidMode::Paper, CuboidMode::Guaranteed] {
+            let (kept, adjusted) = visible_cuboids(&scn, mode);
+            assert_eq!(kept, search_cuboids(&scn.objects, 60.0, mode, 2.0), "{mode:?}");
+            assert!(adjusted.is_empty());
+        }
+    }
+
+    #[test]
+    fn a_pillar_in_front_of_a_face_replaces_the_cuboids_behind_it_and_no_other() {
+        // scenarios/occluded-face.toml: a pillar 2-4 m off the -x face (plane x = 225), y in [195, 210].
+        let scn = fig5_cube_with("[[obstacle]]\nmin = [221.0, 195.0, 0.0]\nmax = [223.0, 210.0, 45.0]\n");
+        let all = search_cuboids(&scn.objects, 60.0, CuboidMode::Guaranteed, 2.0);
+        let (kept, adjusted) = visible_cuboids(&scn, CuboidMode::Guaranteed);
+        // The 12 cuboids of the other faces and the two -x cells above y = 210 are untouched.
+        let untouched: Vec<&SearchCuboid> = all.iter().filter(|c| c.face != Face::MinusX || c.cell.min[1] >= 210.0).collect();
+        assert_eq!(untouched.len(), 14);
+        assert!(untouched.iter().all(|c| kept.contains(c)));
+        // Both cells behind the pillar (y in [180, 210]) were replaced, and the reason names the pillar.
+        for c in all.iter().filter(|c| c.face == Face::MinusX && c.cell.min[1] < 210.0) {
+            assert!(!kept.contains(c), "{:?}", c.cell);
+        }
+        assert!(adjusted.iter().filter(|a| a.action == "dropped").all(|a| a.hidden_by.starts_with("obstacle[0]")));
+        // No kept cuboid looks at its cell centre through the pillar.
+        let pillar = scn.obstacles[0];
+        for c in &kept {
+            let cell_centre = c.cell.centre();
+            assert!(!pillar.segment_intersects(&c.bounds.centre(), &cell_centre), "{:?}", c.cell);
+        }
+        // Quarters of the hidden cells took their place: some area, less than the two cells had.
+        let new_on_face: f64 = kept
+            .iter()
+            .filter(|c| c.face == Face::MinusX && c.cell.min[1] < 210.0)
+            .map(|c| (c.cell.max[1] - c.cell.min[1]) * (c.cell.max[2] - c.cell.min[2]))
+            .sum();
+        assert!(new_on_face > 0.0 && new_on_face < 1800.0, "{new_on_face}");
+        assert!(adjusted.iter().any(|a| a.action == "split") && adjusted.iter().any(|a| a.action == "dropped"));
+    }
+
     #[test]
     fn union_area_counts_overlap_once() {
         let a = union_area(&[[0.0, 2.0, 0.0, 2.0], [1.0, 3.0, 1.0, 3.0]]);
