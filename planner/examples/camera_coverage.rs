@@ -45,7 +45,13 @@ fn main() -> ExitCode {
         }
     }
     let c = flown_camera_coverage(&scn, &path);
-    println!("steps {} coverage {:.4} imageable {:.4} occluded {:.4}", path.positions.len(), c.fraction, c.imageable_fraction, c.occluded_fraction);
+    println!(
+        "steps {} coverage {:.4} imageable {:.4} occluded {:.4}",
+        path.positions.len(),
+        c.fraction,
+        c.imageable_fraction,
+        c.occluded_fraction
+    );
     for f in &c.per_face {
         println!("  object[{}] {}: imaged {:.4}, occluded {:.1} m^2", f.object, f.face, f.fraction, f.occluded_m2);
     }
