@@ -44,7 +44,18 @@ fn main() -> ExitCode {
             }
         }
     }
+    let t0 = std::time::Instant::now();
     let c = flown_camera_coverage(&scn, &path);
+    let coverage_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t0 = std::time::Instant::now();
+    let (cuboids, adjusted) = planner::model::cuboids::visible_cuboids(&scn, scn.search.cuboid_mode);
+    let cuboids_ms = t0.elapsed().as_secs_f64() * 1e3;
+    eprintln!(
+        "camera coverage {coverage_ms:.0} ms ({} samples); visible_cuboids {cuboids_ms:.0} ms ({} cuboids, {} adjusted)",
+        c.samples,
+        cuboids.len(),
+        adjusted.len()
+    );
     println!(
         "steps {} coverage {:.4} imageable {:.4} occluded {:.4}",
         path.positions.len(),
