@@ -267,7 +267,8 @@ pub(super) fn write_outputs(opt: &Options, m: &Merged) -> Result<(), String> {
         eprintln!("[out] {}", dir.join("trajectory.csv").display());
         for f in write_plots(dir, &m.log)
             .and_then(|f| crate::report::face_coverage::with_face_coverage(f, dir, &m.summary.base.scenario, &m.summary.base.face_grids))
-            .map_err(|e| format!("{}: cannot write plots: {e}", dir.display()))? {
+            .map_err(|e| format!("{}: cannot write plots: {e}", dir.display()))?
+        {
             eprintln!("[out] {}", f.display());
         }
     }
