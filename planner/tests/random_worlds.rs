@@ -76,7 +76,12 @@ fn check_seed(seed: u64) -> String {
         let why = s.unreachable.iter().find(|u| u.cuboid == n).unwrap_or_else(|| panic!("{name}: cuboid {n} neither visited nor reported"));
         let named = boxes.iter().position(|(label, _)| why.reason.contains(&format!("inside {label} (grown by the safety margin)")));
         let Some(i) = named else { panic!("{name}: cuboid {n} {c:?}: the reason names no keep-out box: {:?}", why.reason) };
-        assert!(grown[i].contains(&c.centre(), 1e-6), "{name}: cuboid {n}'s centre {:?} is not inside {} grown by {margin} m", c.centre(), boxes[i].0);
+        assert!(
+            grown[i].contains(&c.centre(), 1e-6),
+            "{name}: cuboid {n}'s centre {:?} is not inside {} grown by {margin} m",
+            c.centre(),
+            boxes[i].0
+        );
         if let Some(p) = has_free_point(c, &grown, &scn.bounds) {
             panic!("{name}: cuboid {n} declared unreachable ({}), but {p:?} in it is free", why.reason);
         }
