@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION};
+use interfaces::{monotonic_ns, services, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION};
 use serde_json::Value;
 use tests::{bin_dir, repo_root};
 
@@ -113,10 +113,16 @@ impl Run {
         let _ = c.wait();
     }
 
-    /// SIGTERM to every running process (estimator first), waiting for each to exit.
+    /// SIGTERM to every running process, waiting for each to exit: the estimator first (no new
+    /// states), then the controller, then the planner (so neither counts the others' stop as an
+    /// outage of what it consumes), whatever order they were started or restarted in.
     fn stop_all(&mut self) -> Vec<(String, ExitStatus)> {
+        let rank = |name: &str| ["estimator", "controller", "planner"].iter().position(|n| *n == name).unwrap_or(3);
+        let mut order: Vec<usize> = (0..self.children.len()).collect();
+        order.sort_by_key(|&i| rank(&self.children[i].0));
         let mut out = Vec::new();
-        for (name, c) in self.children.iter_mut().rev() {
+        for i in order {
+            let (name, c) = &mut self.children[i];
             if let Ok(None) = c.try_wait() {
                 // SAFETY: kill(2) on a child this test started and has not reaped.
                 unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
@@ -264,20 +270,49 @@ fn killed_estimator_and_controller_are_restarted_and_the_loop_resumes() {
     run.start("planner", "planner.json", &[]);
     run.start("controller", "controller1.json", &[]);
     run.start("estimator", "estimator1.json", &[]);
-    std::thread::sleep(Duration::from_secs(3));
+    let node = services::create_node("test", &run.prefix).expect("node");
+    let commands = services::command(&node).expect("command service").receiver().expect("command receiver");
+    let actuations = services::actuation(&node).expect("actuation service").receiver().expect("actuation receiver");
+    // Counts the commands (planner) and command-sourced actuations (controller) since `reset`.
+    let (mut cmds, mut acts) = (0usize, 0usize);
+    let count = |cmds: &mut usize, acts: &mut usize| {
+        let _ = commands.drain(|_| *cmds += 1);
+        let _ = actuations.drain(|s| *acts += (s.source == ActuationSource::Command as u32) as usize);
+    };
+    let reset = |cmds: &mut usize, acts: &mut usize| {
+        count(cmds, acts);
+        (*cmds, *acts) = (0, 0);
+    };
+    // The loop runs: the planner answers states and the controller actuates from its commands.
+    wait_for("the loop to run", Duration::from_secs(20), || {
+        count(&mut cmds, &mut acts);
+        cmds >= 3 && acts >= 3
+    });
     assert!(run.alive("planner") && run.alive("controller") && run.alive("estimator"), "{}", run.log());
 
     run.kill9("estimator");
+    // Eight ticks without states: the planner's state watch and the plant's braking need that long.
     std::thread::sleep(Duration::from_millis(8 * run.tick_ms));
     assert!(run.alive("planner") && run.alive("controller"), "{}", run.log());
+    reset(&mut cmds, &mut acts);
     run.start("estimator", "estimator2.json", &[]);
-    std::thread::sleep(Duration::from_secs(2));
+    wait_for("commands for the restarted estimator's states", Duration::from_secs(20), || {
+        count(&mut cmds, &mut acts);
+        cmds >= 3 && acts >= 3
+    });
 
     run.kill9("controller");
     std::thread::sleep(Duration::from_millis(8 * run.tick_ms));
     assert!(run.alive("planner") && run.alive("estimator"), "{}", run.log());
+    reset(&mut cmds, &mut acts);
     run.start("controller", "controller2.json", &[]);
-    std::thread::sleep(Duration::from_secs(2));
+    // Ten command-sourced actuations of the new controller: the flight log's last eight ticks
+    // (checked below) are then after its restart.
+    wait_for("the restarted controller to actuate from commands", Duration::from_secs(20), || {
+        count(&mut cmds, &mut acts);
+        acts >= 10
+    });
+    drop((commands, actuations, node));
     run.finish();
 
     let planner = run.report("planner.json");
@@ -329,7 +364,9 @@ fn good_map() -> MapSample {
 /// state older than a tick is not planned on but answered with a flagged hold.
 #[test]
 fn bad_and_stale_samples_are_rejected_or_held_with_a_counted_reason() {
-    let mut run = Run::new("bad", 200, Duration::from_secs(60));
+    // A 1 s tick: the fresh state must reach this SCHED_OTHER planner within one tick or it is
+    // (rightly) answered as stale; under load 200 ms was not always enough (as in pipeline.rs).
+    let mut run = Run::new("bad", 1000, Duration::from_secs(60));
     run.start("planner", "planner.json", &[]);
     run.start("controller", "controller.json", &[]);
     let node = services::create_node("test", &run.prefix).expect("node");
@@ -507,7 +544,8 @@ fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
 #[test]
 fn solver_thread_panic_stops_the_planner_with_the_reason() {
     let run = Run::new("solverpanic", 150, Duration::from_secs(80));
-    let (_, s) = launch_with_hook(&run, 40, "--inject-solver-panic");
+    let (status, s) = launch_with_hook(&run, 40, "--inject-solver-panic");
+    assert_eq!(status.code(), Some(1), "an aborted launch exits 1: {status}");
     assert_eq!(s["status"], "aborted", "{s:#}");
     let reason = s["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("planner exited early") && reason.contains("solver thread stopped unexpectedly"), "{reason}");

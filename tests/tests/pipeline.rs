@@ -216,7 +216,12 @@ fn planner_rejects_bad_samples_and_stale_resources_are_cleaned() {
     };
     // A planner killed without a chance to clean up leaves its shared memory behind.
     let mut killed = start_planner();
-    std::thread::sleep(Duration::from_millis(700));
+    // Killed once it has created its shared memory (its node and services), not after a guess.
+    let t0 = Instant::now();
+    while services::leftover_files(&fx.prefix).is_empty() {
+        assert!(t0.elapsed() < Duration::from_secs(20), "the planner created no shared memory");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let _ = killed.kill();
     let _ = killed.wait();
     assert!(!services::leftover_files(&fx.prefix).is_empty(), "a killed node leaves files behind");

@@ -62,6 +62,8 @@ fn containment_with_and_without_tolerance() {
     // Strictly: the tolerance shrinks the box, on both sides.
     assert!(b.contains_strictly(&[4.5, 5.0, 8.0], 0.4) && !b.contains_strictly(&[4.5, 5.0, 8.0], 0.6));
     assert!(b.contains_strictly(&[1.5, 5.0, 8.0], 0.4) && !b.contains_strictly(&[1.5, 5.0, 8.0], 0.6));
+    // Exactly on the shrunk face: not strictly inside (1 + 0.5 and 5 - 0.5 are exact).
+    assert!(!b.contains_strictly(&[1.5, 5.0, 8.0], 0.5) && !b.contains_strictly(&[4.5, 5.0, 8.0], 0.5));
 }
 
 #[test]
@@ -109,6 +111,10 @@ fn distances_to_a_point_and_a_segment() {
     // A segment starting inside near -x and ending outside beyond +y: depth min(x - 1, 8 - y) =
     // min(0.5 + 1.5 t, 3 - 15 t) is largest where both are equal, t = 2.5 / 16.5: 8/11 m.
     assert!(close(b.segment_signed_distance(&[1.5, 5.0, 8.0], &[3.0, 20.0, 8.0]), -8.0 / 11.0));
+    // Segments that stop short of the box, or lead away from it: only the segment counts, not
+    // the line beyond its ends (whose planes lie at t = 3 and 5, or -2 and -4).
+    assert!(close(b.segment_signed_distance(&[-5.0, 5.0, 8.0], &[-3.0, 5.0, 8.0]), 4.0));
+    assert!(close(b.segment_signed_distance(&[-3.0, 5.0, 8.0], &[-5.0, 5.0, 8.0]), 4.0));
     assert!(b.segment_intersects(&[-5.0, 5.0, 8.0], &[11.0, 5.0, 8.0]));
     assert!(!b.segment_intersects(&[-5.0, 10.0, 8.0], &[11.0, 10.0, 8.0]));
     assert_eq!(sub(&[5.0, 7.0, 9.0], &[1.0, 2.0, 3.0]), [4.0, 5.0, 6.0]);
@@ -323,6 +329,12 @@ fn coverage_by_hand_at_partial_and_full_coverage() {
     let all = [low[0], low[1], [145.0, 207.5, 22.5], [145.0, 222.5, 22.5]];
     let full = coverage(std::slice::from_ref(&o), &c, 90.0, &all);
     assert!(close(full.per_face[0].2, 1.0) && close(full.fraction, 0.5), "{:?}", full);
+    // The same world lifted 10 m (a face not starting at z = 0): the same fractions.
+    let lift = |p: &Vec3| [p[0], p[1], p[2] + 10.0];
+    let high = object([100.0, 200.0, 10.0], [30.0, 30.0, 30.0], 15.0, vec![Face::PlusX, Face::PlusY]);
+    let hc = search_cuboids(std::slice::from_ref(&high), 90.0, CuboidMode::Guaranteed, 1.0);
+    let lifted = coverage(std::slice::from_ref(&high), &hc, 90.0, &[lift(&p)]);
+    assert!(close(lifted.per_face[0].2, 506.25 / 900.0) && close(lifted.fraction, 506.25 / 1800.0), "{:?}", lifted);
     // No searched face at all: nothing to image, fully covered.
     let bare = object([0.0; 3], [1.0; 3], 5.0, Vec::new());
     assert_eq!(coverage(&[bare], &[], 90.0, &[[0.0; 3]]).fraction, 1.0);
