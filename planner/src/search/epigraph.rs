@@ -97,4 +97,53 @@ mod tests {
         assert!(epigraph_value(&pts, 0.1) - epigraph_value(&pts, 0.0) < 1e-12);
         assert!((epigraph_value(&pts, 0.25) - 0.0625).abs() < 1e-12);
     }
+
+    #[test]
+    fn tangent_points_by_hand() {
+        // (-37, 150) from 0.25 doubling: up to 256 (the first >= 150) and down to -64 (the first <= -37).
+        let mut want: Vec<f64> = (0..9).rev().map(|i| -0.25 * 2f64.powi(i)).collect();
+        want.push(0.0);
+        want.extend((0..11).map(|i| 0.25 * 2f64.powi(i)));
+        assert_eq!(tangent_points(-37.0, 150.0, 0.25, 2.0), want);
+        // Growth 3, a symmetric range: the first point beyond 10 on each side is 27.
+        assert_eq!(tangent_points(-10.0, 10.0, 1.0, 3.0), vec![-27.0, -9.0, -3.0, -1.0, 0.0, 1.0, 3.0, 9.0, 27.0]);
+        // One-sided ranges: nothing on the side the range does not reach.
+        assert_eq!(tangent_points(0.0, 3.0, 1.0, 2.0), vec![0.0, 1.0, 2.0, 4.0]);
+        assert_eq!(tangent_points(-3.0, 0.0, 1.0, 2.0), vec![-4.0, -2.0, -1.0, 0.0]);
+        // Entirely below zero: only the nearest point above the range is kept (here -2 >= -2.5).
+        assert_eq!(tangent_points(-7.0, -2.5, 1.0, 2.0), vec![-8.0, -4.0, -2.0]);
+        // A point range at 0: the single tangent at 0 is exact there.
+        assert_eq!(tangent_points(0.0, 0.0, 1.0, 2.0), vec![0.0]);
+    }
+
+    #[test]
+    fn max_error_by_hand() {
+        // Between tangents at g and h the gap s^2 - max(2 g s - g^2, 2 h s - h^2) peaks at the
+        // midpoint at (h - g)^2 / 4.
+        assert_eq!(max_error(&[0.0, 1.0], 0.0, 1.0), 0.25);
+        let pts = [-6.0, -2.0, 0.0, 3.0];
+        // Whole range: the widest spacing, [-6, -2]: 16 / 4 = 4.
+        assert_eq!(max_error(&pts, -6.0, 3.0), 4.0);
+        // Clipped to [-3, 3]: on [-3, -2] the worst is s = -3: 9 - max(0, 8) = 1; [-2, 0]: 1;
+        // [0, 3]: 9 / 4 = 2.25.
+        assert_eq!(max_error(&pts, -3.0, 3.0), 2.25);
+        // Only [-6, -2] meets [-6, -2.5]; its midpoint -4 is inside: 16 - 12 = 4.
+        assert_eq!(max_error(&pts, -6.0, -2.5), 4.0);
+        // [0, 0.5] meets only [0, 3]: at s = 0.5, 0.25 - max(0, 3 - 9) = 0.25.
+        assert_eq!(max_error(&pts, 0.0, 0.5), 0.25);
+        // At the tangent points themselves the estimate is exact.
+        assert_eq!(max_error(&pts, 3.0, 3.0), 0.0);
+    }
+
+    #[test]
+    fn epigraph_value_is_the_largest_tangent() {
+        let pts = [-2.0, 0.0, 3.0];
+        // s = 1: tangents -8, 0, -3; s = 2.5: -14, 0, 6; s = -3: 8, 0, -27.
+        assert_eq!(epigraph_value(&pts, 1.0), 0.0);
+        assert_eq!(epigraph_value(&pts, 2.5), 6.0);
+        assert_eq!(epigraph_value(&pts, -3.0), 8.0);
+        // On a tangent point it equals the square.
+        assert_eq!(epigraph_value(&pts, 3.0), 9.0);
+        assert_eq!(epigraph_value(&pts, -2.0), 4.0);
+    }
 }
