@@ -117,6 +117,17 @@ fn distances_to_a_point_and_a_segment() {
     assert!(close(b.segment_signed_distance(&[-3.0, 5.0, 8.0], &[-5.0, 5.0, 8.0]), 4.0));
     assert!(b.segment_intersects(&[-5.0, 5.0, 8.0], &[11.0, 5.0, 8.0]));
     assert!(!b.segment_intersects(&[-5.0, 10.0, 8.0], &[11.0, 10.0, 8.0]));
+    // The slab test: backwards through the box; entering and ending inside; ending short of it.
+    assert!(b.segment_intersects(&[11.0, 5.0, 8.0], &[-5.0, 5.0, 8.0]));
+    assert!(b.segment_intersects(&[-5.0, 5.0, 8.0], &[3.0, 5.0, 8.0]));
+    assert!(!b.segment_intersects(&[-5.0, 5.0, 8.0], &[0.0, 5.0, 8.0]));
+    // Diagonal in z = 8: x = 2 t, y = 4 + 6 t is in both slabs for t in [0.5, 2/3]; y = 7 + 4 t
+    // leaves the y slab (t > 0.25) before it enters the x slab (t = 0.5).
+    assert!(b.segment_intersects(&[0.0, 4.0, 8.0], &[2.0, 10.0, 8.0]));
+    assert!(!b.segment_intersects(&[0.0, 7.0, 8.0], &[2.0, 11.0, 8.0]));
+    // Parallel to a face: above the box, and on its plane (the open box is not entered).
+    assert!(!b.segment_intersects(&[-5.0, 5.0, 20.0], &[11.0, 5.0, 20.0]));
+    assert!(!b.segment_intersects(&[-5.0, 5.0, 13.0], &[11.0, 5.0, 13.0]));
     assert_eq!(sub(&[5.0, 7.0, 9.0], &[1.0, 2.0, 3.0]), [4.0, 5.0, 6.0]);
     assert_eq!(norm(&[2.0, 3.0, 6.0]), 7.0);
     assert_eq!(dist(&[1.0, 2.0, 3.0], &[3.0, 5.0, 9.0]), 7.0);
