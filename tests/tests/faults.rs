@@ -12,7 +12,9 @@ use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use interfaces::{monotonic_ns, services, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION};
+use interfaces::{
+    monotonic_ns, services, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION,
+};
 use serde_json::Value;
 use tests::{bin_dir, repo_root};
 

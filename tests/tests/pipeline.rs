@@ -159,7 +159,10 @@ fn cuboids_behind_an_obstacle_are_reported_unreachable() {
     let scenario = fx.out.join("covered.toml");
     std::fs::write(&scenario, format!("{fig5}\n[[obstacle]]\nmin = [190.0, 170.0, 0.0]\nmax = [205.0, 250.0, 70.0]\n"))
         .expect("write scenario");
-    let s = launch(&fx, scenario.to_str().expect("utf-8 path"), &["--tick-ms", "100", "--max-steps", "8"], Duration::from_secs(90));
+    // 30 steps of 200 ms: the search model (which names the unreachable cuboids) must be built
+    // within the run; 8 steps of 100 ms were once all spent preparing on a loaded machine. The run
+    // cannot complete however long it is (four cuboids are covered).
+    let s = launch(&fx, scenario.to_str().expect("utf-8 path"), &["--tick-ms", "200", "--max-steps", "30"], Duration::from_secs(90));
     assert_eq!(s["status"], "incomplete", "{s:#}");
     let unreachable = s["unreachable"].as_array().expect("unreachable list");
     assert_eq!(unreachable.len(), 4, "{s:#}");
@@ -216,11 +219,24 @@ fn planner_rejects_bad_samples_and_stale_resources_are_cleaned() {
     };
     // A planner killed without a chance to clean up leaves its shared memory behind.
     let mut killed = start_planner();
-    // Killed once it has created its shared memory (its node and services), not after a guess.
-    let t0 = Instant::now();
-    while services::leftover_files(&fx.prefix).is_empty() {
-        assert!(t0.elapsed() < Duration::from_secs(20), "the planner created no shared memory");
-        std::thread::sleep(Duration::from_millis(20));
+    // Killed once it has opened its services (it subscribes to states and maps and publishes
+    // commands), not after a guessed delay: killed half-way through creating one, it would leave a
+    // service that cannot be opened, which is not what this test is about. The watching node is
+    // dropped first, so the files left behind are the planner's.
+    {
+        let node = services::create_node("watch", &fx.prefix).expect("node");
+        let state_topic = services::state(&node).expect("state service");
+        let t0 = Instant::now();
+        while state_topic.subscriber_count() < 1 {
+            assert!(t0.elapsed() < Duration::from_secs(20), "planner did not subscribe to states");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let map_topic = services::map(&node).expect("map service");
+        let command_topic = services::command(&node).expect("command service");
+        while map_topic.subscriber_count() < 1 || command_topic.publisher_count() < 1 {
+            assert!(t0.elapsed() < Duration::from_secs(20), "planner did not open the map and command services");
+            std::thread::sleep(Duration::from_millis(20));
+        }
     }
     let _ = killed.kill();
     let _ = killed.wait();
