@@ -132,7 +132,8 @@ impl Default for MapSample {
 /// Mission phase carried by a command ([`CommandSample::phase`], as `u32`, so that an unknown value
 /// read from shared memory is a rejected sample, never an invalid enum).
 #[repr(u32)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Phase {
     /// Not flying the mission yet (waiting for a state or a map, or solving P1): brake to hover.
     #[default]
@@ -147,7 +148,8 @@ pub enum Phase {
 
 /// How the command's force was obtained ([`CommandSample::status`], as `u32`).
 #[repr(u32)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PlannerStatus {
     /// Solved to the configured gap (or the P1 plan, solved to its gap).
     #[default]
@@ -165,7 +167,8 @@ pub enum PlannerStatus {
 
 /// Why a command is a fallback or a hold ([`CommandSample::fallback_cause`], as `u32`).
 #[repr(u32)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FallbackCause {
     /// Not a fallback.
     #[default]
@@ -377,5 +380,34 @@ impl FallbackCause {
 impl ActuationSource {
     pub fn from_wire(v: u32) -> Option<Self> {
         [ActuationSource::Command, ActuationSource::Hold].into_iter().find(|p| *p as u32 == v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reports are read by people and by older readers: the JSON spelling of each status enum must
+    /// stay the text `as_str` prints, and read back to the same variant.
+    #[test]
+    fn serde_spelling_is_the_printed_name() {
+        fn check<T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + core::fmt::Debug + Copy>(
+            all: &[T],
+            name: fn(T) -> &'static str,
+        ) {
+            assert!(all.len() >= 4);
+            for &v in all {
+                let json = serde_json::to_string(&v).unwrap();
+                assert_eq!(json, format!("\"{}\"", name(v)));
+                assert_eq!(serde_json::from_str::<T>(&json).unwrap(), v);
+            }
+        }
+        let phases: Vec<Phase> = (0..16).filter_map(Phase::from_wire).collect();
+        let statuses: Vec<PlannerStatus> = (0..16).filter_map(PlannerStatus::from_wire).collect();
+        let causes: Vec<FallbackCause> = (0..16).filter_map(FallbackCause::from_wire).collect();
+        check(&phases, Phase::as_str);
+        check(&statuses, PlannerStatus::as_str);
+        check(&causes, FallbackCause::as_str);
+        assert!(serde_json::from_str::<PlannerStatus>("\"fallback\"").is_err());
     }
 }

@@ -127,7 +127,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
         last_plan = cmd.trajectory.states[..cmd.trajectory.len].iter().map(|s| s.position).collect();
         ticks.push(TickRecord {
             step: ticks.len(),
-            phase: if search { "search" } else { "assessment" },
+            phase: if search { Phase::Search } else { Phase::Assessment },
             position: x.position,
             velocity: x.velocity,
             control: u,
@@ -169,7 +169,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
         cuboids: cuboids.iter().zip(&visited).map(|(c, v)| (c.bounds, *v)).collect(),
         start: scn.agent.start,
         positions: path.positions.clone(),
-        phases: path.search.iter().map(|s| if *s { "search" } else { "assessment" }).collect(),
+        phases: path.search.iter().map(|s| if *s { Phase::Search } else { Phase::Assessment }).collect(),
         waypoints: if scn.assessment.is_some() { scn.assessment_waypoints() } else { Vec::new() },
         last_plan,
     };

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use interfaces::validate::RejectCounters;
+use interfaces::{FallbackCause, Phase, PlannerStatus};
 use serde::{Deserialize, Serialize};
 
 use crate::Vec3;
@@ -30,9 +31,9 @@ pub fn add_rejections(out: &mut Rejections, topic: &str, counters: &RejectCounte
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PlannerTick {
     pub state_sequence: u64,
-    pub phase: String,
-    pub status: String,
-    pub cause: String,
+    pub phase: Phase,
+    pub status: PlannerStatus,
+    pub cause: FallbackCause,
     /// Guidance + build + solve of the plan published [ms] (0 for holds and shifted plans).
     pub tick_ms: f64,
     pub binaries: u32,
@@ -55,7 +56,8 @@ pub struct SolveRecord {
     pub binaries: usize,
     pub warm_start_accepted: bool,
     pub objective_error_bound: f64,
-    /// "optimal", "time_limited", "fallback_shifted", "fallback_braking".
+    /// Where the plan came from, as the planner's `PlanSource` names it ("optimal", "time_limited",
+    /// "no_solution", "done"); text because that enum lives above this crate.
     pub source: String,
     /// HiGHS time limit it was given [ms].
     pub time_limit_ms: f64,
@@ -736,14 +738,14 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let report_path = dir.join("planner_report.json");
         let mut log = FlightLog::create(&flight_log_path(&report_path)).unwrap();
-        log.record(&PlannerRecord::Tick(PlannerTick { state_sequence: 7, phase: "search".into(), ..Default::default() }));
+        log.record(&PlannerRecord::Tick(PlannerTick { state_sequence: 7, phase: Phase::Search, ..Default::default() }));
         log.record(&PlannerRecord::StateLatency { us: 12.5 });
         log.record(&PlannerRecord::Solve(SolveRecord { state_sequence: 7, tick_ms: 3.0, ..Default::default() }));
         let report = PlannerReport { flight_log: Some(log.path().to_path_buf()), ..Default::default() };
         assert!(log.finish());
         write_json(&report_path, &report).unwrap();
         let back: PlannerReport = read_report(&report_path).unwrap();
-        assert_eq!((back.ticks.len(), back.ticks[0].state_sequence, back.ticks[0].phase.as_str()), (1, 7, "search"));
+        assert_eq!((back.ticks.len(), back.ticks[0].state_sequence, back.ticks[0].phase), (1, 7, Phase::Search));
         assert_eq!((back.solves.len(), back.state_latency_us.clone()), (1, vec![12.5]));
         let _ = std::fs::remove_dir_all(&dir);
     }

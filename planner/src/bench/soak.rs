@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use interfaces::{FallbackCause, Phase};
 use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
@@ -255,9 +256,9 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     result.missing_actuations = estimator.missing_actuations;
     let mut previous_total = 0;
     for t in &planner.ticks {
-        if t.phase == "search" {
+        if t.phase == Phase::Search {
             result.search_ticks += 1;
-            if t.status == "fallback_shifted" || t.status == "fallback_braking" {
+            if t.status.is_fallback() {
                 result.fallbacks += 1;
             }
             // A restart clears the model: the next commands carry no cuboids until it is rebuilt.
@@ -266,21 +267,21 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
             }
             previous_total = t.cuboids_total;
         }
-        if t.cause != "none" {
-            *result.fallback_causes.entry(t.cause.clone()).or_default() += 1;
+        if t.cause != FallbackCause::None {
+            *result.fallback_causes.entry(t.cause.as_str().to_string()).or_default() += 1;
         }
     }
     let by_state: BTreeMap<u64, &crate::pipeline::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
     for m in &controller.misses {
         let t = by_state.get(&m.state_sequence);
-        let field = |f: fn(&crate::pipeline::run_report::PlannerTick) -> &str| t.map_or("-".to_string(), |t| f(t).to_string());
+        let field = |f: fn(&crate::pipeline::run_report::PlannerTick) -> &'static str| t.map_or("-".to_string(), |t| f(t).to_string());
         result.misses.push(SoakMiss {
             state_sequence: m.state_sequence,
             kind: m.kind.clone(),
             after_deadline_us: m.after_deadline_us,
-            planner_phase: field(|t| &t.phase),
-            planner_status: field(|t| &t.status),
-            planner_cause: field(|t| &t.cause),
+            planner_phase: field(|t| t.phase.as_str()),
+            planner_status: field(|t| t.status.as_str()),
+            planner_cause: field(|t| t.cause.as_str()),
             planner_slack_us: t.map(|t| t.slack_us),
         });
     }

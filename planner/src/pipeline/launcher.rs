@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_command, RejectCounters};
-use interfaces::{monotonic_ns, services, Phase, PlannerStatus};
+use interfaces::{monotonic_ns, services, FallbackCause, Phase, PlannerStatus};
 use serde::Serialize;
 
 use super::args;
@@ -482,15 +482,6 @@ struct Merged {
     log: FlightLog,
 }
 
-fn phase_name(p: &str) -> &'static str {
-    match p {
-        "assessment" => "assessment",
-        "search" => "search",
-        "done" => "done",
-        _ => "hold",
-    }
-}
-
 /// What went wrong with the solver, for the summary's reason.
 fn solver_trouble(planner: &PlannerReport) -> Option<String> {
     let hook = if planner.solver_failure_injected { " (injected: --inject-solver-failure)" } else { "" };
@@ -527,23 +518,23 @@ fn merge(
     for w in est.ticks.windows(2) {
         let (from, to) = (&w[0], &w[1]);
         let pt = by_state.get(&from.sequence);
-        let phase = pt.map_or("hold", |t| phase_name(&t.phase));
-        let search = phase == "search";
+        let phase = pt.map_or(Phase::Hold, |t| t.phase);
+        let search = phase == Phase::Search;
         match phase {
-            "search" => facts.search_steps += 1,
-            "assessment" => facts.assessment_steps += 1,
+            Phase::Search => facts.search_steps += 1,
+            Phase::Assessment => facts.assessment_steps += 1,
             _ if has_assessment && facts.search_steps == 0 => facts.assessment_steps += 1,
             _ => {}
         }
         if let Some(t) = pt {
-            if search && (t.status == "fallback_shifted" || t.status == "fallback_braking") {
+            if search && t.status.is_fallback() {
                 facts.fallbacks += 1;
             }
-            if t.status == "hold" {
+            if t.status == PlannerStatus::Hold {
                 holds += 1;
             }
-            if t.cause != "none" {
-                *causes.entry(t.cause.clone()).or_default() += 1;
+            if t.cause != FallbackCause::None {
+                *causes.entry(t.cause.as_str().to_string()).or_default() += 1;
             }
         }
         path.positions.push(to.position);
@@ -558,7 +549,7 @@ fn merge(
             tick_ms: pt.map_or(0.0, |t| t.tick_ms),
             binaries: pt.map_or(0, |t| t.binaries as usize),
             status: match to.applied_source.as_str() {
-                "command" => pt.map_or("unknown".to_string(), |t| t.status.clone()),
+                "command" => pt.map_or("unknown".to_string(), |t| t.status.as_str().to_string()),
                 other => format!("controller_{other}"),
             },
             warm_start_accepted: pt.is_some_and(|t| t.warm_start_accepted),
@@ -672,7 +663,7 @@ fn merge(
         obstacles: scn.obstacles.clone(),
         cuboids: cuboids.iter().zip(&visited).map(|(c, v)| (c.bounds, *v)).collect::<Vec<(Aabb, bool)>>(),
         start,
-        phases: path.search.iter().map(|s| if *s { "search" } else { "assessment" }).collect(),
+        phases: path.search.iter().map(|s| if *s { Phase::Search } else { Phase::Assessment }).collect(),
         positions: path.positions,
         waypoints: if has_assessment { scn.assessment_waypoints() } else { Vec::new() },
         last_plan: planner.last_plan.clone(),

@@ -351,9 +351,9 @@ impl PlannerNode {
         }
         let mut tick = PlannerTick {
             state_sequence: p.sequence,
-            phase: c.phase.as_str().into(),
-            status: c.status.as_str().into(),
-            cause: c.cause.as_str().into(),
+            phase: c.phase,
+            status: c.status,
+            cause: c.cause,
             cuboids_visited: cmd.cuboids_visited,
             cuboids_total: cmd.cuboids_total,
             map_version: cmd.map_version,

@@ -33,7 +33,7 @@ pub fn write_trajectory_csv(path: &Path, ticks: &[TickRecord]) -> io::Result<()>
             out,
             "{},{},{px:.4},{py:.4},{pz:.4},{vx:.4},{vy:.4},{vz:.4},{ux:.4},{uy:.4},{uz:.4},{},{:.3},{},{},{},{}",
             t.step,
-            field(t.phase),
+            t.phase.as_str(),
             t.visited,
             t.tick_ms,
             t.binaries,
@@ -91,8 +91,9 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use interfaces::Phase;
 
-    fn record(step: usize, phase: &'static str, status: &str) -> TickRecord {
+    fn record(step: usize, phase: Phase, status: &str) -> TickRecord {
         TickRecord {
             step,
             phase,
@@ -113,7 +114,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("planner_csv_test_{}", std::process::id()));
         fs::create_dir_all(&dir).expect("create temp dir");
         let path = dir.join("trajectory.csv");
-        let ticks = [record(0, "assessment", "optimal"), record(1, "search", "time_limited, gap 3%")];
+        let ticks = [record(0, Phase::Assessment, "optimal"), record(1, Phase::Search, "time_limited, gap 3%")];
 
         write_trajectory_csv(&path, &ticks).expect("write csv");
         let text = fs::read_to_string(&path).expect("read csv back");

@@ -3,6 +3,7 @@
 pub mod csv;
 pub mod svg;
 
+use interfaces::Phase;
 use serde::Serialize;
 
 use crate::model::geometry::{Aabb, Vec3};
@@ -12,8 +13,8 @@ use crate::model::geometry::{Aabb, Vec3};
 pub struct TickRecord {
     /// Step index, 0 for the first control applied.
     pub step: usize,
-    /// "assessment" or "search".
-    pub phase: &'static str,
+    /// Assessment or search (hold when the pipeline's planner had not answered that step).
+    pub phase: Phase,
     /// Position after applying `control` [m].
     pub position: Vec3,
     /// Velocity after applying `control` [m/s].
@@ -48,8 +49,8 @@ pub struct FlightLog {
     pub start: Vec3,
     /// Executed positions, one per step (the start not included).
     pub positions: Vec<Vec3>,
-    /// Phase of each executed position ("assessment" or "search").
-    pub phases: Vec<&'static str>,
+    /// Phase of each executed position (assessment or search).
+    pub phases: Vec<Phase>,
     /// P1 waypoints (empty without an assessment phase).
     pub waypoints: Vec<Vec3>,
     /// The last plan over the horizon, drawn as the future trajectory.

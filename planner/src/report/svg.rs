@@ -11,9 +11,10 @@ use std::path::{Path, PathBuf};
 use super::csv::write_atomic;
 use super::FlightLog;
 use crate::model::geometry::{Aabb, Vec3};
+use interfaces::Phase;
 
 /// Phase name that marks an executed position as part of the assessment (P1) phase.
-const ASSESSMENT: &str = "assessment";
+const ASSESSMENT: Phase = Phase::Assessment;
 
 /// Oblique camera of the 3D view: azimuth from the -y axis towards +x, so x runs left to right
 /// and y recedes into the picture, as in the paper's 3D figures.
@@ -1006,7 +1007,7 @@ mod tests {
             cuboids: vec![(Aabb::new([3.0, 3.0, 0.0], [5.0, 7.0, 4.0]), true), (Aabb::new([5.0, 3.0, 0.0], [7.0, 7.0, 4.0]), false)],
             start: [0.0, 0.0, 2.0],
             positions: vec![[1.0, 0.5, 2.5], [2.0, 1.0, 3.0], [3.0, 2.0, 4.0], [4.0, 2.5, 4.5], [f64::NAN, 3.0, 5.0]],
-            phases: vec!["assessment", "assessment", "assessment", "search", "search"],
+            phases: vec![Phase::Assessment, Phase::Assessment, Phase::Assessment, Phase::Search, Phase::Search],
             waypoints: vec![[5.0, 5.0, 6.0]],
             last_plan: vec![[4.5, 3.0, 5.0], [5.0, 3.5, 5.0], [5.5, 4.0, 5.0]],
         }
@@ -1098,7 +1099,7 @@ mod tests {
             objects: vec![Aabb::new([225.0, 180.0, 0.0], [285.0, 240.0, 60.0])],
             start: [60.0, 230.0, 10.0],
             positions: vec![[75.0, 230.0, 10.0], [90.0, 215.0, 25.0]],
-            phases: vec!["search", "search"],
+            phases: vec![Phase::Search, Phase::Search],
             ..Default::default()
         }
     }
@@ -1174,7 +1175,7 @@ mod tests {
         let log = FlightLog {
             waypoints: vec![[0.0, 0.0, 0.0]],
             positions: vec![[100.0, 0.0, 0.0], [50.0, 25.0, 0.0], [0.0, 0.0, 42.0], [-7.0, -7.0, 7.0], [0.0, 0.0, 0.0]],
-            phases: vec!["assessment"; 5],
+            phases: vec![Phase::Assessment; 5],
             ..Default::default()
         };
         let svg = render_distance(&log);
