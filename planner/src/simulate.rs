@@ -196,12 +196,12 @@ pub fn assessment_summary(core: &MissionCore) -> Option<AssessmentSummary> {
 
 /// The unreachable cuboids of a model's map, numbered as the ground truth's (matched box by box:
 /// both are built by `search_cuboids` from the same objects).
-pub fn unreachable_on(truth: &[SearchCuboid], model: &[SearchCuboid], list: &[(usize, String)]) -> Vec<UnreachableCuboid> {
+pub fn unreachable_on<R: std::fmt::Display>(truth: &[SearchCuboid], model: &[SearchCuboid], list: &[(usize, R)]) -> Vec<UnreachableCuboid> {
     list.iter()
         .filter_map(|(i, reason)| {
             let c = model.get(*i)?;
             let n = truth.iter().position(|t| t.bounds == c.bounds)?;
-            Some(UnreachableCuboid { cuboid: n, object: truth[n].object, face: truth[n].face.name(), reason: reason.clone() })
+            Some(UnreachableCuboid { cuboid: n, object: truth[n].object, face: truth[n].face.name(), reason: reason.to_string() })
         })
         .collect()
 }

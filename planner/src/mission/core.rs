@@ -22,7 +22,7 @@ use crate::milp::SolveStatus;
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
-use crate::search::{Plan, PlanSource};
+use crate::search::{Plan, PlanSource, Unreachable};
 
 /// A waypoint counts as passed within this L1 distance [m] beyond the plan's own visit distance.
 pub const WAYPOINT_REACHED_M: f64 = 5.0;
@@ -155,7 +155,7 @@ pub struct MissionCore {
     pending_waypoints: Vec<usize>,
     search_steps: usize,
     max_steps: usize,
-    unreachable: Vec<(usize, String)>,
+    unreachable: Vec<(usize, Unreachable)>,
     end: Option<MissionEnd>,
     /// Soak hook (`--loop-mission`): once every cuboid is visited, search the map again.
     pub loop_mission: bool,
@@ -265,7 +265,7 @@ impl MissionCore {
     }
 
     /// Cuboids (of the model's map) the search gave up on, with the reason.
-    pub fn unreachable(&self) -> &[(usize, String)] {
+    pub fn unreachable(&self) -> &[(usize, Unreachable)] {
         &self.unreachable
     }
 

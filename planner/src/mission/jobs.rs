@@ -12,7 +12,7 @@ use crate::model::cuboids::{search_cuboids, SearchCuboid};
 use crate::model::dynamics::AgentState;
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
-use crate::search::{Formulation, Mpc, Plan};
+use crate::search::{Formulation, Mpc, Plan, Unreachable};
 
 /// (P1) from `state` past `waypoints`, keeping out of `keep_out` (the map in hand, grown).
 #[derive(Clone, Debug)]
@@ -54,7 +54,7 @@ pub enum Outcome {
         version: u32,
         cuboids: Vec<SearchCuboid>,
         preset_visited: Vec<bool>,
-        unreachable: Vec<(usize, String)>,
+        unreachable: Vec<(usize, Unreachable)>,
         build_ms: f64,
     },
     /// `unreachable`: the cuboids of this map the search gave up on, with the reason
@@ -64,7 +64,7 @@ pub enum Outcome {
         map_version: u32,
         plan: Box<Plan>,
         wall_ms: f64,
-        unreachable: Option<Vec<(usize, String)>>,
+        unreachable: Option<Vec<(usize, Unreachable)>>,
     },
     /// The job could not run (no assessment section, no model yet); the worker is idle again.
     Skipped {

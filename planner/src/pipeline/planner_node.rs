@@ -303,7 +303,7 @@ impl PlannerNode {
             record(&mut self.log, &solve);
         }
         let command = self.mission.on_outcome(outcome);
-        self.report.unreachable = self.mission.unreachable().to_vec();
+        self.report.unreachable = self.mission.unreachable().iter().map(|(n, why)| (*n, why.to_string())).collect();
         if let Some(c) = command {
             if on_time(&self.pending, c.sequence) {
                 self.answer(c);
@@ -433,7 +433,7 @@ impl PlannerNode {
     pub fn finish(&mut self) {
         let visits = self.mission.visits();
         self.report.cuboids = visits.cuboids().iter().zip(visits.flags()).map(|(c, v)| (c.bounds.min, c.bounds.max, *v)).collect();
-        self.report.unreachable = self.mission.unreachable().to_vec();
+        self.report.unreachable = self.mission.unreachable().iter().map(|(n, why)| (*n, why.to_string())).collect();
         let r = &self.mission.record;
         if let Some(plan) = &r.p1_first {
             self.report.p1 = Some(P1Report {

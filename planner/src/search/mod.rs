@@ -3,6 +3,8 @@ pub mod epigraph;
 pub mod formulation;
 pub mod guidance;
 pub mod mpc;
+pub mod unreachable;
 
 pub use formulation::{Formulation, P2Model, P2Options, P2Problem};
 pub use mpc::{Mpc, MpcSettings, Plan, PlanSource};
+pub use unreachable::Unreachable;

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::formulation::{P2Model, P2Options, P2Problem};
 use super::guidance::Guidance;
+use super::unreachable::{search_point, Unreachable};
 use crate::milp::{solve, SolveStatus, SolverSettings};
 use crate::mission::safety::is_safe;
 use crate::model::dynamics::{AgentModel, AgentState};
@@ -107,7 +108,7 @@ pub struct Mpc {
     /// nearly equidistant cuboids cannot make the target (and the UAV) flip every tick.
     committed: Option<usize>,
     /// Per cuboid: why it cannot be searched (None while it can).
-    unreachable: Vec<Option<String>>,
+    unreachable: Vec<Option<Unreachable>>,
     keep_out_labels: Vec<String>,
     /// Progress on the committed target: (best path length so far, ticks since it improved).
     progress: (f64, usize),
@@ -121,7 +122,7 @@ impl Mpc {
         let mut unreachable = vec![None; n];
         let mut search_points = Vec::with_capacity(n);
         for (i, c) in cuboids.iter().enumerate() {
-            match search_point(c, &keep_out, &bounds) {
+            match search_point(c, &keep_out, &bounds, &labels) {
                 Ok(p) => search_points.push(p),
                 Err(why) => {
                     search_points.push(c.centre());
@@ -148,9 +149,9 @@ impl Mpc {
     /// Names of the keep-out boxes used in unreachability reasons (e.g. "obstacle[2]").
     pub fn set_keep_out_labels(&mut self, labels: Vec<String>) {
         if labels.len() == self.keep_out.len() {
-            for r in self.unreachable.iter_mut().flatten() {
-                for (i, l) in labels.iter().enumerate().rev() {
-                    *r = r.replace(&format!("keep-out box {i}"), l);
+            for (c, r) in self.cuboids.iter().zip(self.unreachable.iter_mut()) {
+                if let Some(Unreachable::InsideKeepOut { .. }) = r {
+                    *r = search_point(c, &self.keep_out, &self.bounds, &labels).err();
                 }
             }
             self.keep_out_labels = labels;
@@ -158,7 +159,7 @@ impl Mpc {
     }
 
     /// Cuboids that cannot be searched, with the reason.
-    pub fn unreachable(&self) -> Vec<(usize, String)> {
+    pub fn unreachable(&self) -> Vec<(usize, Unreachable)> {
         self.unreachable.iter().enumerate().filter_map(|(i, r)| r.clone().map(|r| (i, r))).collect()
     }
 
@@ -189,7 +190,7 @@ impl Mpc {
         // visited; cuboids without any collision-free path are declared unreachable.
         for n in 0..self.cuboids.len() {
             if self.searchable(n, visited) && !self.guidance.path_length(n, &x.position).is_finite() {
-                self.unreachable[n] = Some("no collision-free path from the UAV's position".into());
+                self.unreachable[n] = Some(Unreachable::NoPath);
             }
         }
         let keep = self.committed.filter(|&n| self.searchable(n, visited));
@@ -212,7 +213,7 @@ impl Mpc {
             } else {
                 self.progress.1 += 1;
                 if self.progress.1 > self.settings.stall_ticks {
-                    self.unreachable[n] = Some(format!("not reached: no progress towards it for {} ticks", self.settings.stall_ticks));
+                    self.unreachable[n] = Some(Unreachable::Stalled { ticks: self.settings.stall_ticks });
                     self.committed = None;
                     self.progress = (f64::INFINITY, 0);
                     return self.step(x, visited);
@@ -456,40 +457,4 @@ fn corner_aim(p: &Vec3, target: &Vec3, keep_out: &[Aabb]) -> Vec3 {
         }
     }
     *target
-}
-
-/// A point of cuboid `c` outside every grown keep-out box and inside `bounds`, nearest its
-/// centroid (the centroid itself when free); else why the cuboid cannot be searched.
-fn search_point(c: &Aabb, keep_out: &[Aabb], bounds: &Aabb) -> Result<Vec3, String> {
-    let free = |p: &Vec3| bounds.contains(p, 0.0) && !keep_out.iter().any(|o| o.contains(p, 1e-6));
-    let centre = c.centre();
-    if free(&centre) {
-        return Ok(centre);
-    }
-    let steps = 6;
-    let mut best: Option<(f64, Vec3)> = None;
-    for i in 0..=steps {
-        for j in 0..=steps {
-            for k in 0..=steps {
-                let f = [i, j, k].map(|v| v as f64 / steps as f64);
-                let p = [0, 1, 2].map(|a| c.min[a] + f[a] * (c.max[a] - c.min[a]));
-                if free(&p) {
-                    let d = crate::model::geometry::dist(&p, &centre);
-                    if best.is_none_or(|(bd, _)| d < bd) {
-                        best = Some((d, p));
-                    }
-                }
-            }
-        }
-    }
-    if let Some((_, p)) = best {
-        return Ok(p);
-    }
-    if !bounds.intersects(c) {
-        return Err("outside the surveillance area (or below the ground)".into());
-    }
-    match keep_out.iter().position(|o| o.contains(&centre, 1e-6)) {
-        Some(i) => Err(format!("inside keep-out box {i} (grown by the safety margin)")),
-        None => Err("covered by keep-out boxes".into()),
-    }
 }
