@@ -50,7 +50,5 @@ pub struct Report {
 }
 
 pub fn write(path: &std::path::Path, report: &Report) -> std::io::Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, serde_json::to_vec_pretty(report).map_err(std::io::Error::other)?)?;
-    std::fs::rename(tmp, path)
+    runtime::write_atomic(path, &serde_json::to_vec_pretty(report).map_err(std::io::Error::other)?)
 }

@@ -146,9 +146,7 @@ pub struct Report {
 
 /// Writes the report as pretty JSON (through a temporary file, so a reader never sees half).
 pub fn write(path: &std::path::Path, report: &Report) -> std::io::Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, serde_json::to_vec_pretty(report).map_err(std::io::Error::other)?)?;
-    std::fs::rename(tmp, path)
+    runtime::write_atomic(path, &serde_json::to_vec_pretty(report).map_err(std::io::Error::other)?)
 }
 
 #[cfg(test)]

@@ -11,24 +11,20 @@
 //! - [`process`]: [`process::ProcessSet`], the supervisor that starts, restarts and stops them.
 
 pub mod args;
+pub mod atomic_write;
 pub mod liveness;
 pub mod process;
+pub mod quantile;
 pub mod realtime;
 pub mod run_report;
 pub mod wait;
 pub mod wake;
 
+pub use atomic_write::write_atomic;
+pub use quantile::{percentile, Quantiles};
+
 /// A position or velocity [m, m/s, ENU].
 pub type Vec3 = [f64; 3];
-
-/// Nearest-rank percentile of sorted values (the value of rank `ceil(q * n)`).
-pub fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
-}
 
 /// Timing of one run, shared by all three processes (the launcher passes the same values).
 #[derive(Clone, Copy, Debug, PartialEq)]

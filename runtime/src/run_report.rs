@@ -339,10 +339,8 @@ pub enum EstimatorRecord {
 
 /// Writes `value` as JSON (via a temporary file, so a reader never sees half a file).
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
-    let text = serde_json::to_string(value).map_err(std::io::Error::other)?;
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path)
+    let text = serde_json::to_vec(value).map_err(std::io::Error::other)?;
+    crate::write_atomic(path, &text)
 }
 
 pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, String> {
@@ -678,12 +676,13 @@ impl Histogram {
         self.max = self.max.max(v);
     }
 
-    /// The value of rank `ceil(q * count)` (as `simulate::percentile`), to within the bucket.
+    /// The value of rank [`crate::quantile::nearest_rank`] (as [`crate::percentile`] of the
+    /// recorded values), to within the bucket.
     pub fn quantile(&self, q: f64) -> f64 {
         if self.count == 0 {
             return 0.0;
         }
-        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        let rank = crate::quantile::nearest_rank(self.count, q);
         let mut seen = 0;
         for (i, n) in self.counts.iter().enumerate() {
             seen += n;

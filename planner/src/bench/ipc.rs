@@ -12,7 +12,6 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
-use crate::mission::summary::percentile;
 use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 
 /// Per-hop p99 the pipeline should meet under load with event wake-ups [us].
@@ -63,22 +62,8 @@ impl Default for IpcSettings {
     }
 }
 
-/// p50 / p99 / p99.9 / max [us].
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct Latency {
-    pub p50: f64,
-    pub p99: f64,
-    pub p99_9: f64,
-    pub max: f64,
-}
-
-impl Latency {
-    pub fn of(values: &[f64]) -> Self {
-        let mut v = values.to_vec();
-        v.sort_by(f64::total_cmp);
-        Self { p50: percentile(&v, 0.5), p99: percentile(&v, 0.99), p99_9: percentile(&v, 0.999), max: v.last().copied().unwrap_or(0.0) }
-    }
-}
+/// Latency quantiles of one hop [us] (the table prints p50 / p99 / p99.9 / max).
+pub type Latency = runtime::Quantiles;
 
 /// CPU used by one process over the measured samples.
 #[derive(Clone, Copy, Debug, Default, Serialize)]

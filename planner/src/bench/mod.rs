@@ -10,24 +10,7 @@ pub mod p2;
 pub mod procs;
 pub mod soak;
 
-use crate::mission::summary::percentile;
-
-/// p50/p95/p99/max of unsorted values.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
-pub struct Quantiles {
-    pub p50: f64,
-    pub p95: f64,
-    pub p99: f64,
-    pub max: f64,
-}
-
-impl Quantiles {
-    pub fn of(values: &[f64]) -> Self {
-        let mut v = values.to_vec();
-        v.sort_by(f64::total_cmp);
-        Self { p50: percentile(&v, 0.50), p95: percentile(&v, 0.95), p99: percentile(&v, 0.99), max: v.last().copied().unwrap_or(0.0) }
-    }
-}
+pub use runtime::Quantiles;
 
 /// A small deterministic generator (SplitMix64) so seeded benchmarks need no extra crate.
 #[derive(Clone, Debug)]
@@ -48,14 +31,9 @@ impl SplitMix64 {
     }
 }
 
-/// Writes `text` to `path` atomically (temporary file, then rename).
+/// Writes `text` to `path` atomically, creating its directory.
 pub fn write_file(path: &std::path::Path, text: &str) -> std::io::Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)?;
-    }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path)
+    runtime::write_atomic(path, text.as_bytes())
 }
 
 /// Writes `value` as pretty JSON to `path` (atomically) and says where; on failure prints the

@@ -8,7 +8,6 @@
 //! flown again once it was done, and the cuboids of the checkpoint are matched, box by box, with
 //! the cuboids of the map it receives, so a checkpoint from another map marks nothing.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
 
@@ -52,22 +51,7 @@ impl Checkpoint {
 /// Writes `cp` to `path` atomically (temporary file, fsync, rename, fsync of the directory).
 pub fn write_atomic(path: &Path, cp: &Checkpoint) -> std::io::Result<()> {
     let text = serde_json::to_vec(cp).map_err(std::io::Error::other)?;
-    let mut tmp_name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    tmp_name.push(".tmp");
-    let tmp = path.with_file_name(tmp_name);
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&text)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)?;
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    // The rename itself is durable once the directory is synced (best effort: not every
-    // filesystem lets a directory be opened for it).
-    if let Ok(d) = std::fs::File::open(dir) {
-        let _ = d.sync_all();
-    }
-    Ok(())
+    runtime::write_atomic(path, &text)
 }
 
 /// The checkpoint at `path`: `Ok(None)` when there is none (a fresh mission), `Err` when it cannot be

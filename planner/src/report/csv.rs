@@ -4,12 +4,11 @@
 //! mid-write (or a viewer polling the output directory) never sees a truncated file.
 
 use std::borrow::Cow;
-use std::ffi::OsString;
 use std::fmt::Write as _;
-use std::fs::{self, File};
-use std::io::{self, Write as _};
+use std::io;
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+
+use runtime::write_atomic;
 
 use super::TickRecord;
 
@@ -55,43 +54,11 @@ fn field(s: &str) -> Cow<'_, str> {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary sibling file and a rename.
-///
-/// The temporary lives in the same directory because a rename is only atomic within one file
-/// system; its name carries the process id and a counter so concurrent writers (parallel tests,
-/// two runs into one directory) never share a temporary. On failure the temporary is removed and
-/// whatever was at `path` before is left untouched.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name =
-        path.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, format!("{} does not name a file", path.display())))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp_name = OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".{}.{}.tmp", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
-    let tmp = dir.join(tmp_name);
-
-    let result = (|| -> io::Result<()> {
-        let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
-        // Flush to disk before the rename, otherwise a crash can leave a renamed but empty file.
-        f.sync_all()?;
-        drop(f);
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use interfaces::Phase;
+    use std::fs;
 
     fn record(step: usize, phase: Phase, status: &str) -> TickRecord {
         TickRecord {

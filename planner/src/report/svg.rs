@@ -8,7 +8,8 @@ use std::fmt::{self, Write as _};
 use std::io;
 use std::path::{Path, PathBuf};
 
-use super::csv::write_atomic;
+use runtime::write_atomic;
+
 use super::FlightLog;
 use crate::model::geometry::{Aabb, Vec3};
 use interfaces::Phase;
