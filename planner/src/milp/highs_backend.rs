@@ -116,9 +116,9 @@ impl Default for SolverSettings {
     }
 }
 
-/// Outcome of a solve; none of these is an error of the program.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+/// Outcome of a solve; none of these is an error of the program. Serialized as its
+/// [`SolveStatus::as_str`] name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SolveStatus {
     /// Solved to the requested gap.
     Optimal,
@@ -128,8 +128,66 @@ pub enum SolveStatus {
     TimeLimitNoSolution,
     /// Proven infeasible.
     Infeasible,
-    /// HiGHS failed (numerical trouble, model error, ...).
-    SolverError,
+    /// HiGHS failed, and how.
+    SolverError(SolverFailure),
+}
+
+/// How HiGHS failed, kept so that a report says what HiGHS said, not only that it failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolverFailure {
+    /// HiGHS would not take the model (`Highs_passModel` refused it).
+    Setup,
+    /// HiGHS refused one of the `extra` options (they are checked when the settings are built,
+    /// so reaching this is a bug).
+    OptionRefused,
+    /// `Highs_run` returned an error.
+    Run,
+    /// HiGHS ran and ended with this model status (HiGHS's name: "ModelError", "SolveError",
+    /// "Unbounded", ...).
+    ModelStatus(&'static str),
+}
+
+impl std::fmt::Display for SolverFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolverFailure::Setup => f.write_str("HiGHS refused the model"),
+            SolverFailure::OptionRefused => f.write_str("HiGHS refused an option"),
+            SolverFailure::Run => f.write_str("Highs_run returned an error"),
+            SolverFailure::ModelStatus(s) => write!(f, "HiGHS model status {s}"),
+        }
+    }
+}
+
+impl std::fmt::Display for SolveStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SolveStatus::SolverError(why) => write!(f, "{} ({why})", self.as_str()),
+            _ => f.write_str(self.as_str()),
+        }
+    }
+}
+
+impl serde::Serialize for SolveStatus {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+/// HiGHS's name of a model status that is not an answer.
+fn model_status_name(status: HighsModelStatus) -> &'static str {
+    match status {
+        HighsModelStatus::NotSet => "NotSet",
+        HighsModelStatus::LoadError => "LoadError",
+        HighsModelStatus::ModelError => "ModelError",
+        HighsModelStatus::PresolveError => "PresolveError",
+        HighsModelStatus::SolveError => "SolveError",
+        HighsModelStatus::PostsolveError => "PostsolveError",
+        HighsModelStatus::ModelEmpty => "ModelEmpty",
+        HighsModelStatus::Unbounded => "Unbounded",
+        HighsModelStatus::ReachedMemoryLimit => "ReachedMemoryLimit",
+        HighsModelStatus::Optimal => "Optimal without a feasible point",
+        _ => "Unknown",
+    }
 }
 
 impl SolveStatus {
@@ -142,7 +200,7 @@ impl SolveStatus {
             SolveStatus::TimeLimited => "time_limited",
             SolveStatus::TimeLimitNoSolution => "time_limit_no_solution",
             SolveStatus::Infeasible => "infeasible",
-            SolveStatus::SolverError => "solver_error",
+            SolveStatus::SolverError(_) => "solver_error",
         }
     }
 }
@@ -198,15 +256,15 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
         let terms: Vec<_> = milp.row(r).iter().map(|(v, k)| (cols[v.0], *k)).collect();
         pb.add_row(milp.row_lo[r]..=milp.row_hi[r], terms);
     }
-    let fail = |t0: Instant| MilpSolution {
-        status: SolveStatus::SolverError,
+    let fail = |t0: Instant, why: SolverFailure| MilpSolution {
+        status: SolveStatus::SolverError(why),
         x: Vec::new(),
         objective: f64::NAN,
         mip_gap: f64::NAN,
         nodes: 0,
         solve_s: t0.elapsed().as_secs_f64(),
     };
-    let Ok(mut model) = pb.try_optimise(Sense::Minimise) else { return fail(t0) };
+    let Ok(mut model) = pb.try_optimise(Sense::Minimise) else { return fail(t0, SolverFailure::Setup) };
     model.make_quiet();
     model.set_option("time_limit", settings.time_limit_s.max(1e-3));
     model.set_option("mip_rel_gap", settings.mip_rel_gap);
@@ -217,14 +275,14 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
     model.set_option("mip_heuristic_effort", settings.mip_heuristic_effort);
     for (name, value) in &settings.extra {
         if set_option(&mut model, name, value).is_err() {
-            return fail(t0);
+            return fail(t0, SolverFailure::OptionRefused);
         }
     }
     if let Some(x) = start {
         // A rejected start is not fatal: HiGHS then solves from scratch.
         let _ = model.try_set_solution(Some(x), None, None, None);
     }
-    let Ok(solved) = model.try_solve() else { return fail(t0) };
+    let Ok(solved) = model.try_solve() else { return fail(t0, SolverFailure::Run) };
     let has_point = solved.primal_solution_status() == HighsSolutionStatus::Feasible;
     let status = match solved.status() {
         HighsModelStatus::Optimal if has_point => SolveStatus::Optimal,
@@ -241,7 +299,7 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
             }
         }
         HighsModelStatus::Infeasible | HighsModelStatus::UnboundedOrInfeasible => SolveStatus::Infeasible,
-        _ => SolveStatus::SolverError,
+        other => SolveStatus::SolverError(SolverFailure::ModelStatus(model_status_name(other))),
     };
     let nodes = int64_info(&solved, c"mip_node_count");
     let (x, objective) = if status.has_solution() {
@@ -294,5 +352,25 @@ mod tests {
         let a = m.add_binary(1.0);
         m.add_ge(&[(a, 1.0)], 2.0);
         assert_eq!(solve(&m, None, &SolverSettings::default()).status, SolveStatus::Infeasible);
+    }
+
+    #[test]
+    fn a_failure_keeps_what_highs_said() {
+        // min -x, x >= 0 unbounded above, with one integer so the MIP solver runs: no answer.
+        let mut m = Milp::new();
+        let x = m.add_col(-1.0, 0.0, f64::INFINITY);
+        let b = m.add_binary(0.0);
+        m.add_ge(&[(x, 1.0), (b, 1.0)], 0.0);
+        let s = solve(&m, None, &SolverSettings::default());
+        assert!(!s.status.has_solution(), "{}", s.status);
+        if let SolveStatus::SolverError(why) = s.status {
+            assert!(matches!(why, SolverFailure::ModelStatus(name) if name.starts_with("Unbounded")), "{why}");
+        }
+        // A rejected extra option names itself as the failure, not as "solver_error" alone.
+        let settings = SolverSettings { extra: vec![("no_such_option".into(), OptionValue::Int(1))], ..SolverSettings::default() };
+        let s = solve(&m, None, &settings);
+        assert_eq!(s.status, SolveStatus::SolverError(SolverFailure::OptionRefused));
+        assert_eq!(s.status.to_string(), "solver_error (HiGHS refused an option)");
+        assert_eq!(serde_json::to_string(&s.status).unwrap(), "\"solver_error\"");
     }
 }

@@ -3,5 +3,5 @@ pub mod highs_backend;
 pub mod model;
 pub mod trajectory;
 
-pub use highs_backend::{check_option, solve, MilpSolution, OptionValue, SolveStatus, SolverProfile, SolverSettings};
+pub use highs_backend::{check_option, solve, MilpSolution, OptionValue, SolveStatus, SolverFailure, SolverProfile, SolverSettings};
 pub use model::{Milp, Var};

@@ -374,7 +374,7 @@ impl Mpc {
             }
         } else {
             plan.source = PlanSource::NoSolution;
-            plan.no_solution = Some(format!("HiGHS: {}", sol.status.as_str()));
+            plan.no_solution = Some(format!("HiGHS: {}", sol.status));
         }
         // The next tick's shifted start: this plan, or the one the fallback shifts.
         self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
