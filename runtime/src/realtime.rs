@@ -56,10 +56,9 @@ impl Role {
     /// same core preempts it when that call returns. So the planner, whose answer is the critical
     /// path, sits above the estimator: it runs as soon as it is told, before the estimator's work
     /// after the publication. The controller sits below the estimator, so it cannot take the core
-    /// before the planner is told: with the controller above the estimator (the order planner >
-    /// controller > estimator of the second session), whichever of the two connected first ran
-    /// first, and from one run to the next the planner's median hop was 18 or 45-63 us (`bench
-    /// ipc`, 2026-12-15).
+    /// before the planner is told: with the controller above the estimator, whichever of the two
+    /// connected first ran first, and the planner's hop changed from one run to the next
+    /// (docs/performance.md, "Priorities").
     fn offset(self) -> i32 {
         match self {
             Self::Planner => 2,
@@ -144,9 +143,9 @@ pub fn cpu_count() -> usize {
 ///
 /// On the two-core target the default is [`Layout::IpcCore`]: every hop of a tick (state ->
 /// planner and controller, command -> controller, actuation -> estimator) is then a wake-up on
-/// the core the sender is running on, which costs ~15 us, while waking a halted core from the
-/// other costs 60-70 us at the median and 200-300 us at p99 on this machine (`bench ipc
-/// --pinning split`). The solver, the only thread with long bursts of work, gets the other core
+/// the core the sender is running on, several times cheaper than waking a halted core from the
+/// other (`bench ipc --pinning split`; figures in docs/performance.md, "Where the processes
+/// run"). The solver, the only thread with long bursts of work, gets the other core
 /// to itself; the IPC threads are `SCHED_FIFO`, so the estimator's own work on their core waits
 /// for them, not the other way round.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

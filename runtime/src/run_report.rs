@@ -467,9 +467,7 @@ pub fn flight_log_path(report: &Path) -> PathBuf {
 /// Streams records to a JSON-lines file from a writer thread of its own.
 ///
 /// The processes record from their `SCHED_FIFO` IPC threads, and a `write(2)` to a file can block
-/// for many milliseconds (one flush of 64 KiB on the planner's IPC thread took 23.7 ms in a default
-/// soak, which also had the planner publish a fallback 0.3 ms after its deadline; whether that flush
-/// or a stall of the whole machine caused it is not known, see docs/performance.md). So
+/// for many milliseconds (measured in a soak: docs/performance.md, "bench soak"). So
 /// [`FlightLog::record`] only serialises the record and hands the line to a bounded queue; the writer
 /// thread (`SCHED_OTHER`, off the IPC core when the process is pinned to it, draining the queue
 /// every [`FlightLog::POLL_PERIOD`]) writes it out through a buffer, flushed at least every
