@@ -3,6 +3,7 @@ pub mod epigraph;
 pub mod formulation;
 pub mod guidance;
 pub mod mpc;
+pub mod separation;
 pub mod unreachable;
 
 pub use formulation::{Formulation, P2Model, P2Options, P2Problem};
