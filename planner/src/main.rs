@@ -86,11 +86,7 @@ fn run_simulate(a: &SimulateArgs) -> ExitCode {
     let json = serde_json::to_string_pretty(s).expect("summary serialises");
     match summary_json {
         Some(f) => {
-            if let Some(parent) = f.parent().filter(|p| !p.as_os_str().is_empty()) {
-                let _ = std::fs::create_dir_all(parent);
-            }
-            let tmp = f.with_extension("json.tmp");
-            if let Err(e) = std::fs::write(&tmp, json + "\n").and_then(|_| std::fs::rename(&tmp, f)) {
+            if let Err(e) = runtime::write_atomic(f, (json + "\n").as_bytes()) {
                 eprintln!("error: {}: cannot write summary: {e}", f.display());
                 return ExitCode::FAILURE;
             }

@@ -127,7 +127,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
         last_plan = cmd.trajectory.states[..cmd.trajectory.len].iter().map(|s| s.position).collect();
         ticks.push(TickRecord {
             step: ticks.len(),
-            phase: if search { "search" } else { "assessment" },
+            phase: if search { Phase::Search } else { Phase::Assessment },
             position: x.position,
             velocity: x.velocity,
             control: u,
@@ -169,7 +169,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
         cuboids: cuboids.iter().zip(&visited).map(|(c, v)| (c.bounds, *v)).collect(),
         start: scn.agent.start,
         positions: path.positions.clone(),
-        phases: path.search.iter().map(|s| if *s { "search" } else { "assessment" }).collect(),
+        phases: path.search.iter().map(|s| if *s { Phase::Search } else { Phase::Assessment }).collect(),
         waypoints: if scn.assessment.is_some() { scn.assessment_waypoints() } else { Vec::new() },
         last_plan,
     };
@@ -196,12 +196,12 @@ pub fn assessment_summary(core: &MissionCore) -> Option<AssessmentSummary> {
 
 /// The unreachable cuboids of a model's map, numbered as the ground truth's (matched box by box:
 /// both are built by `search_cuboids` from the same objects).
-pub fn unreachable_on(truth: &[SearchCuboid], model: &[SearchCuboid], list: &[(usize, String)]) -> Vec<UnreachableCuboid> {
+pub fn unreachable_on<R: std::fmt::Display>(truth: &[SearchCuboid], model: &[SearchCuboid], list: &[(usize, R)]) -> Vec<UnreachableCuboid> {
     list.iter()
         .filter_map(|(i, reason)| {
             let c = model.get(*i)?;
             let n = truth.iter().position(|t| t.bounds == c.bounds)?;
-            Some(UnreachableCuboid { cuboid: n, object: truth[n].object, face: truth[n].face.name(), reason: reason.clone() })
+            Some(UnreachableCuboid { cuboid: n, object: truth[n].object, face: truth[n].face.name(), reason: reason.to_string() })
         })
         .collect()
 }

@@ -15,6 +15,8 @@ use std::time::{Duration, Instant};
 use interfaces::{
     monotonic_ns, services, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION,
 };
+use planner::cli::{Command as Command_, LaunchArgs, NodeArgs, Restart};
+use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
 use serde_json::Value;
 use tests::{bin_dir, repo_root};
 
@@ -66,28 +68,26 @@ impl Run {
     /// Starts `what` ("planner", "controller", "estimator") with the run's settings; `report` is
     /// its report file name, `extra` more flags.
     fn start(&mut self, what: &str, report: &str, extra: &[&str]) {
-        let (program, first): (PathBuf, &[&str]) = match what {
-            "planner" => (bin_dir().join("planner"), &["node"]),
-            "controller" => (bin_dir().join("controller_stub"), &[]),
-            "estimator" => (bin_dir().join("estimator_stub"), &[]),
+        // The command line from the process's typed arguments, as the launcher writes it.
+        let (scenario, tick, report) = (PathBuf::from(SCENARIO), self.tick_ms as f64, Some(self.path(report)));
+        let (program, argv) = match what {
+            "planner" => {
+                (bin_dir().join("planner"), NodeArgs { rt_priority: 0, report, ..NodeArgs::new(scenario, &self.prefix, tick) }.to_argv())
+            }
+            "controller" => (
+                bin_dir().join("controller_stub"),
+                ControllerArgs { rt_priority: 0, report, ..ControllerArgs::new(scenario, &self.prefix, tick) }.to_argv(),
+            ),
+            "estimator" => (
+                bin_dir().join("estimator_stub"),
+                EstimatorArgs { rt_priority: 0, report, ..EstimatorArgs::new(scenario, &self.prefix, tick) }.to_argv(),
+            ),
             other => panic!("unknown process {other}"),
         };
         let log = std::fs::OpenOptions::new().create(true).append(true).open(self.path("processes.log")).expect("log file");
         let mut cmd = Command::new(program);
         cmd.current_dir(repo_root())
-            .args(first)
-            .args([
-                "--scenario",
-                SCENARIO,
-                "--prefix",
-                &self.prefix,
-                "--tick-ms",
-                &self.tick_ms.to_string(),
-                "--rt-priority",
-                "0",
-                "--report",
-            ])
-            .arg(self.path(report))
+            .args(argv)
             .args(extra)
             .stdout(Stdio::null())
             .stderr(log)
@@ -484,18 +484,15 @@ fn bad_and_stale_samples_are_rejected_or_held_with_a_counted_reason() {
 /// returns its exit status and summary (the watchdog must not have fired).
 /// Starts `planner launch` of fig5 for `run` at 150 ms ticks with `extra` flags, its summary going
 /// to the run's `summary.json`; the watchdog covers its process group.
-fn spawn_launch(run: &Run, extra: &[&str]) -> Child {
+fn spawn_launch(run: &Run, edit: impl FnOnce(&mut LaunchArgs)) -> Child {
+    let Command_::Launch(mut a) = planner::cli::parse(&["launch".into(), SCENARIO.into()]).expect("defaults").command else {
+        unreachable!("a launch command line")
+    };
+    (a.prefix, a.quiet, a.tick_ms, a.rt_priority) = (run.prefix.clone(), true, Some(150.0), 0);
+    (a.out, a.summary_json) = (Some(run.out.clone()), Some(run.path("summary.json")));
+    edit(&mut a);
     let mut cmd = Command::new(bin_dir().join("planner"));
-    cmd.current_dir(repo_root())
-        .args(["launch", SCENARIO, "--prefix", &run.prefix, "--quiet", "--tick-ms", "150", "--rt-priority", "0"])
-        .args(extra)
-        .arg("--out")
-        .arg(&run.out)
-        .arg("--summary-json")
-        .arg(run.path("summary.json"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .process_group(0);
+    cmd.current_dir(repo_root()).args(a.to_argv()).stdout(Stdio::null()).stderr(Stdio::null()).process_group(0);
     let child = cmd.spawn().expect("start planner launch");
     run.pgid.store(child.id() as i32, Ordering::Relaxed);
     child
@@ -506,10 +503,14 @@ fn summary_of(run: &Run) -> Value {
     serde_json::from_str(&std::fs::read_to_string(run.path("summary.json")).expect("the summary is written")).expect("summary parses")
 }
 
-fn launch_with_hook(run: &Run, max_steps: u32, hook: &str) -> (ExitStatus, Value) {
-    let steps = max_steps.to_string();
+fn launch_with_hook(run: &Run, max_steps: usize, hook: &str) -> (ExitStatus, Value) {
     // The planner's own reaction to its solver is under test, not the supervisor's restarts.
-    let mut child = spawn_launch(run, &["--max-steps", &steps, hook, "--timeout-s", "60", "--restart", "never"]);
+    let mut child = spawn_launch(run, |a| {
+        a.plan.max_steps = Some(max_steps);
+        a.inject_solver_failure = hook == "--inject-solver-failure";
+        a.inject_solver_panic = hook == "--inject-solver-panic";
+        (a.timeout_s, a.restart) = (Some(60.0), Restart::Never);
+    });
     let status = child.wait().expect("wait");
     assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
     (status, summary_of(run))
@@ -575,7 +576,7 @@ fn children_of(pid: u32) -> Vec<(u32, String)> {
 #[test]
 fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
     let run = Run::new("killsummary", 150, Duration::from_secs(80));
-    let mut child = spawn_launch(&run, &["--timeout-s", "60", "--restart", "never"]);
+    let mut child = spawn_launch(&run, |a| (a.timeout_s, a.restart) = (Some(60.0), Restart::Never));
     let log = run.path("planner_report.log.jsonl");
     // Mid-search: the planner has logged a few solves.
     wait_for("the planner's first solves", Duration::from_secs(40), || {
@@ -602,7 +603,7 @@ fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
 #[test]
 fn every_child_killed_once_is_restarted_and_the_mission_completes() {
     let run = Run::new("killeach", 150, Duration::from_secs(170));
-    let mut child = spawn_launch(&run, &["--timeout-s", "150"]);
+    let mut child = spawn_launch(&run, |a| a.timeout_s = Some(150.0));
     let log = run.path("planner_report.log.jsonl");
     let solves = || std::fs::read_to_string(&log).map_or(0, |t| t.matches("\"record\":\"solve\"").count());
     let launch = child.id();

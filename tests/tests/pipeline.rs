@@ -12,6 +12,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use interfaces::{monotonic_ns, services, StateSample, LAYOUT_VERSION};
+use planner::cli::NodeArgs;
 use serde_json::Value;
 use tests::{bin_dir, repo_root, under_watchdog};
 
@@ -195,24 +196,17 @@ fn planner_rejects_bad_samples_and_stale_resources_are_cleaned() {
     let fx = Fixture::new("reject");
     let report = fx.out.join("planner_report.json");
     let start_planner = || {
+        // A 1 s tick: the good state must reach this SCHED_OTHER planner within one tick or it is
+        // (rightly) answered as stale; beside three other pipeline tests on 2 cores, 200 ms was
+        // once not enough (answered `stale_state`).
+        let node = NodeArgs {
+            rt_priority: 0,
+            report: Some(report.clone()),
+            ..NodeArgs::new("scenarios/paper-fig6.toml".into(), &fx.prefix, 1000.0)
+        };
         Command::new(bin_dir().join("planner"))
             .current_dir(repo_root())
-            // A 1 s tick: the good state must reach this SCHED_OTHER planner within one tick or it is
-            // (rightly) answered as stale; beside three other pipeline tests on 2 cores, 200 ms was
-            // once not enough (answered `stale_state`).
-            .args([
-                "node",
-                "--scenario",
-                "scenarios/paper-fig6.toml",
-                "--prefix",
-                &fx.prefix,
-                "--tick-ms",
-                "1000",
-                "--rt-priority",
-                "0",
-                "--report",
-            ])
-            .arg(&report)
+            .args(node.to_argv())
             .process_group(0)
             .spawn()
             .expect("start planner node")

@@ -5,7 +5,7 @@
 //! within 2 s), measured by the bridge and by the mock.
 
 use std::os::unix::process::CommandExt;
-use std::path::PathBuf;
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -14,7 +14,7 @@ use planner::cli::{LaunchArgs, Vehicle};
 use serde_json::Value;
 use tests::{bin_dir, repo_root, under_watchdog};
 
-fn launch_args(scenario: &str, prefix: &str, out: &PathBuf) -> LaunchArgs {
+fn launch_args(scenario: &str, prefix: &str, out: &Path) -> LaunchArgs {
     let mut a = match planner::cli::parse(&["launch".into(), scenario.into()]).expect("defaults parse").command {
         planner::cli::Command::Launch(a) => a,
         _ => unreachable!(),
@@ -22,7 +22,7 @@ fn launch_args(scenario: &str, prefix: &str, out: &PathBuf) -> LaunchArgs {
     a.scenario = repo_root().join(scenario);
     a.vehicle = Vehicle::MockPx4;
     a.prefix = prefix.into();
-    a.out = Some(out.clone());
+    a.out = Some(out.to_path_buf());
     a.summary_json = Some(out.join("summary.json"));
     a.quiet = true;
     a

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use world::coverage::{FaceGrid, PointState};
 use world::model::cuboids::lateral_axes;
 
-use super::csv::write_atomic;
+use runtime::write_atomic;
 
 const PANEL_PX: f64 = 240.0;
 const GAP_PX: f64 = 24.0;

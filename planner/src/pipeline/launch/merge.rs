@@ -3,6 +3,8 @@
 
 use std::collections::BTreeMap;
 
+use interfaces::{FallbackCause, Phase, PlannerStatus};
+
 use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
 use crate::mission::summary::{summarize, visited_on, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
@@ -18,15 +20,6 @@ pub(super) struct Merged {
     pub summary: LaunchSummary,
     ticks: Vec<TickRecord>,
     log: FlightLog,
-}
-
-fn phase_name(p: &str) -> &'static str {
-    match p {
-        "assessment" => "assessment",
-        "search" => "search",
-        "done" => "done",
-        _ => "hold",
-    }
 }
 
 /// What went wrong with the solver, for the summary's reason.
@@ -103,23 +96,23 @@ pub(super) fn merge(
     for w in flown.windows(2) {
         let (from, to) = (&w[0], &w[1]);
         let pt = by_state.get(&from.sequence);
-        let phase = pt.map_or("hold", |t| phase_name(&t.phase));
-        let search = phase == "search";
+        let phase = pt.map_or(Phase::Hold, |t| t.phase);
+        let search = phase == Phase::Search;
         match phase {
-            "search" => facts.search_steps += 1,
-            "assessment" => facts.assessment_steps += 1,
+            Phase::Search => facts.search_steps += 1,
+            Phase::Assessment => facts.assessment_steps += 1,
             _ if has_assessment && facts.search_steps == 0 => facts.assessment_steps += 1,
             _ => {}
         }
         if let Some(t) = pt {
-            if search && (t.status == "fallback_shifted" || t.status == "fallback_braking") {
+            if search && t.status.is_fallback() {
                 facts.fallbacks += 1;
             }
-            if t.status == "hold" {
+            if t.status == PlannerStatus::Hold {
                 holds += 1;
             }
-            if t.cause != "none" {
-                *causes.entry(t.cause.clone()).or_default() += 1;
+            if t.cause != FallbackCause::None {
+                *causes.entry(t.cause.as_str().to_string()).or_default() += 1;
             }
         }
         path.positions.push(to.position);
@@ -134,7 +127,7 @@ pub(super) fn merge(
             tick_ms: pt.map_or(0.0, |t| t.tick_ms),
             binaries: pt.map_or(0, |t| t.binaries as usize),
             status: match to.applied_source.as_str() {
-                "command" => pt.map_or("unknown".to_string(), |t| t.status.clone()),
+                "command" => pt.map_or("unknown".to_string(), |t| t.status.as_str().to_string()),
                 other => format!("controller_{other}"),
             },
             warm_start_accepted: pt.is_some_and(|t| t.warm_start_accepted),
@@ -253,7 +246,7 @@ pub(super) fn merge(
         obstacles: scn.obstacles.clone(),
         cuboids: cuboids.iter().zip(&visited).map(|(c, v)| (c.bounds, *v)).collect::<Vec<(Aabb, bool)>>(),
         start,
-        phases: path.search.iter().map(|s| if *s { "search" } else { "assessment" }).collect(),
+        phases: path.search.iter().map(|s| if *s { Phase::Search } else { Phase::Assessment }).collect(),
         positions: path.positions,
         waypoints: if has_assessment { scn.assessment_waypoints() } else { Vec::new() },
         last_plan: planner.last_plan.clone(),
@@ -275,11 +268,7 @@ pub(super) fn write_outputs(opt: &Options, m: &Merged) -> Result<(), String> {
     let json = serde_json::to_string_pretty(&m.summary).map_err(|e| e.to_string())?;
     match &opt.summary_json {
         Some(f) => {
-            if let Some(parent) = f.parent().filter(|p| !p.as_os_str().is_empty()) {
-                let _ = std::fs::create_dir_all(parent);
-            }
-            let tmp = f.with_extension("json.tmp");
-            std::fs::write(&tmp, json + "\n").and_then(|_| std::fs::rename(&tmp, f)).map_err(|e| format!("{}: {e}", f.display()))?;
+            runtime::write_atomic(f, (json + "\n").as_bytes()).map_err(|e| format!("{}: {e}", f.display()))?;
             eprintln!("[out] {}", f.display());
         }
         None => println!("{json}"),
