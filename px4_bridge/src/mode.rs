@@ -92,6 +92,8 @@ pub struct ModeMachine {
     pub mode: Option<Px4Mode>,
     pub armed: bool,
     pub last_heartbeat_ns: Option<u64>,
+    /// Any message of the autopilot's (HEARTBEAT, ODOMETRY, ...): it is alive while they arrive.
+    last_heard_ns: Option<u64>,
     pub first_heartbeat_ns: Option<u64>,
     /// First accepted DO_SET_MODE OFFBOARD, first HEARTBEAT in OFFBOARD.
     pub offboard_ack_ns: Option<u64>,
@@ -112,6 +114,7 @@ impl ModeMachine {
             mode: None,
             armed: false,
             last_heartbeat_ns: None,
+            last_heard_ns: None,
             first_heartbeat_ns: None,
             offboard_ack_ns: None,
             offboard_heartbeat_ns: None,
@@ -156,9 +159,22 @@ impl ModeMachine {
         matches!(self.phase, Phase::Offboard { .. })
     }
 
-    /// True while the autopilot's HEARTBEAT is current.
+    /// True while the autopilot is heard from: a HEARTBEAT has come, and some message of its own
+    /// within the loss time. A HEARTBEAT lost on a lossy link beside 30 Hz ODOMETRY is a lost
+    /// datagram, not a lost autopilot (at 10 % loss two HEARTBEATs in a row go missing every few
+    /// minutes, and with jitter that was a 3 s gap).
     pub fn autopilot_alive(&self, now_ns: u64) -> bool {
-        self.last_heartbeat_ns.is_some_and(|t| now_ns.saturating_sub(t) < self.cfg.heartbeat_loss_ns)
+        self.last_heartbeat_ns.is_some()
+            && self.last_heard_ns.or(self.last_heartbeat_ns).is_some_and(|t| now_ns.saturating_sub(t) < self.cfg.heartbeat_loss_ns)
+    }
+
+    /// Any message of the autopilot's arrived (the HEARTBEAT calls this too).
+    pub fn on_message(&mut self, now_ns: u64) {
+        self.last_heard_ns = Some(now_ns);
+        if self.heartbeat_lost && self.last_heartbeat_ns.is_some() {
+            self.heartbeat_lost = false;
+            self.event(now_ns, "autopilot", "heard again".into());
+        }
     }
 
     pub fn on_heartbeat(&mut self, now_ns: u64, custom_mode: u32, armed: bool) {
@@ -175,10 +191,7 @@ impl ModeMachine {
         if armed != self.armed {
             self.event(now_ns, "arming", if armed { "armed".into() } else { "disarmed".into() });
         }
-        if self.heartbeat_lost {
-            self.heartbeat_lost = false;
-            self.event(now_ns, "autopilot", "HEARTBEAT back".into());
-        }
+        self.on_message(now_ns);
         self.mode = Some(mode);
         self.armed = armed;
         self.last_heartbeat_ns = Some(now_ns);
@@ -259,8 +272,12 @@ impl ModeMachine {
     pub fn step(&mut self, now_ns: u64, have_position: bool, last_command_ns: Option<u64>) -> Option<Action> {
         if self.last_heartbeat_ns.is_some() && !self.autopilot_alive(now_ns) && !self.heartbeat_lost {
             self.heartbeat_lost = true;
-            let ms = now_ns.saturating_sub(self.last_heartbeat_ns.unwrap_or(now_ns)) / 1_000_000;
-            self.failsafe(now_ns, "autopilot_heartbeat_lost", format!("no HEARTBEAT for {ms} ms: no states published until it is back"));
+            let ms = now_ns.saturating_sub(self.last_heard_ns.or(self.last_heartbeat_ns).unwrap_or(now_ns)) / 1_000_000;
+            self.failsafe(
+                now_ns,
+                "autopilot_heartbeat_lost",
+                format!("nothing from the autopilot for {ms} ms: no states published until it is heard again"),
+            );
         }
         let alive = self.autopilot_alive(now_ns);
         match self.phase.clone() {

@@ -96,6 +96,7 @@ impl VehicleLink {
             st.drops.other_systems += 1;
             return;
         }
+        st.machine.on_message(now);
         match msg {
             MavMessage::HEARTBEAT(hb) => {
                 // A PX4 restarted elsewhere (new port) is answered there.

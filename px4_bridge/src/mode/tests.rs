@@ -149,3 +149,22 @@ fn heartbeat_loss_is_a_failsafe_once() {
     m.on_heartbeat(5 * S, Px4Mode::LOITER.custom_mode(), true);
     assert!(m.autopilot_alive(5 * S));
 }
+
+#[test]
+fn other_messages_of_the_autopilot_keep_it_alive_without_heartbeats() {
+    let mut m = machine(false);
+    m.on_heartbeat(0, Px4Mode::LOITER.custom_mode(), true);
+    // HEARTBEATs lost on the link, ODOMETRY still arriving: no failsafe.
+    for k in 1..=50 {
+        m.on_message(k * S / 10);
+        m.step(k * S / 10, true, None);
+    }
+    assert!(m.autopilot_alive(5 * S));
+    assert!(m.failsafes.is_empty(), "{:?}", m.failsafes);
+    // Then nothing at all for the loss time: the failsafe, once.
+    m.step(8 * S + 1, true, None);
+    m.step(9 * S, true, None);
+    assert!(!m.autopilot_alive(9 * S));
+    assert_eq!(m.failsafes.len(), 1);
+    assert!(m.failsafes[0].detail.contains("nothing from the autopilot"), "{}", m.failsafes[0].detail);
+}

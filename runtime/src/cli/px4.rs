@@ -33,7 +33,8 @@ pub struct BridgeArgs {
     /// No planner command for this long in OFFBOARD: ask for AUTO.LOITER [s].
     #[arg(long, default_value_t = 3.0)]
     pub planner_loss_s: f64,
-    /// No autopilot HEARTBEAT for this long: the autopilot is lost, no states are published [s].
+    /// Nothing from the autopilot (HEARTBEAT or any message of its own) for this long: the autopilot
+    /// is lost, no states are published [s].
     #[arg(long, default_value_t = 3.0)]
     pub heartbeat_loss_s: f64,
     /// Hold setpoints streamed before OFFBOARD is asked for [s] (PX4 needs a stream first).
