@@ -1,0 +1,210 @@
+//! The planner process: the IPC loop around [`PlannerNode`] (states and maps in, commands out, on
+//! the deadline of each state), the solver thread, the checkpoint writer and the report.
+
+use super::*;
+
+/// `planner node ...`: the planner process, until SIGTERM or the end of its input.
+pub fn run(a: &NodeArgs) -> Result<(), String> {
+    let scenario = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
+    let prefix = &a.prefix;
+    let timing = Timing { tick_ms: a.tick_ms, deadline_fraction: a.deadline_fraction };
+    if !(timing.tick_ms > 0.0 && timing.deadline_fraction > 0.0 && timing.deadline_fraction < 1.0) {
+        return Err("--tick-ms must be > 0 and --deadline-fraction within (0, 1)".into());
+    }
+    let report_path = a.report.clone();
+    let settings = NodeSettings::new(timing, &scenario);
+    let options = a.plan.options().map_err(|e| e.to_string())?;
+    let (solve_delay_ms, inject_failure, inject_panic) = (a.solve_delay_ms, a.inject_solver_failure, a.inject_solver_panic);
+    let solver_cpus = crate::pipeline::realtime::parse_cpu_list("--solver-cpus", &a.solver_cpus)?;
+    let checkpoint_path = a.checkpoint.clone();
+    let resume_from = match &checkpoint_path {
+        None => None,
+        Some(path) => checkpoint::load(path, &scenario.name).unwrap_or_else(|e| {
+            eprintln!("[planner] checkpoint not used, starting the mission afresh: {e}");
+            None
+        }),
+    };
+
+    let node = services::create_node("planner", prefix).map_err(|e| e.to_string())?;
+    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
+    let map_topic = services::map(&node).map_err(|e| e.to_string())?;
+    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
+    // The state subscriber last: the estimator starts its clock once it sees it.
+    let map_rx = map_topic.receiver().map_err(|e| e.to_string())?;
+    let command_tx = command_topic.sender().map_err(|e| e.to_string())?;
+    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
+
+    let (job_tx, job_rx) = unbounded();
+    let (outcome_tx, outcome_rx) = unbounded();
+    let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
+    let worker = Worker::new(scenario.clone(), options.clone(), WorkerHooks { solve_delay_ms, inject_failure, inject_panic });
+    let solver_thread =
+        crate::pipeline::solver::spawn(worker, solver_cpus, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
+    let checkpoint_writer = match &checkpoint_path {
+        Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(|e| format!("checkpoint thread: {e}"))?),
+        None => None,
+    };
+    let mut planner = PlannerNode::new(settings, scenario, options, job_tx.clone());
+    if let Some(path) = &report_path {
+        let log = crate::pipeline::run_report::flight_log_path(path);
+        // Resumed from a checkpoint: go on after the crashed run's records.
+        planner.log = Some(FlightLog::open(&log, resume_from.is_some()).map_err(|e| format!("{}: {e}", log.display()))?);
+    }
+    let (mut state_latency, mut map_latency) = (Histogram::new(), Histogram::new());
+    planner.report.solver_failure_injected = inject_failure;
+    if inject_failure {
+        eprintln!("[planner] test hook: every P2 solve fails (--inject-solver-failure)");
+    }
+    if let Some(cp) = &resume_from {
+        planner.resume(cp);
+        eprintln!(
+            "[planner] resuming from the checkpoint: assessment {}, {} of {} cuboids visited, {} search steps",
+            if cp.assessment_done { "done" } else { "not done" },
+            cp.visited_count(),
+            cp.cuboids.len(),
+            cp.search_steps
+        );
+    }
+    let mut state_watch = InputWatch::new("planner", "state", 2 * timing.tick_ns());
+    // After spawning the solver thread: it must not inherit the real-time policy.
+    crate::pipeline::realtime::apply(crate::pipeline::realtime::Role::Planner, a.rt_priority);
+
+    let waitset = services::waitset().map_err(|e| e.to_string())?;
+    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| format!("{e:?}"))?;
+    let waiter = crate::pipeline::wait::Waiter::new(a.wake.mode())?;
+    let _g4 = waiter.attach(&waitset)?;
+    let answer_immediately = a.answer_immediately;
+    planner.set_loop_mission(a.loop_mission);
+    // The next state is expected one tick after the last (spin-then-block waits for it).
+    let mut last_state_ns: Option<u64> = None;
+    let (mut state_rejects, mut map_rejects) = (RejectCounters::default(), RejectCounters::default());
+    let mut state_seq = SequenceCheck::default();
+    let mut command_sequence = 0u64;
+    eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
+    let mut fatal: Option<String> = None;
+    'run: loop {
+        let now = monotonic_ns();
+        let timeout = planner.next_wake(now).min(state_watch.time_to_check(now));
+        let expected = last_state_ns.map(|t| t + timing.tick_ns());
+        match waiter.wait(&waitset, timeout, expected, || state_rx.has_samples()) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
+            Ok(_) => {}
+            Err(e) => return Err(format!("waitset: {e:?}")),
+        }
+        wake_rx.drain();
+        let now = monotonic_ns();
+        loop {
+            match outcome_rx.try_recv() {
+                Ok(o) => planner.on_outcome(o, now),
+                Err(TryRecvError::Empty) => break,
+                // Only a panic ends the solver thread before the stop job: without it the node
+                // would answer every state with a fallback for ever, so stop and say why (the
+                // panic message is above in stderr); the launcher reports the exit.
+                Err(TryRecvError::Disconnected) => {
+                    fatal =
+                        Some("the solver thread stopped unexpectedly (it panicked; its message is above): no plan can be made".to_string());
+                    break 'run;
+                }
+            }
+        }
+        if let Some(e) = planner.solver_hang(now) {
+            fatal = Some(e);
+            break 'run;
+        }
+        map_rx
+            .drain(|m| {
+                let now = monotonic_ns();
+                match validate_map(&m, now) {
+                    Ok(()) => {
+                        let us = now.saturating_sub(m.monotonic_ns) as f64 * 1e-3;
+                        map_latency.record(us);
+                        record(&mut planner.log, &PlannerRecord::MapLatency { us });
+                        if !answer_immediately {
+                            planner.on_map(&m, now);
+                        }
+                    }
+                    Err(r) => map_rejects.record("planner", "map", r),
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        let mut publish_error = None;
+        let mut publish = |planner: &mut PlannerNode| {
+            while let Some((mut cmd, tick)) = planner.poll(monotonic_ns()) {
+                command_sequence += 1;
+                cmd.sequence = command_sequence;
+                cmd.monotonic_ns = monotonic_ns();
+                if let Err(e) = command_tx.send(&cmd) {
+                    publish_error = Some(e.to_string());
+                }
+                planner.published(&cmd, tick);
+            }
+        };
+        state_rx
+            .drain(|s| {
+                let now = monotonic_ns();
+                match validate_state(&s, now).and_then(|_| state_seq.accept_stamped(s.sequence, s.monotonic_ns)) {
+                    Ok(restarted) => {
+                        if restarted {
+                            eprintln!("[planner] the state publisher restarted (sequence {})", s.sequence);
+                            planner.state_publisher_restarted();
+                        }
+                        state_watch.seen(now);
+                        let us = now.saturating_sub(s.monotonic_ns) as f64 * 1e-3;
+                        state_latency.record(us);
+                        record(&mut planner.log, &PlannerRecord::StateLatency { us });
+                        last_state_ns = Some(s.monotonic_ns);
+                        if answer_immediately {
+                            planner.answer_immediately(&s);
+                        } else {
+                            planner.on_state(&s, now);
+                        }
+                        publish(&mut planner);
+                    }
+                    Err(r) => state_rejects.record("planner", "state", r),
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        publish(&mut planner);
+        if let Some(e) = publish_error {
+            eprintln!("[planner] {e}");
+        }
+        state_watch.check(monotonic_ns());
+        if let (Some(w), Some(cp)) = (&checkpoint_writer, planner.checkpoint()) {
+            w.write(cp);
+        }
+    }
+    drop(checkpoint_writer);
+    planner.report.state_outages = state_watch.outages;
+    planner.report.longest_state_outage_ms = state_watch.longest_outage_ms;
+    planner.report.publisher_restarts = state_seq.restarts();
+    if let Some(e) = &fatal {
+        planner.report.end = format!("error: {e}");
+    }
+    planner.finish();
+    planner.report.state_latency = state_latency.summary();
+    planner.report.map_latency = map_latency.summary();
+    planner.report.flight_log = close_flight_log(planner.log.take(), "planner");
+    add_rejections(&mut planner.report.rejected, "state", &state_rejects);
+    add_rejections(&mut planner.report.rejected, "map", &map_rejects);
+    let _ = job_tx.send(Job::Stop);
+    if let Some(path) = &report_path {
+        write_json(path, &planner.report).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    eprintln!(
+        "[planner] stopped: {} states, {} commands ({} late), {} solves ({} late)",
+        planner.report.states_received,
+        planner.report.commands_published,
+        planner.report.late_publications,
+        planner.report.solves_started,
+        planner.report.solves_late
+    );
+    // A long P1 or P2 solve may still be running: it holds no iceoryx2 resources, so it is not
+    // waited for beyond a moment (the ports and the node are dropped when this function returns).
+    let deadline = std::time::Instant::now() + Duration::from_millis(500);
+    while !solver_thread.is_finished() && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    fatal.map_or(Ok(()), Err)
+}
