@@ -24,8 +24,11 @@ pub struct VehicleStats {
     pub setpoint_rate_hz: f64,
     pub setpoint_largest_gap_ms: f64,
     pub setpoint_gaps_over_100ms: u64,
-    /// From the autopilot's first HEARTBEAT to the COMMAND_ACK accepting OFFBOARD [s].
+    /// From the autopilot's first HEARTBEAT to the COMMAND_ACK accepting OFFBOARD [s] (`None` when
+    /// the ACK was lost on the link; the HEARTBEAT showing OFFBOARD is below).
     pub time_to_offboard_s: Option<f64>,
+    /// From the first HEARTBEAT to the first HEARTBEAT in OFFBOARD [s] (PX4's HEARTBEAT is 1 Hz).
+    pub time_to_offboard_heartbeat_s: Option<f64>,
     pub offboard_requests: u64,
     /// The bridge's phase at the end (offboard, pilot_has_control, loiter_requested, ...).
     pub final_phase: String,
@@ -92,6 +95,7 @@ pub fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats {
         setpoint_largest_gap_ms: num(&b, &["setpoint_stream", "largest_gap_ms"]),
         setpoint_gaps_over_100ms: num(&b, &["setpoint_stream", "gaps_over_100ms"]) as u64,
         time_to_offboard_s: b["first_heartbeat_to_offboard_ack_s"].as_f64(),
+        time_to_offboard_heartbeat_s: b["first_heartbeat_to_offboard_heartbeat_s"].as_f64(),
         offboard_requests: num(&b, &["offboard_requests"]) as u64,
         final_phase: b["final_phase"].as_str().unwrap_or("").into(),
         mode_changes: events(&b["mode_changes"]),
