@@ -35,10 +35,7 @@ struct Current {
 fn run(a: &ControllerArgs) -> Result<(), String> {
     let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     let prefix = &a.prefix;
-    let timing = Timing { tick_ms: a.tick_ms, deadline_fraction: a.deadline_fraction };
-    if !(timing.tick_ms > 0.0 && timing.deadline_fraction > 0.0 && timing.deadline_fraction < 1.0) {
-        return Err("--tick-ms must be > 0 and --deadline-fraction within (0, 1)".into());
-    }
+    let timing = Timing::checked(a.tick_ms, a.deadline_fraction)?;
     let report_path = a.report.clone();
     let agent = scn.agent_model();
 

@@ -36,6 +36,14 @@ pub struct Timing {
 }
 
 impl Timing {
+    /// The timing of `--tick-ms` and `--deadline-fraction`, checked (the same rule in every process).
+    pub fn checked(tick_ms: f64, deadline_fraction: f64) -> Result<Self, String> {
+        if !(tick_ms > 0.0 && deadline_fraction > 0.0 && deadline_fraction < 1.0) {
+            return Err("--tick-ms must be > 0 and --deadline-fraction within (0, 1)".into());
+        }
+        Ok(Timing { tick_ms, deadline_fraction })
+    }
+
     pub fn tick_ns(&self) -> u64 {
         (self.tick_ms * 1e6) as u64
     }

@@ -117,6 +117,14 @@ impl WakeArgs {
     }
 }
 
+/// `parse(to_argv(a)) == a`, for the round-trip tests of each process's arguments.
+#[cfg(test)]
+pub(crate) fn assert_round_trip<A: ProcessArgs + PartialEq + std::fmt::Debug>(a: &A) {
+    let argv = a.to_argv();
+    let back = A::try_parse_from(std::iter::once("p".to_string()).chain(argv.clone())).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
+    assert_eq!(&back, a, "{argv:?}");
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

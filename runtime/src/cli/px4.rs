@@ -155,12 +155,7 @@ impl Default for MockPx4Args {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn round_trip<A: ProcessArgs + PartialEq + std::fmt::Debug>(a: &A) {
-        let argv = a.to_argv();
-        let back = A::try_parse_from(std::iter::once("p".to_string()).chain(argv.clone())).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
-        assert_eq!(&back, a, "{argv:?}");
-    }
+    use crate::cli::assert_round_trip as round_trip;
 
     #[test]
     fn every_bridge_flag_survives_the_round_trip() {

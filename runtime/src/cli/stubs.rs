@@ -151,13 +151,8 @@ impl ControllerArgs {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cli::assert_round_trip as round_trip;
     use crate::cli::WakeKind;
-
-    fn round_trip<A: ProcessArgs + PartialEq + std::fmt::Debug>(a: &A) {
-        let argv = a.to_argv();
-        let back = A::try_parse_from(std::iter::once("p".to_string()).chain(argv.clone())).unwrap_or_else(|e| panic!("{argv:?}: {e}"));
-        assert_eq!(&back, a, "{argv:?}");
-    }
 
     #[test]
     fn every_estimator_flag_survives_the_round_trip() {
