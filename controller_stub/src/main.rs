@@ -32,7 +32,7 @@ struct Current {
     answered: bool,
 }
 
-fn run(a: &ControllerArgs) -> Result<(), String> {
+fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
     let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     let prefix = &a.prefix;
     let timing = Timing::checked(a.tick_ms, a.deadline_fraction)?;
@@ -132,7 +132,7 @@ fn run(a: &ControllerArgs) -> Result<(), String> {
         match waiter.wait(&waitset, timeout, expected, || command_rx.has_samples() || state_rx.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
-            Err(e) => return Err(format!("waitset: {e:?}")),
+            Err(e) => return Err(format!("waitset: {e:?}").into()),
         }
         command_rx
             .drain(|c| {

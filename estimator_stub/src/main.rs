@@ -128,11 +128,11 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     let actuation_rx = actuation_topic.receiver().map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _guard = waitset.attach_notification(actuation_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let waiter = runtime::wait::Waiter::new(a.wake.mode())?;
-    let _timer_guard = waiter.attach(&waitset)?;
+    let waiter = runtime::wait::Waiter::new(a.wake.mode()).map_err(|e| e.to_string())?;
+    let _timer_guard = waiter.attach(&waitset).map_err(|e| e.to_string())?;
     // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
-    let tick_timer = runtime::wait::DeadlineTimer::new()?;
-    let _tick_guard = tick_timer.attach(&waitset)?;
+    let tick_timer = runtime::wait::DeadlineTimer::new().map_err(|e| e.to_string())?;
+    let _tick_guard = tick_timer.attach(&waitset).map_err(|e| e.to_string())?;
 
     // Start the clock only once the planner and the controller listen (no state is lost).
     let t0 = Instant::now();

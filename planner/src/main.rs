@@ -15,8 +15,20 @@ fn main() -> ExitCode {
     let cli = PlannerCli::parse();
     match cli.command {
         Command::Simulate(a) => run_simulate(&a),
-        Command::Bench(a) => planner::bench::cli::main(&a),
-        Command::GenWorld(a) => planner::world_gen::cli(&a),
+        Command::Bench(a) => match planner::bench::cli::main(&a) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("[bench] error: {e}");
+                e.exit_code()
+            }
+        },
+        Command::GenWorld(a) => match planner::world_gen::cli(&a) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("[gen-world] error: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Launch(a) => match planner::pipeline::launch::run(a) {
             Ok(_) => ExitCode::SUCCESS,
             Err(e) => {

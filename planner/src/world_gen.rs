@@ -177,20 +177,26 @@ pub struct GenWorldArgs {
     pub out: Option<std::path::PathBuf>,
 }
 
-pub fn cli(a: &GenWorldArgs) -> std::process::ExitCode {
-    let (seed, objects, obstacles, assessment, out) = (a.seed, a.objects as usize, a.obstacles as usize, a.assessment, a.out.clone());
-    let text = generate_world(seed, objects, obstacles, assessment);
-    match out {
+/// `--out` could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: cannot write: {source}")]
+pub struct GenWorldError {
+    pub path: std::path::PathBuf,
+    #[source]
+    pub source: std::io::Error,
+}
+
+/// `planner gen-world`: the TOML to `--out`, or to standard output.
+pub fn cli(a: &GenWorldArgs) -> Result<(), GenWorldError> {
+    let text = generate_world(a.seed, a.objects as usize, a.obstacles as usize, a.assessment);
+    match &a.out {
         Some(path) => {
-            if let Err(e) = crate::bench::write_file(&path, &text) {
-                eprintln!("error: {}: cannot write: {e}", path.display());
-                return std::process::ExitCode::FAILURE;
-            }
+            crate::bench::write_file(path, &text).map_err(|source| GenWorldError { path: path.clone(), source })?;
             eprintln!("[out] {}", path.display());
         }
         None => print!("{text}"),
     }
-    std::process::ExitCode::SUCCESS
+    Ok(())
 }
 
 #[cfg(test)]

@@ -35,11 +35,19 @@ pub struct Timing {
     pub deadline_fraction: f64,
 }
 
+/// `--tick-ms` or `--deadline-fraction` out of range.
+#[derive(Debug, PartialEq, thiserror::Error)]
+#[error("--tick-ms must be > 0 and --deadline-fraction within (0, 1) (got {tick_ms} and {deadline_fraction})")]
+pub struct TimingError {
+    pub tick_ms: f64,
+    pub deadline_fraction: f64,
+}
+
 impl Timing {
     /// The timing of `--tick-ms` and `--deadline-fraction`, checked (the same rule in every process).
-    pub fn checked(tick_ms: f64, deadline_fraction: f64) -> Result<Self, String> {
+    pub fn checked(tick_ms: f64, deadline_fraction: f64) -> Result<Self, TimingError> {
         if !(tick_ms > 0.0 && deadline_fraction > 0.0 && deadline_fraction < 1.0) {
-            return Err("--tick-ms must be > 0 and --deadline-fraction within (0, 1)".into());
+            return Err(TimingError { tick_ms, deadline_fraction });
         }
         Ok(Timing { tick_ms, deadline_fraction })
     }

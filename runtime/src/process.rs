@@ -41,13 +41,27 @@ impl RestartPolicy {
         RestartPolicy::OnFailure { max_restarts: 3, window: Duration::from_secs(60), backoff: Duration::from_millis(500) }
     }
 
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, SupervisorError> {
         match text {
             "never" => Ok(RestartPolicy::Never),
             "on-failure" => Ok(Self::on_failure()),
-            other => Err(format!("--restart: expected on-failure or never, got {other:?}")),
+            other => Err(SupervisorError::UnknownPolicy(other.to_string())),
         }
     }
+}
+
+/// Why the supervisor could not do what it was asked.
+#[derive(Debug, thiserror::Error)]
+pub enum SupervisorError {
+    #[error("--restart: expected on-failure or never, got {0:?}")]
+    UnknownPolicy(String),
+    #[error("cannot start {name} ({program}): {source}")]
+    Spawn {
+        name: String,
+        program: String,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// What [`ProcessSet::poll`] saw.
@@ -78,7 +92,7 @@ pub struct ProcessSet {
 
 impl ProcessSet {
     /// Starts `specs` in order; on a failure to start, the ones already started are stopped.
-    pub fn start(specs: Vec<ProcessSpec>, policy: RestartPolicy) -> Result<Self, String> {
+    pub fn start(specs: Vec<ProcessSpec>, policy: RestartPolicy) -> Result<Self, SupervisorError> {
         let mut set = ProcessSet { procs: Vec::new(), policy };
         for spec in specs {
             match spawn(&spec) {
@@ -109,7 +123,7 @@ impl ProcessSet {
                             p.total_restarts += 1;
                             events.push(ProcessEvent::Restarted { name: p.spec.name.clone() });
                         }
-                        Err(e) => events.push(ProcessEvent::Exited { name: p.spec.name.clone(), status: e }),
+                        Err(e) => events.push(ProcessEvent::Exited { name: p.spec.name.clone(), status: e.to_string() }),
                     }
                 }
                 continue;
@@ -177,11 +191,12 @@ impl Drop for ProcessSet {
     }
 }
 
-fn spawn(spec: &ProcessSpec) -> Result<Child, String> {
-    Command::new(&spec.program)
-        .args(&spec.argv)
-        .spawn()
-        .map_err(|e| format!("cannot start {} ({}): {e}", spec.name, spec.program.display()))
+fn spawn(spec: &ProcessSpec) -> Result<Child, SupervisorError> {
+    Command::new(&spec.program).args(&spec.argv).spawn().map_err(|source| SupervisorError::Spawn {
+        name: spec.name.clone(),
+        program: spec.program.display().to_string(),
+        source,
+    })
 }
 
 /// SIGTERM, then SIGKILL after `grace`; returns whether it exited by itself.

@@ -7,6 +7,33 @@
 use nix::sched::{sched_getaffinity, sched_setaffinity, CpuSet};
 use nix::unistd::{sysconf, Pid, SysconfVar};
 
+/// Why a scheduling, pinning or layout request was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum RealtimeError {
+    #[error("SCHED_FIFO {priority}: {source}")]
+    Priority {
+        priority: i32,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("CPU {0} out of range")]
+    CpuOutOfRange(usize),
+    #[error("sched_setaffinity {cpus:?}: {source}")]
+    Affinity {
+        cpus: Vec<usize>,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("--layout ipc-core needs at least 2 CPUs; this machine has 1 (use float)")]
+    LayoutNeedsTwoCpus,
+    #[error("--layout: expected ipc-core or float, got {0:?}")]
+    UnknownLayout(String),
+    #[error("{flag}: bad CPU list {list:?} (expected e.g. 0,1)")]
+    BadCpuList { flag: String, list: String },
+    #[error("{flag}: CPU {cpu} not available (this machine has {available})")]
+    CpuNotAvailable { flag: String, cpu: usize, available: usize },
+}
+
 /// Default `SCHED_FIFO` priority of the IPC threads (1..=99; low, below kernel threads).
 pub const IPC_PRIORITY: i32 = 20;
 
@@ -14,14 +41,14 @@ pub const IPC_PRIORITY: i32 = 20;
 ///
 /// Raw libc: nix has no `sched_setscheduler` (nor `pthread_setschedparam`). On Linux pid 0 names
 /// the calling thread, not the process, which is what the IPC threads need.
-pub fn raise_current_thread(priority: i32) -> Result<(), String> {
+pub fn raise_current_thread(priority: i32) -> Result<(), RealtimeError> {
     let param = libc::sched_param { sched_priority: priority };
     // SAFETY: pid 0 is the calling thread; `param` is a valid sched_param that outlives the call.
     let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
     if rc == 0 {
         Ok(())
     } else {
-        Err(std::io::Error::last_os_error().to_string())
+        Err(RealtimeError::Priority { priority, source: std::io::Error::last_os_error() })
     }
 }
 
@@ -85,12 +112,12 @@ pub fn apply(role: Role, base: i32) {
 ///
 /// Returns the raw libc mask (a spawner passes it to `sched_setaffinity` in a `pre_exec` closure),
 /// which nix's `CpuSet` does not give out, so this one builds it with libc.
-pub fn cpu_set(cpus: &[usize]) -> Result<libc::cpu_set_t, String> {
+pub fn cpu_set(cpus: &[usize]) -> Result<libc::cpu_set_t, RealtimeError> {
     // SAFETY: a zeroed cpu_set_t is a valid empty set.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     for &c in cpus {
         if c >= libc::CPU_SETSIZE as usize {
-            return Err(format!("CPU {c} out of range"));
+            return Err(RealtimeError::CpuOutOfRange(c));
         }
         // SAFETY: `c` is below CPU_SETSIZE (checked above), so the bit lies inside `set`.
         unsafe { libc::CPU_SET(c, &mut set) };
@@ -99,23 +126,23 @@ pub fn cpu_set(cpus: &[usize]) -> Result<libc::cpu_set_t, String> {
 }
 
 /// nix's mask of `cpus`; `Err` names a CPU outside the mask's range (as [`cpu_set`] does).
-fn nix_cpu_set(cpus: &[usize]) -> Result<CpuSet, String> {
+fn nix_cpu_set(cpus: &[usize]) -> Result<CpuSet, RealtimeError> {
     let mut set = CpuSet::new();
     for &c in cpus {
-        set.set(c).map_err(|_| format!("CPU {c} out of range"))?;
+        set.set(c).map_err(|_| RealtimeError::CpuOutOfRange(c))?;
     }
     Ok(set)
 }
 
 /// Pins the calling thread (not the process) to `cpus`; threads it creates afterwards inherit
 /// the mask. An empty list leaves it as it is.
-pub fn pin_current_thread(cpus: &[usize]) -> Result<(), String> {
+pub fn pin_current_thread(cpus: &[usize]) -> Result<(), RealtimeError> {
     if cpus.is_empty() {
         return Ok(());
     }
     let set = nix_cpu_set(cpus)?;
     // Pid 0 is the calling thread.
-    sched_setaffinity(Pid::from_raw(0), &set).map_err(|e| format!("sched_setaffinity {cpus:?}: {}", std::io::Error::from(e)))
+    sched_setaffinity(Pid::from_raw(0), &set).map_err(|e| RealtimeError::Affinity { cpus: cpus.to_vec(), source: std::io::Error::from(e) })
 }
 
 /// Online CPUs outside the calling thread's affinity mask (empty when it may run anywhere).
@@ -167,12 +194,12 @@ impl Layout {
         }
     }
 
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> Result<Self, RealtimeError> {
         match s {
             "ipc-core" if cpu_count() >= 2 => Ok(Self::IpcCore),
-            "ipc-core" => Err("--layout ipc-core needs at least 2 CPUs; this machine has 1 (use float)".into()),
+            "ipc-core" => Err(RealtimeError::LayoutNeedsTwoCpus),
             "float" => Ok(Self::Float),
-            other => Err(format!("--layout: expected ipc-core or float, got {other:?}")),
+            other => Err(RealtimeError::UnknownLayout(other.to_string())),
         }
     }
 
@@ -207,16 +234,16 @@ pub fn cpu_list_arg(cpus: &[usize]) -> String {
 
 /// Parses `"0,1"` (as written by [`cpu_list_arg`]; `""`: no pinning); `flag` names the option in
 /// errors.
-pub fn parse_cpu_list(flag: &str, list: &str) -> Result<Vec<usize>, String> {
+pub fn parse_cpu_list(flag: &str, list: &str) -> Result<Vec<usize>, RealtimeError> {
     if list.trim().is_empty() {
         return Ok(vec![]);
     }
     let cpus = list
         .split(',')
-        .map(|c| c.trim().parse::<usize>().map_err(|_| format!("{flag}: bad CPU list {list:?} (expected e.g. 0,1)")))
+        .map(|c| c.trim().parse::<usize>().map_err(|_| RealtimeError::BadCpuList { flag: flag.to_string(), list: list.to_string() }))
         .collect::<Result<Vec<_>, _>>()?;
     if let Some(c) = cpus.iter().find(|c| **c >= cpu_count()) {
-        return Err(format!("{flag}: CPU {c} not available (this machine has {})", cpu_count()));
+        return Err(RealtimeError::CpuNotAvailable { flag: flag.to_string(), cpu: *c, available: cpu_count() });
     }
     Ok(cpus)
 }
@@ -228,10 +255,11 @@ mod tests {
     #[test]
     fn cpu_masks_refuse_cpus_outside_the_set() {
         let past = libc::CPU_SETSIZE as usize;
-        assert_eq!(cpu_set(&[past]).unwrap_err(), format!("CPU {past} out of range"));
-        assert_eq!(pin_current_thread(&[past]).unwrap_err(), format!("CPU {past} out of range"));
+        assert!(matches!(cpu_set(&[past]), Err(RealtimeError::CpuOutOfRange(c)) if c == past));
+        assert!(matches!(pin_current_thread(&[past]), Err(RealtimeError::CpuOutOfRange(c)) if c == past));
+        assert_eq!(pin_current_thread(&[past]).unwrap_err().to_string(), format!("CPU {past} out of range"));
         assert!(cpu_set(&[0, past - 1]).is_ok());
-        assert_eq!(pin_current_thread(&[]), Ok(()));
+        assert!(pin_current_thread(&[]).is_ok());
     }
 
     #[test]
@@ -254,7 +282,7 @@ mod tests {
     fn sched_fifo_is_granted_or_refused_with_a_reason() {
         std::thread::spawn(|| match raise_current_thread(1) {
             Ok(()) => normal_current_thread(),
-            Err(e) => assert!(!e.is_empty()),
+            Err(e) => assert!(matches!(e, RealtimeError::Priority { priority: 1, .. }), "{e}"),
         })
         .join()
         .unwrap();

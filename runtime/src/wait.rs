@@ -22,6 +22,18 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::{WaitSetGuard, WaitSetRunError, WaitSetRunResult};
 use interfaces::monotonic_ns;
 
+/// Why the wait's timer could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum WaitError {
+    #[error("timerfd_create: {0}")]
+    TimerCreate(#[source] std::io::Error),
+    #[error("timerfd rejected by iceoryx2")]
+    TimerRejected,
+    /// iceoryx2's attach error, as its Debug text (its type differs between attach calls).
+    #[error("attach {what}: {detail}")]
+    Attach { what: &'static str, detail: String },
+}
+
 /// Default spin window on each side of the expected time [us].
 pub const DEFAULT_SPIN_US: u64 = 200;
 
@@ -52,25 +64,25 @@ pub struct DeadlineTimer {
 }
 
 impl DeadlineTimer {
-    pub fn new() -> Result<Self, String> {
+    pub fn new() -> Result<Self, WaitError> {
         // Timer slack 1 ns: a SCHED_OTHER thread's timer would otherwise fire up to 50 us late.
         // SAFETY: prctl with plain integer arguments.
         unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
         // SAFETY: plain syscall; the returned descriptor is owned below.
         let raw = unsafe { libc::timerfd_create(libc::CLOCK_MONOTONIC, libc::TFD_NONBLOCK | libc::TFD_CLOEXEC) };
         if raw < 0 {
-            return Err(format!("timerfd_create: {}", std::io::Error::last_os_error()));
+            return Err(WaitError::TimerCreate(std::io::Error::last_os_error()));
         }
         // SAFETY: `raw` is a fresh descriptor nobody else owns.
         let fd = unsafe { OwnedFd::from_raw_fd(raw) };
         // Non-owning: `fd` closes the descriptor.
-        let ice_fd = FileDescriptor::non_owning_new(fd.as_raw_fd()).ok_or("timerfd rejected by iceoryx2")?;
+        let ice_fd = FileDescriptor::non_owning_new(fd.as_raw_fd()).ok_or(WaitError::TimerRejected)?;
         Ok(Self { fd, ice_fd })
     }
 
     /// Keep the guard while waiting.
-    pub fn attach<'w>(&'w self, waitset: &'w WaitSet<ipc::Service>) -> Result<WaitSetGuard<'w, 'w, ipc::Service>, String> {
-        waitset.attach_notification(self).map_err(|e| format!("attach timer: {e:?}"))
+    pub fn attach<'w>(&'w self, waitset: &'w WaitSet<ipc::Service>) -> Result<WaitSetGuard<'w, 'w, ipc::Service>, WaitError> {
+        waitset.attach_notification(self).map_err(|e| WaitError::Attach { what: "timer", detail: format!("{e:?}") })
     }
 
     /// Fires once at `at_ns` (`CLOCK_MONOTONIC`, absolute, as `interfaces::monotonic_ns`).
@@ -112,7 +124,7 @@ pub struct Waiter {
 }
 
 impl Waiter {
-    pub fn new(mode: WakeMode) -> Result<Self, String> {
+    pub fn new(mode: WakeMode) -> Result<Self, WaitError> {
         let timer = match mode {
             WakeMode::Event => None,
             WakeMode::SpinThenBlock { .. } => Some(DeadlineTimer::new()?),
@@ -125,10 +137,12 @@ impl Waiter {
     }
 
     /// Attaches the window timer (spin-then-block only); keep the guard while waiting.
-    pub fn attach<'w>(&'w self, waitset: &'w WaitSet<ipc::Service>) -> Result<Option<WaitSetGuard<'w, 'w, ipc::Service>>, String> {
+    pub fn attach<'w>(&'w self, waitset: &'w WaitSet<ipc::Service>) -> Result<Option<WaitSetGuard<'w, 'w, ipc::Service>>, WaitError> {
         match &self.timer {
             None => Ok(None),
-            Some(t) => waitset.attach_notification(t).map(Some).map_err(|e| format!("attach window timer: {e:?}")),
+            Some(t) => {
+                waitset.attach_notification(t).map(Some).map_err(|e| WaitError::Attach { what: "window timer", detail: format!("{e:?}") })
+            }
         }
     }
 

@@ -1,7 +1,8 @@
 //! Command line of `planner bench ...`.
 
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+
+use super::BenchError;
 
 use crate::scenario::Scenario;
 
@@ -140,28 +141,16 @@ pub struct SoakArgs {
     pub keep_work_dir: bool,
 }
 
-pub(super) fn usage(msg: &str) -> ExitCode {
-    eprintln!("error: {msg} (planner bench --help lists the flags)");
-    ExitCode::from(2)
-}
-
 /// The usage error when a pipeline benchmark's scenario file is not there.
-pub(super) fn require_scenario(path: &Path) -> Result<(), ExitCode> {
+pub(super) fn require_scenario(path: &Path) -> Result<(), BenchError> {
     if path.exists() {
         Ok(())
     } else {
-        Err(usage(&format!("{}: no such scenario (run from the repository root or pass --scenario)", path.display())))
+        Err(BenchError::Usage(format!("{}: no such scenario (run from the repository root or pass --scenario)", path.display())))
     }
 }
 
-fn write_or_fail(path: &Path, text: &str) -> Result<(), ExitCode> {
-    super::write_file(path, text).map_err(|e| {
-        eprintln!("error: {}: cannot write: {e}", path.display());
-        ExitCode::FAILURE
-    })
-}
-
-pub fn main(args: &BenchArgs) -> ExitCode {
+pub fn main(args: &BenchArgs) -> Result<(), BenchError> {
     match &args.bench {
         Bench::P2(a) => p2(a),
         Bench::P1(a) => p1(a),
@@ -170,36 +159,26 @@ pub fn main(args: &BenchArgs) -> ExitCode {
     }
 }
 
-fn p2(a: &P2Args) -> ExitCode {
+fn p2(a: &P2Args) -> Result<(), BenchError> {
     let configs: Vec<String> = match &a.configs {
         None => super::p2::CONFIGURATIONS.iter().map(|s| s.to_string()).collect(),
         Some(v) => v.split(',').map(str::to_string).collect(),
     };
     let known = |c: &str| super::p2::CONFIGURATIONS.contains(&c) || super::p2::EXTRA_CONFIGURATIONS.contains(&c);
     if let Some(bad) = configs.iter().find(|c| !known(c.as_str())) {
-        return usage(&format!("--configs: unknown configuration {bad}"));
+        return Err(BenchError::Usage(format!("--configs: unknown configuration {bad}")));
     }
-    let (path, json, max_steps) = (a.scenario.clone(), a.json.clone(), a.max_steps);
-
-    let scn = match Scenario::load(&path) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    let scn = Scenario::load(&a.scenario)?;
     let names: Vec<&str> = configs.iter().map(String::as_str).collect();
-    let result = super::p2::run(&scn, &names, max_steps, true);
+    let result = super::p2::run(&scn, &names, a.max_steps, true);
     println!("{}", super::p2::markdown(&result));
-    if let Some(f) = json {
-        if let Err(code) = super::write_json_or_fail(&f, &result) {
-            return code;
-        }
+    if let Some(f) = &a.json {
+        super::write_json(f, &result)?;
     }
-    ExitCode::SUCCESS
+    Ok(())
 }
 
-fn p1(a: &P1Args) -> ExitCode {
+fn p1(a: &P1Args) -> Result<(), BenchError> {
     let mut cfg = super::p1::P1BenchConfig::default();
     if let Some(n) = a.trials {
         cfg.trials = n as usize;
@@ -209,7 +188,7 @@ fn p1(a: &P1Args) -> ExitCode {
     }
     if let Some(t) = a.time_limit {
         if !(t > 0.0) {
-            return usage("--time-limit: expected seconds > 0");
+            return Err(BenchError::Usage("--time-limit: expected seconds > 0".into()));
         }
         cfg.time_limit_s = t;
     }
@@ -219,36 +198,23 @@ fn p1(a: &P1Args) -> ExitCode {
     if let Some(r) = &a.waypoints {
         match r.split_once("..").and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?))) {
             Some((a, b)) if a >= 1 && a <= b => cfg.waypoint_counts = (a..=b).collect(),
-            _ => return usage("--waypoints: expected A..B, e.g. 2..10"),
+            _ => return Err(BenchError::Usage("--waypoints: expected A..B, e.g. 2..10".into())),
         }
     }
-    let (json, svg, fig4) = (a.json.clone(), a.svg.clone(), a.fig4.clone());
+    // The scenario is read before the study runs, so a bad path fails at once.
+    let fig4_scenario = a.fig4.as_deref().map(Scenario::load).transpose()?;
     let result = super::p1::run(&cfg, true);
     println!("{}", super::p1::markdown(&result));
-    let mut fig4_report = None;
-    if let Some(path) = fig4 {
-        let scn = match Scenario::load(&path) {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        };
+    let fig4_report = fig4_scenario.map(|scn| {
         let r = super::p1::fig4(&scn, cfg.time_limit_s.max(120.0));
         println!("{}", r.1);
-        fig4_report = Some(r.0);
+        r.0
+    });
+    if let Some(f) = &a.json {
+        super::write_json(f, &serde_json::json!({ "study": result, "fig4": fig4_report }))?;
     }
-    if let Some(f) = json {
-        let value = serde_json::json!({ "study": result, "fig4": fig4_report });
-        if let Err(code) = super::write_json_or_fail(&f, &value) {
-            return code;
-        }
+    if let Some(f) = &a.svg {
+        super::write_output(f, &super::p1::svg(&result))?;
     }
-    if let Some(f) = svg {
-        if let Err(code) = write_or_fail(&f, &super::p1::svg(&result)) {
-            return code;
-        }
-        eprintln!("[out] {}", f.display());
-    }
-    ExitCode::SUCCESS
+    Ok(())
 }

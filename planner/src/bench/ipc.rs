@@ -161,7 +161,7 @@ fn load_name(load: f64) -> String {
     }
 }
 
-pub fn run(s: &IpcSettings, progress: bool) -> Result<IpcResult, String> {
+pub fn run(s: &IpcSettings, progress: bool) -> Result<IpcResult, super::BenchError> {
     let place = placement(&s.pinning)?;
     // The harness (command monitor, /proc sampling) stays off the IPC core, beside the solver.
     let _ = crate::pipeline::realtime::pin_current_thread(&place.solver);
@@ -217,7 +217,7 @@ fn snapshot(p: &Pipeline, sequence: u64) -> CpuSnapshot {
     }
 }
 
-fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usize) -> Result<ConfigurationResult, String> {
+fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usize) -> Result<ConfigurationResult, super::BenchError> {
     let bin = procs::bin_dir()?;
     let planner_exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let prefix = format!("sarbench_ipc_{}_{index}_", std::process::id());
@@ -262,7 +262,7 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
         Err(e) => {
             let mut p = planner;
             procs::stop(&mut p, Duration::from_secs(2));
-            return Err(e);
+            return Err(e.into());
         }
     };
     let estimator = procs::spawn(&bin.join("estimator_stub"), &estimator_args, &place.processes[0], &dir.join("estimator.log"));
@@ -272,7 +272,7 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
             let (mut p, mut c) = (planner, controller);
             procs::stop(&mut p, Duration::from_secs(2));
             procs::stop(&mut c, Duration::from_secs(2));
-            return Err(e);
+            return Err(e.into());
         }
     };
     let mut pipeline = Pipeline { planner, controller, estimator };
@@ -308,7 +308,7 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
     let clean = pipeline.stop(tick);
     let leftovers = monitor.finish(true);
     if let Some(why) = failure {
-        return Err(format!("bench ipc {wake}, {}: {why} (logs in {})", load_name(load), dir.display()));
+        return Err(format!("bench ipc {wake}, {}: {why} (logs in {})", load_name(load), dir.display()).into());
     }
     if !clean {
         eprintln!("[bench ipc] warning: a process had to be killed (logs in {})", dir.display());
@@ -390,9 +390,8 @@ pub fn markdown(r: &IpcResult) -> String {
 }
 
 /// `planner bench ipc [flags]`.
-pub fn cli(a: &super::cli::IpcArgs) -> std::process::ExitCode {
-    use super::cli::usage;
-    use std::process::ExitCode;
+pub fn cli(a: &super::cli::IpcArgs) -> Result<(), super::BenchError> {
+    use super::BenchError;
     let d = IpcSettings::default();
     let parsed = (|| -> Result<(IpcSettings, Option<PathBuf>), String> {
         let s = IpcSettings {
@@ -423,26 +422,13 @@ pub fn cli(a: &super::cli::IpcArgs) -> std::process::ExitCode {
         placement(&s.pinning)?;
         Ok((s, a.json.clone()))
     })();
-    let (settings, json) = match parsed {
-        Ok(x) => x,
-        Err(e) => return usage(&e),
-    };
-    if let Err(code) = super::cli::require_scenario(&settings.scenario) {
-        return code;
-    }
-    let result = match run(&settings, true) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
+    let (settings, json) = parsed.map_err(BenchError::Usage)?;
+    super::cli::require_scenario(&settings.scenario)?;
+    let result = run(&settings, true)?;
     let _ = std::fs::remove_dir_all(&settings.work_dir);
     println!("{}", markdown(&result));
     if let Some(f) = json {
-        if let Err(code) = super::write_json_or_fail(&f, &result) {
-            return code;
-        }
+        super::write_json(&f, &result)?;
     }
-    ExitCode::SUCCESS
+    Ok(())
 }

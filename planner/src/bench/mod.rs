@@ -36,18 +36,59 @@ pub fn write_file(path: &std::path::Path, text: &str) -> std::io::Result<()> {
     runtime::write_atomic(path, text.as_bytes())
 }
 
-/// Writes `value` as pretty JSON to `path` (atomically) and says where; on failure prints the
-/// error and returns the exit code to leave with.
-pub fn write_json_or_fail(path: &std::path::Path, value: &impl serde::Serialize) -> Result<(), std::process::ExitCode> {
-    let text = serde_json::to_string_pretty(value).expect("benchmark results serialise") + "\n";
-    match write_file(path, &text) {
-        Ok(()) => {
-            eprintln!("[out] {}", path.display());
-            Ok(())
-        }
-        Err(e) => {
-            eprintln!("error: {}: cannot write: {e}", path.display());
-            Err(std::process::ExitCode::FAILURE)
+/// Why a benchmark did not run, or ran and could not write its result.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// A bad flag (exit status 2).
+    #[error("{0} (planner bench --help lists the flags)")]
+    Usage(String),
+    /// A scenario that cannot be used (exit status 2).
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A process's report could not be read after its run.
+    #[error(transparent)]
+    Report(#[from] runtime::run_report::ReportError),
+    /// The benchmark's processes could not be started, placed or watched.
+    #[error("{0}")]
+    Run(String),
+}
+
+impl From<String> for BenchError {
+    fn from(e: String) -> Self {
+        BenchError::Run(e)
+    }
+}
+
+impl From<&str> for BenchError {
+    fn from(e: &str) -> Self {
+        BenchError::Run(e.to_string())
+    }
+}
+
+impl BenchError {
+    /// 2 for bad input (as clap's own usage errors), 1 for a run that failed.
+    pub fn exit_code(&self) -> std::process::ExitCode {
+        match self {
+            BenchError::Usage(_) | BenchError::Scenario(_) => std::process::ExitCode::from(2),
+            _ => std::process::ExitCode::FAILURE,
         }
     }
+}
+
+/// Writes `text` to `path` (atomically) and says where.
+pub fn write_output(path: &std::path::Path, text: &str) -> Result<(), BenchError> {
+    write_file(path, text).map_err(|source| BenchError::Write { path: path.to_path_buf(), source })?;
+    eprintln!("[out] {}", path.display());
+    Ok(())
+}
+
+/// Writes `value` as pretty JSON to `path` (atomically) and says where.
+pub fn write_json(path: &std::path::Path, value: &impl serde::Serialize) -> Result<(), BenchError> {
+    write_output(path, &(serde_json::to_string_pretty(value).expect("benchmark results serialise") + "\n"))
 }

@@ -114,7 +114,7 @@ pub struct SoakMiss {
     pub planner_slack_us: Option<f64>,
 }
 
-pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
+pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, super::BenchError> {
     std::fs::create_dir_all(&s.work_dir).map_err(|e| format!("{}: {e}", s.work_dir.display()))?;
     let bin = procs::bin_dir()?;
     let planner_exe = std::env::current_exe().map_err(|e| e.to_string())?;
@@ -224,7 +224,7 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, String> {
     let clean = pipeline.stop(tick);
     let leftovers = monitor.finish(true);
     if let Some(why) = failure {
-        return Err(format!("bench soak: {why} (logs in {})", s.work_dir.display()));
+        return Err(format!("bench soak: {why} (logs in {})", s.work_dir.display()).into());
     }
     if !clean {
         eprintln!("[bench soak] warning: a process had to be killed (logs in {})", s.work_dir.display());
@@ -342,9 +342,8 @@ pub fn markdown(r: &SoakResult) -> String {
 }
 
 /// `planner bench soak [flags]`.
-pub fn cli(a: &super::cli::SoakArgs) -> std::process::ExitCode {
-    use super::cli::usage;
-    use std::process::ExitCode;
+pub fn cli(a: &super::cli::SoakArgs) -> Result<(), super::BenchError> {
+    use super::BenchError;
     let d = SoakSettings::default();
     let parsed = (|| -> Result<(SoakSettings, Option<PathBuf>), String> {
         let s = SoakSettings {
@@ -355,7 +354,7 @@ pub fn cli(a: &super::cli::SoakArgs) -> std::process::ExitCode {
             rss_from_tick: a.rss_from_tick,
             layout: match &a.layout {
                 None => d.layout,
-                Some(v) => crate::pipeline::realtime::Layout::parse(v)?,
+                Some(v) => crate::pipeline::realtime::Layout::parse(v).map_err(|e| e.to_string())?,
             },
             rt_priority: a.rt_priority,
             work_dir: a.work_dir.clone().unwrap_or(d.work_dir.clone()),
@@ -365,26 +364,15 @@ pub fn cli(a: &super::cli::SoakArgs) -> std::process::ExitCode {
         }
         Ok((s, a.json.clone()))
     })();
-    let (settings, json) = match parsed {
-        Ok(x) => x,
-        Err(e) => return usage(&e),
-    };
-    if let Err(code) = super::cli::require_scenario(&settings.scenario) {
-        return code;
-    }
+    let (settings, json) = parsed.map_err(BenchError::Usage)?;
+    super::cli::require_scenario(&settings.scenario)?;
     eprintln!(
         "[bench soak] {} ticks at {} ms (about {:.0} s) ...",
         settings.ticks,
         settings.tick_ms,
         settings.ticks as f64 * settings.tick_ms * 1e-3
     );
-    let result = match run(&settings, true) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
+    let result = run(&settings, true)?;
     if result.misses.is_empty() && !a.keep_work_dir {
         let _ = std::fs::remove_dir_all(&settings.work_dir);
     } else {
@@ -392,9 +380,7 @@ pub fn cli(a: &super::cli::SoakArgs) -> std::process::ExitCode {
     }
     println!("{}", markdown(&result));
     if let Some(f) = json {
-        if let Err(code) = super::write_json_or_fail(&f, &result) {
-            return code;
-        }
+        super::write_json(&f, &result)?;
     }
-    ExitCode::SUCCESS
+    Ok(())
 }

@@ -54,27 +54,49 @@ pub fn write_atomic(path: &Path, cp: &Checkpoint) -> std::io::Result<()> {
     runtime::write_atomic(path, &text)
 }
 
+/// Why a checkpoint was not taken over (the planner then starts the mission afresh and says why).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("{path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Parse {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("{path}: format {found} (this planner writes {CHECKPOINT_FORMAT})")]
+    Format { path: PathBuf, found: u32 },
+    #[error("{path}: checkpoint of scenario {found:?}, not {expected:?}")]
+    OtherScenario { path: PathBuf, found: String, expected: String },
+}
+
 /// The checkpoint at `path`: `Ok(None)` when there is none (a fresh mission), `Err` when it cannot be
-/// read or parsed, or belongs to another scenario or format (the caller starts afresh and says why).
-pub fn load(path: &Path, scenario: &str) -> Result<Option<Checkpoint>, String> {
+/// read or parsed, or belongs to another scenario or format.
+pub fn load(path: &Path, scenario: &str) -> Result<Option<Checkpoint>, CheckpointError> {
     let text = match std::fs::read(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(format!("{}: {e}", path.display())),
+        Err(source) => return Err(CheckpointError::Read { path: path.to_path_buf(), source }),
     };
+    let parse_error = |source| CheckpointError::Parse { path: path.to_path_buf(), source };
     // The format first: another format's fields may differ, and then the reason is the format,
     // not whichever field fails to parse.
     #[derive(Deserialize)]
     struct Format {
         format: u32,
     }
-    let format = serde_json::from_slice::<Format>(&text).map_err(|e| format!("{}: {e}", path.display()))?.format;
-    if format != CHECKPOINT_FORMAT {
-        return Err(format!("{}: format {format} (this planner writes {CHECKPOINT_FORMAT})", path.display()));
+    let found = serde_json::from_slice::<Format>(&text).map_err(parse_error)?.format;
+    if found != CHECKPOINT_FORMAT {
+        return Err(CheckpointError::Format { path: path.to_path_buf(), found });
     }
-    let cp: Checkpoint = serde_json::from_slice(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let cp: Checkpoint = serde_json::from_slice(&text).map_err(parse_error)?;
     if cp.scenario != scenario {
-        return Err(format!("{}: checkpoint of scenario {:?}, not {scenario:?}", path.display(), cp.scenario));
+        return Err(CheckpointError::OtherScenario { path: path.to_path_buf(), found: cp.scenario, expected: scenario.to_string() });
     }
     Ok(Some(cp))
 }
@@ -139,13 +161,13 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("sar-checkpoint-unit-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("dir");
         let path = dir.join("cp.json");
-        assert_eq!(load(&path, "s"), Ok(None));
+        assert!(matches!(load(&path, "s"), Ok(None)));
         write_atomic(&path, &cp()).expect("write");
-        assert_eq!(load(&path, "s"), Ok(Some(cp())));
+        assert_eq!(load(&path, "s").expect("loads"), Some(cp()));
         assert!(!dir.join("cp.json.tmp").exists());
-        assert!(load(&path, "other").is_err(), "another scenario's checkpoint");
+        assert!(matches!(load(&path, "other"), Err(CheckpointError::OtherScenario { .. })), "another scenario's checkpoint");
         std::fs::write(&path, "{\"format\": 1, \"scen").expect("write");
-        assert!(load(&path, "s").is_err(), "a truncated file");
+        assert!(matches!(load(&path, "s"), Err(CheckpointError::Parse { .. })), "a truncated file");
         {
             let w = CheckpointWriter::spawn(path.clone()).expect("writer");
             let mut c = cp();
@@ -172,7 +194,7 @@ mod tests {
         // Same fields, another format number (an older planner, or a newer one).
         for other in [0, CHECKPOINT_FORMAT + 1, u32::MAX] {
             write_atomic(&path, &Checkpoint { format: other, ..cp() }).expect("write");
-            let e = load(&path, "s").expect_err("another format must be refused");
+            let e = load(&path, "s").expect_err("another format must be refused").to_string();
             assert!(e.contains(&path.display().to_string()), "{e}");
             assert!(e.contains(&format!("format {other}")) && e.contains(&format!("writes {CHECKPOINT_FORMAT}")), "{e}");
         }
@@ -183,20 +205,20 @@ mod tests {
             CHECKPOINT_FORMAT + 1
         );
         std::fs::write(&path, later).expect("write");
-        let e = load(&path, "s").expect_err("another format must be refused");
+        let e = load(&path, "s").expect_err("another format must be refused").to_string();
         assert!(e.contains(&format!("format {}", CHECKPOINT_FORMAT + 1)) && e.contains(&format!("writes {CHECKPOINT_FORMAT}")), "{e}");
         // Another format of another scenario: the format is the reason (its other fields may mean
         // something else).
         write_atomic(&path, &Checkpoint { format: CHECKPOINT_FORMAT + 1, scenario: "other".into(), ..cp() }).expect("write");
-        let e = load(&path, "s").expect_err("refused");
+        let e = load(&path, "s").expect_err("refused").to_string();
         assert!(e.contains("format"), "{e}");
         // No format at all: refused, naming the file and the missing field.
         std::fs::write(&path, r#"{"scenario": "s"}"#).expect("write");
-        let e = load(&path, "s").expect_err("refused");
+        let e = load(&path, "s").expect_err("refused").to_string();
         assert!(e.contains(&path.display().to_string()) && e.contains("format"), "{e}");
         // The format this planner writes, with the same fields: accepted.
         write_atomic(&path, &cp()).expect("write");
-        assert_eq!(load(&path, "s"), Ok(Some(cp())));
+        assert_eq!(load(&path, "s").expect("loads"), Some(cp()));
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -208,7 +230,7 @@ mod tests {
         // The names must match exactly: another scenario, or one that differs only in case or
         // surrounding space, is refused.
         for other in ["paper-fig6", "Paper-fig5", "paper-fig5 ", ""] {
-            let e = load(&path, other).expect_err("another scenario's checkpoint must be refused");
+            let e = load(&path, other).expect_err("another scenario's checkpoint must be refused").to_string();
             assert!(e.contains(&path.display().to_string()), "{e}");
             assert!(e.contains("\"paper-fig5\"") && e.contains(&format!("not {other:?}")), "{other:?}: {e}");
         }

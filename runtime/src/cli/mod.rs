@@ -62,7 +62,7 @@ pub fn to_argv<T: Serialize + ?Sized>(args: &T) -> Vec<String> {
 
 /// The `main` of a process: parse the flags (clap prints the usage and exits 2 on bad ones, the
 /// help on `--help`), run, and turn an error into one logged line and exit status 1.
-pub fn run_main<A: clap::Parser>(process: &str, run: impl FnOnce(A) -> Result<(), String>) -> ExitCode {
+pub fn run_main<A: clap::Parser, E: std::fmt::Display>(process: &str, run: impl FnOnce(A) -> Result<(), E>) -> ExitCode {
     match run(A::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

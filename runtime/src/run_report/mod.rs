@@ -348,9 +348,30 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> std::io::Result<()> {
     crate::write_atomic(path, &text)
 }
 
-pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+/// Why a report or its flight log could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("{path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Parse {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
+fn read_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
+    |source| ReportError::Read { path: path.to_path_buf(), source }
+}
+
+pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ReportError> {
+    let text = std::fs::read_to_string(path).map_err(read_error(path))?;
+    serde_json::from_str(&text).map_err(|source| ReportError::Parse { path: path.to_path_buf(), source })
 }
 
 /// A report whose per-sample records live in a flight log.
@@ -410,7 +431,7 @@ impl WithFlightLog for EstimatorReport {
 
 /// Reads a report and the records of its flight log (in the order they were written). The log is
 /// looked for where the process wrote it, else next to the report (a moved run directory).
-pub fn read_report<T: WithFlightLog>(path: &Path) -> Result<T, String> {
+pub fn read_report<T: WithFlightLog>(path: &Path) -> Result<T, ReportError> {
     let mut report: T = read_json(path)?;
     let Some(log) = report.flight_log().map(Path::to_path_buf) else { return Ok(report) };
     let log = match (log.exists(), log.file_name(), path.parent()) {
@@ -447,10 +468,10 @@ pub fn last_estimator_tick(log: &Path) -> Option<EstimatorTick> {
     })
 }
 
-fn add_log_records<T: WithFlightLog>(report: &mut T, log: &Path) -> Result<(), String> {
-    let file = std::fs::File::open(log).map_err(|e| format!("{}: {e}", log.display()))?;
+fn add_log_records<T: WithFlightLog>(report: &mut T, log: &Path) -> Result<(), ReportError> {
+    let file = std::fs::File::open(log).map_err(read_error(log))?;
     for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
-        let line = line.map_err(|e| format!("{}: {e}", log.display()))?;
+        let line = line.map_err(read_error(log))?;
         if line.is_empty() {
             continue;
         }

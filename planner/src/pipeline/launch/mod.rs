@@ -137,22 +137,26 @@ pub(crate) struct Options {
 }
 
 impl Options {
-    fn new(a: LaunchArgs, scn: &Scenario) -> Result<Self, String> {
+    fn new(a: LaunchArgs, scn: &Scenario) -> Result<Self, LaunchError> {
         let real_time_ms = scn.agent.dt * 1e3;
         let tick_ms = match (a.vehicle, a.tick_ms) {
             (Vehicle::Stub, t) => t.unwrap_or(100.0),
             (_, None) => real_time_ms,
             (_, Some(t)) if (t - real_time_ms).abs() < 1e-6 => t,
             (_, Some(t)) => {
-                return Err(format!("--tick-ms {t}: a PX4 vehicle flies in real time, a tick is the scenario's dT ({real_time_ms} ms)"))
+                return Err(LaunchError::Input(format!(
+                    "--tick-ms {t}: a PX4 vehicle flies in real time, a tick is the scenario's dT ({real_time_ms} ms)"
+                )))
             }
         };
         let (deadline_fraction, load) = (a.deadline_fraction, a.load);
         if !(tick_ms >= 1.0 && deadline_fraction > 0.0 && deadline_fraction < 1.0 && (0.0..=1.0).contains(&load)) {
-            return Err("--tick-ms must be >= 1, --deadline-fraction within (0, 1), --load within [0, 1]".into());
+            return Err(LaunchError::Input("--tick-ms must be >= 1, --deadline-fraction within (0, 1), --load within [0, 1]".into()));
         }
         if !(0.0..=1.0).contains(&a.mock_loss) || !(a.mock_delay_ms >= 0.0) || !(a.mock_jitter_ms >= 0.0) || !(a.planner_loss_s > 0.0) {
-            return Err("--mock-loss within [0, 1], --mock-delay-ms and --mock-jitter-ms >= 0, --planner-loss-s > 0".into());
+            return Err(LaunchError::Input(
+                "--mock-loss within [0, 1], --mock-delay-ms and --mock-jitter-ms >= 0, --planner-loss-s > 0".into(),
+            ));
         }
         let layout = match &a.layout {
             None => super::realtime::Layout::for_this_machine(),
@@ -162,7 +166,7 @@ impl Options {
         // The stand-in maps gradually only for a mission with an assessment; the planner then must
         // not commit beyond the same range. A map whole from the start has nothing to keep within.
         plan_flags.sensing_range = if scn.assessment.is_some() { Some(a.plan.sensing_range.unwrap_or(100.0)) } else { None };
-        let planner = plan_flags.options().map_err(|e| e.to_string())?;
+        let planner = plan_flags.options()?;
         Ok(Options {
             scenario_path: a.scenario,
             vehicle: a.vehicle,
@@ -203,7 +207,16 @@ impl Options {
 /// Why `planner launch` did not end with a mission summary that is not `aborted`.
 #[derive(Debug, thiserror::Error)]
 pub enum LaunchError {
-    /// The command line or the scenario (exit status 2).
+    /// The scenario (exit status 2).
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The planner's settings (exit status 2).
+    #[error(transparent)]
+    Options(#[from] crate::mission::OptionsError),
+    /// `--layout` (exit status 2).
+    #[error(transparent)]
+    Layout(#[from] super::realtime::RealtimeError),
+    /// Another flag (exit status 2).
     #[error("{0}")]
     Input(String),
     /// The run could not be set up or its outputs not written.
@@ -217,7 +230,7 @@ pub enum LaunchError {
 impl LaunchError {
     pub fn exit_code(&self) -> ExitCode {
         match self {
-            LaunchError::Input(_) => ExitCode::from(2),
+            LaunchError::Scenario(_) | LaunchError::Options(_) | LaunchError::Layout(_) | LaunchError::Input(_) => ExitCode::from(2),
             _ => ExitCode::FAILURE,
         }
     }
@@ -225,8 +238,8 @@ impl LaunchError {
 
 /// `planner launch`: runs the mission; the summary is written in every case but an input error.
 pub fn run(a: LaunchArgs) -> Result<LaunchSummary, LaunchError> {
-    let scn = Scenario::load(&a.scenario).map_err(|e| LaunchError::Input(e.to_string()))?;
-    let opt = Options::new(a, &scn).map_err(LaunchError::Input)?;
+    let scn = Scenario::load(&a.scenario)?;
+    let opt = Options::new(a, &scn)?;
     let summary = launch(&opt, &scn).map_err(LaunchError::Run)?;
     if summary.base.status == MissionStatus::Aborted {
         return Err(LaunchError::Aborted(summary.base.reason.clone().unwrap_or_default()));
@@ -286,7 +299,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     }
     let (mut children, mut abort_reason) = match started {
         Ok(set) => (Some(set), None),
-        Err(e) => (None, Some(e)),
+        Err(e) => (None, Some(e.to_string())),
     };
     let t0 = Instant::now();
     let mut progress =

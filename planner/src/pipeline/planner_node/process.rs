@@ -3,14 +3,50 @@
 
 use super::*;
 
+/// Why the planner process could not start, or stopped before its input ended.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    #[error(transparent)]
+    Options(#[from] crate::mission::OptionsError),
+    #[error(transparent)]
+    Timing(#[from] runtime::TimingError),
+    #[error(transparent)]
+    Realtime(#[from] crate::pipeline::realtime::RealtimeError),
+    #[error(transparent)]
+    Wait(#[from] crate::pipeline::wait::WaitError),
+    #[error(transparent)]
+    Service(#[from] interfaces::services::ServiceError),
+    #[error(transparent)]
+    Receive(#[from] interfaces::services::ReceiveError),
+    /// iceoryx2's own errors (the WaitSet's), as their Debug text.
+    #[error("{0}")]
+    Ipc(String),
+    #[error("{what}: {source}")]
+    Io {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The solver thread died or hung: no plan can be made.
+    #[error("{0}")]
+    Solver(String),
+}
+
+fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> NodeError {
+    let what = what.into();
+    |source| NodeError::Io { what, source }
+}
+
 /// `planner node ...`: the planner process, until SIGTERM or the end of its input.
-pub fn run(a: &NodeArgs) -> Result<(), String> {
-    let scenario = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
+pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
+    let scenario = Scenario::load(&a.scenario)?;
     let prefix = &a.prefix;
     let timing = Timing::checked(a.tick_ms, a.deadline_fraction)?;
     let report_path = a.report.clone();
     let settings = NodeSettings::new(timing, &scenario);
-    let options = a.plan.options().map_err(|e| e.to_string())?;
+    let options = a.plan.options()?;
     let (solve_delay_ms, inject_failure, inject_panic) = (a.solve_delay_ms, a.inject_solver_failure, a.inject_solver_panic);
     let solver_cpus = crate::pipeline::realtime::parse_cpu_list("--solver-cpus", &a.solver_cpus)?;
     let checkpoint_path = a.checkpoint.clone();
@@ -22,30 +58,29 @@ pub fn run(a: &NodeArgs) -> Result<(), String> {
         }),
     };
 
-    let node = services::create_node("planner", prefix).map_err(|e| e.to_string())?;
-    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
-    let map_topic = services::map(&node).map_err(|e| e.to_string())?;
-    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
+    let node = services::create_node("planner", prefix)?;
+    let state_topic = services::state(&node)?;
+    let map_topic = services::map(&node)?;
+    let command_topic = services::command(&node)?;
     // The state subscriber last: the estimator starts its clock once it sees it.
-    let map_rx = map_topic.receiver().map_err(|e| e.to_string())?;
-    let command_tx = command_topic.sender().map_err(|e| e.to_string())?;
-    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
+    let map_rx = map_topic.receiver()?;
+    let command_tx = command_topic.sender()?;
+    let state_rx = state_topic.receiver()?;
 
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
-    let (wake_tx, wake_rx) = wake_pair().map_err(|e| format!("wake pair: {e}"))?;
+    let (wake_tx, wake_rx) = wake_pair().map_err(io("wake pair"))?;
     let worker = Worker::new(scenario.clone(), options.clone(), WorkerHooks { solve_delay_ms, inject_failure, inject_panic });
-    let solver_thread =
-        crate::pipeline::solver::spawn(worker, solver_cpus, job_rx, outcome_tx, wake_tx).map_err(|e| format!("solver thread: {e}"))?;
+    let solver_thread = crate::pipeline::solver::spawn(worker, solver_cpus, job_rx, outcome_tx, wake_tx).map_err(io("solver thread"))?;
     let checkpoint_writer = match &checkpoint_path {
-        Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(|e| format!("checkpoint thread: {e}"))?),
+        Some(path) => Some(CheckpointWriter::spawn(path.clone()).map_err(io("checkpoint thread"))?),
         None => None,
     };
     let mut planner = PlannerNode::new(settings, scenario, options, job_tx.clone());
     if let Some(path) = &report_path {
         let log = crate::pipeline::run_report::flight_log_path(path);
         // Resumed from a checkpoint: go on after the crashed run's records.
-        planner.log = Some(FlightLog::open(&log, resume_from.is_some()).map_err(|e| format!("{}: {e}", log.display()))?);
+        planner.log = Some(FlightLog::open(&log, resume_from.is_some()).map_err(io(log.display().to_string()))?);
     }
     let (mut state_latency, mut map_latency) = (Histogram::new(), Histogram::new());
     planner.report.solver_failure_injected = inject_failure;
@@ -66,10 +101,10 @@ pub fn run(a: &NodeArgs) -> Result<(), String> {
     // After spawning the solver thread: it must not inherit the real-time policy.
     crate::pipeline::realtime::apply(crate::pipeline::realtime::Role::Planner, a.rt_priority);
 
-    let waitset = services::waitset().map_err(|e| e.to_string())?;
-    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| format!("{e:?}"))?;
+    let waitset = services::waitset()?;
+    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
+    let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
+    let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
     let waiter = crate::pipeline::wait::Waiter::new(a.wake.mode())?;
     let _g4 = waiter.attach(&waitset)?;
     let answer_immediately = a.answer_immediately;
@@ -80,7 +115,7 @@ pub fn run(a: &NodeArgs) -> Result<(), String> {
     let mut state_seq = SequenceCheck::default();
     let mut command_sequence = 0u64;
     eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
-    let mut fatal: Option<String> = None;
+    let mut fatal: Option<NodeError> = None;
     'run: loop {
         let now = monotonic_ns();
         let timeout = planner.next_wake(now).min(state_watch.time_to_check(now));
@@ -88,7 +123,7 @@ pub fn run(a: &NodeArgs) -> Result<(), String> {
         match waiter.wait(&waitset, timeout, expected, || state_rx.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
-            Err(e) => return Err(format!("waitset: {e:?}")),
+            Err(e) => return Err(NodeError::Ipc(format!("waitset: {e:?}"))),
         }
         wake_rx.drain();
         let now = monotonic_ns();
@@ -100,32 +135,31 @@ pub fn run(a: &NodeArgs) -> Result<(), String> {
                 // would answer every state with a fallback for ever, so stop and say why (the
                 // panic message is above in stderr); the launcher reports the exit.
                 Err(TryRecvError::Disconnected) => {
-                    fatal =
-                        Some("the solver thread stopped unexpectedly (it panicked; its message is above): no plan can be made".to_string());
+                    fatal = Some(NodeError::Solver(
+                        "the solver thread stopped unexpectedly (it panicked; its message is above): no plan can be made".to_string(),
+                    ));
                     break 'run;
                 }
             }
         }
         if let Some(e) = planner.solver_hang(now) {
-            fatal = Some(e);
+            fatal = Some(NodeError::Solver(e));
             break 'run;
         }
-        map_rx
-            .drain(|m| {
-                let now = monotonic_ns();
-                match validate_map(&m, now) {
-                    Ok(()) => {
-                        let us = now.saturating_sub(m.monotonic_ns) as f64 * 1e-3;
-                        map_latency.record(us);
-                        record(&mut planner.log, &PlannerRecord::MapLatency { us });
-                        if !answer_immediately {
-                            planner.on_map(&m, now);
-                        }
+        map_rx.drain(|m| {
+            let now = monotonic_ns();
+            match validate_map(&m, now) {
+                Ok(()) => {
+                    let us = now.saturating_sub(m.monotonic_ns) as f64 * 1e-3;
+                    map_latency.record(us);
+                    record(&mut planner.log, &PlannerRecord::MapLatency { us });
+                    if !answer_immediately {
+                        planner.on_map(&m, now);
                     }
-                    Err(r) => map_rejects.record("planner", "map", r),
                 }
-            })
-            .map_err(|e| e.to_string())?;
+                Err(r) => map_rejects.record("planner", "map", r),
+            }
+        })?;
         let mut publish_error = None;
         let mut publish = |planner: &mut PlannerNode| {
             while let Some((mut cmd, tick)) = planner.poll(monotonic_ns()) {
@@ -138,31 +172,29 @@ pub fn run(a: &NodeArgs) -> Result<(), String> {
                 planner.published(&cmd, tick);
             }
         };
-        state_rx
-            .drain(|s| {
-                let now = monotonic_ns();
-                match validate_state(&s, now).and_then(|_| state_seq.accept_stamped(s.sequence, s.monotonic_ns)) {
-                    Ok(restarted) => {
-                        if restarted {
-                            eprintln!("[planner] the state publisher restarted (sequence {})", s.sequence);
-                            planner.state_publisher_restarted();
-                        }
-                        state_watch.seen(now);
-                        let us = now.saturating_sub(s.monotonic_ns) as f64 * 1e-3;
-                        state_latency.record(us);
-                        record(&mut planner.log, &PlannerRecord::StateLatency { us });
-                        last_state_ns = Some(s.monotonic_ns);
-                        if answer_immediately {
-                            planner.answer_immediately(&s);
-                        } else {
-                            planner.on_state(&s, now);
-                        }
-                        publish(&mut planner);
+        state_rx.drain(|s| {
+            let now = monotonic_ns();
+            match validate_state(&s, now).and_then(|_| state_seq.accept_stamped(s.sequence, s.monotonic_ns)) {
+                Ok(restarted) => {
+                    if restarted {
+                        eprintln!("[planner] the state publisher restarted (sequence {})", s.sequence);
+                        planner.state_publisher_restarted();
                     }
-                    Err(r) => state_rejects.record("planner", "state", r),
+                    state_watch.seen(now);
+                    let us = now.saturating_sub(s.monotonic_ns) as f64 * 1e-3;
+                    state_latency.record(us);
+                    record(&mut planner.log, &PlannerRecord::StateLatency { us });
+                    last_state_ns = Some(s.monotonic_ns);
+                    if answer_immediately {
+                        planner.answer_immediately(&s);
+                    } else {
+                        planner.on_state(&s, now);
+                    }
+                    publish(&mut planner);
                 }
-            })
-            .map_err(|e| e.to_string())?;
+                Err(r) => state_rejects.record("planner", "state", r),
+            }
+        })?;
         publish(&mut planner);
         if let Some(e) = publish_error {
             eprintln!("[planner] {e}");
@@ -187,7 +219,7 @@ pub fn run(a: &NodeArgs) -> Result<(), String> {
     add_rejections(&mut planner.report.rejected, "map", &map_rejects);
     let _ = job_tx.send(Job::Stop);
     if let Some(path) = &report_path {
-        write_json(path, &planner.report).map_err(|e| format!("{}: {e}", path.display()))?;
+        write_json(path, &planner.report).map_err(io(path.display().to_string()))?;
     }
     eprintln!(
         "[planner] stopped: {} states, {} commands ({} late), {} solves ({} late)",
