@@ -7,6 +7,7 @@
 pub mod assessment;
 pub mod bench;
 pub mod cli;
+pub mod commands;
 pub mod milp;
 pub mod mission;
 pub mod pipeline;

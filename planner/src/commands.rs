@@ -1,0 +1,101 @@
+//! The `planner` binary's subcommands at the command line's edge: each runs through the library
+//! and returns a typed error; [`main`] prints it and picks the exit status (2 for bad input, as
+//! clap does for bad flags; 1 for a run that failed).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use crate::cli::{Command, PlannerCli, SimulateArgs};
+use crate::report::{csv::write_trajectory_csv, face_coverage::with_face_coverage, svg::write_plots};
+use crate::scenario::{Scenario, ScenarioError};
+use crate::simulate::simulate;
+
+/// Runs the parsed command line.
+pub fn main(cli: PlannerCli) -> ExitCode {
+    match cli.command {
+        Command::Simulate(a) => exit("simulate", run_simulate(&a), SimulateError::exit_code),
+        Command::Bench(a) => exit("bench", crate::bench::cli::main(&a), crate::bench::BenchError::exit_code),
+        Command::GenWorld(a) => exit("gen-world", crate::world_gen::cli(&a), |_| ExitCode::FAILURE),
+        Command::Launch(a) => exit("launch", crate::pipeline::launch::run(a).map(|_| ()), crate::pipeline::launch::LaunchError::exit_code),
+        Command::Node(a) => exit("planner", crate::pipeline::planner_node::run(&a), |_| ExitCode::FAILURE),
+    }
+}
+
+fn exit<E: std::fmt::Display>(what: &str, result: Result<(), E>, code: impl Fn(&E) -> ExitCode) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("[{what}] error: {e}");
+            code(&e)
+        }
+    }
+}
+
+/// Why `planner simulate` did not write its outputs.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    /// Exit status 2.
+    #[error(transparent)]
+    Options(#[from] crate::mission::OptionsError),
+    /// Exit status 2.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("{path}: cannot write {what}: {source}")]
+    Write {
+        path: PathBuf,
+        what: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl SimulateError {
+    fn exit_code(&self) -> ExitCode {
+        match self {
+            SimulateError::Options(_) | SimulateError::Scenario(_) => ExitCode::from(2),
+            SimulateError::Write { .. } => ExitCode::FAILURE,
+        }
+    }
+}
+
+fn write_error(path: &std::path::Path, what: &'static str) -> impl FnOnce(std::io::Error) -> SimulateError {
+    let path = path.to_path_buf();
+    move |source| SimulateError::Write { path, what, source }
+}
+
+/// `planner simulate`: the mission in one process, its summary, and with `--out` the trajectory
+/// and the pictures.
+fn run_simulate(a: &SimulateArgs) -> Result<(), SimulateError> {
+    let opt = a.plan.options()?;
+    let scn = Scenario::load(&a.scenario)?;
+    let result = simulate(&scn, &opt, !a.quiet);
+    let s = &result.summary;
+    eprintln!(
+        "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, tick p50 {:.1} ms p99 {:.1} ms, binaries max {}",
+        s.scenario,
+        s.status.as_str(),
+        s.assessment_steps, s.search_steps, s.cuboids_visited, s.cuboids_total, s.coverage,
+        s.min_clearance_m, s.tick_ms.p50, s.tick_ms.p99, s.binaries.max
+    );
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).map_err(write_error(dir, "the output directory"))?;
+        let csv = dir.join("trajectory.csv");
+        write_trajectory_csv(&csv, &result.ticks).map_err(write_error(&csv, "trajectory.csv"))?;
+        let files = write_plots(dir, &result.log)
+            .and_then(|f| with_face_coverage(f, dir, &s.scenario, &s.face_grids))
+            .map_err(write_error(dir, "the plots"))?;
+        eprintln!("[out] {}", csv.display());
+        for f in files {
+            eprintln!("[out] {}", f.display());
+        }
+    }
+    let json = serde_json::to_string_pretty(s).expect("summary serialises");
+    match &a.summary_json {
+        Some(f) => {
+            runtime::write_atomic(f, (json + "\n").as_bytes()).map_err(write_error(f, "the summary"))?;
+            eprintln!("[out] {}", f.display());
+        }
+        None => println!("{json}"),
+    }
+    Ok(())
+}
