@@ -177,7 +177,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
 }
 
 /// The P1 section of the summary from the mission's record.
-pub fn assessment_summary(core: &MissionCore) -> Option<AssessmentSummary> {
+pub(crate) fn assessment_summary(core: &MissionCore) -> Option<AssessmentSummary> {
     let a = core.record.p1_first.as_ref()?;
     Some(AssessmentSummary {
         status: a.status.as_str().into(),
@@ -196,7 +196,11 @@ pub fn assessment_summary(core: &MissionCore) -> Option<AssessmentSummary> {
 
 /// The unreachable cuboids of a model's map, numbered as the ground truth's (matched box by box:
 /// both are built by `search_cuboids` from the same objects).
-pub fn unreachable_on<R: std::fmt::Display>(truth: &[SearchCuboid], model: &[SearchCuboid], list: &[(usize, R)]) -> Vec<UnreachableCuboid> {
+pub(crate) fn unreachable_on<R: std::fmt::Display>(
+    truth: &[SearchCuboid],
+    model: &[SearchCuboid],
+    list: &[(usize, R)],
+) -> Vec<UnreachableCuboid> {
     list.iter()
         .filter_map(|(i, reason)| {
             let c = model.get(*i)?;

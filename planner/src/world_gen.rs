@@ -9,7 +9,7 @@ use crate::scenario::{
 };
 
 /// Size of the generated surveillance area [m].
-pub const AREA: [f64; 3] = [500.0, 500.0, 150.0];
+pub(crate) const AREA: [f64; 3] = [500.0, 500.0, 150.0];
 
 /// A scenario TOML with `objects` objects of interest and `obstacles` obstacles, from `seed`.
 pub fn generate(seed: u64, objects: usize, obstacles: usize) -> String {
@@ -19,7 +19,7 @@ pub fn generate(seed: u64, objects: usize, obstacles: usize) -> String {
 /// As [`generate`]; with `assessment`, also an `[assessment]` whose waypoints (one per object,
 /// low, beside it) are placed where the straight line from the start crosses the most obstacles,
 /// so that an obstacle-blind P1 would fly through them.
-pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: bool) -> String {
+pub(crate) fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: bool) -> String {
     let mut rng = SplitMix64(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5eed);
     let faces_all = [Face::MinusX, Face::PlusX, Face::MinusY, Face::PlusY, Face::PlusZ];
     let mut placed: Vec<Aabb> = Vec::new(); // search regions of the objects placed so far

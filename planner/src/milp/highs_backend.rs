@@ -57,7 +57,7 @@ impl SolverSettings {
     /// so HiGHS' own primal heuristics and sub-MIPs mostly spend time re-finding it, and the
     /// problems are small enough that restarts, probing and reliability strong branching cost
     /// more than they prune.
-    pub fn real_time() -> Self {
+    pub(crate) fn real_time() -> Self {
         let off = |name: &str| (name.to_string(), OptionValue::Bool(false));
         Self {
             mip_heuristic_effort: 0.0,

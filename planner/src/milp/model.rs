@@ -8,7 +8,7 @@
 pub struct Var(pub usize);
 
 /// A row with its violation and terms, from [`Milp::worst_row`].
-pub type WorstRow = (usize, f64, Vec<(usize, f64, f64)>);
+pub(crate) type WorstRow = (usize, f64, Vec<(usize, f64, f64)>);
 
 /// `min c'x  s.t.  row_lo <= A x <= row_hi,  col_lo <= x <= col_hi,  x_i integer for flagged i`.
 #[derive(Clone, Debug, Default)]

@@ -6,7 +6,7 @@ use crate::model::geometry::Aabb;
 
 /// Columns of `u_{tau}`, `p_{tau+1}`, `v_{tau+1}` for `tau < T`.
 #[derive(Clone, Debug)]
-pub struct TrajectoryVars {
+pub(crate) struct TrajectoryVars {
     pub u: Vec<[Var; 3]>,
     pub p: Vec<[Var; 3]>,
     pub v: Vec<[Var; 3]>,
@@ -16,7 +16,7 @@ pub struct TrajectoryVars {
 /// `|u| <= u_max` (P2_10), `|v| <= v_max` (P2_9), positions inside `bounds`, and
 /// `x_{tau+1} = Phi x_tau + Gamma u_tau` (agent_dynamics; (P2_1) with (P2_8), and (P1_0) written
 /// recursively: the same feasible set as the paper's closed form, but sparse).
-pub fn add_trajectory(milp: &mut Milp, agent: &AgentModel, x0: &AgentState, horizon: usize, bounds: &Aabb) -> TrajectoryVars {
+pub(crate) fn add_trajectory(milp: &mut Milp, agent: &AgentModel, x0: &AgentState, horizon: usize, bounds: &Aabb) -> TrajectoryVars {
     let mut t = TrajectoryVars { u: Vec::with_capacity(horizon), p: Vec::with_capacity(horizon), v: Vec::with_capacity(horizon) };
     for _ in 0..horizon {
         t.u.push([0; 3].map(|_| milp.add_col(0.0, -agent.u_max, agent.u_max)));
@@ -40,6 +40,6 @@ pub fn add_trajectory(milp: &mut Milp, agent: &AgentModel, x0: &AgentState, hori
 }
 
 /// Per-step reachable boxes clipped to `bounds` (a feasible trajectory satisfies both).
-pub fn clipped_reach(agent: &AgentModel, x0: &AgentState, horizon: usize, bounds: &Aabb) -> Vec<Aabb> {
+pub(crate) fn clipped_reach(agent: &AgentModel, x0: &AgentState, horizon: usize, bounds: &Aabb) -> Vec<Aabb> {
     agent.reachable_boxes(x0, horizon).into_iter().map(|r| r.intersection(bounds).unwrap_or(r)).collect()
 }

@@ -102,7 +102,7 @@ pub fn load(path: &Path, scenario: &str) -> Result<Option<Checkpoint>, Checkpoin
 }
 
 /// Writes checkpoints on its own thread; when several are queued only the newest is written.
-pub struct CheckpointWriter {
+pub(crate) struct CheckpointWriter {
     tx: Option<Sender<Checkpoint>>,
     thread: Option<JoinHandle<()>>,
 }

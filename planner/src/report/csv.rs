@@ -12,13 +12,13 @@ use runtime::write_atomic;
 use super::TickRecord;
 
 /// Column names, in the order [`write_trajectory_csv`] writes the fields.
-pub const HEADER: &str = "step,phase,px,py,pz,vx,vy,vz,ux,uy,uz,visited,tick_ms,binaries,status,warm_start_accepted,nodes";
+pub(crate) const HEADER: &str = "step,phase,px,py,pz,vx,vy,vz,ux,uy,uz,visited,tick_ms,binaries,status,warm_start_accepted,nodes";
 
 /// Writes `ticks` as CSV to `path`, replacing any previous file atomically.
 ///
 /// Vectors get 4 decimals (0.1 mm, 0.1 mm/s, 0.1 mN: below anything the planner resolves) and
 /// `tick_ms` 3 decimals (microseconds), which keeps the file diffable between runs.
-pub fn write_trajectory_csv(path: &Path, ticks: &[TickRecord]) -> io::Result<()> {
+pub(crate) fn write_trajectory_csv(path: &Path, ticks: &[TickRecord]) -> io::Result<()> {
     let mut out = String::with_capacity(128 * (ticks.len() + 1));
     out.push_str(HEADER);
     out.push('\n');

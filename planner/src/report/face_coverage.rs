@@ -28,7 +28,7 @@ fn class_of(state: PointState) -> &'static str {
 const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
 
 /// The picture of `grids` as an SVG document.
-pub fn render_face_coverage(scenario: &str, grids: &[FaceGrid]) -> String {
+pub(crate) fn render_face_coverage(scenario: &str, grids: &[FaceGrid]) -> String {
     // One metre-to-pixel scale for every panel, so faces compare by size.
     let largest = grids
         .iter()
@@ -112,7 +112,7 @@ pub fn render_face_coverage(scenario: &str, grids: &[FaceGrid]) -> String {
 }
 
 /// Writes `face_coverage.svg` into `dir`.
-pub fn write_face_coverage(dir: &Path, scenario: &str, grids: &[FaceGrid]) -> io::Result<PathBuf> {
+pub(crate) fn write_face_coverage(dir: &Path, scenario: &str, grids: &[FaceGrid]) -> io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
     let path = dir.join("face_coverage.svg");
     write_atomic(&path, render_face_coverage(scenario, grids).as_bytes())?;
@@ -121,7 +121,7 @@ pub fn write_face_coverage(dir: &Path, scenario: &str, grids: &[FaceGrid]) -> io
 
 /// `written` (the other plots' files) with `face_coverage.svg` written and added: the one call
 /// beside `write_plots` in `planner simulate` and `planner launch`.
-pub fn with_face_coverage(mut written: Vec<PathBuf>, dir: &Path, scenario: &str, grids: &[FaceGrid]) -> io::Result<Vec<PathBuf>> {
+pub(crate) fn with_face_coverage(mut written: Vec<PathBuf>, dir: &Path, scenario: &str, grids: &[FaceGrid]) -> io::Result<Vec<PathBuf>> {
     written.push(write_face_coverage(dir, scenario, grids)?);
     Ok(written)
 }

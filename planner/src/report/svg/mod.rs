@@ -68,7 +68,7 @@ const PALETTE: [Rgb; 10] = [
 /// into `dir`, creating it if needed, and returns their paths in that order.
 ///
 /// Each file is replaced atomically, so a viewer refreshing the directory never shows half a plot.
-pub fn write_plots(dir: &Path, log: &FlightLog) -> io::Result<Vec<PathBuf>> {
+pub(crate) fn write_plots(dir: &Path, log: &FlightLog) -> io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
     let scene = Scene::new(log);
     let mut docs = vec![
