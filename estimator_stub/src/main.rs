@@ -201,6 +201,8 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
             sim_time_s: sequence as f64 * plant.agent.dt,
             position: m.position,
             velocity: m.velocity,
+            // The stub knows its error: the measurement noise it adds (the velocity is the plant's).
+            position_sigma_m: plant.measurement_sigma_p,
         };
         state_tx.send(&s).map_err(|e| e.to_string())?;
         report.states_published += 1;

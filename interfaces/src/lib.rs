@@ -24,7 +24,7 @@ pub mod validate;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the layout of any sample changes; receivers reject other versions.
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 /// Objects of interest a [`MapSample`] can carry.
 pub const MAX_OBJECTS: usize = 32;
 /// Obstacles a [`MapSample`] can carry.
@@ -71,6 +71,11 @@ pub struct StateSample {
     pub position: [f64; 3],
     /// Velocity [m/s, ENU].
     pub velocity: [f64; 3],
+    /// 1-sigma error of `position` per axis [m], finite and `>= 0` (0: exact). The largest axis's
+    /// when the estimator's errors differ by axis. The planner credits visits and keeps its
+    /// clearance with margins of this (docs/formulation.md, "Margins against the state estimate's
+    /// error").
+    pub position_sigma_m: f64,
 }
 
 /// Faces of a box in wire order (bit `i` of [`WireObject::face_mask`]): `-x +x -y +y -z +z`.
@@ -306,7 +311,7 @@ pub struct ActuationSample {
 
 // Compile-time size checks: a layout change must bump LAYOUT_VERSION and these numbers together.
 const _: () = assert!(core::mem::size_of::<WireBox>() == 48);
-const _: () = assert!(core::mem::size_of::<StateSample>() == 80);
+const _: () = assert!(core::mem::size_of::<StateSample>() == 88);
 const _: () = assert!(core::mem::size_of::<WireObject>() == 64);
 const _: () = assert!(core::mem::size_of::<MapSample>() == 24 + 64 * MAX_OBJECTS + 48 * MAX_OBSTACLES);
 const _: () = assert!(core::mem::size_of::<CommandSample>() == 16 + 40 + 24 + 2 * 24 * MAX_HORIZON + 16 + 24);

@@ -41,7 +41,8 @@ pub enum RejectReason {
     #[error("bad timestamp")]
     Timestamp,
     /// A finite number outside its physical range ([`MAX_ABS_POSITION_M`], [`MAX_ABS_VELOCITY_MPS`],
-    /// [`MAX_ABS_FORCE_N`], [`MAX_SEARCH_DISTANCE_M`], a negative `sim_time_s`).
+    /// [`MAX_ABS_FORCE_N`], [`MAX_SEARCH_DISTANCE_M`], a negative `sim_time_s` or
+    /// `position_sigma_m`).
     #[error("value out of range")]
     OutOfRange,
 }
@@ -181,7 +182,8 @@ pub fn validate_state(s: &StateSample, now_ns: u64) -> Result<(), RejectReason> 
     finite(&[s.sim_time_s])?;
     finite(&s.position)?;
     finite(&s.velocity)?;
-    if s.sim_time_s < 0.0 {
+    finite(&[s.position_sigma_m])?;
+    if s.sim_time_s < 0.0 || !(s.position_sigma_m >= 0.0 && s.position_sigma_m <= MAX_ABS_POSITION_M) {
         return Err(RejectReason::OutOfRange);
     }
     in_range(&s.position, MAX_ABS_POSITION_M)?;
@@ -313,6 +315,7 @@ mod tests {
             sim_time_s: 3.0,
             position: [1.0, 2.0, 3.0],
             velocity: [0.0; 3],
+            position_sigma_m: 0.5,
         }
     }
 
@@ -354,6 +357,16 @@ mod tests {
         let mut s = state();
         s.velocity[2] = -5e3;
         assert_eq!(validate_state(&s, NOW), Err(RejectReason::OutOfRange));
+        // The estimate's error: finite and not negative (0, exact, is accepted).
+        let mut s = state();
+        s.position_sigma_m = -0.1;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::OutOfRange));
+        s.position_sigma_m = f64::NAN;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::NonFinite));
+        s.position_sigma_m = f64::INFINITY;
+        assert_eq!(validate_state(&s, NOW), Err(RejectReason::NonFinite));
+        s.position_sigma_m = 0.0;
+        assert_eq!(validate_state(&s, NOW), Ok(()));
 
         let mut m = map();
         m.object_count = MAX_OBJECTS as u32 + 1;

@@ -53,6 +53,9 @@ fn state_ok(s: &StateSample) -> bool {
         && s.sim_time_s >= 0.0
         && fin(&s.position, MAX_ABS_POSITION_M)
         && fin(&s.velocity, MAX_ABS_VELOCITY_MPS)
+        && s.position_sigma_m.is_finite()
+        && s.position_sigma_m >= 0.0
+        && s.position_sigma_m <= MAX_ABS_POSITION_M
 }
 
 fn map_ok(m: &MapSample) -> bool {
@@ -187,7 +190,7 @@ proptest! {
         which in 0usize..6,
         axis in 0usize..3,
     ) {
-        let mut s = StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence: 1, monotonic_ns: NOW - 5, sim_time_s: 1.0, position: p, velocity: v };
+        let mut s = StateSample { layout_version: LAYOUT_VERSION, valid: 1, sequence: 1, monotonic_ns: NOW - 5, sim_time_s: 1.0, position: p, velocity: v, position_sigma_m: 0.0 };
         prop_assert_eq!(validate_state(&s, NOW), Ok(()));
         let want = match which {
             0 => { s.position[axis] = f64::NAN; RejectReason::NonFinite }

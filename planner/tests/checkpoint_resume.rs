@@ -108,6 +108,7 @@ fn state(sequence: u64, scn: &Scenario) -> StateSample {
         sim_time_s: sequence as f64,
         position: scn.agent.start,
         velocity: [0.0; 3],
+        position_sigma_m: 0.0,
     }
 }
 

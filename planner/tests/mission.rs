@@ -151,9 +151,9 @@ fn the_outcome_of_a_failed_solve_is_the_one_fallback() {
     let mut core = MissionCore::new(scn.clone(), opt);
     let map = map_sample(&scn.objects.iter().collect::<Vec<_>>(), &scn.obstacles.iter().collect::<Vec<_>>(), 1);
     core.on_map(&map);
-    let Some(Job::SetMap(m)) = core.next_job(None) else { panic!("the model first") };
+    let Some(Job::SetMap(m, margins)) = core.next_job(None) else { panic!("the model first") };
     let mut worker = Worker::new(scn.clone(), PlannerOptions::default(), WorkerHooks { inject_failure: true, ..Default::default() });
-    let out = worker.run(Job::SetMap(m)).unwrap();
+    let out = worker.run(Job::SetMap(m, margins)).unwrap();
     assert!(core.on_outcome(out).is_none());
     let x = AgentState { position: scn.agent.start, velocity: [0.0; 3] };
     assert!(core.on_state(0, x).is_none(), "a search state waits for its solve");

@@ -140,6 +140,7 @@ pub fn run(cfg: &IpcConfig, shared: &Arc<Shared>, ready: impl FnOnce()) -> Resul
                 sim_time_s: sequence as f64 * cfg.dt_s,
                 position: v.position,
                 velocity: v.velocity,
+                position_sigma_m: v.position_sigma_m,
             };
             if validate_state(&s, now).is_err() {
                 st.drops.non_finite_states += 1;

@@ -23,6 +23,8 @@ pub enum StateSource {
 pub struct VehicleState {
     pub position: [f64; 3],
     pub velocity: [f64; 3],
+    /// 1-sigma position error, the largest axis's [m] (`StateSample::position_sigma_m`).
+    pub position_sigma_m: f64,
     /// ENU yaw [rad] (counter-clockwise from east), when the autopilot sent an attitude.
     pub yaw: Option<f64>,
     /// `CLOCK_MONOTONIC` at receipt [ns].

@@ -15,6 +15,12 @@ use crate::shared::{Shared, State, StateSource, VehicleState};
 
 /// ODOMETRY newer than this is preferred over LOCAL_POSITION_NED.
 const ODOMETRY_PREFERRED_NS: u64 = 500_000_000;
+/// Position sigma [m] published when the autopilot sends none (LOCAL_POSITION_NED, or ODOMETRY
+/// with an unknown covariance, as PX4 and `mock_px4` do): 0, "exact", as before the wire carried
+/// one. A larger default would make the planner filter a PX4-flown vehicle with the paper's
+/// dynamics and shrink its targets for an error nobody measured; a real vehicle's driver should
+/// send the EKF's covariance.
+pub const DEFAULT_POSITION_SIGMA_M: f64 = 0.0;
 /// An autopilot timestamp this much older than the latest is a reboot, not a reordering.
 const RESET_JUMP_US: u64 = 10_000_000;
 
@@ -171,6 +177,7 @@ impl VehicleLink {
         st.vehicle = Some(VehicleState {
             position: self.origin.ned_to_enu(p),
             velocity: vec_ned_to_enu(v_ned),
+            position_sigma_m: position_sigma(&o.pose_covariance),
             yaw: q_ok.then(|| yaw_ned_to_enu(yaw_of(q))),
             received_ns: now,
             age_at_receipt_ns,
@@ -201,6 +208,7 @@ impl VehicleLink {
         st.vehicle = Some(VehicleState {
             position: self.origin.ned_to_enu(p),
             velocity: vec_ned_to_enu(v),
+            position_sigma_m: DEFAULT_POSITION_SIGMA_M,
             yaw,
             received_ns: now,
             age_at_receipt_ns,
@@ -209,9 +217,41 @@ impl VehicleLink {
     }
 }
 
+/// The position sigma of ODOMETRY's `pose_covariance` (the upper triangle of the 6x6 covariance of
+/// x, y, z, roll, pitch, yaw, row-major: x-x, y-y and z-z are entries 0, 6 and 11 [m^2]): the
+/// square root of the largest of the three. NaN in entry 0 means unknown (MAVLink), as does any
+/// non-finite or negative diagonal: then [`DEFAULT_POSITION_SIGMA_M`].
+pub fn position_sigma(pose_covariance: &[f32; 21]) -> f64 {
+    let diag = [pose_covariance[0], pose_covariance[6], pose_covariance[11]].map(f64::from);
+    if diag.iter().all(|v| v.is_finite() && *v >= 0.0) {
+        diag.iter().fold(0.0f64, |m, v| m.max(*v)).sqrt()
+    } else {
+        DEFAULT_POSITION_SIGMA_M
+    }
+}
+
 /// A flight controller's HEARTBEAT (not a GCS, an onboard computer or a peripheral).
 fn is_autopilot(hb: &mav::HEARTBEAT_DATA) -> bool {
     use mav::MavType::*;
     hb.autopilot != mav::MavAutopilot::MAV_AUTOPILOT_INVALID
         && !matches!(hb.mavtype, MAV_TYPE_GCS | MAV_TYPE_ONBOARD_CONTROLLER | MAV_TYPE_GIMBAL | MAV_TYPE_CAMERA | MAV_TYPE_ADSB)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_position_sigma_is_the_largest_diagonal_of_a_known_covariance() {
+        let mut c = [0.0f32; 21];
+        (c[0], c[6], c[11]) = (0.04, 0.25, 0.09);
+        c[3] = 7.0; // an off-diagonal entry is not a variance
+        assert!((position_sigma(&c) - 0.5).abs() < 1e-6);
+        assert_eq!(position_sigma(&[0.0; 21]), 0.0);
+        let mut unknown = [f32::NAN; 21];
+        assert_eq!(position_sigma(&unknown), DEFAULT_POSITION_SIGMA_M);
+        unknown = c;
+        unknown[11] = -1.0;
+        assert_eq!(position_sigma(&unknown), DEFAULT_POSITION_SIGMA_M, "a negative variance is not a covariance");
+    }
 }

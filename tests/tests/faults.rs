@@ -347,6 +347,7 @@ fn good_state(sequence: u64) -> StateSample {
         sim_time_s: sequence as f64,
         position: [60.0, 230.0, 10.0],
         velocity: [0.0; 3],
+        position_sigma_m: 0.0,
     }
 }
 

@@ -186,6 +186,7 @@ fn state(sequence: u64, position: [f64; 3]) -> StateSample {
         sim_time_s: sequence as f64,
         position,
         velocity: [0.0; 3],
+        position_sigma_m: 0.0,
     }
 }
 

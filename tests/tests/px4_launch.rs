@@ -143,6 +143,7 @@ fn the_map_stand_in_maps_from_any_publishers_states() {
             sim_time_s: seq as f64,
             position: near,
             velocity: [0.0; 3],
+            position_sigma_m: 0.0,
         };
         state_tx.send(&s).unwrap();
         seq += 1;

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use interfaces::MapSample;
 
+use super::estimate::{shrunk, EstimateMargins};
 use super::options::PlannerOptions;
 use crate::assessment::{plan_assessment, plan_assessment_avoiding, AssessmentPlan};
 use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
@@ -38,8 +39,9 @@ pub struct StepJob {
 
 pub enum Job {
     Assess(AssessJob),
-    /// Build the search MPC on this map (cuboids, guidance fields).
-    SetMap(Box<MapSample>),
+    /// Build the search MPC on this map (cuboids, guidance fields), with the margins against the
+    /// estimate's error (targets shrunk, keep-out grown).
+    SetMap(Box<MapSample>, EstimateMargins),
     Step(StepJob),
     Stop,
 }
@@ -108,7 +110,7 @@ impl Worker {
         match job {
             Job::Stop => None,
             Job::Assess(job) => Some(self.assess(job)),
-            Job::SetMap(map) => Some(self.set_map(&map)),
+            Job::SetMap(map, margins) => Some(self.set_map(&map, &margins)),
             Job::Step(job) => Some(self.step(job)),
         }
     }
@@ -136,7 +138,7 @@ impl Worker {
         Outcome::Assessed { start_sequence: job.start_sequence, plan: Box::new(plan) }
     }
 
-    fn set_map(&mut self, map: &MapSample) -> Outcome {
+    fn set_map(&mut self, map: &MapSample, margins: &EstimateMargins) -> Outcome {
         let t0 = Instant::now();
         // The old model goes before the new one is built: built while it lived, the new model's
         // guidance fields (MBs) landed above the old ones in the malloc arena, which then could
@@ -155,8 +157,9 @@ impl Worker {
         let mut mpc = Mpc::new(
             scn.agent_model(),
             self.options.mpc_settings(&scn),
-            cuboids.iter().map(|c| c.bounds).collect(),
-            super::grown_keep_out(&scn),
+            // The MPC aims inside what a visit is credited on; `V(n)` keeps the cuboids whole.
+            cuboids.iter().map(|c| shrunk(&c.bounds, margins.target_shrink_m)).collect(),
+            super::grown_keep_out_with(&scn, margins.keep_out_extra_m),
             scn.bounds,
             super::guidance_area(&scn, &cuboids),
         );

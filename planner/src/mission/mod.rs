@@ -9,11 +9,13 @@
 //! - [`jobs`]: the planning work as data ([`Job`] -> [`Outcome`]) and the [`Worker`] that runs it.
 //! - [`safety`] and [`fallback`]: the one safety check and the one fallback.
 //! - [`visits`]: `V(n)`, owned by the core.
+//! - [`estimate`]: the filtered position and the margins against its error.
 //! - [`summary`]: the mission summary (coverage, clearance and first contact, status, reasons).
 //! - [`reveal`]: the mapping stand-in that reveals the ground truth within sensing range.
 //! - [`map`]: wire maps to and from the scenario's boxes.
 
 pub mod core;
+pub mod estimate;
 pub mod fallback;
 pub mod jobs;
 pub mod options;
@@ -34,7 +36,13 @@ use crate::scenario::Scenario;
 
 /// Boxes the agent must keep out of, grown by the safety margin.
 pub fn grown_keep_out(scn: &Scenario) -> Vec<Aabb> {
-    scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin)).collect()
+    grown_keep_out_with(scn, 0.0)
+}
+
+/// Boxes the agent must keep out of, grown by the safety margin plus `extra_m` (the estimate's
+/// error, [`estimate::EstimateMargins::keep_out_extra_m`]).
+pub fn grown_keep_out_with(scn: &Scenario, extra_m: f64) -> Vec<Aabb> {
+    scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin + extra_m)).collect()
 }
 
 /// A box named by its corners (a map numbers only what has been revealed, so an index would not

@@ -3,6 +3,7 @@
 
 use thiserror::Error;
 
+use super::estimate::EstimateSettings;
 use crate::milp::{OptionValue, SolverProfile, SolverSettings};
 use crate::scenario::{CuboidMode, Scenario};
 use crate::search::{Formulation, MpcSettings, P2Options};
@@ -38,6 +39,8 @@ pub struct PlannerOptions {
     /// map is complete from the start. With a range, no step is taken whose braking path leaves
     /// the space the map has already seen (see `safety::commits_within`).
     pub sensing_range: Option<f64>,
+    /// Filtering of the measured position and the margins against its error (`mission::estimate`).
+    pub estimate: EstimateSettings,
 }
 
 impl Default for PlannerOptions {
@@ -56,6 +59,7 @@ impl Default for PlannerOptions {
             highs_options: Vec::new(),
             solver_profile: SolverProfile::RealTime,
             sensing_range: None,
+            estimate: EstimateSettings::default(),
         }
     }
 }
@@ -67,6 +71,10 @@ pub enum OptionsError {
     IncumbentPasses(usize),
     #[error("sensing range: expected a finite range > 0 m, got {0}")]
     SensingRange(f64),
+    #[error("estimate credit sigmas: expected a finite k >= 0, got {0}")]
+    CreditSigmas(f64),
+    #[error("estimate process sigma: expected a finite sigma >= 0 m, got {0}")]
+    ProcessSigma(f64),
     #[error("max steps: expected >= 1, got 0")]
     MaxSteps,
     #[error("HiGHS option {name}={value:?}: {why}")]
@@ -100,6 +108,13 @@ impl PlannerOptions {
             if !(r.is_finite() && r > 0.0) {
                 return Err(OptionsError::SensingRange(r));
             }
+        }
+        let e = &self.estimate;
+        if !(e.credit_sigmas.is_finite() && e.credit_sigmas >= 0.0) {
+            return Err(OptionsError::CreditSigmas(e.credit_sigmas));
+        }
+        if !(e.process_sigma_m.is_finite() && e.process_sigma_m >= 0.0) {
+            return Err(OptionsError::ProcessSigma(e.process_sigma_m));
         }
         if self.max_steps == Some(0) {
             return Err(OptionsError::MaxSteps);
@@ -179,6 +194,10 @@ mod tests {
         assert_eq!(o.validate(), Err(OptionsError::IncumbentPasses(0)));
         let o = PlannerOptions { sensing_range: Some(-1.0), ..Default::default() };
         assert_eq!(o.validate(), Err(OptionsError::SensingRange(-1.0)));
+        let o = PlannerOptions { estimate: EstimateSettings { credit_sigmas: f64::NAN, ..Default::default() }, ..Default::default() };
+        assert!(matches!(o.validate(), Err(OptionsError::CreditSigmas(_))));
+        let o = PlannerOptions { estimate: EstimateSettings { process_sigma_m: -0.1, ..Default::default() }, ..Default::default() };
+        assert_eq!(o.validate(), Err(OptionsError::ProcessSigma(-0.1)));
         let o = PlannerOptions { highs_options: vec![("mip_rel_gapp".into(), OptionValue::Float(0.1))], ..Default::default() };
         let e = o.validate().expect_err("a mistyped HiGHS option name");
         assert!(e.to_string().contains("mip_rel_gapp"), "{e}");

@@ -31,11 +31,13 @@ impl Visits {
         self.cuboids.iter().zip(&self.visited).any(|(c, v)| *v && c.bounds == *b)
     }
 
-    /// `V(n) = 1` for every cuboid containing the measured position; returns how many were new.
-    pub fn observe(&mut self, p: &Vec3) -> usize {
+    /// `V(n) = 1` for every cuboid containing the estimated position `p` with `margin_m` to spare on
+    /// every side (the estimate's error, `mission::estimate`; 0 with an exact state); returns how
+    /// many were new. A cuboid thinner than `2 margin_m` is not credited from this sample.
+    pub fn observe(&mut self, p: &Vec3, margin_m: f64) -> usize {
         let mut new = 0;
         for (c, v) in self.cuboids.iter().zip(self.visited.iter_mut()) {
-            if !*v && c.bounds.contains(p, 1e-9) {
+            if !*v && c.bounds.contains(p, 1e-9 - margin_m) {
                 *v = true;
                 new += 1;
             }

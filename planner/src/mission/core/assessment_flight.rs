@@ -128,7 +128,9 @@ impl MissionCore {
         let keep_out = &self.fallback.keep_out;
         match self.options.sensing_range {
             Some(range) => {
-                commits_within(&self.agent, state, first, range, self.scenario.agent.safety_margin, keep_out, &self.scenario.bounds)
+                // The boxes were grown by the safety margin and the estimate's margin.
+                let margin = self.scenario.agent.safety_margin + self.margins.keep_out_extra_m;
+                commits_within(&self.agent, state, first, range, margin, keep_out, &self.scenario.bounds)
             }
             None => is_safe(&state.position, &stopping_path(&self.agent, first, 20), keep_out, &self.scenario.bounds, true),
         }

@@ -12,6 +12,7 @@
 
 use interfaces::{FallbackCause, MapSample, Phase, PlannerStatus, MAX_HORIZON};
 
+use super::estimate::{EstimateMargins, PositionFilter, SIGMA_STEP_M};
 use super::fallback::{Fallback, HeldPlan, Trajectory};
 use super::jobs::{Job, Outcome, StepJob};
 use super::options::PlannerOptions;
@@ -161,6 +162,11 @@ pub struct MissionCore {
     /// Soak hook (`--loop-mission`): once every cuboid is visited, search the map again.
     pub loop_mission: bool,
     pub record: MissionRecord,
+    /// The measured position low-passed with the dynamics, and its sigma now [m].
+    filter: PositionFilter,
+    estimate_sigma_m: f64,
+    /// Margins of the wire's sigma; the model and the keep-out boxes are built with them.
+    margins: EstimateMargins,
 }
 
 impl MissionCore {
@@ -206,6 +212,9 @@ impl MissionCore {
             end: None,
             loop_mission: false,
             record: MissionRecord::default(),
+            filter: PositionFilter::default(),
+            estimate_sigma_m: 0.0,
+            margins: EstimateMargins::default(),
             scenario,
             options,
         }
@@ -288,6 +297,7 @@ impl MissionCore {
     /// The state publisher restarted (its sequences start again): plans keyed by the old
     /// sequences no longer apply.
     pub fn state_publisher_restarted(&mut self) {
+        self.filter.reset();
         self.held = None;
         self.awaiting = None;
         if self.phase == MissionPhase::FlyingAssessment {
@@ -313,15 +323,22 @@ impl MissionCore {
         self.map_boxes = boxes;
         let scn = super::scenario_on_map(&self.scenario, map);
         // The safety check and the fallback use the newest map at once, before any model is built.
-        self.fallback.keep_out = super::grown_keep_out(&scn);
+        self.fallback.keep_out = super::grown_keep_out_with(&scn, self.margins.keep_out_extra_m);
         self.latest_map = Some(Box::new(*map));
         self.map_dirty = true;
         true
     }
 
-    /// A validated state: the answer now, or `None` when a solve is to answer it (take the job
-    /// from [`Self::next_job`]).
+    /// An exact state (`planner simulate`): [`Self::on_measured_state`] with sigma 0.
     pub fn on_state(&mut self, sequence: u64, state: AgentState) -> Option<Command> {
+        self.on_measured_state(sequence, state, 0.0)
+    }
+
+    /// A validated state with its position error `position_sigma_m` (1-sigma per axis): the
+    /// answer now, or `None` when a solve is to answer it (take the job from [`Self::next_job`]).
+    /// Everything after this plans on the filtered estimate (`mission::estimate`).
+    pub fn on_measured_state(&mut self, sequence: u64, measured: AgentState, position_sigma_m: f64) -> Option<Command> {
+        let state = self.estimate(sequence, &measured, position_sigma_m);
         self.latest_state = Some((sequence, state));
         // An older state still waiting gets nothing more: the caller answered it by now.
         self.awaiting = None;
@@ -358,7 +375,7 @@ impl MissionCore {
         // Only a model of the newest map can say the search is over (a newer map may add objects).
         let model_current = model_ready && !self.map_dirty && self.model_version == self.map_version();
         if model_ready {
-            self.visits.observe(&state.position);
+            self.visits.observe(&state.position, self.options.estimate.credit_sigmas * self.estimate_sigma_m);
         }
         let open = (0..self.visits.len()).any(|n| !self.visits.flags()[n] && !self.unreachable.iter().any(|(u, _)| *u == n));
         if model_current {
@@ -431,6 +448,9 @@ impl MissionCore {
         if self.awaiting.is_some_and(|(s, _)| s == sequence) {
             self.awaiting = None;
         }
+        // The caller holds the measured state; the estimate of that sequence is planned on.
+        let estimated = self.latest_state.filter(|(s, _)| *s == sequence).map(|(_, x)| x);
+        let state = estimated.as_ref().unwrap_or(state);
         match self.phase {
             MissionPhase::Start | MissionPhase::Assessing => return self.hold(sequence, state, cause),
             MissionPhase::FlyingAssessment => return self.assessment_command(sequence, state),
@@ -464,7 +484,7 @@ impl MissionCore {
         }
         let map = self.latest_map.clone()?;
         self.map_dirty = false;
-        Some(Job::SetMap(map))
+        Some(Job::SetMap(map, self.margins))
     }
 
     fn step_job(&mut self, time_limit_s: Option<f64>) -> Option<Job> {
@@ -567,5 +587,46 @@ impl MissionCore {
         }
         let status = if plan.source == PlanSource::Optimal { PlannerStatus::Optimal } else { PlannerStatus::TimeLimited };
         Some(Command { sequence: s, phase: Phase::Search, status, cause: FallbackCause::None, trajectory: t, solve: Some(info) })
+    }
+}
+
+impl MissionCore {
+    /// The filtered state of `measured`; follows the margins to the wire's sigma (rounded up to
+    /// [`SIGMA_STEP_M`], lowered only after it fell by two steps), rebuilding the model and the
+    /// keep-out boxes when they change.
+    fn estimate(&mut self, sequence: u64, measured: &AgentState, sigma_m: f64) -> AgentState {
+        let q = self.options.estimate.process_sigma_m;
+        let (state, sigma) = self.filter.update(self.agent.dt, sequence, measured, sigma_m, q);
+        self.estimate_sigma_m = sigma;
+        let stepped = (sigma_m / SIGMA_STEP_M).ceil() * SIGMA_STEP_M;
+        let current = self.margins.sigma_m;
+        if stepped > current + 1e-9 || stepped < current - 2.0 * SIGMA_STEP_M + 1e-9 {
+            self.margins = EstimateMargins::for_sigma(stepped, &self.options.estimate);
+            let m = &self.margins;
+            eprintln!(
+                "[mission] position sigma {:.2} m: filtered {:.3} m, credit {:.2} m, keep-out +{:.2} m, targets shrunk {:.2} m",
+                m.sigma_m,
+                m.filtered_sigma_m,
+                self.options.estimate.credit_sigmas * m.filtered_sigma_m,
+                m.keep_out_extra_m,
+                m.target_shrink_m
+            );
+            if let Some(map) = &self.latest_map {
+                let scn = super::scenario_on_map(&self.scenario, map);
+                self.fallback.keep_out = super::grown_keep_out_with(&scn, m.keep_out_extra_m);
+                self.map_dirty = true;
+            }
+        }
+        state
+    }
+
+    /// The margins against the estimate's error in force.
+    pub fn estimate_margins(&self) -> &EstimateMargins {
+        &self.margins
+    }
+
+    /// The filtered position's sigma now [m] (visits are credited with `k` of it).
+    pub fn estimate_sigma_m(&self) -> f64 {
+        self.estimate_sigma_m
     }
 }

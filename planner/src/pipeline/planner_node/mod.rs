@@ -219,7 +219,7 @@ impl PlannerNode {
             let c = self.mission.hold(s.sequence, &state, FallbackCause::StaleState);
             return self.answer(c);
         }
-        if let Some(c) = self.mission.on_state(s.sequence, state) {
+        if let Some(c) = self.mission.on_measured_state(s.sequence, state, s.position_sigma_m) {
             self.answer(c);
         }
         self.dispatch(now_ns);

@@ -47,6 +47,7 @@ fn state(sequence: u64, t: u64) -> StateSample {
         sim_time_s: 0.0,
         position: [50.0, 50.0, 10.0],
         velocity: [1.0, 0.0, 0.0],
+        position_sigma_m: 0.0,
     }
 }
 
