@@ -81,6 +81,13 @@ pub struct PlanFlags {
     /// Override of the scenario's `search.max_steps`.
     #[arg(long)]
     pub max_steps: Option<usize>,
+    /// `k`: visits are credited, and obstacles kept, with `k` sigmas of the filtered position's
+    /// error to spare (default 3; docs/formulation.md, "Margins against the state estimate's error").
+    #[arg(long)]
+    pub credit_sigmas: Option<f64>,
+    /// Per-step error of the position filter's prediction [m] (default 0.02).
+    #[arg(long)]
+    pub estimate_process_sigma: Option<f64>,
 }
 
 fn parse_highs_option(s: &str) -> Result<String, String> {
@@ -119,6 +126,12 @@ impl PlanFlags {
             o.highs_options.push((k.to_string(), OptionValue::parse(v)));
         }
         o.max_steps = self.max_steps;
+        if let Some(k) = self.credit_sigmas {
+            o.estimate.credit_sigmas = k;
+        }
+        if let Some(q) = self.estimate_process_sigma {
+            o.estimate.process_sigma_m = q;
+        }
         o.validate()?;
         Ok(o)
     }
@@ -367,6 +380,8 @@ mod tests {
             sample_avoidance: true,
             highs: vec!["mip_rel_gap=0.01".into(), "threads=1".into()],
             max_steps: Some(40),
+            credit_sigmas: Some(2.0),
+            estimate_process_sigma: Some(0.05),
         }
     }
 
@@ -438,6 +453,9 @@ mod tests {
         let no_prune = PlanFlags { no_prune: true, cuboids: Some("paper".into()), ..Default::default() }.options().unwrap();
         assert!(!no_prune.prune && no_prune.warm_start && no_prune.cuboids == Some(CuboidMode::Paper));
         assert!(PlanFlags { incumbent_passes: Some(0), ..Default::default() }.options().is_err());
+        assert!(PlanFlags { credit_sigmas: Some(-1.0), ..Default::default() }.options().is_err());
+        let k2 = PlanFlags { credit_sigmas: Some(2.0), ..Default::default() }.options().unwrap();
+        assert_eq!(k2.estimate.credit_sigmas, 2.0);
         assert!(PlanFlags { highs: vec!["no_such_option=1".into()], ..Default::default() }.options().is_err());
         assert!(parse(&["simulate".into(), "s.toml".into(), "--formulation".into(), "tight".into()]).is_err());
         assert!(parse(&["simulate".into(), "s.toml".into(), "--highs".into(), "novalue".into()]).is_err());
