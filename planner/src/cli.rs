@@ -9,6 +9,7 @@ use runtime::realtime::IPC_PRIORITY;
 use serde::{Deserialize, Serialize};
 
 use crate::milp::{OptionValue, SolverProfile};
+use crate::mission::credit::Credit;
 use crate::mission::options::OptionsError;
 use crate::mission::PlannerOptions;
 use crate::scenario::CuboidMode;
@@ -47,6 +48,14 @@ pub struct PlanFlags {
     /// (default: the scenario's `search.cuboid_mode`).
     #[arg(long, value_parser = ["paper", "guaranteed"])]
     pub cuboids: Option<String>,
+    /// What earns a cuboid its visit: its cell imaged by the camera along the measured path
+    /// (default), or a measured position inside it (the paper's `V(n)`).
+    #[arg(long, value_parser = ["footprint", "cuboid"])]
+    pub credit: Option<String>,
+    /// Aim the distance target at the nearest cuboid's centroid, as the paper (default: sweep
+    /// guidance, a target running ahead along a visiting order of the cuboids).
+    #[arg(long)]
+    pub no_sweep: bool,
     /// Every setting as the paper has it (no pruning, no warm start, HiGHS defaults, cell-sized
     /// cuboids, avoidance at the samples); the other flags still apply on top.
     #[arg(long)]
@@ -100,6 +109,10 @@ impl PlanFlags {
         if let Some(c) = &self.cuboids {
             o.cuboids = Some(if c == "paper" { CuboidMode::Paper } else { CuboidMode::Guaranteed });
         }
+        if let Some(c) = &self.credit {
+            o.credit = if c == "cuboid" { Credit::Cuboid } else { Credit::Footprint };
+        }
+        o.sweep &= !self.no_sweep;
         o.sensing_range = self.sensing_range;
         o.prune &= !self.no_prune;
         o.warm_start &= !self.no_warm_start;
@@ -356,6 +369,8 @@ mod tests {
         PlanFlags {
             formulation: Some("paper".into()),
             cuboids: Some("guaranteed".into()),
+            credit: Some("footprint".into()),
+            no_sweep: true,
             paper: true,
             sensing_range: Some(80.0),
             no_prune: true,

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::assessment::AssessmentPlan;
 use crate::mission::reveal::MapReveal;
-use crate::mission::summary::{summarize, visited_on, AssessmentSummary, FlownPath, PlannerFacts, Summary, UnreachableCuboid};
+use crate::mission::summary::{summarize, AssessmentSummary, FlownPath, PlannerFacts, Summary, UnreachableCuboid};
 use crate::mission::{Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
 use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
 use crate::model::dynamics::AgentState;
@@ -160,7 +160,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
         facts.notes.push(format!("{} search solves gave no usable plan (latest: {why})", core.record.p2_no_solution));
     }
     let summary = summarize(scn, opt, &cuboids, &path, &facts, None);
-    let visited = visited_on(&cuboids, &path);
+    let visited = summary.cuboid_visited.clone();
     let log = FlightLog {
         scenario: scn.name.clone(),
         bounds: Some(scn.bounds),

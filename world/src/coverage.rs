@@ -6,6 +6,7 @@
 
 use serde::Serialize;
 
+use crate::imaging::{Imaging, NEVER};
 use crate::model::camera::footprint_side;
 use crate::model::cuboids::{face_rect, lateral_axes};
 use crate::model::geometry::{Aabb, Vec3};
@@ -87,7 +88,7 @@ impl FaceGrid {
     }
 
     /// Point indices along one lateral axis whose centres lie in `[lo, hi]`.
-    fn index_range(&self, axis: usize, lo: f64, hi: f64) -> std::ops::Range<usize> {
+    pub(crate) fn index_range(&self, axis: usize, lo: f64, hi: f64) -> std::ops::Range<usize> {
         let (i, j) = lateral_axes(self.face.axis());
         let (min, c, n) =
             if axis == 0 { (self.rect.min[i], self.cell()[0], self.n[0]) } else { (self.rect.min[j], self.cell()[1], self.n[1]) };
@@ -221,6 +222,8 @@ pub struct CameraCoverage {
     pub settings: CoverageSettings,
     /// Camera samples taken along the path.
     pub samples: usize,
+    /// Index of the sample after which every imageable point was imaged (`None`: some never was).
+    pub full_at_sample: Option<usize>,
     pub per_face: Vec<FaceCoverage>,
     /// The rasterised faces, for the face-coverage picture.
     #[serde(skip)]
@@ -269,50 +272,14 @@ fn hider_label(scn: &Scenario, h: Hider) -> String {
 /// footprint is the square of side `r(delta)` (camera_model) centred on the camera's projection; a
 /// face point in it is imaged when the segment to it crosses no obstacle and no other object.
 pub fn camera_coverage(scn: &Scenario, samples: &[Vec3], settings: &CoverageSettings) -> CameraCoverage {
-    let fov = scn.camera.fov_deg;
-    let w = scn.search.cuboid_depth;
-    let boxes = scn.keep_out_boxes();
-    let mut grids: Vec<FaceGrid> = Vec::new();
-    for (oi, obj) in scn.objects.iter().enumerate() {
-        for &face in &obj.faces {
-            grids.push(FaceGrid::new(oi, face, &obj.bounds, settings.grid_m));
-        }
-    }
-    let bands: Vec<[f64; 2]> = grids.iter().map(|g| resolution_band(scn.objects[g.object].distance, w)).collect();
-    let blockers: Vec<Vec<usize>> = grids.iter().zip(&bands).map(|(g, b)| blockers_of(scn, g, *b)).collect();
+    let mut imaging = Imaging::new(scn, settings);
     for p in samples {
-        let mut best: Option<(usize, f64, f64)> = None;
-        for (n, g) in grids.iter().enumerate() {
-            let delta = g.depth_of(p);
-            if delta < bands[n][0] || delta > bands[n][1] {
-                continue;
-            }
-            let half = 0.5 * footprint_side(delta, fov); // (camera_model)
-            let (i, j) = lateral_axes(g.face.axis());
-            let inside = [i, j].iter().all(|&a| p[a] >= g.rect.min[a] - half && p[a] <= g.rect.max[a] + half);
-            let miss = (delta - scn.objects[g.object].distance).abs();
-            if inside && best.is_none_or(|(_, _, m)| miss < m) {
-                best = Some((n, delta, miss));
-            }
-        }
-        let Some((n, delta, _)) = best else { continue };
-        let g = &mut grids[n];
-        let half = 0.5 * footprint_side(delta, fov); // (camera_model)
-        let (i, j) = lateral_axes(g.face.axis());
-        let (ra, rb) = (g.index_range(0, p[i] - half, p[i] + half), g.index_range(1, p[j] - half, p[j] + half));
-        for a in ra {
-            for b in rb.clone() {
-                let idx = a * g.n[1] + b;
-                if g.states[idx] == PointState::Imaged {
-                    continue;
-                }
-                let q = g.point(a, b);
-                if first_blocker(p, &q, &boxes, &blockers[n]).is_none() {
-                    g.states[idx] = PointState::Imaged;
-                }
-            }
-        }
+        imaging.image(p, 0.0);
     }
+    let first = imaging.first_imaged().to_vec();
+    let mut grids = imaging.grids;
+    let blockers: Vec<Vec<usize>> =
+        grids.iter().map(|g| blockers_of(scn, g, resolution_band(scn.objects[g.object].distance, scn.search.cuboid_depth))).collect();
     let mut per_face = Vec::new();
     let (mut total, mut imaged, mut occluded) = (0.0, 0.0, 0.0);
     for (n, g) in grids.iter_mut().enumerate() {
@@ -351,7 +318,15 @@ pub fn camera_coverage(scn: &Scenario, samples: &[Vec3], settings: &CoverageSett
         imaged += im;
         occluded += oc;
     }
+    // The sample that imaged the last imageable point (occluded points are never asked for).
+    let full_at_sample = grids
+        .iter()
+        .zip(&first)
+        .flat_map(|(g, f)| g.states.iter().zip(f).filter(|(s, _)| **s != PointState::Occluded).map(|(_, f)| *f))
+        .try_fold(0u32, |m, f| (f != NEVER).then_some(m.max(f)))
+        .map(|m| m as usize);
     CameraCoverage {
+        full_at_sample,
         fraction: if total > 0.0 { imaged / total } else { 1.0 },
         imageable_fraction: if total - occluded > 0.0 { imaged / (total - occluded) } else { 1.0 },
         occluded_fraction: if total > 0.0 { occluded / total } else { 0.0 },

@@ -161,6 +161,7 @@ impl Worker {
             super::guidance_area(&scn, &cuboids),
         );
         mpc.set_keep_out_labels(super::keep_out_labels(&scn));
+        mpc.set_face_axes(cuboids.iter().map(|c| c.face.axis()).collect());
         let unreachable = mpc.unreachable();
         self.unreachable_sent = mpc.unreachable_count();
         self.mpc = Some(mpc);

@@ -8,12 +8,13 @@
 //!   visit bookkeeping and every command handed out.
 //! - [`jobs`]: the planning work as data ([`Job`] -> [`Outcome`]) and the [`Worker`] that runs it.
 //! - [`safety`] and [`fallback`]: the one safety check and the one fallback.
-//! - [`visits`]: `V(n)`, owned by the core.
+//! - [`visits`]: `V(n)`, owned by the core; [`credit`]: what earns it (a position in the cuboid, or its cell imaged).
 //! - [`summary`]: the mission summary (coverage, clearance and first contact, status, reasons).
 //! - [`reveal`]: the mapping stand-in that reveals the ground truth within sensing range.
 //! - [`map`]: wire maps to and from the scenario's boxes.
 
 pub mod core;
+pub mod credit;
 pub mod fallback;
 pub mod jobs;
 pub mod options;

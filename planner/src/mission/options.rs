@@ -3,6 +3,7 @@
 
 use thiserror::Error;
 
+use super::credit::Credit;
 use crate::milp::{OptionValue, SolverProfile, SolverSettings};
 use crate::scenario::{CuboidMode, Scenario};
 use crate::search::{Formulation, MpcSettings, P2Options};
@@ -38,6 +39,12 @@ pub struct PlannerOptions {
     /// map is complete from the start. With a range, no step is taken whose braking path leaves
     /// the space the map has already seen (see `safety::commits_within`).
     pub sensing_range: Option<f64>,
+    /// What earns a cuboid `V(n) = 1`: its cell imaged by the camera, or a position inside it (paper).
+    pub credit: Credit,
+    /// Sweep guidance: `x*` runs three steps' travel (`3 v_max dT`) ahead along a visiting order
+    /// of the cuboids, rows first, so the UAV sweeps through them instead of stopping in each
+    /// (`search/sweep.rs`); off: the centroid of the nearest, as the paper.
+    pub sweep: bool,
 }
 
 impl Default for PlannerOptions {
@@ -56,6 +63,8 @@ impl Default for PlannerOptions {
             highs_options: Vec::new(),
             solver_profile: SolverProfile::RealTime,
             sensing_range: None,
+            credit: Credit::Footprint,
+            sweep: true,
         }
     }
 }
@@ -86,6 +95,8 @@ impl PlannerOptions {
             incumbent_prune: false,
             segment_avoidance: false,
             solver_profile: SolverProfile::HighsDefaults,
+            credit: Credit::Cuboid,
+            sweep: false,
             ..Self::default()
         }
     }
@@ -149,6 +160,7 @@ impl PlannerOptions {
             solver,
             guidance_cell: 5.0,
             stall_ticks: 60,
+            sweep_lead_m: if self.sweep { 3.0 * scn.agent.v_max * scn.agent.dt } else { 0.0 },
         }
     }
 }

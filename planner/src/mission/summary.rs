@@ -9,6 +9,7 @@
 use serde::Serialize;
 
 use super::box_label;
+use super::credit::credited_on;
 use crate::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchCuboid};
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
@@ -18,7 +19,7 @@ use world::coverage::{camera_coverage, sample_path, CameraCoverage, CoverageSett
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MissionStatus {
-    /// Every cuboid visited on the ground truth, and no contact.
+    /// Every cuboid credited on the ground truth (its cell imaged, or under `--credit cuboid` entered), and no contact.
     Complete,
     /// No contact, but cuboids left (the reason says which and why).
     Incomplete,
@@ -125,8 +126,15 @@ pub struct Summary {
     pub assessment_steps: usize,
     pub search_steps: usize,
     pub cuboids_total: usize,
-    /// Cuboids of the ground truth the flown path passed through.
+    /// Cuboids of the ground truth credited on the flown path (by `credit`'s rule).
     pub cuboids_visited: usize,
+    /// Per cuboid of the ground truth: credited on the flown path.
+    #[serde(skip)]
+    pub cuboid_visited: Vec<bool>,
+    /// What earned a cuboid its visit (`footprint`: its cell imaged; `cuboid`: a position inside).
+    pub credit: super::credit::Credit,
+    /// Flown steps (every phase) until every imageable face point was imaged; `None`: never.
+    pub steps_to_full_coverage: Option<usize>,
     /// Share of all searched face area the camera imaged along the flown path, at the resolution
     /// band around `d` and with a clear line of sight (`world::coverage`).
     pub coverage: f64,
@@ -205,7 +213,6 @@ pub fn summarize(
     facts: &PlannerFacts,
     abort: Option<&str>,
 ) -> Summary {
-    let visited = visited_on(cuboids, path);
     let mut imaged: Vec<Vec3> = Vec::new();
     let mut prev = path.start;
     for (p, search) in path.positions.iter().zip(&path.search) {
@@ -219,6 +226,11 @@ pub fn summarize(
     }
     let cuboid_coverage = if imaged.is_empty() { 0.0 } else { coverage(&scn.objects, cuboids, scn.camera.fov_deg, &imaged).fraction };
     let camera = flown_camera_coverage(scn, path);
+    // `V(n)` on the ground truth by the planner's own rule: `complete` means every cell imaged
+    // under footprint credit (the camera coverage's grids), every cuboid entered under the paper's.
+    let visited = credited_on(options.credit, cuboids, &camera.grids, visited_on(cuboids, path));
+    let per_step = ((path.dt * camera.settings.sample_hz) - 1e-9).ceil().max(1.0) as usize;
+    let steps_to_full_coverage = camera.full_at_sample.map(|s| s.div_ceil(per_step));
     let unimageable = camera
         .per_face
         .iter()
@@ -280,6 +292,9 @@ pub fn summarize(
         search_steps: facts.search_steps,
         cuboids_total: cuboids.len(),
         cuboids_visited: seen,
+        cuboid_visited: visited,
+        credit: options.credit,
+        steps_to_full_coverage,
         coverage: camera.fraction,
         imageable_coverage: camera.imageable_fraction,
         occluded_fraction: camera.occluded_fraction,

@@ -43,6 +43,19 @@ impl Visits {
         new
     }
 
+    /// `V(n) = 1` for every cuboid whose cell `camera` has imaged ([`super::credit::Credit::Footprint`]);
+    /// returns how many were new.
+    pub fn observe_camera(&mut self, camera: &mut super::credit::CameraCredit) -> usize {
+        let mut new = 0;
+        for (c, v) in self.cuboids.iter().zip(self.visited.iter_mut()) {
+            if !*v && camera.credits(c) {
+                *v = true;
+                new += 1;
+            }
+        }
+        new
+    }
+
     pub fn flags(&self) -> &[bool] {
         &self.visited
     }

@@ -4,6 +4,7 @@ pub mod formulation;
 pub mod guidance;
 pub mod mpc;
 pub mod separation;
+pub mod sweep;
 pub mod unreachable;
 
 pub use formulation::{Formulation, P2Model, P2Options, P2Problem};

@@ -30,6 +30,9 @@ pub struct MpcSettings {
     /// A target cuboid whose path length has not shrunk by a metre for this many ticks is
     /// declared unreachable (the search goes on with the others).
     pub stall_ticks: usize,
+    /// Sweep guidance: `x*` runs this far ahead of the UAV along the visiting order of the
+    /// unvisited cuboids (`sweep.rs`); 0: the centroid of the target cuboid, as the paper.
+    pub sweep_lead_m: f64,
 }
 
 /// Where a tick's plan came from.
@@ -112,6 +115,8 @@ pub struct Mpc {
     keep_out_labels: Vec<String>,
     /// Progress on the committed target: (best path length so far, ticks since it improved).
     progress: (f64, usize),
+    /// Per cuboid: the normal axis of its face (for `sweep_lead_m`; empty: not known).
+    face_axes: Vec<usize>,
 }
 
 impl Mpc {
@@ -143,6 +148,14 @@ impl Mpc {
             unreachable,
             keep_out_labels: labels,
             progress: (f64::INFINITY, 0),
+            face_axes: Vec::new(),
+        }
+    }
+
+    /// The normal axis of each cuboid's face (needed by `MpcSettings::sweep_lead_m`).
+    pub fn set_face_axes(&mut self, axes: Vec<usize>) {
+        if axes.len() == self.cuboids.len() {
+            self.face_axes = axes;
         }
     }
 
@@ -197,7 +210,7 @@ impl Mpc {
         let target_cuboid = keep.or_else(|| {
             (0..self.cuboids.len())
                 .filter(|&n| self.searchable(n, visited))
-                .map(|n| (n, self.guidance.path_length(n, &x.position)))
+                .map(|n| (n, self.order_cost(n, x)))
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .map(|(n, _)| n)
         });
@@ -221,7 +234,7 @@ impl Mpc {
             }
         }
         let target = match target_cuboid {
-            Some(n) => self.guidance.target_point(n, &x.position),
+            Some(n) => self.sweep_target(n, x, visited),
             None => x.position,
         };
         let guidance_ms = g0.elapsed().as_secs_f64() * 1e3;
@@ -379,6 +392,36 @@ impl Mpc {
         // The next tick's shifted start: this plan, or the one the fallback shifts.
         self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
         plan
+    }
+
+    /// How far cuboid `n` is from `p` when choosing the target: the collision-free path length,
+    /// plus, with sweep guidance, the height change and the turn from the velocity weighted
+    /// (`sweep::order_cost`: rows first, laps the same way round).
+    fn order_cost(&self, n: usize, x: &AgentState) -> f64 {
+        let d = self.guidance.path_length(n, &x.position);
+        if self.settings.sweep_lead_m > 0.0 {
+            let moving = x.velocity.iter().map(|v| v * v).sum::<f64>() > 1.0;
+            super::sweep::order_cost(d, &x.position, &self.cuboids[n].centre(), moving.then_some(&x.velocity))
+        } else {
+            d
+        }
+    }
+
+    /// `x*` for target cuboid `n`: its centroid (or the carrot towards it when it is out of
+    /// sight, `guidance.rs`), or with sweep guidance the carrot `sweep_lead_m` ahead along the
+    /// visiting order (`sweep.rs`).
+    fn sweep_target(&self, n: usize, x: &AgentState, visited: &[bool]) -> Vec3 {
+        let t = self.guidance.target_point(n, &x.position);
+        if self.settings.sweep_lead_m <= 0.0 || t != self.cuboids[n].centre() || self.face_axes.len() != self.cuboids.len() {
+            return t;
+        }
+        let open: Vec<usize> = (0..self.cuboids.len()).filter(|&m| self.searchable(m, visited)).collect();
+        let centres: Vec<Vec3> = self.cuboids.iter().map(|c| c.centre()).collect();
+        let order = super::sweep::greedy_order(&x.position, n, &open, &centres, 4);
+        let points: Vec<Vec3> = order.iter().map(|&m| centres[m]).collect();
+        let axes: Vec<usize> = order.iter().map(|&m| self.face_axes[m]).collect();
+        let clear = |a: &Vec3, b: &Vec3| self.guidance.line_of_sight(a, b) && self.bounds.contains(b, 0.0);
+        super::sweep::carrot(&x.position, &points, &axes, self.settings.sweep_lead_m, self.agent.v_max * self.agent.dt, clear)
     }
 
     /// The previous plan shifted one step with a braking terminal control.

@@ -12,6 +12,7 @@
 
 use interfaces::{FallbackCause, MapSample, Phase, PlannerStatus, MAX_HORIZON};
 
+use super::credit::{CameraCredit, Credit};
 use super::fallback::{Fallback, HeldPlan, Trajectory};
 use super::jobs::{Job, Outcome, StepJob};
 use super::options::PlannerOptions;
@@ -143,6 +144,8 @@ pub struct MissionCore {
     /// Map version the search model was built on (0: none yet).
     model_version: u32,
     visits: Visits,
+    /// The camera's record along the measured path ([`Credit::Footprint`]; built with the first map).
+    camera: Option<CameraCredit>,
     /// Flags to take over once the model is built (a checkpoint's).
     restore: Vec<(Aabb, bool)>,
     fallback: Fallback,
@@ -184,6 +187,7 @@ impl MissionCore {
             map_dirty: false,
             model_version: 0,
             visits: Visits::default(),
+            camera: None,
             restore: Vec::new(),
             fallback,
             held: None,
@@ -312,6 +316,12 @@ impl MissionCore {
         }
         self.map_boxes = boxes;
         let scn = super::scenario_on_map(&self.scenario, map);
+        if self.options.credit == Credit::Footprint {
+            match &mut self.camera {
+                Some(c) => c.on_new_map(&scn),
+                None => self.camera = Some(CameraCredit::new(&scn)),
+            }
+        }
         // The safety check and the fallback use the newest map at once, before any model is built.
         self.fallback.keep_out = super::grown_keep_out(&scn);
         self.latest_map = Some(Box::new(*map));
@@ -323,6 +333,10 @@ impl MissionCore {
     /// from [`Self::next_job`]).
     pub fn on_state(&mut self, sequence: u64, state: AgentState) -> Option<Command> {
         self.latest_state = Some((sequence, state));
+        if let Some(c) = &mut self.camera {
+            // Exact states here; the estimate's error margin (issue 14 item 5) is the second argument.
+            c.observe(&state.position, 0.0);
+        }
         // An older state still waiting gets nothing more: the caller answered it by now.
         self.awaiting = None;
         if self.phase == MissionPhase::Start {
@@ -358,7 +372,10 @@ impl MissionCore {
         // Only a model of the newest map can say the search is over (a newer map may add objects).
         let model_current = model_ready && !self.map_dirty && self.model_version == self.map_version();
         if model_ready {
-            self.visits.observe(&state.position);
+            match &mut self.camera {
+                Some(c) => self.visits.observe_camera(c),
+                None => self.visits.observe(&state.position),
+            };
         }
         let open = (0..self.visits.len()).any(|n| !self.visits.flags()[n] && !self.unreachable.iter().any(|(u, _)| *u == n));
         if model_current {
@@ -395,6 +412,9 @@ impl MissionCore {
     fn restart_search(&mut self, sequence: u64, state: &AgentState) -> Command {
         eprintln!("[mission] every cuboid visited: searching again (--loop-mission)");
         self.visits.clear();
+        if let (Some(c), Some(map)) = (&mut self.camera, &self.latest_map) {
+            *c = CameraCredit::new(&super::scenario_on_map(&self.scenario, map));
+        }
         self.model_version = 0;
         self.unreachable.clear();
         self.map_dirty = self.latest_map.is_some();

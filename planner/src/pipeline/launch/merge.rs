@@ -7,7 +7,7 @@ use interfaces::{FallbackCause, Phase, PlannerStatus};
 
 use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
-use crate::mission::summary::{summarize, visited_on, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
+use crate::mission::summary::{summarize, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
 use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
 use crate::model::geometry::Aabb;
 use crate::pipeline::run_report::{ControllerReport, EstimatorReport, PlannerReport};
@@ -183,7 +183,7 @@ pub(super) fn merge(
         None => r,
     });
     let base: Summary = summarize(scn, &opt.planner, &cuboids, &path, &facts, abort.as_deref());
-    let visited = visited_on(&cuboids, &path);
+    let visited = base.cuboid_visited.clone();
     let mut ipc = BTreeMap::new();
     ipc.insert("state_estimator_to_planner".to_string(), Percentiles::of(&planner.state_latency_us));
     ipc.insert("state_estimator_to_controller".to_string(), Percentiles::of(&controller.state_latency_us));

@@ -1,0 +1,76 @@
+//! How a cuboid earns `V(n) = 1` (issue 14 item 3).
+//!
+//! The paper credits a cuboid when the agent's position lies inside it (Sec. VI-B, `V(n)`); a
+//! `guaranteed` cuboid is small enough that this means its cell is imaged, a `paper` cuboid is
+//! not. [`Credit::Footprint`] credits the cell itself: `V(n) = 1` once the camera has imaged every
+//! imageable point of cuboid `n`'s cell, with the same rule as the summary's camera coverage
+//! ([`world::imaging`]: the measured path sampled at 10 Hz between states, gimbal on the face
+//! whose zone holds the camera, footprint `r(delta)`, line of sight checked). A sweep past
+//! neighbouring cells credits them; a cell partly imaged from inside its cuboid is not credited.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::cuboids::SearchCuboid;
+use crate::model::geometry::Vec3;
+use crate::scenario::Scenario;
+use world::coverage::{CoverageSettings, FaceGrid};
+use world::imaging::{cell_done, Imaging};
+
+/// What earns a cuboid its `V(n) = 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Credit {
+    /// A measured position inside the cuboid (the paper's `V(n)`).
+    Cuboid,
+    /// Every imageable point of the cuboid's cell imaged by the camera along the measured path.
+    Footprint,
+}
+
+/// The camera's record along the measured path, for [`Credit::Footprint`].
+#[derive(Clone, Debug)]
+pub struct CameraCredit {
+    imaging: Imaging,
+    dt: f64,
+    /// The previous measured position: the segment from it to the next one is imaged.
+    last: Option<Vec3>,
+}
+
+impl CameraCredit {
+    /// The searched faces of `scn` (the planner's map), nothing imaged yet.
+    pub fn new(scn: &Scenario) -> Self {
+        Self { imaging: Imaging::new(scn, &CoverageSettings::default()), dt: scn.agent.dt, last: None }
+    }
+
+    /// The faces of a new map, keeping what was imaged of the faces both maps know.
+    pub fn on_new_map(&mut self, scn: &Scenario) {
+        let mut next = Imaging::new(scn, &CoverageSettings::default());
+        next.inherit(&self.imaging);
+        self.imaging = next;
+    }
+
+    /// The next measured position: images the step's segment from the previous one (a single
+    /// sample for the first). `margin_m` bounds the estimate's error (0 on an exact state); see
+    /// [`Imaging::image`].
+    pub fn observe(&mut self, p: &Vec3, margin_m: f64) {
+        match self.last {
+            Some(from) => self.imaging.image_segment(&from, p, self.dt, margin_m),
+            None => self.imaging.image(p, margin_m),
+        }
+        self.last = Some(*p);
+    }
+
+    /// Whether the cell of `c` is imaged (its imageable points all).
+    pub fn credits(&mut self, c: &SearchCuboid) -> bool {
+        self.imaging.cell_imaged(c.face, &c.cell)
+    }
+}
+
+/// `V(n)` on the ground truth for the summary: with [`Credit::Footprint`], the cells that the
+/// camera coverage's `grids` show imaged (occluded points aside); with [`Credit::Cuboid`], the
+/// cuboids containing a flown search position (`inside`, computed by the caller).
+pub fn credited_on(credit: Credit, cuboids: &[SearchCuboid], grids: &[FaceGrid], inside: Vec<bool>) -> Vec<bool> {
+    match credit {
+        Credit::Cuboid => inside,
+        Credit::Footprint => cuboids.iter().map(|c| cell_done(grids, c.face, &c.cell)).collect(),
+    }
+}
