@@ -15,13 +15,18 @@ pub const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "com
 /// Extra configurations that separate the effect of the HiGHS settings from the formulation.
 /// `paper-as-written` is [`PlannerOptions::paper`]: also the paper's cell-sized cuboids and
 /// avoidance at the samples only.
-pub const EXTRA_CONFIGURATIONS: [&str; 3] = ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written"];
+/// `old-default` is the default before issue 14 item 3: `V(n)` by a position inside the cuboid and
+/// `x*` the centroid of the nearest (`--credit cuboid --no-sweep`).
+pub const EXTRA_CONFIGURATIONS: [&str; 4] = ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written", "old-default"];
 
 /// `paper` is the paper's model solved off the shelf (HiGHS defaults, one thread); the others use
 /// the real-time HiGHS settings unless their name says otherwise.
 pub fn options_for(name: &str) -> PlannerOptions {
     if name == "paper-as-written" {
         return PlannerOptions::paper();
+    }
+    if name == "old-default" {
+        return PlannerOptions { credit: crate::mission::credit::Credit::Cuboid, sweep: false, ..Default::default() };
     }
     let (formulation, prune, warm_start, profile) = match name {
         "paper" => (Formulation::Paper, false, false, SolverProfile::HighsDefaults),
@@ -59,6 +64,8 @@ pub struct ConfigurationResult {
     pub warm_start_accepted: usize,
     pub steps: usize,
     pub coverage: f64,
+    /// Flown steps until every imageable face point was imaged (`None`: never).
+    pub steps_to_full_coverage: Option<usize>,
     pub min_clearance_m: f64,
     pub status: String,
     pub fallbacks: usize,
@@ -112,6 +119,7 @@ pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: b
             warm_start_accepted: s.warm_start_accepted,
             steps: s.search_steps,
             coverage: s.coverage,
+            steps_to_full_coverage: s.steps_to_full_coverage,
             min_clearance_m: s.min_clearance_m,
             status: s.status.as_str().to_string(),
             fallbacks: s.fallbacks,
@@ -132,11 +140,11 @@ pub fn markdown(b: &P2Bench) -> String {
         b.scenario,
         b.pinned_cpu.map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}"))
     );
-    s += "| configuration | HiGHS settings | tick p50 ms | p95 | p99 | max | build share | nodes p50/max | binaries max/mean | warm starts | steps | coverage | min clearance m | p99 / paper |\n";
-    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "| configuration | HiGHS settings | tick p50 ms | p95 | p99 | max | build share | nodes p50/max | binaries max/mean | warm starts | steps | coverage | steps to full coverage | min clearance m | p99 / paper |\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for c in &b.configurations {
         s += &format!(
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} % | {:.0}/{:.0} | {}/{:.1} | {} | {}{} | {:.4} | {:.2} | {:.3} |\n",
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} % | {:.0}/{:.0} | {}/{:.1} | {} | {}{} | {:.4} | {} | {:.2} | {:.3} |\n",
             c.name,
             match c.highs_settings {
                 SolverProfile::HighsDefaults => "defaults",
@@ -155,6 +163,7 @@ pub fn markdown(b: &P2Bench) -> String {
             c.steps,
             if c.status == "complete" { "" } else { " (incomplete)" },
             c.coverage,
+            c.steps_to_full_coverage.map_or("never".to_string(), |n| n.to_string()),
             c.min_clearance_m,
             c.p99_ratio_to_paper
         );

@@ -74,3 +74,59 @@ pub fn credited_on(credit: Credit, cuboids: &[SearchCuboid], grids: &[FaceGrid],
         Credit::Footprint => cuboids.iter().map(|c| cell_done(grids, c.face, &c.cell)).collect(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::visits::Visits;
+    use crate::model::cuboids::scenario_cuboids;
+    use crate::scenario::CuboidMode;
+
+    fn fig5() -> Scenario {
+        Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).expect("fig5")
+    }
+
+    /// States along the -x face's lower row (plane x = 225) at depth 28 and height `z`, 15 m apart.
+    fn row(z: f64) -> Vec<Vec3> {
+        (0..6).map(|i| [197.0, 245.0 - 15.0 * i as f64, z]).collect()
+    }
+
+    #[test]
+    fn a_sweep_credits_the_cells_it_imaged_whole_where_the_paper_credits_none() {
+        let scn = fig5();
+        let cuboids = scenario_cuboids(&scn, CuboidMode::Guaranteed);
+        // No state lands in a 1.18 m guaranteed cuboid (y = 245, 230, ..., 170; the cells'
+        // centres are y = 225 and 195): the paper's V(n) credits nothing.
+        let mut paper = Visits::default();
+        paper.replace(cuboids.clone(), &[]);
+        assert_eq!(row(15.0).iter().map(|p| paper.observe(p)).sum::<usize>(), 0);
+        // The camera swept both lower cells of the -x face whole (footprint 32.3 m at 28 m, the
+        // height within 1.17 m of the row's centre): exactly those two are credited.
+        let mut camera = CameraCredit::new(&scn);
+        let mut visits = Visits::default();
+        visits.replace(cuboids.clone(), &[]);
+        let credited: usize = row(15.0)
+            .iter()
+            .map(|p| {
+                camera.observe(p, 0.0);
+                visits.observe_camera(&mut camera)
+            })
+            .sum();
+        assert_eq!(credited, 2);
+        for (c, v) in cuboids.iter().zip(visits.flags()) {
+            assert_eq!(*v, c.face == crate::scenario::Face::MinusX && c.cell.max[2] <= 30.0, "{:?}", c.cell);
+        }
+        // The same sweep 1.5 m too low leaves the top strip of both cells unimaged: none credited.
+        let mut camera = CameraCredit::new(&scn);
+        let mut low = Visits::default();
+        low.replace(cuboids, &[]);
+        let credited: usize = row(13.5)
+            .iter()
+            .map(|p| {
+                camera.observe(p, 0.0);
+                low.observe_camera(&mut camera)
+            })
+            .sum();
+        assert_eq!(credited, 0);
+    }
+}
