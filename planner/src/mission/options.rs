@@ -3,6 +3,7 @@
 
 use thiserror::Error;
 
+use super::credit::Credit;
 use super::estimate::EstimateSettings;
 use crate::milp::{OptionValue, SolverProfile, SolverSettings};
 use crate::scenario::{CuboidMode, Scenario};
@@ -41,6 +42,12 @@ pub struct PlannerOptions {
     pub sensing_range: Option<f64>,
     /// Filtering of the measured position and the margins against its error (`mission::estimate`).
     pub estimate: EstimateSettings,
+    /// What earns a cuboid `V(n) = 1`: its cell imaged by the camera, or a position inside it (paper).
+    pub credit: Credit,
+    /// Sweep guidance: `x*` runs three steps' travel (`3 v_max dT`) ahead along a visiting order
+    /// of the cuboids, rows first, so the UAV sweeps through them instead of stopping in each
+    /// (`search/sweep.rs`); off: the centroid of the nearest, as the paper.
+    pub sweep: bool,
 }
 
 impl Default for PlannerOptions {
@@ -60,6 +67,8 @@ impl Default for PlannerOptions {
             solver_profile: SolverProfile::RealTime,
             sensing_range: None,
             estimate: EstimateSettings::default(),
+            credit: Credit::Footprint,
+            sweep: true,
         }
     }
 }
@@ -94,6 +103,8 @@ impl PlannerOptions {
             incumbent_prune: false,
             segment_avoidance: false,
             solver_profile: SolverProfile::HighsDefaults,
+            credit: Credit::Cuboid,
+            sweep: false,
             ..Self::default()
         }
     }
@@ -164,6 +175,7 @@ impl PlannerOptions {
             solver,
             guidance_cell: 5.0,
             stall_ticks: 60,
+            sweep_lead_m: if self.sweep { 3.0 * scn.agent.v_max * scn.agent.dt } else { 0.0 },
         }
     }
 }

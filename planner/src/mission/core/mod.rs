@@ -12,6 +12,7 @@
 
 use interfaces::{FallbackCause, MapSample, Phase, PlannerStatus, MAX_HORIZON};
 
+use super::credit::{CameraCredit, Credit};
 use super::estimate::{EstimateMargins, PositionFilter, SIGMA_STEP_M};
 use super::fallback::{Fallback, HeldPlan, Trajectory};
 use super::jobs::{Job, Outcome, StepJob};
@@ -144,6 +145,8 @@ pub struct MissionCore {
     /// Map version the search model was built on (0: none yet).
     model_version: u32,
     visits: Visits,
+    /// The camera's record along the measured path ([`Credit::Footprint`]; built with the first map).
+    camera: Option<CameraCredit>,
     /// Flags to take over once the model is built (a checkpoint's).
     restore: Vec<(Aabb, bool)>,
     fallback: Fallback,
@@ -190,6 +193,7 @@ impl MissionCore {
             map_dirty: false,
             model_version: 0,
             visits: Visits::default(),
+            camera: None,
             restore: Vec::new(),
             fallback,
             held: None,
@@ -322,6 +326,12 @@ impl MissionCore {
         }
         self.map_boxes = boxes;
         let scn = super::scenario_on_map(&self.scenario, map);
+        if self.options.credit == Credit::Footprint {
+            match &mut self.camera {
+                Some(c) => c.on_new_map(&scn),
+                None => self.camera = Some(CameraCredit::new(&scn)),
+            }
+        }
         // The safety check and the fallback use the newest map at once, before any model is built.
         self.fallback.keep_out = super::grown_keep_out_with(&scn, self.margins.keep_out_extra_m);
         self.latest_map = Some(Box::new(*map));
@@ -340,6 +350,11 @@ impl MissionCore {
     pub fn on_measured_state(&mut self, sequence: u64, measured: AgentState, position_sigma_m: f64) -> Option<Command> {
         let state = self.estimate(sequence, &measured, position_sigma_m);
         self.latest_state = Some((sequence, state));
+        if let Some(c) = &mut self.camera {
+            // The footprint credit keeps the same margin against the estimate's error as the
+            // cuboid credit: k filtered sigmas (`mission::estimate`).
+            c.observe(&state.position, self.options.estimate.credit_sigmas * self.estimate_sigma_m);
+        }
         // An older state still waiting gets nothing more: the caller answered it by now.
         self.awaiting = None;
         if self.phase == MissionPhase::Start {
@@ -375,7 +390,10 @@ impl MissionCore {
         // Only a model of the newest map can say the search is over (a newer map may add objects).
         let model_current = model_ready && !self.map_dirty && self.model_version == self.map_version();
         if model_ready {
-            self.visits.observe(&state.position, self.options.estimate.credit_sigmas * self.estimate_sigma_m);
+            match &mut self.camera {
+                Some(c) => self.visits.observe_camera(c),
+                None => self.visits.observe(&state.position, self.options.estimate.credit_sigmas * self.estimate_sigma_m),
+            };
         }
         let open = (0..self.visits.len()).any(|n| !self.visits.flags()[n] && !self.unreachable.iter().any(|(u, _)| *u == n));
         if model_current {
@@ -412,6 +430,9 @@ impl MissionCore {
     fn restart_search(&mut self, sequence: u64, state: &AgentState) -> Command {
         eprintln!("[mission] every cuboid visited: searching again (--loop-mission)");
         self.visits.clear();
+        if let (Some(c), Some(map)) = (&mut self.camera, &self.latest_map) {
+            *c = CameraCredit::new(&super::scenario_on_map(&self.scenario, map));
+        }
         self.model_version = 0;
         self.unreachable.clear();
         self.map_dirty = self.latest_map.is_some();
