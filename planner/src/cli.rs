@@ -12,7 +12,7 @@ use crate::milp::{OptionValue, SolverProfile};
 use crate::mission::options::OptionsError;
 use crate::mission::PlannerOptions;
 use crate::scenario::CuboidMode;
-use crate::search::Formulation;
+use crate::search::{Formulation, VisitOrder};
 
 /// The search planner: the paper's P1 (assessment) and P2 (rolling-horizon search) for a UAV.
 #[derive(Parser, Debug)]
@@ -81,6 +81,14 @@ pub struct PlanFlags {
     /// Override of the scenario's `search.max_steps`.
     #[arg(long)]
     pub max_steps: Option<usize>,
+    /// How the next P2 distance target is chosen: a tour through all searchable cuboids
+    /// (default) or the nearest one (the paper's rule).
+    #[arg(long, value_parser = ["tour", "nearest"])]
+    pub visit_order: Option<String>,
+    /// P2 tick budget [ms]: HiGHS stops with its incumbent once the tick has taken it (default
+    /// 40; 0: no budget, only the scenario's time limit, as the paper solves).
+    #[arg(long)]
+    pub tick_budget_ms: Option<f64>,
 }
 
 fn parse_highs_option(s: &str) -> Result<String, String> {
@@ -119,6 +127,16 @@ impl PlanFlags {
             o.highs_options.push((k.to_string(), OptionValue::parse(v)));
         }
         o.max_steps = self.max_steps;
+        match self.visit_order.as_deref() {
+            Some("nearest") => o.visit_order = VisitOrder::Nearest,
+            Some(_) => o.visit_order = VisitOrder::Tour,
+            None => {}
+        }
+        match self.tick_budget_ms {
+            Some(0.0) => o.tick_budget_ms = None,
+            Some(ms) => o.tick_budget_ms = Some(ms),
+            None => {}
+        }
         o.validate()?;
         Ok(o)
     }
@@ -367,6 +385,8 @@ mod tests {
             sample_avoidance: true,
             highs: vec!["mip_rel_gap=0.01".into(), "threads=1".into()],
             max_steps: Some(40),
+            visit_order: Some("nearest".into()),
+            tick_budget_ms: Some(35.0),
         }
     }
 

@@ -20,6 +20,12 @@ pub fn generate(seed: u64, objects: usize, obstacles: usize) -> String {
 /// low, beside it) are placed where the straight line from the start crosses the most obstacles,
 /// so that an obstacle-blind P1 would fly through them.
 pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: bool) -> String {
+    generate_world_in(seed, objects, obstacles, assessment, AREA)
+}
+
+/// As [`generate_world`], in an area of `area` [m] (x, y, z) from the origin instead of [`AREA`]
+/// (`bench scale` uses 900 x 900 x 150 m).
+pub fn generate_world_in(seed: u64, objects: usize, obstacles: usize, assessment: bool, area: [f64; 3]) -> String {
     let mut rng = SplitMix64(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ 0x5eed);
     let faces_all = [Face::MinusX, Face::PlusX, Face::MinusY, Face::PlusY, Face::PlusZ];
     let mut placed: Vec<Aabb> = Vec::new(); // search regions of the objects placed so far
@@ -30,10 +36,10 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
             // One or two cells per face side: r(d) = 1.155 d between about half and all of the size.
             let distance = rng.uniform(0.45, 0.9) * size[0].max(size[1]);
             let reach = distance + 8.0;
-            let min = [rng.uniform(reach, AREA[0] - reach - size[0]), rng.uniform(reach, AREA[1] - reach - size[1]), 0.0];
+            let min = [rng.uniform(reach, area[0] - reach - size[0]), rng.uniform(reach, area[1] - reach - size[1]), 0.0];
             let b = Aabb::new(min, [min[0] + size[0], min[1] + size[1], size[2]]);
             let region = b.inflated(reach);
-            if b.max[2] + reach > AREA[2] || placed.iter().any(|p| p.intersects(&region)) {
+            if b.max[2] + reach > area[2] || placed.iter().any(|p| p.intersects(&region)) {
                 continue;
             }
             let mut faces: Vec<Face> = faces_all.iter().copied().filter(|_| rng.uniform(0.0, 1.0) < 0.5).collect();
@@ -48,7 +54,7 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
     let mut obs: Vec<Aabb> = Vec::new();
     let start;
     loop {
-        let p = [rng.uniform(10.0, AREA[0] - 10.0), rng.uniform(10.0, AREA[1] - 10.0), rng.uniform(5.0, 20.0)];
+        let p = [rng.uniform(10.0, area[0] - 10.0), rng.uniform(10.0, area[1] - 10.0), rng.uniform(5.0, 20.0)];
         if !objs.iter().any(|(b, _, _)| b.inflated(5.0).contains(&p, 0.0)) {
             start = p;
             break;
@@ -57,7 +63,7 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
     for _ in 0..obstacles {
         for _attempt in 0..200 {
             let size = [rng.uniform(8.0, 60.0), rng.uniform(8.0, 60.0), rng.uniform(10.0, 90.0)];
-            let min = [rng.uniform(0.0, AREA[0] - size[0]), rng.uniform(0.0, AREA[1] - size[1]), 0.0];
+            let min = [rng.uniform(0.0, area[0] - size[0]), rng.uniform(0.0, area[1] - size[1]), 0.0];
             let b = Aabb::new(min, [min[0] + size[0], min[1] + size[1], size[2]]);
             // Keep the start free and obstacles off the objects themselves; cuboids may be hit.
             if b.inflated(5.0).contains(&start, 0.0) || objs.iter().any(|(o, _, _)| o.inflated(2.0).intersects(&b)) {
@@ -82,7 +88,7 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
                 [[b.min[0] - 0.5 * d, c[1]], [b.max[0] + 0.5 * d, c[1]], [c[0], b.min[1] - 0.5 * d], [c[0], b.max[1] + 0.5 * d]]
                     .map(|[x, y]| [x, y, 15.0]);
             let free = |p: &[f64; 3]| {
-                (0..2).all(|k| p[k] > 5.0 && p[k] < AREA[k] - 5.0) && !boxes.iter().any(|o| o.inflated(3.0).contains(p, 0.0))
+                (0..2).all(|k| p[k] > 5.0 && p[k] < area[k] - 5.0) && !boxes.iter().any(|o| o.inflated(3.0).contains(p, 0.0))
             };
             let crossings = |p: &[f64; 3]| obs.iter().filter(|o| o.segment_intersects(&start, p)).count();
             let best = candidates.iter().filter(|p| free(p)).max_by_key(|p| crossings(p));
@@ -125,7 +131,7 @@ pub fn generate_world(seed: u64, objects: usize, obstacles: usize, assessment: b
             time_limit_s: 2.0,
         },
         assessment: assessment_section,
-        bounds: Some(BoundsConfig { min: [0.0; 3], max: AREA }),
+        bounds: Some(BoundsConfig { min: [0.0; 3], max: area }),
         objects: objs
             .iter()
             .map(|(b, d, faces)| {
@@ -175,11 +181,22 @@ pub struct GenWorldArgs {
     /// Writes the TOML here (default: standard output).
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
+    /// Side of the square area [m] (default 500; `bench scale` uses 900).
+    #[arg(long)]
+    pub area: Option<f64>,
 }
 
 pub fn cli(a: &GenWorldArgs) -> std::process::ExitCode {
     let (seed, objects, obstacles, assessment, out) = (a.seed, a.objects as usize, a.obstacles as usize, a.assessment, a.out.clone());
-    let text = generate_world(seed, objects, obstacles, assessment);
+    let area = match a.area {
+        None => AREA,
+        Some(side) if side.is_finite() && side >= 200.0 => [side, side, AREA[2]],
+        Some(side) => {
+            eprintln!("error: --area: expected a side >= 200 m, got {side}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    let text = generate_world_in(seed, objects, obstacles, assessment, area);
     match out {
         Some(path) => {
             if let Err(e) = crate::bench::write_file(&path, &text) {

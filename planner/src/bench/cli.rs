@@ -22,6 +22,30 @@ pub enum Bench {
     Ipc(IpcArgs),
     /// A long pipeline run: deadline misses, memory growth, tick times.
     Soak(SoakArgs),
+    /// P2 tick times and steps on gen-world worlds of 1-8 objects (and as many obstacles), 900 x 900 m.
+    Scale(ScaleArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ScaleArgs {
+    /// Comma-separated world seeds (default 1).
+    #[arg(long)]
+    pub seeds: Option<String>,
+    /// Object counts A..B, each world with as many obstacles (default 1..8).
+    #[arg(long)]
+    pub objects: Option<String>,
+    /// Comma-separated configurations (default: default).
+    #[arg(long)]
+    pub configs: Option<String>,
+    /// Search step cap per world (default: 10 per cuboid, at least the world's max_steps).
+    #[arg(long)]
+    pub max_steps: Option<usize>,
+    /// Also writes each world's TOML here (seed{S}-o{K}.toml), for `planner simulate` of another build.
+    #[arg(long)]
+    pub worlds_out: Option<PathBuf>,
+    /// Writes the result as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -167,7 +191,48 @@ pub fn main(args: &BenchArgs) -> ExitCode {
         Bench::P1(a) => p1(a),
         Bench::Ipc(a) => super::ipc::cli(a),
         Bench::Soak(a) => super::soak::cli(a),
+        Bench::Scale(a) => scale(a),
     }
+}
+
+fn scale(a: &ScaleArgs) -> ExitCode {
+    let mut cfg = super::scale::ScaleConfig::default();
+    if let Some(v) = &a.seeds {
+        match v.split(',').map(|s| s.trim().parse::<u64>()).collect::<Result<Vec<_>, _>>() {
+            Ok(seeds) if !seeds.is_empty() => cfg.seeds = seeds,
+            _ => return usage("--seeds: expected comma-separated integers, e.g. 1,2,3"),
+        }
+    }
+    if let Some(r) = &a.objects {
+        match r.split_once("..").and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?))) {
+            Some((a, b)) if a >= 1 && a <= b && b <= crate::scenario::MAX_OBJECTS => cfg.objects = a..=b,
+            _ => return usage("--objects: expected A..B with 1 <= A <= B, e.g. 1..8"),
+        }
+    }
+    if let Some(v) = &a.configs {
+        cfg.configs = v.split(',').map(str::to_string).collect();
+        if let Some(bad) = cfg.configs.iter().find(|c| super::scale::options_for(c).is_none()) {
+            return usage(&format!("--configs: unknown configuration {bad} (known: {})", super::scale::CONFIGURATIONS.join(", ")));
+        }
+    }
+    if a.max_steps == Some(0) {
+        return usage("--max-steps: expected >= 1");
+    }
+    cfg.max_steps = a.max_steps;
+    let result = match super::scale::run(&cfg, a.worlds_out.as_deref(), true) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    println!("{}", super::scale::markdown(&result));
+    if let Some(f) = &a.json {
+        if let Err(code) = super::write_json_or_fail(f, &result) {
+            return code;
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 fn p2(a: &P2Args) -> ExitCode {

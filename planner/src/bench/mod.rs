@@ -8,6 +8,7 @@ pub mod ipc;
 pub mod p1;
 pub mod p2;
 pub mod procs;
+pub mod scale;
 pub mod soak;
 
 pub use runtime::Quantiles;

@@ -5,7 +5,7 @@ use thiserror::Error;
 
 use crate::milp::{OptionValue, SolverProfile, SolverSettings};
 use crate::scenario::{CuboidMode, Scenario};
-use crate::search::{Formulation, MpcSettings, P2Options};
+use crate::search::{Formulation, MpcSettings, P2Options, VisitOrder};
 
 /// How the planner plans. `Default` is the product's configuration.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,7 +38,17 @@ pub struct PlannerOptions {
     /// map is complete from the start. With a range, no step is taken whose braking path leaves
     /// the space the map has already seen (see `safety::commits_within`).
     pub sensing_range: Option<f64>,
+    /// How the next distance target is chosen (P2): a tour through all searchable cuboids
+    /// (default) or the nearest (the paper's rule).
+    pub visit_order: VisitOrder,
+    /// Tick budget of a P2 tick [ms]: HiGHS stops with its incumbent once guidance, build and
+    /// solve have taken it; `None`: only the scenario's `search.time_limit_s` (the paper's solve).
+    pub tick_budget_ms: Option<f64>,
 }
+
+/// Default of [`PlannerOptions::tick_budget_ms`] [ms]: the p99 goal of issue 14 (50 ms) less a
+/// margin for HiGHS' overshoot past its limit (it checks between nodes) and the rollout.
+pub const DEFAULT_TICK_BUDGET_MS: f64 = 40.0;
 
 impl Default for PlannerOptions {
     fn default() -> Self {
@@ -56,6 +66,8 @@ impl Default for PlannerOptions {
             highs_options: Vec::new(),
             solver_profile: SolverProfile::RealTime,
             sensing_range: None,
+            visit_order: VisitOrder::Tour,
+            tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
         }
     }
 }
@@ -67,6 +79,8 @@ pub enum OptionsError {
     IncumbentPasses(usize),
     #[error("sensing range: expected a finite range > 0 m, got {0}")]
     SensingRange(f64),
+    #[error("tick budget: expected a finite budget > 0 ms, got {0}")]
+    TickBudget(f64),
     #[error("max steps: expected >= 1, got 0")]
     MaxSteps,
     #[error("HiGHS option {name}={value:?}: {why}")]
@@ -86,6 +100,8 @@ impl PlannerOptions {
             incumbent_prune: false,
             segment_avoidance: false,
             solver_profile: SolverProfile::HighsDefaults,
+            visit_order: VisitOrder::Nearest,
+            tick_budget_ms: None,
             ..Self::default()
         }
     }
@@ -99,6 +115,11 @@ impl PlannerOptions {
         if let Some(r) = self.sensing_range {
             if !(r.is_finite() && r > 0.0) {
                 return Err(OptionsError::SensingRange(r));
+            }
+        }
+        if let Some(b) = self.tick_budget_ms {
+            if !(b.is_finite() && b > 0.0) {
+                return Err(OptionsError::TickBudget(b));
             }
         }
         if self.max_steps == Some(0) {
@@ -149,6 +170,8 @@ impl PlannerOptions {
             solver,
             guidance_cell: 5.0,
             stall_ticks: 60,
+            visit_order: self.visit_order,
+            tick_budget_s: self.tick_budget_ms.map(|ms| 1e-3 * ms),
         }
     }
 }

@@ -4,8 +4,10 @@ pub mod formulation;
 pub mod guidance;
 pub mod mpc;
 pub mod separation;
+pub mod tour;
 pub mod unreachable;
 
 pub use formulation::{Formulation, P2Model, P2Options, P2Problem};
 pub use mpc::{Mpc, MpcSettings, Plan, PlanSource};
+pub use tour::VisitOrder;
 pub use unreachable::Unreachable;

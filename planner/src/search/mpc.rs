@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::formulation::{P2Model, P2Options, P2Problem};
 use super::guidance::Guidance;
+use super::tour::{open_tour, VisitOrder};
 use super::unreachable::{search_point, Unreachable};
 use crate::milp::{solve, SolveStatus, SolverSettings};
 use crate::mission::safety::is_safe;
@@ -30,7 +31,16 @@ pub struct MpcSettings {
     /// A target cuboid whose path length has not shrunk by a metre for this many ticks is
     /// declared unreachable (the search goes on with the others).
     pub stall_ticks: usize,
+    /// How the distance target is chosen among the searchable cuboids (`tour.rs`).
+    pub visit_order: VisitOrder,
+    /// Wall time of a tick (guidance + build + solve) within which HiGHS is stopped [s]; the
+    /// solve's time limit is what is left of it (at least [`MIN_SOLVE_S`]), and a stopped solve
+    /// returns its incumbent, at worst the warm start. `None`: `solver.time_limit_s` alone.
+    pub tick_budget_s: Option<f64>,
 }
+
+/// The least time limit a solve gets under [`MpcSettings::tick_budget_s`] [s].
+pub const MIN_SOLVE_S: f64 = 0.005;
 
 /// Where a tick's plan came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -112,6 +122,8 @@ pub struct Mpc {
     keep_out_labels: Vec<String>,
     /// Progress on the committed target: (best path length so far, ticks since it improved).
     progress: (f64, usize),
+    /// Per cuboid: the point the guidance aims at (its search point).
+    search_points: Vec<Vec3>,
 }
 
 impl Mpc {
@@ -131,6 +143,7 @@ impl Mpc {
             }
         }
         let guidance = Guidance::new(area, &keep_out, &search_points, settings.guidance_cell);
+        let search_points = search_points.to_vec();
         Self {
             agent,
             settings,
@@ -143,6 +156,7 @@ impl Mpc {
             unreachable,
             keep_out_labels: labels,
             progress: (f64::INFINITY, 0),
+            search_points,
         }
     }
 
@@ -194,13 +208,7 @@ impl Mpc {
             }
         }
         let keep = self.committed.filter(|&n| self.searchable(n, visited));
-        let target_cuboid = keep.or_else(|| {
-            (0..self.cuboids.len())
-                .filter(|&n| self.searchable(n, visited))
-                .map(|n| (n, self.guidance.path_length(n, &x.position)))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|(n, _)| n)
-        });
+        let target_cuboid = keep.or_else(|| self.next_target(&x.position, visited));
         if target_cuboid != self.committed {
             self.progress = (f64::INFINITY, 0);
         }
@@ -343,7 +351,18 @@ impl Mpc {
             }
         }
         let build_ms = b0.elapsed().as_secs_f64() * 1e3;
-        let sol = solve(&model.milp, start.as_deref(), &self.settings.solver);
+        let sol = match self.settings.tick_budget_s {
+            Some(budget) => {
+                // What is left of the tick's budget; the clone is small next to the backend's model copy.
+                let left = budget - 1e-3 * (guidance_ms + build_ms);
+                let solver = SolverSettings {
+                    time_limit_s: self.settings.solver.time_limit_s.min(left.max(MIN_SOLVE_S)),
+                    ..self.settings.solver.clone()
+                };
+                solve(&model.milp, start.as_deref(), &solver)
+            }
+            None => solve(&model.milp, start.as_deref(), &self.settings.solver),
+        };
         let solve_ms = sol.solve_s * 1e3;
         let mut plan = Plan {
             controls: Vec::new(),
@@ -379,6 +398,19 @@ impl Mpc {
         // The next tick's shifted start: this plan, or the one the fallback shifts.
         self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
         plan
+    }
+
+    /// The next distance target among the searchable cuboids, by [`MpcSettings::visit_order`].
+    fn next_target(&self, p: &Vec3, visited: &[bool]) -> Option<usize> {
+        let open: Vec<usize> = (0..self.cuboids.len()).filter(|&n| self.searchable(n, visited)).collect();
+        let from: Vec<f64> = open.iter().map(|&n| self.guidance.path_length(n, p)).collect();
+        match self.settings.visit_order {
+            VisitOrder::Nearest => open.iter().zip(&from).min_by(|a, b| a.1.total_cmp(b.1)).map(|(n, _)| *n),
+            VisitOrder::Tour => {
+                let between = |i: usize, j: usize| self.guidance.path_length(open[j], &self.search_points[open[i]]);
+                open_tour(&from, between).first().map(|&k| open[k])
+            }
+        }
     }
 
     /// The previous plan shifted one step with a braking terminal control.
