@@ -89,6 +89,9 @@ pub struct PlanFlags {
     /// 40; 0: no budget, only the scenario's time limit, as the paper solves).
     #[arg(long)]
     pub tick_budget_ms: Option<f64>,
+    /// After each P2 MILP, fix its binaries and solve the exact squared objective (a QP).
+    #[arg(long)]
+    pub qp_polish: bool,
 }
 
 fn parse_highs_option(s: &str) -> Result<String, String> {
@@ -137,6 +140,7 @@ impl PlanFlags {
             Some(ms) => o.tick_budget_ms = Some(ms),
             None => {}
         }
+        o.qp_polish |= self.qp_polish;
         o.validate()?;
         Ok(o)
     }
@@ -387,6 +391,7 @@ mod tests {
             max_steps: Some(40),
             visit_order: Some("nearest".into()),
             tick_budget_ms: Some(35.0),
+            qp_polish: true,
         }
     }
 

@@ -40,6 +40,10 @@ pub struct TickStats {
     pub nodes: i64,
     pub binaries: usize,
     pub warm_start_accepted: bool,
+    /// The exact (mission_objective) of the MILP's solution and of the plan (QP polish) [NaN: none].
+    pub exact_objective_milp: f64,
+    pub exact_objective: f64,
+    pub polish_ms: f64,
 }
 
 /// Runs the mission on `scn`; `progress` prints a line every 10 search steps.
@@ -71,6 +75,9 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
                     nodes: plan.nodes,
                     binaries: plan.binaries,
                     warm_start_accepted: plan.warm_start_accepted,
+                    exact_objective_milp: plan.exact_objective_milp,
+                    exact_objective: plan.exact_objective,
+                    polish_ms: plan.polish_ms,
                 });
             }
             if let (true, Outcome::Assessed { plan, .. }) = (assess && progress, &outcome) {

@@ -41,8 +41,8 @@ impl Default for ScaleConfig {
 
 /// Configurations of `bench scale`: `default` is [`PlannerOptions::default`]; `previous` is the
 /// default before the tour and the tick budget (nearest target, no budget); `nearest` and
-/// `no-budget` take one of the two away.
-pub const CONFIGURATIONS: [&str; 4] = ["default", "previous", "nearest", "no-budget"];
+/// `no-budget` take one of the two away; `qp-polish` adds the QP polish to the default.
+pub const CONFIGURATIONS: [&str; 5] = ["default", "previous", "nearest", "no-budget", "qp-polish"];
 
 pub fn options_for(name: &str) -> Option<PlannerOptions> {
     let d = PlannerOptions::default();
@@ -51,6 +51,7 @@ pub fn options_for(name: &str) -> Option<PlannerOptions> {
         "previous" => Some(PlannerOptions { visit_order: VisitOrder::Nearest, tick_budget_ms: None, ..d }),
         "nearest" => Some(PlannerOptions { visit_order: VisitOrder::Nearest, ..d }),
         "no-budget" => Some(PlannerOptions { tick_budget_ms: None, ..d }),
+        "qp-polish" => Some(PlannerOptions { qp_polish: true, ..d }),
         _ => None,
     }
 }
@@ -86,6 +87,12 @@ pub struct ScaleRow {
     pub fallbacks: usize,
     pub max_steps: usize,
     pub min_clearance_m: f64,
+    /// Mean over solved ticks of the exact (squared) objective of the flown plan, and of what the
+    /// QP polish took off the MILP solution's exact objective (0 without the polish).
+    pub exact_objective_mean: f64,
+    pub polish_gain_mean: f64,
+    /// QP polish time per tick, p99 [ms].
+    pub polish_ms_p99: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -119,6 +126,15 @@ pub fn run(cfg: &ScaleConfig, worlds_out: Option<&Path>, progress: bool) -> std:
                 let ticks: Vec<f64> = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms + t.solve_ms).collect();
                 let build: f64 = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms).sum();
                 let total: f64 = ticks.iter().sum();
+                let solved: Vec<_> = r.tick_stats.iter().filter(|t| t.exact_objective.is_finite()).collect();
+                let mean = |f: &dyn Fn(&crate::simulate::TickStats) -> f64| {
+                    if solved.is_empty() {
+                        f64::NAN
+                    } else {
+                        solved.iter().map(|t| f(t)).sum::<f64>() / solved.len() as f64
+                    }
+                };
+                let polish_ms: Vec<f64> = r.tick_stats.iter().map(|t| t.polish_ms).collect();
                 let row = ScaleRow {
                     config: name.clone(),
                     seed,
@@ -140,6 +156,9 @@ pub fn run(cfg: &ScaleConfig, worlds_out: Option<&Path>, progress: bool) -> std:
                     fallbacks: s.fallbacks,
                     max_steps,
                     min_clearance_m: s.min_clearance_m,
+                    exact_objective_mean: mean(&|t| t.exact_objective),
+                    polish_gain_mean: mean(&|t| t.exact_objective_milp - t.exact_objective),
+                    polish_ms_p99: Percentiles::of(&polish_ms).p99,
                 };
                 if progress {
                     eprintln!(
@@ -167,11 +186,11 @@ pub fn markdown(b: &ScaleBench) -> String {
         b.area_m[2],
         b.pinned_cpu.map_or("not pinned".to_string(), |c| format!("pinned to CPU {c}"))
     );
-    s += "| config | seed | objects | obstacles | cuboids | binaries max/mean | tick p50 ms | p99 | max | build share | time-limited | steps | steps/cuboid | coverage | imageable | status |\n";
-    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s += "| config | seed | objects | obstacles | cuboids | binaries max/mean | tick p50 ms | p99 | max | build share | time-limited | steps | steps/cuboid | coverage | imageable | status | exact objective mean (polish gain) |\n";
+    s += "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for r in &b.rows {
         s += &format!(
-            "| {} | {} | {} | {} | {} | {}/{:.1} | {:.1} | {:.1} | {:.1} | {:.0} % | {} | {} | {:.2} | {:.4} | {:.4} | {} |\n",
+            "| {} | {} | {} | {} | {} | {}/{:.1} | {:.1} | {:.1} | {:.1} | {:.0} % | {} | {} | {:.2} | {:.4} | {:.4} | {} | {:.3} ({:.4}) |\n",
             r.config,
             r.seed,
             r.objects,
@@ -188,7 +207,9 @@ pub fn markdown(b: &ScaleBench) -> String {
             r.steps_per_cuboid,
             r.coverage,
             r.imageable_coverage,
-            r.status
+            r.status,
+            r.exact_objective_mean,
+            r.polish_gain_mean
         );
     }
     s

@@ -313,6 +313,63 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
     MilpSolution { status, x, objective, mip_gap, nodes, solve_s: t0.elapsed().as_secs_f64() }
 }
 
+/// Solves `min c'x + 0.5 x'Qx` over `milp`'s rows and bounds with every column continuous (the
+/// caller fixes the integers by their bounds): a convex QP by HiGHS' QP solver. `q_lower[j]`
+/// holds the entries `(i, Q_ij)`, `i >= j`, of column `j` of `Q`'s lower triangle (Q positive
+/// semidefinite). `x` is the QP's optimum, `objective` its value with the quadratic part.
+pub fn solve_qp(milp: &Milp, q_lower: &[Vec<(usize, f64)>], settings: &SolverSettings) -> MilpSolution {
+    let t0 = Instant::now();
+    let mut pb = RowProblem::default();
+    let cols: Vec<_> = (0..milp.num_cols()).map(|i| pb.add_column(milp.cost[i], milp.col_lo[i]..=milp.col_hi[i])).collect();
+    for r in 0..milp.num_rows() {
+        let terms: Vec<_> = milp.row(r).iter().map(|(v, k)| (cols[v.0], *k)).collect();
+        pb.add_row(milp.row_lo[r]..=milp.row_hi[r], terms);
+    }
+    let fail = |t0: Instant, why: SolverFailure| MilpSolution {
+        status: SolveStatus::SolverError(why),
+        x: Vec::new(),
+        objective: f64::NAN,
+        mip_gap: f64::NAN,
+        nodes: 0,
+        solve_s: t0.elapsed().as_secs_f64(),
+    };
+    let Ok(mut model) = pb.try_optimise(Sense::Minimise) else { return fail(t0, SolverFailure::Setup) };
+    model.make_quiet();
+    model.set_option("time_limit", settings.time_limit_s.max(1e-3));
+    model.set_option("threads", settings.threads.max(1) as i32);
+    model.set_option("random_seed", settings.random_seed);
+    let mut q: Vec<Vec<(i32, f64)>> = vec![Vec::new(); milp.num_cols()];
+    for (j, col) in q_lower.iter().enumerate().take(milp.num_cols()) {
+        q[j] = col.iter().map(|&(i, v)| (i as i32, v)).collect();
+    }
+    if model.try_pass_hessian(highs::HessianFormat::Triangular, q).is_err() {
+        return fail(t0, SolverFailure::Setup);
+    }
+    let Ok(solved) = model.try_solve() else { return fail(t0, SolverFailure::Run) };
+    let has_point = solved.primal_solution_status() == HighsSolutionStatus::Feasible;
+    let status = match solved.status() {
+        HighsModelStatus::Optimal if has_point => SolveStatus::Optimal,
+        HighsModelStatus::ReachedTimeLimit | HighsModelStatus::ReachedIterationLimit if has_point => SolveStatus::TimeLimited,
+        HighsModelStatus::ReachedTimeLimit | HighsModelStatus::ReachedIterationLimit => SolveStatus::TimeLimitNoSolution,
+        HighsModelStatus::Infeasible | HighsModelStatus::UnboundedOrInfeasible => SolveStatus::Infeasible,
+        other => SolveStatus::SolverError(SolverFailure::ModelStatus(model_status_name(other))),
+    };
+    let (x, objective) = if status.has_solution() {
+        let x = solved.get_solution().columns().to_vec();
+        let quad: f64 = q_lower
+            .iter()
+            .enumerate()
+            .flat_map(|(j, col)| col.iter().map(move |&(i, v)| (i, j, v)))
+            .map(|(i, j, v)| if i == j { 0.5 * v * x[i] * x[i] } else { v * x[i] * x[j] })
+            .sum();
+        let obj = milp.objective(&x) + quad;
+        (x, obj)
+    } else {
+        (Vec::new(), f64::NAN)
+    };
+    MilpSolution { status, x, objective, mip_gap: 0.0, nodes: 0, solve_s: t0.elapsed().as_secs_f64() }
+}
+
 fn int64_info(solved: &highs::SolvedModel, name: &std::ffi::CStr) -> i64 {
     let mut v: i64 = 0;
     // SAFETY: the pointer is HiGHS' own live instance; the name is NUL-terminated and the

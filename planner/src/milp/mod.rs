@@ -3,5 +3,7 @@ pub mod highs_backend;
 pub mod model;
 pub mod trajectory;
 
-pub use highs_backend::{check_option, solve, MilpSolution, OptionValue, SolveStatus, SolverFailure, SolverProfile, SolverSettings};
+pub use highs_backend::{
+    check_option, solve, solve_qp, MilpSolution, OptionValue, SolveStatus, SolverFailure, SolverProfile, SolverSettings,
+};
 pub use model::{Milp, Var};

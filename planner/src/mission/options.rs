@@ -44,6 +44,8 @@ pub struct PlannerOptions {
     /// Tick budget of a P2 tick [ms]: HiGHS stops with its incumbent once guidance, build and
     /// solve have taken it; `None`: only the scenario's `search.time_limit_s` (the paper's solve).
     pub tick_budget_ms: Option<f64>,
+    /// After each P2 MILP, fix its binaries and solve the exact squared objective (a QP).
+    pub qp_polish: bool,
 }
 
 /// Default of [`PlannerOptions::tick_budget_ms`] [ms]: the p99 goal of issue 14 (50 ms) less a
@@ -68,6 +70,7 @@ impl Default for PlannerOptions {
             sensing_range: None,
             visit_order: VisitOrder::Tour,
             tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
+            qp_polish: false,
         }
     }
 }
@@ -172,6 +175,7 @@ impl PlannerOptions {
             stall_ticks: 60,
             visit_order: self.visit_order,
             tick_budget_s: self.tick_budget_ms.map(|ms| 1e-3 * ms),
+            qp_polish: self.qp_polish,
         }
     }
 }

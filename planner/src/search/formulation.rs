@@ -109,8 +109,8 @@ pub struct P2Model {
     pub u: Vec<[Var; 3]>,
     pub p: Vec<[Var; 3]>,
     pub v: Vec<[Var; 3]>,
-    dist_epi: Vec<([Var; 3], [Vec<f64>; 3])>,
-    du_epi: Vec<([Var; 3], Vec<f64>)>,
+    pub(super) dist_epi: Vec<([Var; 3], [Vec<f64>; 3])>,
+    pub(super) du_epi: Vec<([Var; 3], Vec<f64>)>,
     /// Compact: (tau, n, w). Paper: (tau, n, b~).
     pub visit: Vec<(usize, usize, Var)>,
     /// Paper only: (tau, n, face, b).

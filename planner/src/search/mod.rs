@@ -3,6 +3,7 @@ pub mod epigraph;
 pub mod formulation;
 pub mod guidance;
 pub mod mpc;
+pub mod polish;
 pub mod separation;
 pub mod tour;
 pub mod unreachable;

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::formulation::{P2Model, P2Options, P2Problem};
 use super::guidance::Guidance;
+use super::polish::{exact_objective, polish};
 use super::tour::{open_tour, VisitOrder};
 use super::unreachable::{search_point, Unreachable};
 use crate::milp::{solve, SolveStatus, SolverSettings};
@@ -37,6 +38,8 @@ pub struct MpcSettings {
     /// solve's time limit is what is left of it (at least [`MIN_SOLVE_S`]), and a stopped solve
     /// returns its incumbent, at worst the warm start. `None`: `solver.time_limit_s` alone.
     pub tick_budget_s: Option<f64>,
+    /// After the MILP, fix its binaries and solve the exact squared objective as a QP (`polish.rs`).
+    pub qp_polish: bool,
 }
 
 /// The least time limit a solve gets under [`MpcSettings::tick_budget_s`] [s].
@@ -96,6 +99,12 @@ pub struct Plan {
     pub objective_error_bound: f64,
     /// Why there is no plan (`PlanSource::NoSolution`).
     pub no_solution: Option<String>,
+    /// The exact (mission_objective) of the MILP's solution, and of the plan's (after the QP
+    /// polish, when it ran and improved it); NaN without a solution.
+    pub exact_objective_milp: f64,
+    pub exact_objective: f64,
+    /// QP polish time, included in `solve_ms` [ms].
+    pub polish_ms: f64,
 }
 
 impl Plan {
@@ -254,6 +263,9 @@ impl Mpc {
                 target,
                 objective_error_bound: 0.0,
                 no_solution: None,
+                exact_objective_milp: f64::NAN,
+                exact_objective: f64::NAN,
+                polish_ms: 0.0,
             };
         }
         let b0 = Instant::now();
@@ -307,6 +319,9 @@ impl Mpc {
                 target,
                 objective_error_bound: model.objective_error_bound,
                 no_solution: Some("infeasible as built: a step cannot be kept out of a keep-out box within its reachable box".into()),
+                exact_objective_milp: f64::NAN,
+                exact_objective: f64::NAN,
+                polish_ms: 0.0,
             };
         }
         // Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll out
@@ -351,19 +366,31 @@ impl Mpc {
             }
         }
         let build_ms = b0.elapsed().as_secs_f64() * 1e3;
-        let sol = match self.settings.tick_budget_s {
-            Some(budget) => {
-                // What is left of the tick's budget; the clone is small next to the backend's model copy.
-                let left = budget - 1e-3 * (guidance_ms + build_ms);
-                let solver = SolverSettings {
-                    time_limit_s: self.settings.solver.time_limit_s.min(left.max(MIN_SOLVE_S)),
-                    ..self.settings.solver.clone()
-                };
-                solve(&model.milp, start.as_deref(), &solver)
-            }
-            None => solve(&model.milp, start.as_deref(), &self.settings.solver),
+        // What is left of the tick's budget after `spent_ms`; the clone is small next to the
+        // backend's model copy.
+        let limited = |spent_ms: f64| match self.settings.tick_budget_s {
+            Some(budget) => SolverSettings {
+                time_limit_s: self.settings.solver.time_limit_s.min((budget - 1e-3 * spent_ms).max(MIN_SOLVE_S)),
+                ..self.settings.solver.clone()
+            },
+            None => self.settings.solver.clone(),
         };
-        let solve_ms = sol.solve_s * 1e3;
+        let mut sol = solve(&model.milp, start.as_deref(), &limited(guidance_ms + build_ms));
+        let mut solve_ms = sol.solve_s * 1e3;
+        let (mut exact_milp, mut exact, mut polish_ms) = (f64::NAN, f64::NAN, 0.0);
+        if sol.status.has_solution() {
+            exact_milp = exact_objective(&model, &pb, &sol.x);
+            exact = exact_milp;
+            if self.settings.qp_polish {
+                let q0 = Instant::now();
+                if let Some(p) = polish(&model, &pb, &sol.x, &limited(guidance_ms + build_ms + solve_ms)) {
+                    exact = p.objective_after;
+                    sol.x = p.x;
+                }
+                polish_ms = q0.elapsed().as_secs_f64() * 1e3;
+                solve_ms += polish_ms;
+            }
+        }
         let mut plan = Plan {
             controls: Vec::new(),
             states: Vec::new(),
@@ -380,6 +407,9 @@ impl Mpc {
             target,
             objective_error_bound: model.objective_error_bound,
             no_solution: None,
+            exact_objective_milp: exact_milp,
+            exact_objective: exact,
+            polish_ms,
         };
         if sol.status.has_solution() {
             let (controls, states) = self.rollout_clipped(x, &model.controls(&sol.x));
