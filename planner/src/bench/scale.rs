@@ -226,6 +226,10 @@ mod tests {
         assert_eq!(b.rows.len(), 1);
         let r = &b.rows[0];
         assert_eq!((r.objects, r.obstacles), (1, 1), "{r:?}");
+        // seed 1, one object: 10 cuboids, searched in 65 steps (68 nearest-first without a tick
+        // budget, docs/performance.md "bench scale"); a stalling or wandering search takes more.
+        assert_eq!(r.cuboids, 10, "{r:?}");
+        assert!(r.steps <= 80, "{r:?}");
         assert_eq!(r.status, "complete", "{r:?}");
         assert_eq!(r.cuboids_visited, r.cuboids, "{r:?}");
         assert!(r.imageable_coverage > 0.99, "{r:?}");
