@@ -13,7 +13,7 @@ use crate::mission::credit::Credit;
 use crate::mission::options::OptionsError;
 use crate::mission::PlannerOptions;
 use crate::scenario::CuboidMode;
-use crate::search::Formulation;
+use crate::search::{Formulation, VisitOrder};
 
 /// The search planner: the paper's P1 (assessment) and P2 (rolling-horizon search) for a UAV.
 #[derive(Parser, Debug)]
@@ -97,6 +97,17 @@ pub struct PlanFlags {
     /// Per-step error of the position filter's prediction [m] (default 0.02).
     #[arg(long)]
     pub estimate_process_sigma: Option<f64>,
+    /// How the next P2 distance target is chosen: a tour through all searchable cuboids
+    /// (default) or the nearest one (the paper's rule).
+    #[arg(long, value_parser = ["tour", "nearest"])]
+    pub visit_order: Option<String>,
+    /// P2 tick budget [ms]: HiGHS stops with its incumbent once the tick has taken it (default
+    /// 40; 0: no budget, only the scenario's time limit, as the paper solves).
+    #[arg(long)]
+    pub tick_budget_ms: Option<f64>,
+    /// After each P2 MILP, fix its binaries and solve the exact squared objective (a QP).
+    #[arg(long)]
+    pub qp_polish: bool,
 }
 
 fn parse_highs_option(s: &str) -> Result<String, String> {
@@ -145,6 +156,17 @@ impl PlanFlags {
         if let Some(q) = self.estimate_process_sigma {
             o.estimate.process_sigma_m = q;
         }
+        match self.visit_order.as_deref() {
+            Some("nearest") => o.visit_order = VisitOrder::Nearest,
+            Some(_) => o.visit_order = VisitOrder::Tour,
+            None => {}
+        }
+        match self.tick_budget_ms {
+            Some(0.0) => o.tick_budget_ms = None,
+            Some(ms) => o.tick_budget_ms = Some(ms),
+            None => {}
+        }
+        o.qp_polish |= self.qp_polish;
         o.validate()?;
         Ok(o)
     }
@@ -397,6 +419,9 @@ mod tests {
             max_steps: Some(40),
             credit_sigmas: Some(2.0),
             estimate_process_sigma: Some(0.05),
+            visit_order: Some("nearest".into()),
+            tick_budget_ms: Some(35.0),
+            qp_polish: true,
         }
     }
 

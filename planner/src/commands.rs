@@ -15,7 +15,10 @@ pub fn main(cli: PlannerCli) -> ExitCode {
     match cli.command {
         Command::Simulate(a) => exit("simulate", run_simulate(&a), SimulateError::exit_code),
         Command::Bench(a) => exit("bench", crate::bench::cli::main(&a), crate::bench::BenchError::exit_code),
-        Command::GenWorld(a) => exit("gen-world", crate::world_gen::cli(&a), |_| ExitCode::FAILURE),
+        Command::GenWorld(a) => exit("gen-world", crate::world_gen::cli(&a), |e| match e {
+            crate::world_gen::GenWorldError::Area(_) => ExitCode::from(2),
+            crate::world_gen::GenWorldError::Write { .. } => ExitCode::FAILURE,
+        }),
         Command::Launch(a) => exit("launch", crate::pipeline::launch::run(a).map(|_| ()), crate::pipeline::launch::LaunchError::exit_code),
         Command::Node(a) => exit("planner", crate::pipeline::planner_node::run(&a), |_| ExitCode::FAILURE),
     }

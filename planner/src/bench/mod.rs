@@ -8,6 +8,7 @@ pub mod ipc;
 pub mod p1;
 pub mod p2;
 pub mod procs;
+pub mod scale;
 pub mod soak;
 
 pub use runtime::Quantiles;
@@ -54,6 +55,9 @@ pub enum BenchError {
     /// A process's report could not be read after its run.
     #[error(transparent)]
     Report(#[from] runtime::run_report::ReportError),
+    /// A file of the benchmark (a generated world) could not be written.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
     /// The benchmark's processes could not be started, placed or watched.
     #[error("{0}")]
     Run(String),

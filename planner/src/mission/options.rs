@@ -7,7 +7,7 @@ use super::credit::Credit;
 use super::estimate::EstimateSettings;
 use crate::milp::{OptionValue, SolverProfile, SolverSettings};
 use crate::scenario::{CuboidMode, Scenario};
-use crate::search::{Formulation, MpcSettings, P2Options};
+use crate::search::{Formulation, MpcSettings, P2Options, VisitOrder};
 
 /// How the planner plans. `Default` is the product's configuration.
 #[derive(Clone, Debug, PartialEq)]
@@ -48,7 +48,19 @@ pub struct PlannerOptions {
     /// of the cuboids, rows first, so the UAV sweeps through them instead of stopping in each
     /// (`search/sweep.rs`); off: the centroid of the nearest, as the paper.
     pub sweep: bool,
+    /// How the next distance target is chosen (P2): a tour through all searchable cuboids
+    /// (default) or the nearest (the paper's rule).
+    pub visit_order: VisitOrder,
+    /// Tick budget of a P2 tick [ms]: HiGHS stops with its incumbent once guidance, build and
+    /// solve have taken it; `None`: only the scenario's `search.time_limit_s` (the paper's solve).
+    pub tick_budget_ms: Option<f64>,
+    /// After each P2 MILP, fix its binaries and solve the exact squared objective (a QP).
+    pub qp_polish: bool,
 }
+
+/// Default of [`PlannerOptions::tick_budget_ms`] [ms]: the p99 goal of issue 14 (50 ms) less a
+/// margin for HiGHS' overshoot past its limit (it checks between nodes) and the rollout.
+pub const DEFAULT_TICK_BUDGET_MS: f64 = 40.0;
 
 impl Default for PlannerOptions {
     fn default() -> Self {
@@ -69,6 +81,9 @@ impl Default for PlannerOptions {
             estimate: EstimateSettings::default(),
             credit: Credit::Footprint,
             sweep: true,
+            visit_order: VisitOrder::Tour,
+            tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
+            qp_polish: false,
         }
     }
 }
@@ -84,6 +99,8 @@ pub enum OptionsError {
     CreditSigmas(f64),
     #[error("estimate process sigma: expected a finite sigma >= 0 m, got {0}")]
     ProcessSigma(f64),
+    #[error("tick budget: expected a finite budget > 0 ms, got {0}")]
+    TickBudget(f64),
     #[error("max steps: expected >= 1, got 0")]
     MaxSteps,
     #[error("HiGHS option {name}={value:?}: {why}")]
@@ -105,6 +122,8 @@ impl PlannerOptions {
             solver_profile: SolverProfile::HighsDefaults,
             credit: Credit::Cuboid,
             sweep: false,
+            visit_order: VisitOrder::Nearest,
+            tick_budget_ms: None,
             ..Self::default()
         }
     }
@@ -126,6 +145,11 @@ impl PlannerOptions {
         }
         if !(e.process_sigma_m.is_finite() && e.process_sigma_m >= 0.0) {
             return Err(OptionsError::ProcessSigma(e.process_sigma_m));
+        }
+        if let Some(b) = self.tick_budget_ms {
+            if !(b.is_finite() && b > 0.0) {
+                return Err(OptionsError::TickBudget(b));
+            }
         }
         if self.max_steps == Some(0) {
             return Err(OptionsError::MaxSteps);
@@ -176,6 +200,9 @@ impl PlannerOptions {
             guidance_cell: 5.0,
             stall_ticks: 60,
             sweep_lead_m: if self.sweep { 3.0 * scn.agent.v_max * scn.agent.dt } else { 0.0 },
+            visit_order: self.visit_order,
+            tick_budget_s: self.tick_budget_ms.map(|ms| 1e-3 * ms),
+            qp_polish: self.qp_polish,
         }
     }
 }

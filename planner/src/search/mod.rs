@@ -3,10 +3,13 @@ pub mod epigraph;
 pub mod formulation;
 pub mod guidance;
 pub mod mpc;
+pub mod polish;
 pub mod separation;
 pub mod sweep;
+pub mod tour;
 pub mod unreachable;
 
 pub use formulation::{Formulation, P2Model, P2Options, P2Problem};
 pub use mpc::{Mpc, MpcSettings, Plan, PlanSource};
+pub use tour::VisitOrder;
 pub use unreachable::Unreachable;

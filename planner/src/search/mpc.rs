@@ -6,6 +6,8 @@ use serde::Serialize;
 
 use super::formulation::{P2Model, P2Options, P2Problem};
 use super::guidance::Guidance;
+use super::polish::{exact_objective, polish};
+use super::tour::{open_tour, VisitOrder};
 use super::unreachable::{search_point, Unreachable};
 use crate::milp::{solve, SolveStatus, SolverSettings};
 use crate::mission::safety::is_safe;
@@ -33,7 +35,18 @@ pub struct MpcSettings {
     /// Sweep guidance: `x*` runs this far ahead of the UAV along the visiting order of the
     /// unvisited cuboids (`sweep.rs`); 0: the centroid of the target cuboid, as the paper.
     pub sweep_lead_m: f64,
+    /// How the distance target is chosen among the searchable cuboids (`tour.rs`).
+    pub visit_order: VisitOrder,
+    /// Wall time of a tick (guidance + build + solve) within which HiGHS is stopped [s]; the
+    /// solve's time limit is what is left of it (at least [`MIN_SOLVE_S`]), and a stopped solve
+    /// returns its incumbent, at worst the warm start. `None`: `solver.time_limit_s` alone.
+    pub tick_budget_s: Option<f64>,
+    /// After the MILP, fix its binaries and solve the exact squared objective as a QP (`polish.rs`).
+    pub qp_polish: bool,
 }
+
+/// The least time limit a solve gets under [`MpcSettings::tick_budget_s`] [s].
+pub const MIN_SOLVE_S: f64 = 0.005;
 
 /// Where a tick's plan came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -89,6 +102,12 @@ pub struct Plan {
     pub objective_error_bound: f64,
     /// Why there is no plan (`PlanSource::NoSolution`).
     pub no_solution: Option<String>,
+    /// The exact (mission_objective) of the MILP's solution, and of the plan's (after the QP
+    /// polish, when it ran and improved it); NaN without a solution.
+    pub exact_objective_milp: f64,
+    pub exact_objective: f64,
+    /// QP polish time, included in `solve_ms` [ms].
+    pub polish_ms: f64,
 }
 
 impl Plan {
@@ -117,6 +136,8 @@ pub struct Mpc {
     progress: (f64, usize),
     /// Per cuboid: the normal axis of its face (for `sweep_lead_m`; empty: not known).
     face_axes: Vec<usize>,
+    /// Per cuboid: the point the guidance aims at (its search point).
+    search_points: Vec<Vec3>,
 }
 
 impl Mpc {
@@ -136,6 +157,7 @@ impl Mpc {
             }
         }
         let guidance = Guidance::new(area, &keep_out, &search_points, settings.guidance_cell);
+        let search_points = search_points.to_vec();
         Self {
             agent,
             settings,
@@ -149,6 +171,7 @@ impl Mpc {
             keep_out_labels: labels,
             progress: (f64::INFINITY, 0),
             face_axes: Vec::new(),
+            search_points,
         }
     }
 
@@ -207,13 +230,7 @@ impl Mpc {
             }
         }
         let keep = self.committed.filter(|&n| self.searchable(n, visited));
-        let target_cuboid = keep.or_else(|| {
-            (0..self.cuboids.len())
-                .filter(|&n| self.searchable(n, visited))
-                .map(|n| (n, self.order_cost(n, x)))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|(n, _)| n)
-        });
+        let target_cuboid = keep.or_else(|| self.next_target(x, visited));
         if target_cuboid != self.committed {
             self.progress = (f64::INFINITY, 0);
         }
@@ -259,6 +276,9 @@ impl Mpc {
                 target,
                 objective_error_bound: 0.0,
                 no_solution: None,
+                exact_objective_milp: f64::NAN,
+                exact_objective: f64::NAN,
+                polish_ms: 0.0,
             };
         }
         let b0 = Instant::now();
@@ -312,6 +332,9 @@ impl Mpc {
                 target,
                 objective_error_bound: model.objective_error_bound,
                 no_solution: Some("infeasible as built: a step cannot be kept out of a keep-out box within its reachable box".into()),
+                exact_objective_milp: f64::NAN,
+                exact_objective: f64::NAN,
+                polish_ms: 0.0,
             };
         }
         // Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll out
@@ -356,8 +379,31 @@ impl Mpc {
             }
         }
         let build_ms = b0.elapsed().as_secs_f64() * 1e3;
-        let sol = solve(&model.milp, start.as_deref(), &self.settings.solver);
-        let solve_ms = sol.solve_s * 1e3;
+        // What is left of the tick's budget after `spent_ms`; the clone is small next to the
+        // backend's model copy.
+        let limited = |spent_ms: f64| match self.settings.tick_budget_s {
+            Some(budget) => SolverSettings {
+                time_limit_s: self.settings.solver.time_limit_s.min((budget - 1e-3 * spent_ms).max(MIN_SOLVE_S)),
+                ..self.settings.solver.clone()
+            },
+            None => self.settings.solver.clone(),
+        };
+        let mut sol = solve(&model.milp, start.as_deref(), &limited(guidance_ms + build_ms));
+        let mut solve_ms = sol.solve_s * 1e3;
+        let (mut exact_milp, mut exact, mut polish_ms) = (f64::NAN, f64::NAN, 0.0);
+        if sol.status.has_solution() {
+            exact_milp = exact_objective(&model, &pb, &sol.x);
+            exact = exact_milp;
+            if self.settings.qp_polish {
+                let q0 = Instant::now();
+                if let Some(p) = polish(&model, &pb, &sol.x, &limited(guidance_ms + build_ms + solve_ms)) {
+                    exact = p.objective_after;
+                    sol.x = p.x;
+                }
+                polish_ms = q0.elapsed().as_secs_f64() * 1e3;
+                solve_ms += polish_ms;
+            }
+        }
         let mut plan = Plan {
             controls: Vec::new(),
             states: Vec::new(),
@@ -374,6 +420,9 @@ impl Mpc {
             target,
             objective_error_bound: model.objective_error_bound,
             no_solution: None,
+            exact_objective_milp: exact_milp,
+            exact_objective: exact,
+            polish_ms,
         };
         if sol.status.has_solution() {
             let (controls, states) = self.rollout_clipped(x, &model.controls(&sol.x));
@@ -422,6 +471,22 @@ impl Mpc {
         let axes: Vec<usize> = order.iter().map(|&m| self.face_axes[m]).collect();
         let clear = |a: &Vec3, b: &Vec3| self.guidance.line_of_sight(a, b) && self.bounds.contains(b, 0.0);
         super::sweep::carrot(&x.position, &points, &axes, self.settings.sweep_lead_m, self.agent.v_max * self.agent.dt, clear)
+    }
+
+    /// The next distance target among the searchable cuboids, by [`MpcSettings::visit_order`]:
+    /// the first of a tour through them all, or the nearest (by [`Self::order_cost`], which with
+    /// sweep guidance also weighs the climb and the turn).
+    fn next_target(&self, x: &AgentState, visited: &[bool]) -> Option<usize> {
+        let p = &x.position;
+        let open: Vec<usize> = (0..self.cuboids.len()).filter(|&n| self.searchable(n, visited)).collect();
+        match self.settings.visit_order {
+            VisitOrder::Nearest => open.iter().map(|&n| (n, self.order_cost(n, x))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(n, _)| n),
+            VisitOrder::Tour => {
+                let from: Vec<f64> = open.iter().map(|&n| self.guidance.path_length(n, p)).collect();
+                let between = |i: usize, j: usize| self.guidance.path_length(open[j], &self.search_points[open[i]]);
+                open_tour(&from, between).first().map(|&k| open[k])
+            }
+        }
     }
 
     /// The previous plan shifted one step with a braking terminal control.
