@@ -30,7 +30,7 @@ pub struct P2Args {
     #[arg(long)]
     pub scenario: PathBuf,
     /// Comma-separated configurations (paper, compact, compact+prune, compact+prune+warm;
-    /// also paper+tuned-highs, compact+prune+warm+highs-defaults, paper-as-written).
+    /// also paper+tuned-highs, compact+prune+warm+highs-defaults, paper-as-written, old-default).
     #[arg(long)]
     pub configs: Option<String>,
     /// Override of the scenario's `search.max_steps`.

@@ -421,7 +421,7 @@ impl Mpc {
         let points: Vec<Vec3> = order.iter().map(|&m| centres[m]).collect();
         let axes: Vec<usize> = order.iter().map(|&m| self.face_axes[m]).collect();
         let clear = |a: &Vec3, b: &Vec3| self.guidance.line_of_sight(a, b) && self.bounds.contains(b, 0.0);
-        super::sweep::carrot(&x.position, &points, &axes, self.settings.sweep_lead_m, self.agent.v_max * self.agent.dt, clear)
+        super::sweep::carrot(&x.position, &points, &axes, self.settings.sweep_lead_m, 2.0 * self.agent.v_max * self.agent.dt, clear)
     }
 
     /// The previous plan shifted one step with a braking terminal control.
