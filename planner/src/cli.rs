@@ -97,8 +97,8 @@ pub struct PlanFlags {
     /// Per-step error of the position filter's prediction [m] (default 0.02).
     #[arg(long)]
     pub estimate_process_sigma: Option<f64>,
-    /// How the next P2 distance target is chosen: a tour through all searchable cuboids
-    /// (default) or the nearest one (the paper's rule).
+    /// How the next P2 distance target is chosen: the nearest (default; with the sweep guidance
+    /// also weighing climb and turn) or the first of a tour through all searchable cuboids.
     #[arg(long, value_parser = ["tour", "nearest"])]
     pub visit_order: Option<String>,
     /// P2 tick budget [ms]: HiGHS stops with its incumbent once the tick has taken it (default
@@ -419,7 +419,7 @@ mod tests {
             max_steps: Some(40),
             credit_sigmas: Some(2.0),
             estimate_process_sigma: Some(0.05),
-            visit_order: Some("nearest".into()),
+            visit_order: Some("tour".into()),
             tick_budget_ms: Some(35.0),
             qp_polish: true,
         }

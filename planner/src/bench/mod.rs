@@ -13,6 +13,19 @@ pub mod soak;
 
 pub use runtime::Quantiles;
 
+/// The default before issue 14, to compare against: `V(n)` by a position inside the cuboid, `x*`
+/// the centroid of the nearest, no tick budget (`--credit cuboid --no-sweep --visit-order nearest
+/// --tick-budget-ms 0`).
+pub fn old_default() -> crate::mission::PlannerOptions {
+    crate::mission::PlannerOptions {
+        credit: crate::mission::credit::Credit::Cuboid,
+        sweep: false,
+        visit_order: crate::search::VisitOrder::Nearest,
+        tick_budget_ms: None,
+        ..Default::default()
+    }
+}
+
 /// A small deterministic generator (SplitMix64) so seeded benchmarks need no extra crate.
 #[derive(Clone, Debug)]
 pub struct SplitMix64(pub u64);

@@ -15,8 +15,7 @@ pub const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "com
 /// Extra configurations that separate the effect of the HiGHS settings from the formulation.
 /// `paper-as-written` is [`PlannerOptions::paper`]: also the paper's cell-sized cuboids and
 /// avoidance at the samples only.
-/// `old-default` is the default before issue 14 item 3: `V(n)` by a position inside the cuboid and
-/// `x*` the centroid of the nearest (`--credit cuboid --no-sweep`).
+/// `old-default` is the default before issue 14 ([`super::old_default`]).
 pub const EXTRA_CONFIGURATIONS: [&str; 4] = ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written", "old-default"];
 
 /// `paper` is the paper's model solved off the shelf (HiGHS defaults, one thread); the others use
@@ -26,7 +25,7 @@ pub fn options_for(name: &str) -> PlannerOptions {
         return PlannerOptions::paper();
     }
     if name == "old-default" {
-        return PlannerOptions { credit: crate::mission::credit::Credit::Cuboid, sweep: false, ..Default::default() };
+        return super::old_default();
     }
     let (formulation, prune, warm_start, profile) = match name {
         "paper" => (Formulation::Paper, false, false, SolverProfile::HighsDefaults),

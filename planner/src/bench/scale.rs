@@ -39,17 +39,17 @@ impl Default for ScaleConfig {
     }
 }
 
-/// Configurations of `bench scale`: `default` is [`PlannerOptions::default`]; `previous` is the
-/// default before the tour and the tick budget (nearest target, no budget); `nearest` and
-/// `no-budget` take one of the two away; `qp-polish` adds the QP polish to the default.
-pub const CONFIGURATIONS: [&str; 5] = ["default", "previous", "nearest", "no-budget", "qp-polish"];
+/// Configurations of `bench scale`: `default` is [`PlannerOptions::default`]; `old-default` the
+/// default before issue 14 ([`super::old_default`]); `tour` and `no-budget` change one setting of
+/// the default; `qp-polish` adds the QP polish to it.
+pub const CONFIGURATIONS: [&str; 5] = ["default", "old-default", "tour", "no-budget", "qp-polish"];
 
 pub fn options_for(name: &str) -> Option<PlannerOptions> {
     let d = PlannerOptions::default();
     match name {
         "default" => Some(d),
-        "previous" => Some(PlannerOptions { visit_order: VisitOrder::Nearest, tick_budget_ms: None, ..d }),
-        "nearest" => Some(PlannerOptions { visit_order: VisitOrder::Nearest, ..d }),
+        "old-default" => Some(super::old_default()),
+        "tour" => Some(PlannerOptions { visit_order: VisitOrder::Tour, ..d }),
         "no-budget" => Some(PlannerOptions { tick_budget_ms: None, ..d }),
         "qp-polish" => Some(PlannerOptions { qp_polish: true, ..d }),
         _ => None,

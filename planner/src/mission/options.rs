@@ -48,8 +48,8 @@ pub struct PlannerOptions {
     /// of the cuboids, rows first, so the UAV sweeps through them instead of stopping in each
     /// (`search/sweep.rs`); off: the centroid of the nearest, as the paper.
     pub sweep: bool,
-    /// How the next distance target is chosen (P2): a tour through all searchable cuboids
-    /// (default) or the nearest (the paper's rule).
+    /// How the next distance target is chosen (P2): the nearest (default; with `sweep`, by the
+    /// sweep's order cost) or the first of a tour through all searchable cuboids.
     pub visit_order: VisitOrder,
     /// Tick budget of a P2 tick [ms]: HiGHS stops with its incumbent once guidance, build and
     /// solve have taken it; `None`: only the scenario's `search.time_limit_s` (the paper's solve).
@@ -81,7 +81,7 @@ impl Default for PlannerOptions {
             estimate: EstimateSettings::default(),
             credit: Credit::Footprint,
             sweep: true,
-            visit_order: VisitOrder::Tour,
+            visit_order: VisitOrder::Nearest,
             tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
             qp_polish: false,
         }
