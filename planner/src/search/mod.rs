@@ -2,6 +2,7 @@
 pub mod epigraph;
 pub mod formulation;
 pub mod guidance;
+mod incumbent;
 pub mod mpc;
 pub mod polish;
 pub mod separation;

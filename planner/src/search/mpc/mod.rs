@@ -14,6 +14,9 @@ use crate::mission::safety::is_safe;
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
 
+mod starts;
+mod target;
+
 /// Settings of the search MPC.
 #[derive(Clone, Debug)]
 pub struct MpcSettings {
@@ -441,103 +444,6 @@ impl Mpc {
         // The next tick's shifted start: this plan, or the one the fallback shifts.
         self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
         plan
-    }
-
-    /// How far cuboid `n` is from `p` when choosing the target: the collision-free path length,
-    /// plus, with sweep guidance, the height change and the turn from the velocity weighted
-    /// (`sweep::order_cost`: rows first, laps the same way round).
-    fn order_cost(&self, n: usize, x: &AgentState) -> f64 {
-        let d = self.guidance.path_length(n, &x.position);
-        if self.settings.sweep_lead_m > 0.0 {
-            let moving = x.velocity.iter().map(|v| v * v).sum::<f64>() > 1.0;
-            super::sweep::order_cost(d, &x.position, &self.cuboids[n].centre(), moving.then_some(&x.velocity))
-        } else {
-            d
-        }
-    }
-
-    /// `x*` for target cuboid `n`: its centroid (or the carrot towards it when it is out of
-    /// sight, `guidance.rs`), or with sweep guidance the carrot `sweep_lead_m` ahead along the
-    /// visiting order (`sweep.rs`).
-    fn sweep_target(&self, n: usize, x: &AgentState, visited: &[bool]) -> Vec3 {
-        let t = self.guidance.target_point(n, &x.position);
-        if self.settings.sweep_lead_m <= 0.0 || t != self.cuboids[n].centre() || self.face_axes.len() != self.cuboids.len() {
-            return t;
-        }
-        let open: Vec<usize> = (0..self.cuboids.len()).filter(|&m| self.searchable(m, visited)).collect();
-        let centres: Vec<Vec3> = self.cuboids.iter().map(|c| c.centre()).collect();
-        let order = super::sweep::greedy_order(&x.position, n, &open, &centres, 4);
-        let points: Vec<Vec3> = order.iter().map(|&m| centres[m]).collect();
-        let axes: Vec<usize> = order.iter().map(|&m| self.face_axes[m]).collect();
-        let clear = |a: &Vec3, b: &Vec3| self.guidance.line_of_sight(a, b) && self.bounds.contains(b, 0.0);
-        super::sweep::carrot(&x.position, &points, &axes, self.settings.sweep_lead_m, 2.0 * self.agent.v_max * self.agent.dt, clear)
-    }
-
-    /// The next distance target among the searchable cuboids, by [`MpcSettings::visit_order`]:
-    /// the first of a tour through them all, or the nearest (by [`Self::order_cost`], which with
-    /// sweep guidance also weighs the climb and the turn).
-    fn next_target(&self, x: &AgentState, visited: &[bool]) -> Option<usize> {
-        let p = &x.position;
-        let open: Vec<usize> = (0..self.cuboids.len()).filter(|&n| self.searchable(n, visited)).collect();
-        match self.settings.visit_order {
-            VisitOrder::Nearest => open.iter().map(|&n| (n, self.order_cost(n, x))).min_by(|a, b| a.1.total_cmp(&b.1)).map(|(n, _)| n),
-            VisitOrder::Tour => {
-                let from: Vec<f64> = open.iter().map(|&n| self.guidance.path_length(n, p)).collect();
-                let between = |i: usize, j: usize| self.guidance.path_length(open[j], &self.search_points[open[i]]);
-                open_tour(&from, between).first().map(|&k| open[k])
-            }
-        }
-    }
-
-    /// The previous plan shifted one step with a braking terminal control.
-    fn shifted_controls(&self, x: &AgentState) -> Option<Vec<Vec3>> {
-        let prev = self.previous.as_ref()?;
-        let mut controls: Vec<Vec3> = prev.iter().skip(1).copied().collect();
-        controls.truncate(self.settings.horizon);
-        while controls.len() < self.settings.horizon {
-            // Terminal control: brake from the end of the shifted plan.
-            let (_, states) = self.rollout_clipped(x, &controls);
-            let last = states.last().copied().unwrap_or(*x);
-            controls.push(self.agent.braking_control(&last));
-        }
-        Some(self.rollout_clipped(x, &controls).0)
-    }
-
-    /// A straight pursuit of `target` (per axis: the speed that closes the gap in two steps,
-    /// within the limits), used as a warm-start candidate. With `keep_out`, each step aims at
-    /// `corner_aim` instead of the target.
-    fn pursuit_controls(&self, x: &AgentState, target: &Vec3, keep_out: &[Aabb]) -> Vec<Vec3> {
-        let a = &self.agent;
-        let mut state = *x;
-        let mut out = Vec::with_capacity(self.settings.horizon);
-        for _ in 0..self.settings.horizon {
-            let mut u = [0.0; 3];
-            let target = corner_aim(&state.position, target, keep_out);
-            for k in 0..3 {
-                // Position after the next step is p + dT v; aim the velocity after it at the target.
-                let gap = target[k] - (state.position[k] + a.dt * state.velocity[k]);
-                let v_want = (gap / (2.0 * a.dt)).clamp(-a.v_max, a.v_max);
-                u[k] = (v_want - a.phi * state.velocity[k]) / a.gamma;
-            }
-            let u = a.clip_control(&state, &u);
-            state = a.step(&state, &u);
-            out.push(u);
-        }
-        out
-    }
-
-    /// Rolls `controls` out from `x`, clipping each to the force and speed limits on the way.
-    fn rollout_clipped(&self, x: &AgentState, controls: &[Vec3]) -> (Vec<Vec3>, Vec<AgentState>) {
-        let mut state = *x;
-        let mut out_u = Vec::with_capacity(controls.len());
-        let mut out_x = Vec::with_capacity(controls.len());
-        for u in controls {
-            let u = self.agent.clip_control(&state, u);
-            state = self.agent.step(&state, &u);
-            out_u.push(u);
-            out_x.push(state);
-        }
-        (out_u, out_x)
     }
 }
 
