@@ -36,7 +36,7 @@ fn exit<E: std::fmt::Display>(what: &str, result: Result<(), E>, code: impl Fn(&
 
 /// Why `planner simulate` did not write its outputs.
 #[derive(Debug, thiserror::Error)]
-pub enum SimulateError {
+pub(crate) enum SimulateError {
     /// Exit status 2.
     #[error(transparent)]
     Options(#[from] crate::mission::OptionsError),

@@ -19,7 +19,7 @@ use super::procs::{self, Monitor, Pipeline};
 use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 
 /// Per-hop p99 the pipeline should meet under load with event wake-ups [us].
-pub const TARGET_HOP_P99_US: f64 = 100.0;
+pub(crate) const TARGET_HOP_P99_US: f64 = 100.0;
 
 /// Settings of one `bench ipc` invocation; every field has a default.
 #[derive(Clone, Debug)]
@@ -67,7 +67,7 @@ impl Default for IpcSettings {
 }
 
 /// Latency quantiles of one hop [us] (the table prints p50 / p99 / p99.9 / max).
-pub type Latency = runtime::Quantiles;
+pub(crate) type Latency = runtime::Quantiles;
 
 /// CPU used by one process over the measured samples.
 #[derive(Clone, Copy, Debug, Default, Serialize)]

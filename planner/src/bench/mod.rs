@@ -16,7 +16,7 @@ pub use runtime::Quantiles;
 /// The default before issue 14, to compare against: `V(n)` by a position inside the cuboid, `x*`
 /// the centroid of the nearest, no tick budget (`--credit cuboid --no-sweep --visit-order nearest
 /// --tick-budget-ms 0`).
-pub fn old_default() -> crate::mission::PlannerOptions {
+pub(crate) fn old_default() -> crate::mission::PlannerOptions {
     crate::mission::PlannerOptions {
         credit: crate::mission::credit::Credit::Cuboid,
         sweep: false,
@@ -46,7 +46,7 @@ impl SplitMix64 {
 }
 
 /// Writes `text` to `path` atomically, creating its directory.
-pub fn write_file(path: &std::path::Path, text: &str) -> std::io::Result<()> {
+pub(crate) fn write_file(path: &std::path::Path, text: &str) -> std::io::Result<()> {
     runtime::write_atomic(path, text.as_bytes())
 }
 
@@ -90,7 +90,7 @@ impl From<&str> for BenchError {
 
 impl BenchError {
     /// 2 for bad input (as clap's own usage errors), 1 for a run that failed.
-    pub fn exit_code(&self) -> std::process::ExitCode {
+    pub(crate) fn exit_code(&self) -> std::process::ExitCode {
         match self {
             BenchError::Usage(_) | BenchError::Scenario(_) => std::process::ExitCode::from(2),
             _ => std::process::ExitCode::FAILURE,
@@ -99,7 +99,7 @@ impl BenchError {
 }
 
 /// Writes `text` to `path` (atomically) and says where.
-pub fn write_output(path: &std::path::Path, text: &str) -> Result<(), BenchError> {
+pub(crate) fn write_output(path: &std::path::Path, text: &str) -> Result<(), BenchError> {
     write_file(path, text).map_err(|source| BenchError::Write { path: path.to_path_buf(), source })?;
     eprintln!("[out] {}", path.display());
     Ok(())

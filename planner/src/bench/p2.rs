@@ -10,17 +10,18 @@ use crate::search::Formulation;
 use crate::simulate::simulate;
 
 /// The four configurations, from the paper as written to the default.
-pub const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "compact+prune+warm"];
+pub(crate) const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "compact+prune+warm"];
 
 /// Extra configurations that separate the effect of the HiGHS settings from the formulation.
 /// `paper-as-written` is [`PlannerOptions::paper`]: also the paper's cell-sized cuboids and
 /// avoidance at the samples only.
 /// `old-default` is the default before issue 14 ([`super::old_default`]).
-pub const EXTRA_CONFIGURATIONS: [&str; 4] = ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written", "old-default"];
+pub(crate) const EXTRA_CONFIGURATIONS: [&str; 4] =
+    ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written", "old-default"];
 
 /// `paper` is the paper's model solved off the shelf (HiGHS defaults, one thread); the others use
 /// the real-time HiGHS settings unless their name says otherwise.
-pub fn options_for(name: &str) -> PlannerOptions {
+pub(crate) fn options_for(name: &str) -> PlannerOptions {
     if name == "paper-as-written" {
         return PlannerOptions::paper();
     }

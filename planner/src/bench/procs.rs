@@ -47,13 +47,13 @@ pub fn spawn(program: &Path, args: &[String], cpus: &[usize], log: &Path) -> Res
 
 /// CPU time of a process's main thread (the IPC thread in all three processes) [ns], from
 /// `/proc/<pid>/task/<pid>/schedstat` (nanosecond accounting, unlike the tick-based `stat`).
-pub fn main_thread_cpu_ns(pid: u32) -> Option<u64> {
+pub(crate) fn main_thread_cpu_ns(pid: u32) -> Option<u64> {
     let text = std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/schedstat")).ok()?;
     text.split_whitespace().next()?.parse().ok()
 }
 
 /// utime + stime of the whole process (every thread) [ns], from `/proc/<pid>/stat`.
-pub fn process_cpu_ns(pid: u32) -> Option<u64> {
+pub(crate) fn process_cpu_ns(pid: u32) -> Option<u64> {
     let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
     let rest = &text[text.rfind(')')? + 2..];
@@ -90,7 +90,7 @@ pub fn wait_for(child: &mut Child, limit: Duration) -> bool {
 
 /// The benchmark's own view of a run: a command subscriber, drained by polling (it is not on the
 /// latency path), that tracks the newest state answered.
-pub struct Monitor {
+pub(crate) struct Monitor {
     pub prefix: String,
     // Field order = drop order: ports before the node.
     commands: Receiver<CommandSample>,
@@ -132,7 +132,7 @@ impl Monitor {
 }
 
 /// The pipeline's three processes of one benchmark run.
-pub struct Pipeline {
+pub(crate) struct Pipeline {
     pub planner: Child,
     pub controller: Child,
     pub estimator: Child,

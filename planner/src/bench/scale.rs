@@ -14,10 +14,10 @@ use crate::search::VisitOrder;
 use crate::simulate::simulate;
 
 /// Side of the square area of the worlds [m] (issue 14 item 4).
-pub const AREA_SIDE_M: f64 = 900.0;
+pub(crate) const AREA_SIDE_M: f64 = 900.0;
 
 /// Seeds of the worlds unless `--seeds` says otherwise.
-pub const DEFAULT_SEEDS: [u64; 1] = [1];
+pub(crate) const DEFAULT_SEEDS: [u64; 1] = [1];
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -42,7 +42,7 @@ impl Default for ScaleConfig {
 /// Configurations of `bench scale`: `default` is [`PlannerOptions::default`]; `old-default` the
 /// default before issue 14 ([`super::old_default`]); `tour` and `no-budget` change one setting of
 /// the default; `qp-polish` adds the QP polish to it.
-pub const CONFIGURATIONS: [&str; 5] = ["default", "old-default", "tour", "no-budget", "qp-polish"];
+pub(crate) const CONFIGURATIONS: [&str; 5] = ["default", "old-default", "tour", "no-budget", "qp-polish"];
 
 pub fn options_for(name: &str) -> Option<PlannerOptions> {
     let d = PlannerOptions::default();

@@ -19,7 +19,7 @@ use crate::cli::NodeArgs;
 use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 
 /// Planner RSS growth allowed after the first ticks [KiB].
-pub const TARGET_RSS_GROWTH_KIB: u64 = 1024;
+pub(crate) const TARGET_RSS_GROWTH_KIB: u64 = 1024;
 
 /// Settings of one soak; every field has a default.
 #[derive(Clone, Debug)]

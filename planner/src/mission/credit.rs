@@ -28,7 +28,7 @@ pub enum Credit {
 
 /// The camera's record along the measured path, for [`Credit::Footprint`].
 #[derive(Clone, Debug)]
-pub struct CameraCredit {
+pub(crate) struct CameraCredit {
     imaging: Imaging,
     dt: f64,
     /// The previous measured position: the segment from it to the next one is imaged.
@@ -42,7 +42,7 @@ impl CameraCredit {
     }
 
     /// The faces of a new map, keeping what was imaged of the faces both maps know.
-    pub fn on_new_map(&mut self, scn: &Scenario) {
+    pub(crate) fn on_new_map(&mut self, scn: &Scenario) {
         let mut next = Imaging::new(scn, &CoverageSettings::default());
         next.inherit(&self.imaging);
         self.imaging = next;
@@ -51,7 +51,7 @@ impl CameraCredit {
     /// The next measured position: images the step's segment from the previous one (a single
     /// sample for the first). `margin_m` bounds the estimate's error (0 on an exact state); see
     /// [`Imaging::image`].
-    pub fn observe(&mut self, p: &Vec3, margin_m: f64) {
+    pub(crate) fn observe(&mut self, p: &Vec3, margin_m: f64) {
         match self.last {
             Some(from) => self.imaging.image_segment(&from, p, self.dt, margin_m),
             None => self.imaging.image(p, margin_m),
@@ -68,7 +68,7 @@ impl CameraCredit {
 /// `V(n)` on the ground truth for the summary: with [`Credit::Footprint`], the cells that the
 /// camera coverage's `grids` show imaged (occluded points aside); with [`Credit::Cuboid`], the
 /// cuboids containing a flown search position (`inside`, computed by the caller).
-pub fn credited_on(credit: Credit, cuboids: &[SearchCuboid], grids: &[FaceGrid], inside: Vec<bool>) -> Vec<bool> {
+pub(crate) fn credited_on(credit: Credit, cuboids: &[SearchCuboid], grids: &[FaceGrid], inside: Vec<bool>) -> Vec<bool> {
     match credit {
         Credit::Cuboid => inside,
         Credit::Footprint => cuboids.iter().map(|c| cell_done(grids, c.face, &c.cell)).collect(),

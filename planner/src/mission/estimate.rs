@@ -15,12 +15,12 @@ use crate::model::geometry::Aabb;
 
 /// An innovation beyond this many sigmas on any axis resets the filter to the measurement (the
 /// vehicle did not move as the model says: a resumed estimator, a braking failsafe, a bad model).
-pub const RESET_GATE_SIGMAS: f64 = 5.0;
+pub(crate) const RESET_GATE_SIGMAS: f64 = 5.0;
 /// The margins follow the wire's sigma rounded up to this step [m], so that a sigma that jitters
 /// (a real estimator's covariance) does not rebuild the search model every tick.
-pub const SIGMA_STEP_M: f64 = 0.05;
+pub(crate) const SIGMA_STEP_M: f64 = 0.05;
 /// Smallest width a shrunk cuboid keeps on each axis [m] (the MPC still has a target).
-pub const MIN_TARGET_WIDTH_M: f64 = 0.01;
+pub(crate) const MIN_TARGET_WIDTH_M: f64 = 0.01;
 
 /// How the estimate is filtered and how wide its margins are.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,7 +57,7 @@ pub struct EstimateMargins {
 impl EstimateMargins {
     /// `k sigma_ss` for the keep-out boxes; `k sigma_ss` plus two sigmas of one filter update (the
     /// estimate lands within that of where the plan put it) for the MPC's targets.
-    pub fn for_sigma(sigma_m: f64, s: &EstimateSettings) -> Self {
+    pub(crate) fn for_sigma(sigma_m: f64, s: &EstimateSettings) -> Self {
         if sigma_m <= 0.0 {
             return Self::default();
         }
@@ -76,7 +76,7 @@ impl EstimateMargins {
 
 /// Steady state `(P-, P)` of the scalar filter with measurement variance `r` and per-step process
 /// variance `q`: `P- = P + q`, `P = P- r / (P- + r)`, so `P-^2 - q P- - q r = 0`.
-pub fn steady_state_variance(r: f64, q: f64) -> (f64, f64) {
+pub(crate) fn steady_state_variance(r: f64, q: f64) -> (f64, f64) {
     let prior = 0.5 * (q + (q * q + 4.0 * q * r).sqrt());
     if prior <= 0.0 {
         return (0.0, 0.0);
@@ -102,7 +102,7 @@ pub fn shrunk(b: &Aabb, m: f64) -> Aabb {
 
 /// The scalar Kalman filter per axis over the position row of (agent_dynamics).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct PositionFilter {
+pub(crate) struct PositionFilter {
     /// The last state's sequence, its filtered state (measured velocity) and the position variance.
     last: Option<(u64, AgentState, f64)>,
     /// Resets by the innovation gate.

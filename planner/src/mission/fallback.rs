@@ -83,7 +83,7 @@ impl Fallback {
     }
 
     /// [`super::safety::is_safe`] on this fallback's boxes.
-    pub fn is_safe(&self, x: &AgentState, t: &Trajectory) -> bool {
+    pub(crate) fn is_safe(&self, x: &AgentState, t: &Trajectory) -> bool {
         super::safety::is_safe(&x.position, &t.states[..t.len], &self.keep_out, &self.bounds, self.segment_avoidance)
     }
 }

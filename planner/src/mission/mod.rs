@@ -42,7 +42,7 @@ pub fn grown_keep_out(scn: &Scenario) -> Vec<Aabb> {
 
 /// Boxes the agent must keep out of, grown by the safety margin plus `extra_m` (the estimate's
 /// error, [`estimate::EstimateMargins::keep_out_extra_m`]).
-pub fn grown_keep_out_with(scn: &Scenario, extra_m: f64) -> Vec<Aabb> {
+pub(crate) fn grown_keep_out_with(scn: &Scenario, extra_m: f64) -> Vec<Aabb> {
     scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin + extra_m)).collect()
 }
 
@@ -53,7 +53,7 @@ pub fn box_label(kind: &str, b: &Aabb) -> String {
 }
 
 /// Names of the boxes of [`grown_keep_out`], in its order, for messages.
-pub fn keep_out_labels(scn: &Scenario) -> Vec<String> {
+pub(crate) fn keep_out_labels(scn: &Scenario) -> Vec<String> {
     scn.obstacles
         .iter()
         .map(|b| box_label("the obstacle", b))

@@ -60,7 +60,7 @@ pub struct PlannerOptions {
 
 /// Default of [`PlannerOptions::tick_budget_ms`] [ms]: the p99 goal of issue 14 (50 ms) less a
 /// margin for HiGHS' overshoot past its limit (it checks between nodes) and the rollout.
-pub const DEFAULT_TICK_BUDGET_MS: f64 = 40.0;
+pub(crate) const DEFAULT_TICK_BUDGET_MS: f64 = 40.0;
 
 impl Default for PlannerOptions {
     fn default() -> Self {
@@ -213,7 +213,7 @@ impl PlannerOptions {
 /// no visit is given up for the gap's sake. With negligible rewards (the paper's fig6 weights,
 /// `c = 0.001`) only the distance term steers, and the gap is `a * 1 m^2`: a plan within 1 m^2 of
 /// the optimum's averaged squared distance to the target (docs/performance.md, rung 6).
-pub fn real_time_abs_gap(weights: [f64; 3]) -> f64 {
+pub(crate) fn real_time_abs_gap(weights: [f64; 3]) -> f64 {
     let [a, _, c] = weights;
     if c >= 0.01 {
         (0.5 * c).min(1.0)

@@ -7,7 +7,7 @@ use crate::model::geometry::{dist, Aabb, Vec3};
 /// Samples (and by default the segments between them) clear of every keep-out box, already grown
 /// by the safety margin, and inside the surveillance bounds. A hair of slack (0.1 mm) keeps a plan
 /// that touches a grown face, as the MILP's `>=` rows allow, from counting as a contact.
-pub fn is_safe(x0: &Vec3, states: &[AgentState], keep_out: &[Aabb], bounds: &Aabb, segments: bool) -> bool {
+pub(crate) fn is_safe(x0: &Vec3, states: &[AgentState], keep_out: &[Aabb], bounds: &Aabb, segments: bool) -> bool {
     let mut prev = *x0;
     for s in states {
         let p = s.position;
@@ -27,7 +27,7 @@ pub fn is_safe(x0: &Vec3, states: &[AgentState], keep_out: &[Aabb], bounds: &Aab
 
 /// The braking path after the first step of `states`: that step, then braking until the speed is
 /// below 0.1 m/s (at most `max_steps` steps).
-pub fn stopping_path(agent: &AgentModel, first: &AgentState, max_steps: usize) -> Vec<AgentState> {
+pub(crate) fn stopping_path(agent: &AgentModel, first: &AgentState, max_steps: usize) -> Vec<AgentState> {
     let mut path = vec![*first];
     let mut s = *first;
     for _ in 0..max_steps {
@@ -44,7 +44,7 @@ pub fn stopping_path(agent: &AgentModel, first: &AgentState, max_steps: usize) -
 /// that holds every box within `sensing_range` of the measured position `x0`, the braking path from
 /// `first` must stay within that range less the `margin` the boxes were grown by (a grown box can
 /// reach a point only if its box is within `margin` of it), and clear of the known boxes.
-pub fn commits_within(
+pub(crate) fn commits_within(
     agent: &AgentModel,
     x0: &AgentState,
     first: &AgentState,

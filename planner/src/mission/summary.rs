@@ -185,7 +185,7 @@ pub struct FlownPath {
 
 /// What the planner side knows, for the summary.
 #[derive(Clone, Debug, Default)]
-pub struct PlannerFacts {
+pub(crate) struct PlannerFacts {
     pub assessment_steps: usize,
     pub search_steps: usize,
     pub tick_ms: Vec<f64>,
@@ -205,7 +205,7 @@ pub struct PlannerFacts {
 }
 
 /// The summary of a mission flown on `scn` (the ground truth) with `cuboids` (its search cuboids).
-pub fn summarize(
+pub(crate) fn summarize(
     scn: &Scenario,
     options: &super::PlannerOptions,
     cuboids: &[SearchCuboid],
@@ -325,7 +325,7 @@ pub fn flown_camera_coverage(scn: &Scenario, path: &FlownPath) -> CameraCoverage
 }
 
 /// Per cuboid: a position of the flown search phase lies inside it (`V(n)` on the ground truth).
-pub fn visited_on(cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<bool> {
+pub(crate) fn visited_on(cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<bool> {
     let mut visited = vec![false; cuboids.len()];
     for (p, _) in path.positions.iter().zip(&path.search).filter(|(_, s)| **s) {
         for (c, v) in cuboids.iter().zip(visited.iter_mut()) {
@@ -346,7 +346,7 @@ fn labelled_boxes(scn: &Scenario) -> Vec<(Aabb, String)> {
 }
 
 /// Minimum signed distance of the flown polyline to the boxes [m], and its first contact.
-pub fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) -> (f64, Option<Contact>) {
+pub(crate) fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) -> (f64, Option<Contact>) {
     let mut best = f64::INFINITY;
     let mut contact: Option<Contact> = None;
     for (b, _) in boxes {

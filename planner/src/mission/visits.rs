@@ -21,7 +21,7 @@ impl Visits {
     }
 
     /// Takes over the flags of `boxes` (a checkpoint's), matched box by box.
-    pub fn restore(&mut self, boxes: &[(Aabb, bool)]) {
+    pub(crate) fn restore(&mut self, boxes: &[(Aabb, bool)]) {
         for (c, v) in self.cuboids.iter().zip(self.visited.iter_mut()) {
             *v |= boxes.iter().any(|(b, bv)| *bv && *b == c.bounds);
         }
@@ -34,7 +34,7 @@ impl Visits {
     /// `V(n) = 1` for every cuboid containing the estimated position `p` with `margin_m` to spare on
     /// every side (the estimate's error, `mission::estimate`; 0 with an exact state); returns how
     /// many were new. A cuboid thinner than `2 margin_m` is not credited from this sample.
-    pub fn observe(&mut self, p: &Vec3, margin_m: f64) -> usize {
+    pub(crate) fn observe(&mut self, p: &Vec3, margin_m: f64) -> usize {
         let mut new = 0;
         for (c, v) in self.cuboids.iter().zip(self.visited.iter_mut()) {
             if !*v && c.bounds.contains(p, 1e-9 - margin_m) {
@@ -47,7 +47,7 @@ impl Visits {
 
     /// `V(n) = 1` for every cuboid whose cell `camera` has imaged ([`super::credit::Credit::Footprint`]);
     /// returns how many were new.
-    pub fn observe_camera(&mut self, camera: &mut super::credit::CameraCredit) -> usize {
+    pub(crate) fn observe_camera(&mut self, camera: &mut super::credit::CameraCredit) -> usize {
         let mut new = 0;
         for (c, v) in self.cuboids.iter().zip(self.visited.iter_mut()) {
             if !*v && camera.credits(c) {

@@ -10,7 +10,7 @@
 /// Tangent points covering `[lo, hi]`: 0, then +-`first`, growing by `growth` outwards until past
 /// the range. Between `g` and `growth * g` the under-estimate is at most `((growth - 1) g)^2 / 4`,
 /// a fraction `(growth - 1)^2 / (growth + 1)^2` of `s^2` at the midpoint (1/9 for 2, 1/4 for 3).
-pub fn tangent_points(lo: f64, hi: f64, first: f64, growth: f64) -> Vec<f64> {
+pub(crate) fn tangent_points(lo: f64, hi: f64, first: f64, growth: f64) -> Vec<f64> {
     let mut pts = vec![0.0];
     let mut g = first;
     // Positive side, up to the first point beyond `hi`.
@@ -44,7 +44,7 @@ pub fn tangent_points(lo: f64, hi: f64, first: f64, growth: f64) -> Vec<f64> {
 }
 
 /// Largest under-estimate of `s^2` by the tangents `pts` for `s` in `[lo, hi]`.
-pub fn max_error(pts: &[f64], lo: f64, hi: f64) -> f64 {
+pub(crate) fn max_error(pts: &[f64], lo: f64, hi: f64) -> f64 {
     let mut err: f64 = 0.0;
     for w in pts.windows(2) {
         // Only intervals that meet [lo, hi] matter.
@@ -63,7 +63,7 @@ pub fn max_error(pts: &[f64], lo: f64, hi: f64) -> f64 {
 }
 
 /// Epigraph value for `s`: the largest tangent (what the LP sets `e` to at the optimum).
-pub fn epigraph_value(pts: &[f64], s: f64) -> f64 {
+pub(crate) fn epigraph_value(pts: &[f64], s: f64) -> f64 {
     pts.iter().map(|g| 2.0 * g * s - g * g).fold(f64::NEG_INFINITY, f64::max)
 }
 

@@ -7,18 +7,17 @@ use crate::milp::{solve_qp, SolveStatus, SolverSettings};
 
 /// A polished solution.
 #[derive(Clone, Debug)]
-pub struct Polished {
+pub(crate) struct Polished {
     /// Column values of `model.milp` (epigraph columns carry no meaning).
     pub x: Vec<f64>,
-    /// The exact objective (mission_objective) of the MILP's solution and of the polished one.
-    pub objective_before: f64,
+    /// The exact objective (mission_objective) of the polished solution (at most that of the MILP's).
     pub objective_after: f64,
 }
 
 /// The exact (mission_objective) of a solution `x` of `model`:
 /// `(a/T) sum_tau ||p_{t+tau+1} - x*||^2 + b sum_{tau>=1} ||u_{t+tau} - u_{t+tau-1}||^2 - c sum_n y_n`,
 /// the squares evaluated, not their tangent planes (every other cost of the model counts as built).
-pub fn exact_objective(model: &P2Model, pb: &P2Problem, x: &[f64]) -> f64 {
+pub(crate) fn exact_objective(model: &P2Model, pb: &P2Problem, x: &[f64]) -> f64 {
     let [wa, wb, _] = pb.weights;
     let w = wa / model.horizon as f64;
     let mut linear = model.milp.objective(x);
@@ -43,7 +42,7 @@ fn epigraph_columns(model: &P2Model) -> impl Iterator<Item = usize> + '_ {
 
 /// Fixes the binaries of `x` (a MILP solution of `model`), replaces the epigraphs by the exact
 /// squares and solves that QP. `None` when the QP fails or does not improve the exact objective.
-pub fn polish(model: &P2Model, pb: &P2Problem, x: &[f64], settings: &SolverSettings) -> Option<Polished> {
+pub(crate) fn polish(model: &P2Model, pb: &P2Problem, x: &[f64], settings: &SolverSettings) -> Option<Polished> {
     let [wa, wb, _] = pb.weights;
     let w = wa / model.horizon as f64;
     let mut qp = model.milp.clone();
@@ -101,7 +100,7 @@ pub fn polish(model: &P2Model, pb: &P2Problem, x: &[f64], settings: &SolverSetti
     }
     let before = exact_objective(model, pb, x);
     let after = exact_objective(model, pb, &sol.x);
-    (after <= before).then_some(Polished { x: sol.x, objective_before: before, objective_after: after })
+    (after <= before).then_some(Polished { x: sol.x, objective_after: after })
 }
 
 #[cfg(test)]
@@ -136,8 +135,9 @@ mod tests {
         let p = polish(&model, &pb, &milp.x, &settings).expect("the fixed-binary QP solves");
         // The tangent planes under-estimate each square: the MILP's own objective is below its
         // exact one, and the QP over the same binaries can only lower the exact one.
-        assert!(milp.objective <= p.objective_before + 1e-6, "{} vs {}", milp.objective, p.objective_before);
-        assert!(p.objective_after <= p.objective_before, "{} -> {}", p.objective_before, p.objective_after);
+        let before = exact_objective(&model, &pb, &milp.x);
+        assert!(milp.objective <= before + 1e-6, "{} vs {before}", milp.objective);
+        assert!(p.objective_after <= before, "{before} -> {}", p.objective_after);
         assert!(model.milp.max_violation(&p.x) <= 1e-6);
         assert_eq!(model.planned_visits(&p.x), model.planned_visits(&milp.x), "the binaries stay fixed");
         assert!(p.objective_after.is_finite() && (p.objective_after - exact_objective(&model, &pb, &p.x)).abs() < 1e-9);

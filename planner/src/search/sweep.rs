@@ -13,17 +13,17 @@
 use crate::model::geometry::{dist, Vec3};
 
 /// Weight of a height change in the visiting order [m of path per m of height].
-pub const ROW_WEIGHT: f64 = 1.5;
+pub(crate) const ROW_WEIGHT: f64 = 1.5;
 /// Weight of a turn in the visiting order [m of path per unit of `1 - cos(turn)`]: a 90 deg turn
 /// from full speed costs about five steps of 15 m, a reversal twice that.
-pub const TURN_WEIGHT: f64 = 80.0;
+pub(crate) const TURN_WEIGHT: f64 = 80.0;
 /// A polyline vertex is passed straight on when the turn there is below this angle's cosine (20 deg).
 const STRAIGHT_COS: f64 = 0.94;
 
 /// The cost of going from `a` to `b` in the visiting order: the path length `path_m`, plus
 /// [`ROW_WEIGHT`] times the height change, plus [`TURN_WEIGHT`] times `1 - cos` of the turn from
 /// `heading` (the direction of travel at `a`, if any) to `b`.
-pub fn order_cost(path_m: f64, a: &Vec3, b: &Vec3, heading: Option<&Vec3>) -> f64 {
+pub(crate) fn order_cost(path_m: f64, a: &Vec3, b: &Vec3, heading: Option<&Vec3>) -> f64 {
     let turn = heading.map_or(0.0, |h| {
         let d = [0, 1, 2].map(|k| b[k] - a[k]);
         let (hl, dl) = (dist(h, &[0.0; 3]), dist(&d, &[0.0; 3]));
@@ -38,7 +38,7 @@ pub fn order_cost(path_m: f64, a: &Vec3, b: &Vec3, heading: Option<&Vec3>) -> f6
 
 /// Up to `k` cuboids from `first` on, greedily by [`order_cost`] from the previous one (heading
 /// along the leg into it; into `first` from `p`), among `open` (indices into `centres`).
-pub fn greedy_order(p: &Vec3, first: usize, open: &[usize], centres: &[Vec3], k: usize) -> Vec<usize> {
+pub(crate) fn greedy_order(p: &Vec3, first: usize, open: &[usize], centres: &[Vec3], k: usize) -> Vec<usize> {
     let mut order = vec![first];
     let mut left: Vec<usize> = open.iter().copied().filter(|&n| n != first).collect();
     let mut from = *p;

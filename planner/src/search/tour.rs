@@ -31,7 +31,7 @@ impl VisitOrder {
 
 /// An open tour from the UAV through `n` nodes: `from_start[i]` is the path length from the UAV
 /// to node `i`, `between(i, j)` from node `i` to node `j`. Returns the node order.
-pub fn open_tour(from_start: &[f64], between: impl Fn(usize, usize) -> f64) -> Vec<usize> {
+pub(crate) fn open_tour(from_start: &[f64], between: impl Fn(usize, usize) -> f64) -> Vec<usize> {
     let n = from_start.len();
     if n <= 1 {
         return (0..n).collect();

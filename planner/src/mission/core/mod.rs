@@ -30,9 +30,9 @@ mod estimate_input;
 mod search_flight;
 
 /// A waypoint counts as passed within this L1 distance [m] beyond the plan's own visit distance.
-pub const WAYPOINT_REACHED_M: f64 = 5.0;
+pub(crate) const WAYPOINT_REACHED_M: f64 = 5.0;
 /// P1 re-plans of one mission at most; the assessment then ends and the search flies the map as it is.
-pub const MAX_P1_REPLANS: usize = 20;
+pub(crate) const MAX_P1_REPLANS: usize = 20;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MissionPhase {
@@ -228,7 +228,7 @@ impl MissionCore {
 
     /// P1 re-plans in real time: the solve gets `time_limit_s` and the plan takes over
     /// `lookahead` states after the one it was started at (the vehicle flies on meanwhile).
-    pub fn set_replan_timing(&mut self, lookahead: u64, time_limit_s: f64) {
+    pub(crate) fn set_replan_timing(&mut self, lookahead: u64, time_limit_s: f64) {
         self.assessment.lookahead = lookahead.max(1);
         self.assessment.replan_time_limit_s = time_limit_s;
     }

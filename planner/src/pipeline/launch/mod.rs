@@ -228,7 +228,7 @@ pub enum LaunchError {
 }
 
 impl LaunchError {
-    pub fn exit_code(&self) -> ExitCode {
+    pub(crate) fn exit_code(&self) -> ExitCode {
         match self {
             LaunchError::Scenario(_) | LaunchError::Options(_) | LaunchError::Layout(_) | LaunchError::Input(_) => ExitCode::from(2),
             _ => ExitCode::FAILURE,

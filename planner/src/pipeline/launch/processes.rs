@@ -16,7 +16,7 @@ use crate::cli::{NodeArgs, Vehicle};
 use crate::scenario::Scenario;
 
 /// Where each process writes its report (its flight log beside it).
-pub struct RunFiles {
+pub(crate) struct RunFiles {
     pub planner: PathBuf,
     pub checkpoint: PathBuf,
     pub controller: PathBuf,
@@ -27,7 +27,7 @@ pub struct RunFiles {
 }
 
 impl RunFiles {
-    pub fn in_dir(dir: &Path) -> Self {
+    pub(crate) fn in_dir(dir: &Path) -> Self {
         RunFiles {
             planner: dir.join("planner_report.json"),
             checkpoint: dir.join("planner_checkpoint.json"),

@@ -11,14 +11,14 @@ use crate::model::geometry::Vec3;
 
 /// One published state.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RecordedState {
+pub(crate) struct RecordedState {
     pub sequence: u64,
     pub position: Vec3,
     pub velocity: Vec3,
 }
 
 #[derive(Default)]
-pub struct StateRecorder {
+pub(crate) struct StateRecorder {
     /// By sequence: a restarted publisher that sends a sequence again replaces it.
     states: BTreeMap<u64, RecordedState>,
     /// Valid-flag 0 samples (e.g. the bridge with the autopilot lost): not part of the path.

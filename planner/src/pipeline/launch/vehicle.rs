@@ -78,7 +78,7 @@ fn events(v: &Value) -> Vec<VehicleEvent> {
 }
 
 /// The vehicle's statistics from the bridge's report and, if given, the mock's.
-pub fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats {
+pub(crate) fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats {
     let mock = mock.and_then(read).map(|m| MockView {
         offboard_setpoint_rate_hz: num(&m, &["setpoints", "offboard_rate_hz"]),
         offboard_largest_gap_ms: num(&m, &["setpoints", "offboard_largest_gap_ms"]),

@@ -65,7 +65,7 @@ impl NodeSettings {
     }
 
     /// States flown while a P1 re-plan solves: the plan takes over this many states ahead.
-    pub fn replan_lookahead(&self) -> u64 {
+    pub(crate) fn replan_lookahead(&self) -> u64 {
         (self.replan_time_limit_s * 1e3 / self.timing.tick_ms).ceil() as u64 + 1
     }
 }
@@ -228,7 +228,7 @@ impl PlannerNode {
     /// Benchmark hook (`--answer-immediately`): answers a valid state at once with a braking hold
     /// (status `hold`, cause `none`), no solve and no model, so `planner bench ipc` measures the
     /// pipeline's IPC without the solve.
-    pub fn answer_immediately(&mut self, s: &StateSample) {
+    pub(crate) fn answer_immediately(&mut self, s: &StateSample) {
         self.report.states_received += 1;
         let state = AgentState { position: s.position, velocity: s.velocity };
         let deadline_ns = s.monotonic_ns + self.settings.timing.deadline_offset_ns();
@@ -396,7 +396,7 @@ impl PlannerNode {
     /// to within milliseconds, so this is a hang, and every later state would get a fallback with
     /// no solver behind it. Returns what to report (the run stops, so a supervisor can restart
     /// the planner from its checkpoint), naming the state the solve was started from.
-    pub fn solver_hang(&self, now_ns: u64) -> Option<String> {
+    pub(crate) fn solver_hang(&self, now_ns: u64) -> Option<String> {
         let (sent_ns, limit_s, state) = self.step_in_flight?;
         let waited_s = now_ns.saturating_sub(sent_ns) as f64 * 1e-9;
         (waited_s > SOLVER_HANG_FACTOR * limit_s + SOLVER_HANG_GRACE_S).then(|| {
@@ -410,7 +410,7 @@ impl PlannerNode {
     }
 
     /// How long the IPC thread may sleep before it must call [`PlannerNode::poll`] again.
-    pub fn next_wake(&self, now_ns: u64) -> Duration {
+    pub(crate) fn next_wake(&self, now_ns: u64) -> Duration {
         if !self.outbox.is_empty() {
             return Duration::ZERO;
         }

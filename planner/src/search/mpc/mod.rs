@@ -49,7 +49,7 @@ pub struct MpcSettings {
 }
 
 /// The least time limit a solve gets under [`MpcSettings::tick_budget_s`] [s].
-pub const MIN_SOLVE_S: f64 = 0.005;
+pub(crate) const MIN_SOLVE_S: f64 = 0.005;
 
 /// Where a tick's plan came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -179,14 +179,14 @@ impl Mpc {
     }
 
     /// The normal axis of each cuboid's face (needed by `MpcSettings::sweep_lead_m`).
-    pub fn set_face_axes(&mut self, axes: Vec<usize>) {
+    pub(crate) fn set_face_axes(&mut self, axes: Vec<usize>) {
         if axes.len() == self.cuboids.len() {
             self.face_axes = axes;
         }
     }
 
     /// Names of the keep-out boxes used in unreachability reasons (e.g. "obstacle[2]").
-    pub fn set_keep_out_labels(&mut self, labels: Vec<String>) {
+    pub(crate) fn set_keep_out_labels(&mut self, labels: Vec<String>) {
         if labels.len() == self.keep_out.len() {
             for (c, r) in self.cuboids.iter().zip(self.unreachable.iter_mut()) {
                 if let Some(Unreachable::InsideKeepOut { .. }) = r {
