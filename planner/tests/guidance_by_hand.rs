@@ -1,0 +1,128 @@
+//! `search::guidance` on small grids computed by hand: the collision-free path lengths, the
+//! free cell chosen for a point inside a blocked cell, the carrot behind a wall, a goal inside a
+//! keep-out box, and a goal that no path reaches.
+//!
+//! Every grid has 2 m cells over `[0, 24] x [0, 20] x [0, 6]` (12 x 10 x 3 cells; cell `(i, j, l)`
+//! has its centre at `(2 i + 1, 2 j + 1, 2 l + 1)`). A cell is blocked when its centre lies within
+//! half a cell diagonal (`sqrt(3)` m) of a keep-out box. The keep-out boxes span every height, so
+//! the shortest paths stay in the layer of their ends, where a step to one of the 8 neighbours
+//! costs 2 m straight and `2 sqrt(2)` m diagonally: the grid distance of a move of `(dx, dy)`
+//! cells (`dx <= dy`) is `2 (sqrt(2) dx + (dy - dx))` m.
+
+use planner::model::geometry::{dist, Aabb, Vec3};
+use planner::search::guidance::Guidance;
+
+const CELL: f64 = 2.0;
+
+fn area() -> Aabb {
+    Aabb::new([0.0, 0.0, 0.0], [24.0, 20.0, 6.0])
+}
+
+/// Distances come from f32 fields: 1e-4 m is far below any difference a wrong cell would make.
+fn assert_close(got: f64, want: f64, what: &str) {
+    assert!((got - want).abs() <= 1e-4, "{what}: {got} m, by hand {want} m");
+}
+
+/// A thin wall at x = 11 (0.2 m thick) from below the grid to y = 14: it blocks the cells of
+/// column i = 5 for j = 0..=7 (centres y = 1..15, the last 1 m past its end, within sqrt(3));
+/// the gap is j = 8, 9. Target 0 at the centre of cell (1, 1, 1), target 1 at that of (10, 8, 1).
+fn wall_grid() -> Guidance {
+    let wall = Aabb::new([10.9, -1.0, -10.0], [11.1, 14.0, 10.0]);
+    Guidance::new(area(), &[wall], &[[3.0, 3.0, 3.0], [21.0, 17.0, 3.0]], CELL)
+}
+
+#[test]
+fn line_of_sight_is_blocked_by_the_wall_only() {
+    let g = wall_grid();
+    let p = [17.0, 3.0, 3.0];
+    assert!(!g.line_of_sight(&p, &[3.0, 3.0, 3.0]), "straight through the wall");
+    assert!(g.line_of_sight(&p, &[13.0, 15.0, 3.0]), "on the same side of the wall");
+    // Past the wall's end (y = 14): the segment to (11, 17) stays above y = 16.7 where x <= 11.1.
+    assert!(g.line_of_sight(&p, &[11.0, 17.0, 3.0]));
+    assert!(!g.line_of_sight(&p, &[9.0, 15.0, 3.0]), "crosses the wall at y = 11.9 .. 12.2");
+}
+
+#[test]
+fn a_visible_target_is_the_straight_line_and_its_centroid() {
+    let g = wall_grid();
+    let p = [17.0, 3.0, 3.0];
+    // The grid path of (2, 7) cells would be 2 (2 sqrt(2) + 5) = 15.66 m; in sight it is the
+    // straight line, sqrt(4^2 + 14^2) = 14.56 m.
+    assert_close(g.path_length(1, &p), 212f64.sqrt(), "target 1 in sight");
+    assert_eq!(g.target_point(1, &p), [21.0, 17.0, 3.0]);
+}
+
+#[test]
+fn the_path_round_the_wall_has_its_hand_computed_length() {
+    let g = wall_grid();
+    // From cell (8, 1) to cell (1, 1) through the gap at (5, 8): (3, 7) cells to (5, 8), then
+    // (4, 7): 2 (7 sqrt(2) + 7) m. The straight line would be 14 m.
+    let p = [17.0, 3.0, 3.0];
+    assert_close(g.path_length(0, &p), 14.0 * 2f64.sqrt() + 14.0, "from the centre of (8, 1)");
+    // From (13, 7) (cell (6, 3)): (1, 5) to (5, 8) then (4, 7): 2 (5 sqrt(2) + 7) m.
+    assert_close(g.path_length(0, &[13.0, 7.0, 3.0]), 10.0 * 2f64.sqrt() + 14.0, "from the centre of (6, 3)");
+}
+
+#[test]
+fn a_point_in_a_blocked_cell_at_the_grid_edge_uses_the_nearest_free_cell() {
+    let g = wall_grid();
+    // (11.4, 1.2, 3) is in blocked cell (5, 0, 1) on the grid's y = 0 edge. Of the free cells
+    // around it the centre (13, 1, 3) of (6, 0, 1) is nearest (sqrt(2.6) m; (13, 3, 3) and
+    // (9, 1, 3) are sqrt(5.8) m away). From there: (1, 8) cells to (5, 8), then (4, 7):
+    // 2 (5 sqrt(2) + 10) m, plus the sqrt(2.6) m to the point.
+    let p = [11.4, 1.2, 3.0];
+    assert!(!g.line_of_sight(&p, &[3.0, 3.0, 3.0]));
+    assert_close(g.path_length(0, &p), 10.0 * 2f64.sqrt() + 20.0 + 2.6f64.sqrt(), "from inside the wall's margin");
+}
+
+#[test]
+fn behind_the_wall_the_carrot_is_the_last_visible_cell_of_the_shortest_path() {
+    let g = wall_grid();
+    let p = [17.0, 3.0, 3.0];
+    // The steepest descent from (8, 1) runs (7, 2), (6, 3) .. (6, 7), (5, 8), (4, 7). All are in
+    // sight up to the gap cell (5, 8), centre (11, 17); (4, 7), centre (9, 15), is behind the wall.
+    let c = g.target_point(0, &p);
+    assert_eq!(c, [11.0, 17.0, 3.0]);
+    assert!(g.line_of_sight(&p, &c));
+}
+
+/// A goal inside a keep-out box: the box [9.2, 10.8]^2 blocks cells i, j in {4, 5}, so the goal
+/// (10.4, 10.2) sits in blocked cell (5, 5, 1), and the field starts from the free cell whose
+/// centre is nearest: (13, 11, 3) of (6, 5, 1), sqrt(2.6^2 + 0.8^2) = sqrt(7.4) m away (the next,
+/// (13, 9) and (11, 13), are sqrt(8.2) m away).
+fn boxed_goal_grid() -> Guidance {
+    let keep_out = Aabb::new([9.2, 9.2, -10.0], [10.8, 10.8, 10.0]);
+    Guidance::new(area(), &[keep_out], &[[10.4, 10.2, 3.0]], CELL)
+}
+
+#[test]
+fn a_goal_inside_a_keep_out_box_is_reached_through_its_nearest_free_cell() {
+    let g = boxed_goal_grid();
+    let p = [19.0, 11.0, 3.0];
+    assert!(!g.line_of_sight(&p, &[10.4, 10.2, 3.0]));
+    // Three straight cells from (9, 5) to (6, 5), plus the start cell's distance to the goal.
+    assert_close(g.path_length(0, &p), 6.0 + 7.4f64.sqrt(), "to the boxed goal");
+    // The descent ends at the start cell (every neighbour is farther from the goal): the carrot
+    // is its centre, not a cell beyond it.
+    assert_eq!(g.target_point(0, &p), [13.0, 11.0, 3.0]);
+}
+
+#[test]
+fn a_goal_no_path_reaches_has_an_infinite_length_and_the_carrot_stays_put() {
+    // A closed ring of thin walls at x = 7, x = 15, y = 7 and y = 15 (each blocking one row or
+    // column of cells, 3..=7 of the other axis) round the goal (11, 11, 3) in cell (5, 5, 1).
+    let ring = [
+        Aabb::new([6.9, 6.9, -10.0], [7.1, 15.1, 10.0]),
+        Aabb::new([14.9, 6.9, -10.0], [15.1, 15.1, 10.0]),
+        Aabb::new([6.9, 6.9, -10.0], [15.1, 7.1, 10.0]),
+        Aabb::new([6.9, 14.9, -10.0], [15.1, 15.1, 10.0]),
+    ];
+    let g = Guidance::new(area(), &ring, &[[11.0, 11.0, 3.0]], CELL);
+    let p = [21.0, 11.0, 3.0];
+    assert_eq!(g.path_length(0, &p), f64::INFINITY);
+    // No cell outside the ring is nearer the goal than another: the carrot is the UAV's own cell.
+    assert_eq!(g.target_point(0, &p), [21.0, 11.0, 3.0]);
+    // Inside the ring the goal is reached as usual: in sight, the straight line.
+    let inside: Vec3 = [9.0, 13.0, 3.0];
+    assert_close(g.path_length(0, &inside), dist(&inside, &[11.0, 11.0, 3.0]), "inside the ring");
+}
