@@ -4,7 +4,9 @@
 //! both settings, each solved to optimality (no time limit, gap 0), with the tick's own target,
 //! visited flags and incumbent (the MPC's rolling-horizon start: the previous plan shifted one
 //! step with a braking terminal control; braking when there is none or it is infeasible). The
-//! optimum with the boxes must equal the optimum without them at every tick.
+//! optimum with the boxes must equal the optimum without them at every tick. Two runs are
+//! replayed: one flown with the boxes (the default) and one flown with `--no-incumbent-prune`
+//! (`PlannerOptions::incumbent_prune = false`), so the states of both configurations are checked.
 
 use std::path::Path;
 
@@ -64,24 +66,17 @@ fn braking(agent: &AgentModel, x: &AgentState, horizon: usize) -> Vec<Vec3> {
         .collect()
 }
 
-#[test]
-fn incumbent_boxes_keep_the_optimum_at_every_state_of_a_fig6_run() {
-    let scn = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-fig6.toml")).expect("the bundled scenario");
+/// Flies fig6 in-process with the default settings except `incumbent_prune`, and returns every
+/// tick's state with what the MPC solved at it.
+fn fly(scn: &Scenario, incumbent_prune: bool) -> Vec<Tick> {
     let agent = scn.agent_model();
     let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
     let boxes: Vec<Aabb> = cuboids.iter().map(|c| c.bounds).collect();
     let keep_out: Vec<Aabb> = scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin)).collect();
-    let options = PlannerOptions::default();
-    assert!(options.incumbent_prune, "the run flies the default: incumbent boxes on");
-    let settings = options.mpc_settings(&scn);
-    let horizon = settings.horizon;
-    let mut p2_on = settings.p2.clone();
-    p2_on.incumbent_prune = true;
-    let mut p2_off = p2_on.clone();
-    p2_off.incumbent_prune = false;
-
-    // The run.
-    let mut mpc = Mpc::new(agent, settings, boxes.clone(), keep_out.clone(), scn.bounds, guidance_area(&scn, &cuboids));
+    let options = PlannerOptions { incumbent_prune, ..PlannerOptions::default() };
+    let settings = options.mpc_settings(scn);
+    assert_eq!(settings.p2.incumbent_prune, incumbent_prune, "--no-incumbent-prune reaches the MPC");
+    let mut mpc = Mpc::new(agent, settings, boxes.clone(), keep_out, scn.bounds, guidance_area(scn, &cuboids));
     let mut x = AgentState { position: scn.agent.start, velocity: [0.0; 3] };
     let mut visited = vec![false; boxes.len()];
     let mut previous: Option<Vec<Vec3>> = None;
@@ -103,9 +98,24 @@ fn incumbent_boxes_keep_the_optimum_at_every_state_of_a_fig6_run() {
         };
         x = agent.step(&x, &u);
     }
-    assert!(visited.iter().all(|v| *v), "the run visits every cuboid of fig6 ({} ticks)", ticks.len());
+    assert!(visited.iter().all(|v| *v), "incumbent_prune {incumbent_prune}: the run visits every cuboid of fig6 ({} ticks)", ticks.len());
+    ticks
+}
 
-    // The replay.
+/// Replays every tick of a run through both settings (`incumbent_prune` on and off), each solved
+/// to optimality with the tick's own incumbent, and asserts the optima agree at every tick.
+fn replay(scn: &Scenario, ticks: &[Tick], run: &str) {
+    let agent = scn.agent_model();
+    let cuboids = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth);
+    let boxes: Vec<Aabb> = cuboids.iter().map(|c| c.bounds).collect();
+    let keep_out: Vec<Aabb> = scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin)).collect();
+    let settings = PlannerOptions::default().mpc_settings(scn);
+    let horizon = settings.horizon;
+    let mut p2_on = settings.p2.clone();
+    p2_on.incumbent_prune = true;
+    let mut p2_off = p2_on.clone();
+    p2_off.incumbent_prune = false;
+
     let (mut cut_smaller, mut compared) = (0, 0);
     let mut worst: f64 = 0.0;
     for (k, t) in ticks.iter().enumerate() {
@@ -139,12 +149,12 @@ fn incumbent_boxes_keep_the_optimum_at_every_state_of_a_fig6_run() {
         let on = P2Model::build(&pb, &p2_on);
         let s_off = solve(&off.milp, None, &exact());
         let s_on = solve(&on.milp, None, &exact());
-        assert_eq!((s_off.status, s_on.status), (SolveStatus::Optimal, SolveStatus::Optimal), "tick {k} at {:?}", t.x.position);
+        assert_eq!((s_off.status, s_on.status), (SolveStatus::Optimal, SolveStatus::Optimal), "{run}, tick {k} at {:?}", t.x.position);
         let (j_off, j_on) = (off.milp.objective(&s_off.x), on.milp.objective(&s_on.x));
-        assert!(j_off <= j0 + 1e-6, "tick {k}: optimum {j_off} worse than the incumbent {j0}");
+        assert!(j_off <= j0 + 1e-6, "{run}, tick {k}: optimum {j_off} worse than the incumbent {j0}");
         assert!(
             agree(j_off, j_on),
-            "tick {k} at {:?}, target {:?}: optimum {j_off} without the incumbent boxes, {j_on} with them (incumbent {j0})",
+            "{run}, tick {k} at {:?}, target {:?}: optimum {j_off} without the incumbent boxes, {j_on} with them (incumbent {j0})",
             t.x.position,
             t.target
         );
@@ -153,11 +163,31 @@ fn incumbent_boxes_keep_the_optimum_at_every_state_of_a_fig6_run() {
         cut_smaller += (on.num_binaries() < off.num_binaries() || on.milp.num_rows() < off.milp.num_rows()) as usize;
     }
     eprintln!(
-        "{} ticks, {compared} compared, the incumbent boxes shrank {cut_smaller} models, largest difference {worst:.1e}",
+        "{run}: {} ticks, {compared} compared, the incumbent boxes shrank {cut_smaller} models, largest difference {worst:.1e}",
         ticks.len()
     );
     // Every tick has an incumbent (braking at the worst); one refused would be a bug of its own.
-    assert_eq!(compared, ticks.len(), "ticks without a feasible incumbent or with an infeasible model");
+    assert_eq!(compared, ticks.len(), "{run}: ticks without a feasible incumbent or with an infeasible model");
     // The comparison shows something only if the boxes did cut most models.
-    assert!(2 * cut_smaller > compared, "the incumbent boxes shrank only {cut_smaller} of {compared} models");
+    assert!(2 * cut_smaller > compared, "{run}: the incumbent boxes shrank only {cut_smaller} of {compared} models");
+}
+
+fn fig6() -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-fig6.toml")).expect("the bundled scenario")
+}
+
+/// The run flown with the incumbent boxes (the default).
+#[test]
+fn incumbent_boxes_keep_the_optimum_at_every_state_of_a_fig6_run() {
+    let scn = fig6();
+    assert!(PlannerOptions::default().incumbent_prune, "the default flies with the incumbent boxes");
+    replay(&scn, &fly(&scn, true), "run with the incumbent boxes");
+}
+
+/// The run flown with `--no-incumbent-prune`: its states (where a planner without the boxes
+/// goes) are replayed the same way.
+#[test]
+fn incumbent_boxes_keep_the_optimum_at_every_state_of_a_fig6_run_flown_without_them() {
+    let scn = fig6();
+    replay(&scn, &fly(&scn, false), "run with --no-incumbent-prune");
 }
