@@ -458,7 +458,14 @@ fn bad_and_stale_samples_are_rejected_or_held_with_a_counted_reason() {
     for (_, c) in &bad_commands {
         command_tx.send(c).expect("send command");
     }
-    std::thread::sleep(Duration::from_millis(500));
+    // Each bad command is logged as it is rejected (the first of each reason): wait for those
+    // lines rather than a fixed time, so a loaded machine cannot end the run before they are read.
+    wait_for("the controller to reject every bad command", Duration::from_secs(20), || {
+        let log = run.log();
+        bad_commands.iter().all(|(reason, _)| {
+            log.lines().any(|l| l.starts_with("[controller] rejected command sample:") && l.contains(&format!("({reason}; 1 so far)")))
+        })
+    });
     assert!(run.alive("planner") && run.alive("controller"), "{}", run.log());
     drop((state_tx, map_tx, command_tx, command_rx, command_topic, state_topic, node));
     run.finish();
