@@ -1,5 +1,5 @@
 //! Multi-process integration tests of the pipeline (real processes, real iceoryx2 shared memory):
-//! `tests/pipeline.rs`, `tests/faults.rs`, `tests/bench.rs`. The single-process planner tests are in
+//! `tests/pipeline.rs`, `tests/faults/` (crashes, samples, launches), `tests/bench.rs`. The single-process planner tests are in
 //! `planner/tests/`. This library holds what the test files share.
 
 use std::path::{Path, PathBuf};
