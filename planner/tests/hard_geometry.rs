@@ -38,23 +38,48 @@ faces = ["-x", "+x"]
 
 #[test]
 fn cuboids_inside_an_obstacle_are_reported_and_the_rest_searched() {
-    // A slab in front of the +x face swallows its cuboids (x 190..192) entirely.
+    // A slab in front of the +x face swallows its cuboids (x 190..192) entirely, and it hides the
+    // whole face: 10 m from it, between the face and the slab, no position is in the resolution
+    // band around d = 20 m.
     let text = format!("{BASE}\n[[obstacle]]\nmin = [180.0, 100.0, 0.0]\nmax = [200.0, 210.0, 80.0]\n");
     let scn = Scenario::parse(&text, Path::new("hard.toml")).unwrap();
+    let slab = "[180.0, 100.0, 0.0]-[200.0, 210.0, 80.0]";
+    let plus_x_cuboids = |r: &planner::simulate::SimResult| -> Vec<usize> {
+        r.cuboids.iter().enumerate().filter(|(_, c)| c.face.name() == "+x").map(|(i, _)| i).collect()
+    };
+    // The default (camera-footprint credit): the mission is complete over the imageable area, and
+    // the summary says what it could not image and why. The +x face is half of the searched area.
     let r = simulate(&scn, &PlannerOptions::default(), false);
     let s = &r.summary;
-    assert_eq!(s.status, MissionStatus::Incomplete);
-    let plus_x: Vec<usize> = r.cuboids.iter().enumerate().filter(|(_, c)| c.face.name() == "+x").map(|(i, _)| i).collect();
+    let plus_x = plus_x_cuboids(&r);
     assert!(!plus_x.is_empty());
+    assert_eq!(s.status, MissionStatus::Complete, "{:?}", s.reason);
+    assert!((s.occluded_fraction - 0.5).abs() < 1e-9 && (s.coverage - 0.5).abs() < 1e-9, "{} {}", s.occluded_fraction, s.coverage);
+    assert_eq!(s.imageable_coverage, 1.0);
+    assert_eq!(s.unimageable.len(), 1, "{:?}", s.unimageable);
+    assert!(
+        s.unimageable[0].starts_with("object[0] +x: 900.0 m^2 hidden by obstacle[0]") && s.unimageable[0].contains(slab),
+        "{:?}",
+        s.unimageable
+    );
     for n in &plus_x {
         let u = s.unreachable.iter().find(|u| u.cuboid == *n).expect("+x cuboid reported");
-        assert!(u.reason.contains("obstacle [180.0, 100.0, 0.0]-[200.0, 210.0, 80.0]"), "{}", u.reason);
+        assert!(u.reason.contains(&format!("obstacle {slab}")), "{}", u.reason);
     }
-    // Everything else is searched.
+    assert_eq!(s.unreachable.len(), plus_x.len(), "only the +x cuboids are unreachable: {:?}", s.unreachable);
+    assert!(s.min_clearance_m >= 0.0, "{}", s.min_clearance_m);
+
+    // The paper's credit (a position inside the cuboid) and guidance (the nearest centroid): the +x
+    // cuboids stay unvisited, so the mission is incomplete, the reason naming them; everything
+    // else is searched.
+    let options = PlannerOptions { credit: planner::mission::credit::Credit::Cuboid, sweep: false, ..PlannerOptions::default() };
+    let r = simulate(&scn, &options, false);
+    let s = &r.summary;
+    assert_eq!(s.status, MissionStatus::Incomplete);
     for (n, seen) in r.visited.iter().enumerate() {
-        assert!(*seen || plus_x.contains(&n), "cuboid {n} neither visited nor reported");
+        assert!(*seen != plus_x.contains(&n), "cuboid {n}: visited {seen}");
     }
-    assert!(s.reason.as_ref().unwrap().contains("unreachable"));
+    assert!(s.reason.as_ref().unwrap().contains("4 unreachable"), "{:?}", s.reason);
     assert!(s.min_clearance_m >= 0.0, "{}", s.min_clearance_m);
 }
 

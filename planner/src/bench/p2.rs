@@ -20,7 +20,9 @@ pub(crate) const EXTRA_CONFIGURATIONS: [&str; 4] =
     ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written", "old-default"];
 
 /// `paper` is the paper's model solved off the shelf (HiGHS defaults, one thread); the others use
-/// the real-time HiGHS settings unless their name says otherwise.
+/// the real-time HiGHS settings unless their name says otherwise. The paper's model gets no tick
+/// budget: it is the reference the others are timed against, and cut to the default's budget its
+/// ticks would measure the budget (and its first solves end without a plan).
 pub(crate) fn options_for(name: &str) -> PlannerOptions {
     if name == "paper-as-written" {
         return PlannerOptions::paper();
@@ -36,7 +38,11 @@ pub(crate) fn options_for(name: &str) -> PlannerOptions {
         "compact+prune+warm+highs-defaults" => (Formulation::Compact, true, true, SolverProfile::HighsDefaults),
         _ => (Formulation::Compact, true, true, SolverProfile::RealTime),
     };
-    PlannerOptions { formulation, prune, warm_start, solver_profile: profile, ..Default::default() }
+    let tick_budget_ms = match formulation {
+        Formulation::Paper => None,
+        Formulation::Compact => PlannerOptions::default().tick_budget_ms,
+    };
+    PlannerOptions { formulation, prune, warm_start, solver_profile: profile, tick_budget_ms, ..Default::default() }
 }
 
 #[derive(Clone, Debug, Serialize)]
