@@ -62,9 +62,13 @@ impl Client {
     }
 
     /// Streams hold setpoints in `frame` at 20 Hz for `d`.
-    fn stream(&mut self, frame: mav::MavFrame, d: Duration) {
+    /// Sends setpoints in `frame` every 50 ms for `d`; returns how many it sent (fewer when the
+    /// machine is loaded).
+    fn stream(&mut self, frame: mav::MavFrame, d: Duration) -> u64 {
         let t0 = Instant::now();
+        let mut sent = 0;
         while t0.elapsed() < d {
+            sent += 1;
             self.send(&MavMessage::SET_POSITION_TARGET_LOCAL_NED(mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
                 z: -10.0,
                 type_mask: mav::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
@@ -75,6 +79,7 @@ impl Client {
             }));
             self.recv_for(Duration::from_millis(50), |_, _| {});
         }
+        sent
     }
 }
 
@@ -145,7 +150,7 @@ fn speaks_px4_and_enforces_the_offboard_rules() {
 
     // OFFBOARD without setpoints, and with setpoints in the wrong frame: refused.
     assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_TEMPORARILY_REJECTED as u32);
-    c.stream(mav::MavFrame::MAV_FRAME_LOCAL_ENU, Duration::from_millis(1200));
+    let wrong_frame = c.stream(mav::MavFrame::MAV_FRAME_LOCAL_ENU, Duration::from_millis(1200));
     assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_TEMPORARILY_REJECTED as u32);
     // With LOCAL_NED setpoints at 20 Hz: accepted.
     c.stream(mav::MavFrame::MAV_FRAME_LOCAL_NED, Duration::from_millis(1100));
@@ -164,7 +169,10 @@ fn speaks_px4_and_enforces_the_offboard_rules() {
     assert!(seen >= Duration::from_millis(900) && seen <= Duration::from_millis(2100), "{seen:?}");
     stop(&mut mock);
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    assert!(r["setpoints"]["ignored_frame"].as_u64().unwrap() >= 20);
+    // Every wrong-frame setpoint was counted, and only those (a count of what was sent: under load
+    // the 1.2 s stream sends fewer than its 24).
+    assert!(wrong_frame >= 5, "{wrong_frame}");
+    assert_eq!(r["setpoints"]["ignored_frame"].as_u64().unwrap(), wrong_frame);
     assert_eq!(r["failsafes"][0]["kind"], "offboard_loss");
     let lost_after_ms: f64 =
         r["failsafes"][0]["detail"].as_str().unwrap()["no setpoint for ".len()..].split(' ').next().unwrap().parse().unwrap();
