@@ -1,11 +1,11 @@
 //! Property tests of cuboid generation and of the reachable boxes (random geometry).
 
-use planner::model::camera::footprint_side;
-use planner::model::cuboids::{lateral_axes, search_cuboids};
-use planner::model::dynamics::{AgentModel, AgentState};
-use planner::model::geometry::Aabb;
-use planner::scenario::{CuboidMode, Face, ObjectOfInterest};
 use proptest::prelude::*;
+use world::model::camera::footprint_side;
+use world::model::cuboids::{lateral_axes, search_cuboids};
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::Aabb;
+use world::scenario::{CuboidMode, Face, ObjectOfInterest};
 
 fn faces() -> impl Strategy<Value = Vec<Face>> {
     proptest::sample::subsequence(Face::ALL.to_vec(), 1..=6)
