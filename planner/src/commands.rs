@@ -73,13 +73,7 @@ fn run_simulate(a: &SimulateArgs) -> Result<(), SimulateError> {
     let scn = Scenario::load(&a.scenario)?;
     let result = simulate(&scn, &opt, !a.quiet);
     let s = &result.summary;
-    eprintln!(
-        "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, tick p50 {:.1} ms p99 {:.1} ms, binaries max {}",
-        s.scenario,
-        s.status.as_str(),
-        s.assessment_steps, s.search_steps, s.cuboids_visited, s.cuboids_total, s.coverage,
-        s.min_clearance_m, s.tick_ms.p50, s.tick_ms.p99, s.binaries.max
-    );
+    eprintln!("[done] {}, tick p50 {:.1} ms p99 {:.1} ms, binaries max {}", s.headline(), s.tick_ms.p50, s.tick_ms.p99, s.binaries.max);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).map_err(write_error(dir, "the output directory"))?;
         let csv = dir.join("trajectory.csv");

@@ -62,6 +62,15 @@ fn cuboids_inside_an_obstacle_are_reported_and_the_rest_searched() {
         "{:?}",
         s.unimageable
     );
+    // The printed line says it too: a `complete` over half the area never reads as the whole.
+    let line = s.headline();
+    assert!(
+        line.contains(": complete after")
+            && line.contains(
+                "coverage 0.5000 (50.0 % of the face area hidden from every position, 1 face(s) in unimageable; imaged 1.0000 of the rest)"
+            ),
+        "{line}"
+    );
     for n in &plus_x {
         let u = s.unreachable.iter().find(|u| u.cuboid == *n).expect("+x cuboid reported");
         assert!(u.reason.contains(&format!("obstacle {slab}")), "{}", u.reason);

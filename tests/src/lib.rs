@@ -50,3 +50,18 @@ pub fn under_watchdog<T>(pgid: i32, limit: Duration, what: &str, wait: impl FnOn
     assert!(!watchdog.join().unwrap_or(true), "watchdog: {what} did not finish within {limit:?} and was killed");
     out
 }
+
+/// A state sample that passes every check of `interfaces::validate_state`: stamped now, at rest
+/// at `position`, `sim_time_s` equal to `sequence` (1 s steps), exact (`position_sigma_m` 0).
+pub fn valid_state(sequence: u64, position: [f64; 3]) -> interfaces::StateSample {
+    interfaces::StateSample {
+        layout_version: interfaces::LAYOUT_VERSION,
+        valid: 1,
+        sequence,
+        monotonic_ns: interfaces::monotonic_ns(),
+        sim_time_s: sequence as f64,
+        position,
+        velocity: [0.0; 3],
+        position_sigma_m: 0.0,
+    }
+}

@@ -11,10 +11,10 @@ use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use interfaces::{monotonic_ns, services, StateSample, LAYOUT_VERSION};
+use interfaces::{services, StateSample};
 use planner::cli::NodeArgs;
 use serde_json::Value;
-use tests::{bin_dir, repo_root, under_watchdog};
+use tests::{bin_dir, repo_root, under_watchdog, valid_state};
 
 /// A unique iceoryx2 prefix and output directory per test.
 struct Fixture {
@@ -177,19 +177,6 @@ fn cuboids_behind_an_obstacle_are_reported_unreachable() {
     fx.assert_no_leftovers();
 }
 
-fn state(sequence: u64, position: [f64; 3]) -> StateSample {
-    StateSample {
-        layout_version: LAYOUT_VERSION,
-        valid: 1,
-        sequence,
-        monotonic_ns: monotonic_ns(),
-        sim_time_s: sequence as f64,
-        position,
-        velocity: [0.0; 3],
-        position_sigma_m: 0.0,
-    }
-}
-
 /// A planner process rejects malformed samples with a counted reason and answers the good ones;
 /// resources of a killed process are removed when the next process of the prefix starts.
 #[test]
@@ -249,9 +236,9 @@ fn planner_rejects_bad_samples_and_stale_resources_are_cleaned() {
             assert!(t0.elapsed() < Duration::from_secs(20), "planner did not subscribe");
             std::thread::sleep(Duration::from_millis(20));
         }
-        tx.send(&state(0, [f64::NAN, 140.0, 10.0])).expect("send");
-        tx.send(&StateSample { layout_version: 1, ..state(1, [460.0, 140.0, 10.0]) }).expect("send");
-        tx.send(&state(2, [460.0, 140.0, 10.0])).expect("send");
+        tx.send(&valid_state(0, [f64::NAN, 140.0, 10.0])).expect("send");
+        tx.send(&StateSample { layout_version: 1, ..valid_state(1, [460.0, 140.0, 10.0]) }).expect("send");
+        tx.send(&valid_state(2, [460.0, 140.0, 10.0])).expect("send");
         // The good state is answered (a hold: no map yet).
         let mut answered = None;
         while answered.is_none() && t0.elapsed() < Duration::from_secs(20) {

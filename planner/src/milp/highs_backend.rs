@@ -241,30 +241,9 @@ fn set_option(model: &mut highs::Model, name: &str, value: &OptionValue) -> Resu
 /// Solves `milp`; `start`, when given, is offered to HiGHS as the initial incumbent.
 pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> MilpSolution {
     let t0 = Instant::now();
-    let mut pb = RowProblem::default();
-    let cols: Vec<_> = (0..milp.num_cols())
-        .map(|i| {
-            let (c, lo, hi) = (milp.cost[i], milp.col_lo[i], milp.col_hi[i]);
-            if milp.integer[i] {
-                pb.add_integer_column(c, lo..=hi)
-            } else {
-                pb.add_column(c, lo..=hi)
-            }
-        })
-        .collect();
-    for r in 0..milp.num_rows() {
-        let terms: Vec<_> = milp.row(r).iter().map(|(v, k)| (cols[v.0], *k)).collect();
-        pb.add_row(milp.row_lo[r]..=milp.row_hi[r], terms);
-    }
-    let fail = |t0: Instant, why: SolverFailure| MilpSolution {
-        status: SolveStatus::SolverError(why),
-        x: Vec::new(),
-        objective: f64::NAN,
-        mip_gap: f64::NAN,
-        nodes: 0,
-        solve_s: t0.elapsed().as_secs_f64(),
+    let Ok(mut model) = load(milp, Integrality::Kept).try_optimise(Sense::Minimise) else {
+        return failed(t0, SolverFailure::Setup);
     };
-    let Ok(mut model) = pb.try_optimise(Sense::Minimise) else { return fail(t0, SolverFailure::Setup) };
     model.make_quiet();
     model.set_option("time_limit", settings.time_limit_s.max(1e-3));
     model.set_option("mip_rel_gap", settings.mip_rel_gap);
@@ -275,32 +254,15 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
     model.set_option("mip_heuristic_effort", settings.mip_heuristic_effort);
     for (name, value) in &settings.extra {
         if set_option(&mut model, name, value).is_err() {
-            return fail(t0, SolverFailure::OptionRefused);
+            return failed(t0, SolverFailure::OptionRefused);
         }
     }
     if let Some(x) = start {
         // A rejected start is not fatal: HiGHS then solves from scratch.
         let _ = model.try_set_solution(Some(x), None, None, None);
     }
-    let Ok(solved) = model.try_solve() else { return fail(t0, SolverFailure::Run) };
-    let has_point = solved.primal_solution_status() == HighsSolutionStatus::Feasible;
-    let status = match solved.status() {
-        HighsModelStatus::Optimal if has_point => SolveStatus::Optimal,
-        HighsModelStatus::ReachedTimeLimit
-        | HighsModelStatus::ReachedIterationLimit
-        | HighsModelStatus::ReachedSolutionLimit
-        | HighsModelStatus::ReachedInterrupt
-        | HighsModelStatus::ObjectiveBound
-        | HighsModelStatus::ObjectiveTarget => {
-            if has_point {
-                SolveStatus::TimeLimited
-            } else {
-                SolveStatus::TimeLimitNoSolution
-            }
-        }
-        HighsModelStatus::Infeasible | HighsModelStatus::UnboundedOrInfeasible => SolveStatus::Infeasible,
-        other => SolveStatus::SolverError(SolverFailure::ModelStatus(model_status_name(other))),
-    };
+    let Ok(solved) = model.try_solve() else { return failed(t0, SolverFailure::Run) };
+    let status = status_of(&solved);
     let nodes = int64_info(&solved, c"mip_node_count");
     let (x, objective) = if status.has_solution() {
         let x = solved.get_solution().columns().to_vec();
@@ -319,21 +281,9 @@ pub fn solve(milp: &Milp, start: Option<&[f64]>, settings: &SolverSettings) -> M
 /// semidefinite). `x` is the QP's optimum, `objective` its value with the quadratic part.
 pub fn solve_qp(milp: &Milp, q_lower: &[Vec<(usize, f64)>], settings: &SolverSettings) -> MilpSolution {
     let t0 = Instant::now();
-    let mut pb = RowProblem::default();
-    let cols: Vec<_> = (0..milp.num_cols()).map(|i| pb.add_column(milp.cost[i], milp.col_lo[i]..=milp.col_hi[i])).collect();
-    for r in 0..milp.num_rows() {
-        let terms: Vec<_> = milp.row(r).iter().map(|(v, k)| (cols[v.0], *k)).collect();
-        pb.add_row(milp.row_lo[r]..=milp.row_hi[r], terms);
-    }
-    let fail = |t0: Instant, why: SolverFailure| MilpSolution {
-        status: SolveStatus::SolverError(why),
-        x: Vec::new(),
-        objective: f64::NAN,
-        mip_gap: f64::NAN,
-        nodes: 0,
-        solve_s: t0.elapsed().as_secs_f64(),
+    let Ok(mut model) = load(milp, Integrality::Relaxed).try_optimise(Sense::Minimise) else {
+        return failed(t0, SolverFailure::Setup);
     };
-    let Ok(mut model) = pb.try_optimise(Sense::Minimise) else { return fail(t0, SolverFailure::Setup) };
     model.make_quiet();
     model.set_option("time_limit", settings.time_limit_s.max(1e-3));
     model.set_option("threads", settings.threads.max(1) as i32);
@@ -343,17 +293,10 @@ pub fn solve_qp(milp: &Milp, q_lower: &[Vec<(usize, f64)>], settings: &SolverSet
         q[j] = col.iter().map(|&(i, v)| (i as i32, v)).collect();
     }
     if model.try_pass_hessian(highs::HessianFormat::Triangular, q).is_err() {
-        return fail(t0, SolverFailure::Setup);
+        return failed(t0, SolverFailure::Setup);
     }
-    let Ok(solved) = model.try_solve() else { return fail(t0, SolverFailure::Run) };
-    let has_point = solved.primal_solution_status() == HighsSolutionStatus::Feasible;
-    let status = match solved.status() {
-        HighsModelStatus::Optimal if has_point => SolveStatus::Optimal,
-        HighsModelStatus::ReachedTimeLimit | HighsModelStatus::ReachedIterationLimit if has_point => SolveStatus::TimeLimited,
-        HighsModelStatus::ReachedTimeLimit | HighsModelStatus::ReachedIterationLimit => SolveStatus::TimeLimitNoSolution,
-        HighsModelStatus::Infeasible | HighsModelStatus::UnboundedOrInfeasible => SolveStatus::Infeasible,
-        other => SolveStatus::SolverError(SolverFailure::ModelStatus(model_status_name(other))),
-    };
+    let Ok(solved) = model.try_solve() else { return failed(t0, SolverFailure::Run) };
+    let status = status_of(&solved);
     let (x, objective) = if status.has_solution() {
         let x = solved.get_solution().columns().to_vec();
         let quad: f64 = q_lower
@@ -368,6 +311,69 @@ pub fn solve_qp(milp: &Milp, q_lower: &[Vec<(usize, f64)>], settings: &SolverSet
         (Vec::new(), f64::NAN)
     };
     MilpSolution { status, x, objective, mip_gap: 0.0, nodes: 0, solve_s: t0.elapsed().as_secs_f64() }
+}
+
+/// Whether the integer columns stay integer when a [`Milp`] is loaded.
+#[derive(Clone, Copy, PartialEq)]
+enum Integrality {
+    Kept,
+    /// Every column continuous (the QP polish fixes the integers by their bounds).
+    Relaxed,
+}
+
+/// `milp`'s columns, bounds and rows as a HiGHS row problem.
+fn load(milp: &Milp, integrality: Integrality) -> RowProblem {
+    let mut pb = RowProblem::default();
+    let cols: Vec<_> = (0..milp.num_cols())
+        .map(|i| {
+            let (c, lo, hi) = (milp.cost[i], milp.col_lo[i], milp.col_hi[i]);
+            if milp.integer[i] && integrality == Integrality::Kept {
+                pb.add_integer_column(c, lo..=hi)
+            } else {
+                pb.add_column(c, lo..=hi)
+            }
+        })
+        .collect();
+    for r in 0..milp.num_rows() {
+        let terms: Vec<_> = milp.row(r).iter().map(|(v, k)| (cols[v.0], *k)).collect();
+        pb.add_row(milp.row_lo[r]..=milp.row_hi[r], terms);
+    }
+    pb
+}
+
+/// A solve that ended in `why` before HiGHS gave an answer.
+fn failed(t0: Instant, why: SolverFailure) -> MilpSolution {
+    MilpSolution {
+        status: SolveStatus::SolverError(why),
+        x: Vec::new(),
+        objective: f64::NAN,
+        mip_gap: f64::NAN,
+        nodes: 0,
+        solve_s: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// HiGHS' model status, and whether it holds a feasible point, as a [`SolveStatus`]: a limit
+/// reached with a point is `TimeLimited`, without one `TimeLimitNoSolution`.
+fn status_of(solved: &highs::SolvedModel) -> SolveStatus {
+    let has_point = solved.primal_solution_status() == HighsSolutionStatus::Feasible;
+    match solved.status() {
+        HighsModelStatus::Optimal if has_point => SolveStatus::Optimal,
+        HighsModelStatus::ReachedTimeLimit
+        | HighsModelStatus::ReachedIterationLimit
+        | HighsModelStatus::ReachedSolutionLimit
+        | HighsModelStatus::ReachedInterrupt
+        | HighsModelStatus::ObjectiveBound
+        | HighsModelStatus::ObjectiveTarget => {
+            if has_point {
+                SolveStatus::TimeLimited
+            } else {
+                SolveStatus::TimeLimitNoSolution
+            }
+        }
+        HighsModelStatus::Infeasible | HighsModelStatus::UnboundedOrInfeasible => SolveStatus::Infeasible,
+        other => SolveStatus::SolverError(SolverFailure::ModelStatus(model_status_name(other))),
+    }
 }
 
 fn int64_info(solved: &highs::SolvedModel, name: &std::ffi::CStr) -> i64 {

@@ -173,6 +173,40 @@ pub struct Summary {
     pub unreachable: Vec<UnreachableCuboid>,
 }
 
+impl Summary {
+    /// The one-line result that `simulate` and `launch` both print after `[done]`: status, steps,
+    /// cuboids, coverage, clearance, and whatever qualifies them (face area no position can
+    /// image, the first contact, the reason), so a `complete` never reads better than it is.
+    pub fn headline(&self) -> String {
+        let mut line = format!(
+            "{}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}",
+            self.scenario,
+            self.status.as_str(),
+            self.assessment_steps,
+            self.search_steps,
+            self.cuboids_visited,
+            self.cuboids_total,
+            self.coverage
+        );
+        if self.occluded_fraction > 0.0 {
+            line += &format!(
+                " ({:.1} % of the face area hidden from every position, {} face(s) in unimageable; imaged {:.4} of the rest)",
+                100.0 * self.occluded_fraction,
+                self.unimageable.len(),
+                self.imageable_coverage
+            );
+        }
+        line += &format!(", min clearance {:.2} m", self.min_clearance_m);
+        if let Some(c) = &self.first_contact {
+            line += &format!(" (first contact at step {}, {:.2} m deep in {})", c.step, c.depth_m, c.keep_out);
+        }
+        if let Some(r) = &self.reason {
+            line += &format!("; {r}");
+        }
+        line
+    }
+}
+
 /// The flown path: the start, then one position per step with its phase.
 #[derive(Clone, Debug, Default)]
 pub struct FlownPath {

@@ -7,16 +7,7 @@ use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample
 use crate::support::*;
 
 fn good_state(sequence: u64) -> StateSample {
-    StateSample {
-        layout_version: LAYOUT_VERSION,
-        valid: 1,
-        sequence,
-        monotonic_ns: monotonic_ns(),
-        sim_time_s: sequence as f64,
-        position: [60.0, 230.0, 10.0],
-        velocity: [0.0; 3],
-        position_sigma_m: 0.0,
-    }
+    tests::valid_state(sequence, [60.0, 230.0, 10.0])
 }
 
 fn good_map() -> MapSample {

@@ -46,13 +46,10 @@ impl AgentModel {
         let mut out = *u;
         for k in 0..3 {
             let (lo, hi) = self.control_range(x.velocity[k]);
-            out[k] = if lo <= hi {
-                u[k].clamp(lo, hi)
-            } else if lo > 0.0 {
-                lo.min(self.u_max)
-            } else {
-                hi.max(-self.u_max)
-            };
+            // The range is empty only over the speed limit, and then one end sits at a force
+            // limit: moving fast in +k, lo = -u_max; in -k, hi = u_max < lo. Either way
+            // `lo.min(u_max)` is full force against the motion, the closest control.
+            out[k] = if lo <= hi { u[k].clamp(lo, hi) } else { lo.min(self.u_max) };
             out[k] = out[k].clamp(-self.u_max, self.u_max);
         }
         out

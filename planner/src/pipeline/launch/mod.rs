@@ -456,11 +456,11 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     merge::write_outputs(opt, &merged)?;
     let s = &merged.summary;
     eprintln!(
-        "[done] {}: {} after {} assessment + {} search steps, {}/{} cuboids, coverage {:.4}, min clearance {:.2} m, deadline misses {}, fallbacks {}, state->command p99 {:.0} us",
-        s.base.scenario,
-        s.base.status.as_str(),
-        s.base.assessment_steps, s.base.search_steps, s.base.cuboids_visited, s.base.cuboids_total, s.base.coverage,
-        s.base.min_clearance_m, s.deadline_misses, s.base.fallbacks, s.state_to_command_us.p99
+        "[done] {}, deadline misses {}, fallbacks {}, state->command p99 {:.0} us",
+        s.base.headline(),
+        s.deadline_misses,
+        s.base.fallbacks,
+        s.state_to_command_us.p99
     );
     Ok(merged.summary)
 }
