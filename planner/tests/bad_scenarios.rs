@@ -126,6 +126,12 @@ fn bad_scenarios_exit_2_with_one_readable_line() {
         ),
         ("zero-distance", Some(variant("distance = 27.0", "distance = 0.0")), vec!["object[0].distance", "> 0"]),
         ("negative-distance", Some(variant("distance = 27.0", "distance = -5.0")), vec!["object[0].distance", "> 0"]),
+        // 0.1 m instead of 27 m: a 0.115 m footprint, about a million cuboids per face.
+        (
+            "tiny-distance",
+            Some(variant("distance = 27.0", "distance = 0.1")),
+            vec!["object[0].distance", "0.115 m camera footprint", "search cuboids", "at most 2000"],
+        ),
         ("zero-horizon", Some(variant("horizon = 10\n", "horizon = 0\n")), vec!["search.horizon", "got 0"]),
         ("syntax-error", Some(variant("start = [60.0, 230.0, 10.0]", "start = [60.0, 230.0, 10.0")), vec!["(syntax)"]),
         ("nonexistent-file", None, vec!["cannot read"]),

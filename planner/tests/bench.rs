@@ -20,7 +20,9 @@ fn bench_p2_tiny_writes_the_documented_json() {
     let dir = tmp("p2");
     let json = dir.join("p2.json");
     let out = Command::new(env!("CARGO_BIN_EXE_planner"))
-        .args(["bench", "p2", "--scenario", &scenario("paper-fig5.toml"), "--max-steps", "3", "--json"])
+        // No tick budget: it is wall-clock, and on a loaded machine the compact configurations'
+        // first solves (no warm start) then ended without a plan and the agent never moved.
+        .args(["bench", "p2", "--scenario", &scenario("paper-fig5.toml"), "--max-steps", "3", "--tick-budget-ms", "0", "--json"])
         .arg(&json)
         .output()
         .unwrap();

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::model::camera::footprint_side;
+use crate::model::cuboids::cuboid_count;
 use crate::model::geometry::{Aabb, Vec3};
 
 /// A face of an axis-aligned object, named by its outward normal.
@@ -233,6 +235,10 @@ pub struct Scenario {
 pub const MAX_OBJECTS: usize = interfaces::MAX_OBJECTS;
 pub const MAX_OBSTACLES: usize = interfaces::MAX_OBSTACLES;
 pub const MAX_HORIZON: usize = interfaces::MAX_HORIZON;
+/// Search cuboids a scenario may need in all. Far above the largest world benchmarked within the
+/// deadline (150), so it refuses only what no flight could search: a distance typed in the wrong
+/// unit gives millions, which would otherwise stall the planner while it makes them.
+pub const MAX_SEARCH_CUBOIDS: usize = 2000;
 
 /// A scenario file that cannot be used: names the file, the key and the problem.
 #[derive(Debug, thiserror::Error)]
@@ -416,6 +422,19 @@ fn validate(raw: ScenarioFile, path: &Path) -> Result<Scenario, ScenarioError> {
             return Err(c.fail(format!("{key}.faces"), "lists a face twice"));
         }
         objects.push(ObjectOfInterest { bounds: bb, distance: o.distance, faces: o.faces.clone() });
+    }
+    // Counted in guaranteed mode, the larger of the two (`--cuboids` can choose either).
+    let counts: Vec<usize> = objects.iter().map(|o| cuboid_count(o, fov, CuboidMode::Guaranteed)).collect();
+    let total = counts.iter().copied().fold(0, usize::saturating_add);
+    if let Some((i, &n)) = counts.iter().enumerate().max_by_key(|&(_, n)| *n).filter(|_| total > MAX_SEARCH_CUBOIDS) {
+        let d = objects[i].distance;
+        return Err(c.fail(
+            format!("object[{i}].distance"),
+            format!(
+                "{d} m gives a {:.3} m camera footprint (camera.fov_deg {fov}), so this object needs {n} search cuboids and all objects {total}; at most {MAX_SEARCH_CUBOIDS} can be searched (a larger distance or field of view needs fewer)",
+                footprint_side(d, fov)
+            ),
+        ));
     }
     let mut obstacles = Vec::new();
     for (i, o) in raw.obstacles.iter().enumerate() {

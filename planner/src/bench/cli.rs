@@ -61,6 +61,11 @@ pub struct P2Args {
     /// Override of the scenario's `search.max_steps`.
     #[arg(long)]
     pub max_steps: Option<usize>,
+    /// Tick budget [ms] of the configurations that have one (the compact ones; 0: none).
+    /// Default: the planner's. The budget is wall-clock, so with it what is flown depends on the
+    /// machine's speed and load; without it only on the model.
+    #[arg(long)]
+    pub tick_budget_ms: Option<f64>,
     /// Writes the result as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -226,9 +231,13 @@ fn p2(a: &P2Args) -> Result<(), BenchError> {
     if let Some(bad) = configs.iter().find(|c| !known(c.as_str())) {
         return Err(BenchError::Usage(format!("--configs: unknown configuration {bad}")));
     }
+    if let Some(ms) = a.tick_budget_ms.filter(|ms| !ms.is_finite() || *ms < 0.0) {
+        return Err(BenchError::Usage(format!("--tick-budget-ms: expected a number >= 0 (0: none), got {ms}")));
+    }
     let scn = Scenario::load(&a.scenario)?;
     let names: Vec<&str> = configs.iter().map(String::as_str).collect();
-    let result = super::p2::run(&scn, &names, a.max_steps, true);
+    let settings = super::p2::RunSettings { max_steps: a.max_steps, tick_budget_ms: a.tick_budget_ms };
+    let result = super::p2::run(&scn, &names, &settings, true);
     println!("{}", super::p2::markdown(&result));
     if let Some(f) = &a.json {
         super::write_json(f, &result)?;

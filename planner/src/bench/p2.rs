@@ -86,8 +86,17 @@ pub struct P2Bench {
     pub configurations: Vec<ConfigurationResult>,
 }
 
-/// Runs every configuration in `names` on `scn` (optionally capped at `max_steps`).
-pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: bool) -> P2Bench {
+/// What `run` changes in every configuration.
+#[derive(Clone, Debug, Default)]
+pub struct RunSettings {
+    /// Cap on the search steps (else the scenario's `search.max_steps`).
+    pub max_steps: Option<usize>,
+    /// Tick budget [ms] of the configurations that have one; 0: none; `None`: the planner's.
+    pub tick_budget_ms: Option<f64>,
+}
+
+/// Runs every configuration in `names` on `scn`.
+pub fn run(scn: &Scenario, names: &[&str], settings: &RunSettings, progress: bool) -> P2Bench {
     // Not migrated between cores mid-run; unpinned (and said so) when the OS refuses.
     let pinned = crate::pipeline::realtime::pin_current_thread(&[0]).is_ok().then_some(0);
     let mut configurations = Vec::new();
@@ -96,7 +105,10 @@ pub fn run(scn: &Scenario, names: &[&str], max_steps: Option<usize>, progress: b
             eprintln!("[bench p2] {}: {name} ...", scn.name);
         }
         let mut opt = options_for(name);
-        opt.max_steps = max_steps;
+        opt.max_steps = settings.max_steps;
+        if let (Some(ms), Some(_)) = (settings.tick_budget_ms, opt.tick_budget_ms) {
+            opt.tick_budget_ms = (ms > 0.0).then_some(ms);
+        }
         let t0 = std::time::Instant::now();
         let r = simulate(scn, &opt, false);
         let ticks: Vec<f64> = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms + t.solve_ms).collect();

@@ -67,6 +67,21 @@ fn cells_along(length: f64, footprint: f64, mode: CuboidMode) -> usize {
     ((length / usable) - 1e-9).ceil().max(1.0) as usize
 }
 
+/// How many search cuboids [`search_cuboids`] makes for `obj` in `mode`, without making them. It
+/// saturates, so a footprint too small to count with (a typo'd distance) gives `usize::MAX`
+/// rather than an overflow.
+pub fn cuboid_count(obj: &ObjectOfInterest, fov_deg: f64, mode: CuboidMode) -> usize {
+    let r = footprint_side(obj.distance, fov_deg); // (camera_model)
+    let size = obj.bounds.size();
+    obj.faces
+        .iter()
+        .map(|face| {
+            let (i, j) = lateral_axes(face.axis());
+            cells_along(size[i], r, mode).saturating_mul(cells_along(size[j], r, mode))
+        })
+        .fold(0, usize::saturating_add)
+}
+
 /// All search cuboids of all objects, in object, face, cell order.
 pub fn search_cuboids(objects: &[ObjectOfInterest], fov_deg: f64, mode: CuboidMode, depth: f64) -> Vec<SearchCuboid> {
     let mut out = Vec::new();
