@@ -46,7 +46,11 @@ fn check_seed(seed: u64) -> String {
     let text = generate(seed, objects, obstacles);
     let name = format!("gen-world --seed {seed} --objects {objects} --obstacles {obstacles}");
     let scn = Scenario::parse(&text, Path::new(&name)).unwrap_or_else(|e| panic!("{name}: generated an invalid file: {e}"));
-    let r = simulate(&scn, &PlannerOptions::default(), false);
+    // No tick budget: it is wall-clock, and under two CPU burners (and a build) a seed then gave
+    // up a reachable cuboid as "no progress towards it for 60 ticks". This test checks what the
+    // geometry allows, so it flies the model, not the machine's load.
+    let options = PlannerOptions { tick_budget_ms: None, ..PlannerOptions::default() };
+    let r = simulate(&scn, &options, false);
     let s = &r.summary;
     let margin = scn.agent.safety_margin;
     assert!(margin > CLEARANCE_TOLERANCE_M, "{name}: a margin of {margin} m would make the clearance check empty");

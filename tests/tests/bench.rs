@@ -128,9 +128,11 @@ fn bench_soak_tiny_writes_the_documented_table_and_json() {
     let dir = Dir::new("soak");
     let json = dir.0.join("soak.json");
     let json_arg = json.to_string_lossy().to_string();
-    // fig5 has no assessment phase: the 30 ticks are search ticks with real solves.
-    let args = ["soak", "--scenario", "scenarios/paper-fig5.toml", "--ticks", "30", "--tick-ms", "100", "--json", &json_arg];
-    let table = bench(&args, &dir, Duration::from_secs(40));
+    // fig5 has no assessment phase: the 30 ticks are search ticks with real solves. 300 ms ticks:
+    // at 100 ms, under two CPU burners and a build, the model was still being prepared after the
+    // 3 s of the run, and no solve happened.
+    let args = ["soak", "--scenario", "scenarios/paper-fig5.toml", "--ticks", "30", "--tick-ms", "300", "--json", &json_arg];
+    let table = bench(&args, &dir, Duration::from_secs(90));
     assert!(table.contains("| deadline misses (controller) |") && table.contains("| planner RSS growth |"), "{table}");
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).expect("JSON written")).expect("JSON parses");
     assert_eq!(num(&v, &["ticks"]), 30.0, "{v:#}");

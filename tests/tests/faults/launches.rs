@@ -87,7 +87,8 @@ fn solver_thread_panic_stops_the_planner_with_the_reason() {
     // Stopped within a few ticks of the first search solve (the holds before it, while the model
     // is built, depend on the machine's load), long before the 40 steps.
     assert!(u(&s, &["pipeline", "solves_started"]) <= 1, "{s:#}");
-    assert!(u(&s, &["fallbacks"]) <= 3, "{s:#}");
+    // Generous: under two CPU burners and a build the model took 4 holding ticks to prepare.
+    assert!(u(&s, &["fallbacks"]) <= 10, "{s:#}");
     assert!(u(&s, &["search_steps"]) < 40, "{s:#}");
     let left = services::leftover_files(&run.prefix);
     assert!(left.is_empty(), "{left:?}");
