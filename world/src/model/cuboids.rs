@@ -72,14 +72,20 @@ fn cells_along(length: f64, footprint: f64, mode: CuboidMode) -> usize {
 /// rather than an overflow.
 pub fn cuboid_count(obj: &ObjectOfInterest, fov_deg: f64, mode: CuboidMode) -> usize {
     let r = footprint_side(obj.distance, fov_deg); // (camera_model)
-    let size = obj.bounds.size();
     obj.faces
         .iter()
-        .map(|face| {
-            let (i, j) = lateral_axes(face.axis());
-            cells_along(size[i], r, mode).saturating_mul(cells_along(size[j], r, mode))
+        .map(|&face| {
+            let (ni, nj) = face_cells(obj, face, r, mode);
+            ni.saturating_mul(nj)
         })
         .fold(0, usize::saturating_add)
+}
+
+/// Cells of `face` along its two lateral axes, for footprint side `r`.
+fn face_cells(obj: &ObjectOfInterest, face: Face, r: f64, mode: CuboidMode) -> (usize, usize) {
+    let (i, j) = lateral_axes(face.axis());
+    let size = obj.bounds.size();
+    (cells_along(size[i], r, mode), cells_along(size[j], r, mode))
 }
 
 /// All search cuboids of all objects, in object, face, cell order.
@@ -91,7 +97,7 @@ pub fn search_cuboids(objects: &[ObjectOfInterest], fov_deg: f64, mode: CuboidMo
             let k = face.axis();
             let (i, j) = lateral_axes(k);
             let size = obj.bounds.size();
-            let (ni, nj) = (cells_along(size[i], r, mode), cells_along(size[j], r, mode));
+            let (ni, nj) = face_cells(obj, face, r, mode);
             let (si, sj) = (size[i] / ni as f64, size[j] / nj as f64);
             let rect = face_rect(&obj.bounds, face);
             let plane = rect.min[k];
