@@ -166,6 +166,9 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
     if let Some(why) = &core.record.p2_no_solution_reason {
         facts.notes.push(format!("{} search solves gave no usable plan (latest: {why})", core.record.p2_no_solution));
     }
+    if let Some(why) = &core.record.map_refused_reason {
+        facts.notes.push(format!("{} map sample(s) refused (latest: {why})", core.record.maps_refused));
+    }
     let summary = summarize(scn, opt, &cuboids, &path, &facts, None);
     let visited = summary.cuboid_visited.clone();
     let log = FlightLog {

@@ -240,6 +240,36 @@ pub const MAX_HORIZON: usize = interfaces::MAX_HORIZON;
 /// unit gives millions, which would otherwise stall the planner while it makes them.
 pub const MAX_SEARCH_CUBOIDS: usize = 2000;
 
+/// Objects that would need more than [`MAX_SEARCH_CUBOIDS`] search cuboids: names the object that
+/// needs the most (the first of them when several tie).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "{distance} m gives a {footprint:.3} m camera footprint (camera.fov_deg {fov_deg}), so this object needs {count} search cuboids and all objects {total}; at most {MAX_SEARCH_CUBOIDS} can be searched (a larger distance or field of view needs fewer)"
+)]
+pub struct TooManySearchCuboids {
+    /// Index of the object that needs the most.
+    pub object: usize,
+    pub distance: f64,
+    pub fov_deg: f64,
+    pub footprint: f64,
+    pub count: usize,
+    pub total: usize,
+}
+
+/// The bound of [`MAX_SEARCH_CUBOIDS`], for a scenario file and for a map from the wire alike.
+/// Counted in guaranteed mode, the larger of the two (`--cuboids` can choose either).
+pub fn check_search_cuboids(objects: &[ObjectOfInterest], fov_deg: f64) -> Result<(), TooManySearchCuboids> {
+    let counts: Vec<usize> = objects.iter().map(|o| cuboid_count(o, fov_deg, CuboidMode::Guaranteed)).collect();
+    let total = counts.iter().copied().fold(0, usize::saturating_add);
+    if total <= MAX_SEARCH_CUBOIDS {
+        return Ok(());
+    }
+    // The first of the largest: `max_by_key` would name the last.
+    let (object, count) = counts.iter().copied().enumerate().fold((0, 0), |best, (i, n)| if n > best.1 { (i, n) } else { best });
+    let distance = objects[object].distance;
+    Err(TooManySearchCuboids { object, distance, fov_deg, footprint: footprint_side(distance, fov_deg), count, total })
+}
+
 /// A scenario file that cannot be used: names the file, the key and the problem.
 #[derive(Debug, thiserror::Error)]
 #[error("{file}: {key}: {problem}")]
@@ -423,18 +453,8 @@ fn validate(raw: ScenarioFile, path: &Path) -> Result<Scenario, ScenarioError> {
         }
         objects.push(ObjectOfInterest { bounds: bb, distance: o.distance, faces: o.faces.clone() });
     }
-    // Counted in guaranteed mode, the larger of the two (`--cuboids` can choose either).
-    let counts: Vec<usize> = objects.iter().map(|o| cuboid_count(o, fov, CuboidMode::Guaranteed)).collect();
-    let total = counts.iter().copied().fold(0, usize::saturating_add);
-    if let Some((i, &n)) = counts.iter().enumerate().max_by_key(|&(_, n)| *n).filter(|_| total > MAX_SEARCH_CUBOIDS) {
-        let d = objects[i].distance;
-        return Err(c.fail(
-            format!("object[{i}].distance"),
-            format!(
-                "{d} m gives a {:.3} m camera footprint (camera.fov_deg {fov}), so this object needs {n} search cuboids and all objects {total}; at most {MAX_SEARCH_CUBOIDS} can be searched (a larger distance or field of view needs fewer)",
-                footprint_side(d, fov)
-            ),
-        ));
+    if let Err(e) = check_search_cuboids(&objects, fov) {
+        return Err(c.fail(format!("object[{}].distance", e.object), e.to_string()));
     }
     let mut obstacles = Vec::new();
     for (i, o) in raw.obstacles.iter().enumerate() {

@@ -367,3 +367,23 @@ fn coverage_counts_only_the_cuboids_of_the_face_and_object() {
     // b: y [30, 52.5] x z [0, 22.5] = 506.25 of 900.
     assert!(close(cov.per_face[1].2, 506.25 / 900.0), "{:?}", cov.per_face);
 }
+
+#[test]
+fn the_search_cuboid_bound_counts_all_objects_and_names_the_first_largest() {
+    use world::model::cuboids::cuboid_count;
+    use world::scenario::{check_search_cuboids, MAX_SEARCH_CUBOIDS};
+    let at = |distance| object([100.0, 200.0, 0.0], [60.0, 60.0, 30.0], distance, vec![Face::PlusX, Face::MinusX]);
+    let count = |distance| cuboid_count(&at(distance), 60.0, CuboidMode::Guaranteed);
+    assert_eq!(count(27.0), 4, "as guaranteed_cuboids_by_hand makes them");
+    // A distance at which one object alone fits the bound and two do not.
+    let d = (1..200)
+        .map(|i| 0.1 * i as f64)
+        .find(|d| (MAX_SEARCH_CUBOIDS / 2 + 1..=MAX_SEARCH_CUBOIDS).contains(&count(*d)))
+        .expect("such a distance");
+    assert_eq!(check_search_cuboids(&[at(27.0), at(d)], 60.0), Ok(()));
+    let e = check_search_cuboids(&[at(27.0), at(d), at(d)], 60.0).expect_err("two of them need more than the bound");
+    assert_eq!((e.object, e.count, e.total), (1, count(d), 4 + 2 * count(d)), "the first of the two largest");
+    assert!(close(e.footprint, footprint_side(d, 60.0)) && close(e.distance, d));
+    let text = e.to_string();
+    assert!(text.contains(&format!("this object needs {} search cuboids and all objects {}", count(d), 4 + 2 * count(d))), "{text}");
+}

@@ -145,6 +145,10 @@ pub struct PlannerReport {
     /// Why the latest search solve gave no usable plan.
     #[serde(default)]
     pub no_solution_reason: Option<String>,
+    /// Why the latest refused map was refused (its objects needed more search cuboids than can
+    /// be searched); the refusals are counted in `rejected["map"]["too_many_search_cuboids"]`.
+    #[serde(default)]
+    pub map_refused_reason: Option<String>,
     /// Times the state stream stopped for more than two ticks (the estimator died or stalled).
     #[serde(default)]
     pub state_outages: u64,

@@ -22,7 +22,7 @@ use super::visits::Visits;
 use crate::assessment::AssessmentPlan;
 use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
-use crate::scenario::Scenario;
+use crate::scenario::{check_search_cuboids, Scenario};
 use crate::search::{Plan, PlanSource, Unreachable};
 
 mod assessment_flight;
@@ -108,6 +108,10 @@ pub struct MissionRecord {
     /// P2 solves whose plan was not usable, with the latest reason.
     pub p2_no_solution: usize,
     pub p2_no_solution_reason: Option<String>,
+    /// Maps refused because their objects need more search cuboids than can be searched, with
+    /// the latest reason (the map before them stays in force).
+    pub maps_refused: usize,
+    pub map_refused_reason: Option<String>,
 }
 
 struct Flight {
@@ -314,9 +318,18 @@ impl MissionCore {
     }
 
     /// A validated map sample (older versions are ignored). A map that adds a box during the
-    /// assessment asks for a P1 re-plan; any new map rebuilds the search model.
+    /// assessment asks for a P1 re-plan; any new map rebuilds the search model. A map whose
+    /// objects need more than `MAX_SEARCH_CUBOIDS` search cuboids is refused (counted in
+    /// [`MissionRecord::maps_refused`]) and the map before it stays in force: making that many
+    /// would stall the planner, and a scenario file with them is refused alike.
     pub fn on_map(&mut self, map: &MapSample) -> bool {
         if map.version <= self.map_version() {
+            return false;
+        }
+        let scn = super::scenario_on_map(&self.scenario, map);
+        if let Err(e) = check_search_cuboids(&scn.objects, scn.camera.fov_deg) {
+            self.record.maps_refused += 1;
+            self.record.map_refused_reason = Some(format!("map version {} refused: object[{}].distance: {e}", map.version, e.object));
             return false;
         }
         let boxes = (map.object_count, map.obstacle_count);
@@ -327,7 +340,6 @@ impl MissionCore {
             self.assessment.wanted = true;
         }
         self.map_boxes = boxes;
-        let scn = super::scenario_on_map(&self.scenario, map);
         if self.options.credit == Credit::Footprint {
             match &mut self.camera {
                 Some(c) => c.on_new_map(&scn),

@@ -189,9 +189,19 @@ impl PlannerNode {
 
     /// A validated map sample.
     pub fn on_map(&mut self, map: &MapSample, now_ns: u64) {
+        let refused_before = self.mission.record.maps_refused;
         if self.mission.on_map(map) {
             self.report.maps_received += 1;
             self.dispatch(now_ns);
+        } else if self.mission.record.maps_refused > refused_before {
+            let why = self.mission.record.map_refused_reason.clone().unwrap_or_default();
+            let count = self.report.rejected.entry("map".into()).or_default().entry("too_many_search_cuboids".into()).or_default();
+            *count += 1;
+            // The same map arrives again and again: say it once per new reason.
+            if self.report.map_refused_reason.as_deref() != Some(&why) {
+                eprintln!("[planner] {why}");
+            }
+            self.report.map_refused_reason = Some(why);
         }
     }
 

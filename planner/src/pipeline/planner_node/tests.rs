@@ -127,3 +127,29 @@ fn stale_states_are_held_failed_solves_fall_back_and_progress_is_checkpointed() 
     other.on_outcome(map_ready(vec![Aabb::new([0.0; 3], [1.0; 3])]), 0);
     assert_eq!(other.mission().visits().flags(), &[false]);
 }
+
+/// A map whose object needs millions of search cuboids (a distance typed in the wrong unit) is
+/// refused and counted, and the next good map is taken: the planner never tries to make them.
+#[test]
+fn a_map_needing_too_many_search_cuboids_is_refused_counted_and_reported_once() {
+    use crate::mission::map_sample;
+    use crate::scenario::ObjectOfInterest;
+    let (mut node, jobs) = node_without_map();
+    let faces = vec![Face::PlusX, Face::MinusX];
+    let object =
+        |distance| ObjectOfInterest { bounds: Aabb::new([100.0, 100.0, 0.0], [120.0, 120.0, 30.0]), distance, faces: faces.clone() };
+    let bad = map_sample(&[&object(0.01)], &[], 1);
+    node.on_map(&bad, T0);
+    node.on_map(&bad, T0 + MS);
+    assert_eq!(node.report.maps_received, 0);
+    assert_eq!(node.mission.map_version(), 0, "the refused map is not in force");
+    assert_eq!(node.report.rejected["map"]["too_many_search_cuboids"], 2);
+    let why = node.report.map_refused_reason.clone().expect("a reason");
+    assert!(why.starts_with("map version 1 refused: object[0].distance: 0.01 m gives a 0.012 m camera footprint"), "{why}");
+    assert!(jobs.try_recv().is_err(), "no model is built for a refused map");
+    let good = map_sample(&[&object(27.0)], &[], 2);
+    node.on_map(&good, T0 + 2 * MS);
+    assert_eq!(node.report.maps_received, 1);
+    assert_eq!(node.mission.map_version(), 2);
+    assert_eq!(node.report.rejected["map"]["too_many_search_cuboids"], 2);
+}
