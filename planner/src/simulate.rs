@@ -167,7 +167,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
         facts.notes.push(format!("{} search solves gave no usable plan (latest: {why})", core.record.p2_no_solution));
     }
     if let Some(why) = &core.record.map_refused_reason {
-        facts.notes.push(format!("{} map sample(s) refused (latest: {why})", core.record.maps_refused));
+        facts.notes.push(crate::mission::summary::refused_maps_note(core.record.maps_refused as u64, why));
     }
     let summary = summarize(scn, opt, &cuboids, &path, &facts, None);
     let visited = summary.cuboid_visited.clone();

@@ -179,7 +179,7 @@ pub(super) fn merge(
     }
     if let Some(why) = &planner.map_refused_reason {
         let n = planner.rejected.get("map").and_then(|r| r.get("too_many_search_cuboids")).copied().unwrap_or(0);
-        facts.notes.push(format!("{n} map sample(s) refused (latest: {why})"));
+        facts.notes.push(crate::mission::summary::refused_maps_note(n, why));
     }
     // A process that stopped on an error wrote why into its report.
     let abort = abort.map(|r| match planner.end.strip_prefix("error: ") {

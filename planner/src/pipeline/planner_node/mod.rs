@@ -194,9 +194,10 @@ impl PlannerNode {
             self.report.maps_received += 1;
             self.dispatch(now_ns);
         } else if self.mission.record.maps_refused > refused_before {
-            let why = self.mission.record.map_refused_reason.clone().unwrap_or_default();
-            let count = self.report.rejected.entry("map".into()).or_default().entry("too_many_search_cuboids".into()).or_default();
-            *count += 1;
+            let record = &self.mission.record;
+            let why = record.map_refused_reason.clone().unwrap_or_default();
+            // The mission's count, not a second one kept here.
+            self.report.rejected.entry("map".into()).or_default().insert("too_many_search_cuboids".into(), record.maps_refused as u64);
             // The same map arrives again and again: say it once per new reason.
             if self.report.map_refused_reason.as_deref() != Some(&why) {
                 eprintln!("[planner] {why}");
