@@ -350,13 +350,13 @@ pub(crate) fn summarize(
     }
 }
 
-/// The camera coverage of the whole flown path (every phase: the camera images whatever it flies
-/// past), on the ground truth, the path sampled at [`CoverageSettings::sample_hz`].
 /// The reason-line note for refused maps, worded once for `simulate` and the pipeline.
 pub fn refused_maps_note(count: u64, latest: &str) -> String {
     format!("{count} map sample(s) refused (latest: {latest})")
 }
 
+/// The camera coverage of the whole flown path (every phase: the camera images whatever it flies
+/// past), on the ground truth, the path sampled at [`CoverageSettings::sample_hz`].
 pub fn flown_camera_coverage(scn: &Scenario, path: &FlownPath) -> CameraCoverage {
     let settings = CoverageSettings::default();
     let samples = sample_path(&path.start, &path.positions, path.dt, settings.sample_hz);

@@ -114,43 +114,27 @@ impl Aabb {
 
     /// Signed distance from the segment `a -> b` to the box: the minimum over the segment.
     ///
-    /// The signed distance to a box is convex outside and the segment is convex, but the
-    /// inside branch is not, so this takes the exact minimum over the pieces where the
-    /// segment crosses the box's slabs, then refines by golden-section search on each piece.
+    /// The signed distance to a convex set is convex: outside it is the Euclidean distance to
+    /// the set, inside it is `-depth`, the largest of the six affine functions
+    /// `min_k - p_k` and `p_k - max_k`, and the two agree (zero) on the boundary. Along a
+    /// segment it is therefore a convex function of `t`, so golden-section search over
+    /// `[0, 1]` finds its minimum without splitting the segment where it crosses the faces.
     pub fn segment_signed_distance(&self, a: &Vec3, b: &Vec3) -> f64 {
-        // Break points where the segment crosses a face plane of the box.
-        let mut ts = vec![0.0, 1.0];
-        for k in 0..3 {
-            let d = b[k] - a[k];
-            if d.abs() > 1e-12 {
-                for plane in [self.min[k], self.max[k]] {
-                    let t = (plane - a[k]) / d;
-                    if t > 0.0 && t < 1.0 {
-                        ts.push(t);
-                    }
-                }
+        let at = |t: f64| self.signed_distance(&[0, 1, 2].map(|k| a[k] + t * (b[k] - a[k])));
+        let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+        let g = 0.618_033_988_75;
+        // 0.618^60 < 1e-12: the bracket is far below any clearance the planner resolves.
+        for _ in 0..60 {
+            let m1 = hi - g * (hi - lo);
+            let m2 = lo + g * (hi - lo);
+            // On a tie either half keeps a minimiser of a convex function.
+            if at(m1) < at(m2) {
+                hi = m2;
+            } else {
+                lo = m1;
             }
         }
-        ts.sort_by(f64::total_cmp);
-        let point = |t: f64| [0, 1, 2].map(|k| a[k] + t * (b[k] - a[k]));
-        let mut best = f64::INFINITY;
-        for w in ts.windows(2) {
-            // On each piece the function is unimodal enough for golden-section search.
-            let (mut lo, mut hi) = (w[0], w[1]);
-            best = best.min(self.signed_distance(&point(lo))).min(self.signed_distance(&point(hi)));
-            let g = 0.618_033_988_75;
-            for _ in 0..60 {
-                let m1 = hi - g * (hi - lo);
-                let m2 = lo + g * (hi - lo);
-                if self.signed_distance(&point(m1)) < self.signed_distance(&point(m2)) {
-                    hi = m2;
-                } else {
-                    lo = m1;
-                }
-            }
-            best = best.min(self.signed_distance(&point(0.5 * (lo + hi))));
-        }
-        best
+        at(0.0).min(at(1.0)).min(at(0.5 * (lo + hi)))
     }
 
     /// Whether the straight segment `a -> b` passes through the open box (slab test).
