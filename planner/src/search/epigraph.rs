@@ -133,6 +133,9 @@ mod tests {
         assert_eq!(max_error(&pts, 0.0, 0.5), 0.25);
         // At the tangent points themselves the estimate is exact.
         assert_eq!(max_error(&pts, 3.0, 3.0), 0.0);
+        // An interval away from 0 with ends summing below 2, where a wrong lower tangent could
+        // exceed the square at the crossing s = 0.75: 0.5625 - max(0.5, 0.5) = 0.0625.
+        assert_eq!(max_error(&[0.5, 1.0], 0.5, 1.0), 0.0625);
     }
 
     #[test]
