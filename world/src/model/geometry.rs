@@ -123,15 +123,23 @@ impl Aabb {
         let at = |t: f64| self.signed_distance(&[0, 1, 2].map(|k| a[k] + t * (b[k] - a[k])));
         let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         let g = 0.618_033_988_75;
-        // 0.618^60 < 1e-12: the bracket is far below any clearance the planner resolves.
+        let (mut m1, mut m2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        let (mut f1, mut f2) = (at(m1), at(m2));
+        // 0.618^60 < 1e-12: the bracket is far below any clearance the planner resolves. The
+        // golden ratio makes the kept inner point the next step's other inner point, so each
+        // step evaluates the distance once.
         for _ in 0..60 {
-            let m1 = hi - g * (hi - lo);
-            let m2 = lo + g * (hi - lo);
             // On a tie either half keeps a minimiser of a convex function.
-            if at(m1) < at(m2) {
+            if f1 < f2 {
                 hi = m2;
+                (m2, f2) = (m1, f1);
+                m1 = hi - g * (hi - lo);
+                f1 = at(m1);
             } else {
                 lo = m1;
+                (m1, f1) = (m2, f2);
+                m2 = lo + g * (hi - lo);
+                f2 = at(m2);
             }
         }
         at(0.0).min(at(1.0)).min(at(0.5 * (lo + hi)))
