@@ -50,6 +50,11 @@ fn run(a: &Args) -> Result<(), String> {
         heartbeat_loss_ns: secs_ns(a.heartbeat_loss_s),
         ..Default::default()
     };
+    // Before the threads are spawned, so that their stacks are locked too.
+    let memory_locked = !a.no_lock_memory
+        && runtime::realtime::lock_memory()
+            .map_err(|e| eprintln!("[px4_bridge] note: memory not locked ({e}); a memory-hungry neighbour can stall the stream"))
+            .is_ok();
     let shared = Arc::new(Shared::new(ModeMachine::new(mode_cfg, now)));
     let origin = Origin(a.origin);
     let tick_ns = secs_ns(a.tick_ms * 1e-3);
@@ -104,6 +109,7 @@ fn run(a: &Args) -> Result<(), String> {
     };
     let rep = Report {
         mavlink: a.mavlink.clone(),
+        memory_locked,
         autopilot_sysid: st.autopilot.map(|x| x.0),
         autopilot_compid: st.autopilot.map(|x| x.1),
         setpoint_stream: stream.stats.summary(),
@@ -131,8 +137,13 @@ fn run(a: &Args) -> Result<(), String> {
     };
     let s = &rep.setpoint_stream;
     eprintln!(
-        "[px4_bridge] stopped in phase {}: {} setpoints at {:.1} Hz, largest gap {:.1} ms; {} states published, {} refused stale; {} commands flown",
-        rep.final_phase, s.sent, s.rate_hz, s.largest_gap_ms, rep.states_published, rep.states_refused_stale, rep.commands_flown
+        "[px4_bridge] stopped in phase {}: {} setpoints at {:.1} Hz, largest gap {:.1} ms{}; {} states published, {} refused stale; {} commands flown",
+        rep.final_phase,
+        s.sent,
+        s.rate_hz,
+        s.largest_gap_ms,
+        s.longest_gaps.first().map(|g| format!(" ({:.1} s after the first)", g.ended_after_first_s)).unwrap_or_default(),
+        rep.states_published, rep.states_refused_stale, rep.commands_flown
     );
     if let Some(path) = &a.report {
         report::write(path, &rep).map_err(|e| format!("{}: {e}", path.display()))?;

@@ -16,7 +16,13 @@ pub struct StreamStats {
     /// Sends outside the schedule, right after a new command arrived.
     pub immediate: u64,
     pub send_errors: u64,
+    /// The longest gaps, longest first, with the monotonic time each one ended: a late send can
+    /// then be matched against what else happened on the machine (another process, stolen time).
+    worst: Vec<(u64, u64)>,
 }
+
+/// How many of the longest gaps the report names.
+const WORST_GAPS: usize = 8;
 
 impl StreamStats {
     pub fn record(&mut self, now_ns: u64) {
@@ -24,6 +30,11 @@ impl StreamStats {
             let gap = now_ns.saturating_sub(last);
             self.largest_gap_ns = self.largest_gap_ns.max(gap);
             self.gaps_over_100ms += (gap > 100_000_000) as u64;
+            if self.worst.len() < WORST_GAPS || gap > self.worst[WORST_GAPS - 1].0 {
+                let at = self.worst.partition_point(|&(g, _)| g >= gap);
+                self.worst.insert(at, (gap, now_ns));
+                self.worst.truncate(WORST_GAPS);
+            }
         }
         self.first_ns.get_or_insert(now_ns);
         self.last_ns = Some(now_ns);
@@ -43,8 +54,25 @@ impl StreamStats {
             gaps_over_100ms: self.gaps_over_100ms,
             immediate_sends: self.immediate,
             send_errors: self.send_errors,
+            longest_gaps: self
+                .worst
+                .iter()
+                .map(|&(gap, end)| Gap {
+                    gap_ms: gap as f64 * 1e-6,
+                    ended_monotonic_s: end as f64 * 1e-9,
+                    ended_after_first_s: end.saturating_sub(self.first_ns.unwrap_or(end)) as f64 * 1e-9,
+                })
+                .collect(),
         }
     }
+}
+
+/// One gap of the stream and when it ended (`CLOCK_MONOTONIC`, and since the first setpoint).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Gap {
+    pub gap_ms: f64,
+    pub ended_monotonic_s: f64,
+    pub ended_after_first_s: f64,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -57,6 +85,8 @@ pub struct StreamSummary {
     pub gaps_over_100ms: u64,
     pub immediate_sends: u64,
     pub send_errors: u64,
+    /// The longest gaps (at most 8), longest first.
+    pub longest_gaps: Vec<Gap>,
 }
 
 /// Latencies [us]; percentiles over every value (a run keeps at most a few hundred thousand).
@@ -110,6 +140,8 @@ pub struct DropCounters {
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Report {
     pub mavlink: String,
+    /// `mlockall` held (see `--no-lock-memory`).
+    pub memory_locked: bool,
     pub autopilot_sysid: Option<u32>,
     pub autopilot_compid: Option<u8>,
     pub setpoint_stream: StreamSummary,
@@ -164,6 +196,16 @@ mod tests {
         assert!((sum.largest_gap_ms - 150.0).abs() < 1e-9);
         assert_eq!(sum.gaps_over_100ms, 1);
         assert!((sum.rate_hz - 4.0 / 0.3).abs() < 1e-9);
+        let ms = |x: f64| (x * 1e3).round() as u64;
+        let gaps: Vec<(u64, u64)> = sum.longest_gaps.iter().map(|g| (ms(g.gap_ms * 1e-3), ms(g.ended_after_first_s))).collect();
+        assert_eq!(gaps, [(150, 250), (50, 50), (50, 100), (50, 300)], "longest first, ties in time order");
+        let mut many = StreamStats::default();
+        for i in 0..20u64 {
+            // Gap i ms after send i; the eight longest are the last eight.
+            many.record(i * (i + 1) / 2 * 1_000_000);
+        }
+        let longest: Vec<u64> = many.summary().longest_gaps.iter().map(|g| g.gap_ms.round() as u64).collect();
+        assert_eq!(longest, [19, 18, 17, 16, 15, 14, 13, 12]);
         let mut h = Histogram::default();
         for i in 1..=100 {
             h.record(i as f64);

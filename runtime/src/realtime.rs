@@ -16,6 +16,8 @@ pub enum RealtimeError {
         #[source]
         source: std::io::Error,
     },
+    #[error("mlockall: {0}")]
+    LockMemory(#[source] std::io::Error),
     #[error("CPU {0} out of range")]
     CpuOutOfRange(usize),
     #[error("sched_setaffinity {cpus:?}: {source}")]
@@ -50,6 +52,18 @@ pub fn raise_current_thread(priority: i32) -> Result<(), RealtimeError> {
     } else {
         Err(RealtimeError::Priority { priority, source: std::io::Error::last_os_error() })
     }
+}
+
+/// Locks the process's pages, present and future, in RAM (`mlockall`).
+///
+/// Without swap the kernel can still drop file-backed pages, the program's own code among them,
+/// when another process eats the memory; the next instruction on such a page waits for the disk,
+/// at any priority. A process with a deadline toward the autopilot locks itself before it spawns
+/// its threads, so their stacks are locked too. Needs `CAP_IPC_LOCK` or a large enough
+/// `RLIMIT_MEMLOCK`; without either it returns the error and the caller goes on unlocked.
+pub fn lock_memory() -> Result<(), RealtimeError> {
+    use nix::sys::mman::{mlockall, MlockAllFlags};
+    mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE).map_err(|e| RealtimeError::LockMemory(e.into()))
 }
 
 /// Puts the calling thread back under `SCHED_OTHER` (threads inherit the policy of their parent).

@@ -62,6 +62,10 @@ pub struct BridgeArgs {
     /// SCHED_FIFO base priority of the bridge's threads (they run at base + 1; 0: SCHED_OTHER).
     #[arg(long, default_value_t = 20)]
     pub rt_priority: i32,
+    /// Do not lock the bridge's memory in RAM (by default it calls mlockall, so that another
+    /// process's appetite for memory cannot page its code out and stall the setpoint stream).
+    #[arg(long)]
+    pub no_lock_memory: bool,
     /// JSON report written at exit.
     #[arg(long)]
     pub report: Option<std::path::PathBuf>,
@@ -179,6 +183,7 @@ mod tests {
         a.compid = 190;
         a.state_hz = 40.0;
         a.rt_priority = 0;
+        a.no_lock_memory = true;
         a.report = Some("b.json".into());
         round_trip(&a);
     }

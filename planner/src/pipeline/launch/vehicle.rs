@@ -20,10 +20,14 @@ pub struct VehicleStats {
     /// The bridge's report was there (a killed bridge writes none).
     pub bridge_report: bool,
     pub mavlink: String,
+    /// The bridge locked its memory in RAM (`mlockall`).
+    pub bridge_memory_locked: bool,
     /// SET_POSITION_TARGET_LOCAL_NED sent per second over the run, and the largest gap [ms].
     pub setpoint_rate_hz: f64,
     pub setpoint_largest_gap_ms: f64,
     pub setpoint_gaps_over_100ms: u64,
+    /// The stream's longest gaps (at most 8, longest first) and when each ended.
+    pub setpoint_longest_gaps: Vec<SetpointGap>,
     /// From the autopilot's first HEARTBEAT to the COMMAND_ACK accepting OFFBOARD [s] (`None` when
     /// the ACK was lost on the link; the HEARTBEAT showing OFFBOARD is below).
     pub time_to_offboard_s: Option<f64>,
@@ -43,6 +47,16 @@ pub struct VehicleStats {
     pub command_to_setpoint_p99_us: f64,
     /// The mock autopilot's own view (`--vehicle mock-px4`), when its report is there.
     pub mock: Option<MockView>,
+}
+
+/// One gap of the setpoint stream, as the bridge measured it.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct SetpointGap {
+    pub gap_ms: f64,
+    /// Since the first setpoint [s].
+    pub ended_after_first_s: f64,
+    /// `CLOCK_MONOTONIC` [s], to match against other logs of the machine.
+    pub ended_monotonic_s: f64,
 }
 
 #[derive(Clone, Debug, Default, Serialize)]
@@ -91,9 +105,22 @@ pub(crate) fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats 
     VehicleStats {
         bridge_report: true,
         mavlink: b["mavlink"].as_str().unwrap_or("").into(),
+        bridge_memory_locked: b["memory_locked"].as_bool().unwrap_or(false),
         setpoint_rate_hz: num(&b, &["setpoint_stream", "rate_hz"]),
         setpoint_largest_gap_ms: num(&b, &["setpoint_stream", "largest_gap_ms"]),
         setpoint_gaps_over_100ms: num(&b, &["setpoint_stream", "gaps_over_100ms"]) as u64,
+        setpoint_longest_gaps: b["setpoint_stream"]["longest_gaps"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|g| SetpointGap {
+                        gap_ms: num(g, &["gap_ms"]),
+                        ended_after_first_s: num(g, &["ended_after_first_s"]),
+                        ended_monotonic_s: num(g, &["ended_monotonic_s"]),
+                    })
+                    .collect()
+            })
+            .unwrap_or_default(),
         time_to_offboard_s: b["first_heartbeat_to_offboard_ack_s"].as_f64(),
         time_to_offboard_heartbeat_s: b["first_heartbeat_to_offboard_heartbeat_s"].as_f64(),
         offboard_requests: num(&b, &["offboard_requests"]) as u64,
