@@ -10,7 +10,7 @@ pub mod sweep;
 pub mod tour;
 pub mod unreachable;
 
-pub use formulation::{Formulation, P2Model, P2Options, P2Problem};
+pub use formulation::{Formulation, P2Model, P2Options, P2OptionsError, P2Problem};
 pub use mpc::{Mpc, MpcSettings, Plan, PlanSource};
 pub use tour::VisitOrder;
 pub use unreachable::Unreachable;

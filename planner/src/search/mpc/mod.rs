@@ -145,7 +145,11 @@ pub struct Mpc {
 
 impl Mpc {
     /// `keep_out` must already be grown by the safety margin; `area` bounds the guidance grid.
+    /// Panics, naming the field, on `settings.p2` that [`P2Options::validate`] refuses.
     pub fn new(agent: AgentModel, settings: MpcSettings, cuboids: Vec<Aabb>, keep_out: Vec<Aabb>, bounds: Aabb, area: Aabb) -> Self {
+        if let Err(e) = settings.p2.validate() {
+            panic!("Mpc::new: P2 options: {e}");
+        }
         let n = cuboids.len();
         let labels: Vec<String> = (0..keep_out.len()).map(|i| format!("keep-out box {i}")).collect();
         let mut unreachable = vec![None; n];
