@@ -4,6 +4,7 @@ pub mod formulation;
 pub mod guidance;
 mod incumbent;
 pub mod mpc;
+mod p2_options;
 pub mod polish;
 pub mod separation;
 pub mod sweep;
