@@ -1,6 +1,6 @@
 //! `search::guidance` on small grids computed by hand: the collision-free path lengths, the
 //! free cell chosen for a point inside a blocked cell, the carrot behind a wall, a goal inside a
-//! keep-out box, and a goal that no path reaches.
+//! keep-out box, a goal that no path reaches, a grid away from the origin and points beyond the grid.
 //!
 //! Every grid has 2 m cells over `[0, 24] x [0, 20] x [0, 6]` (12 x 10 x 3 cells; cell `(i, j, l)`
 //! has its centre at `(2 i + 1, 2 j + 1, 2 l + 1)`). A cell is blocked when its centre lies within
@@ -125,4 +125,37 @@ fn a_goal_no_path_reaches_has_an_infinite_length_and_the_carrot_stays_put() {
     // Inside the ring the goal is reached as usual: in sight, the straight line.
     let inside: Vec3 = [9.0, 13.0, 3.0];
     assert_close(g.path_length(0, &inside), dist(&inside, &[11.0, 11.0, 3.0]), "inside the ring");
+}
+
+/// The wall grid moved by (100, 200, 0): the cells are found from the grid's own origin, so every
+/// length is the one of the grid at the origin (from (117, 203, 3), the centre of cell (8, 1, 1):
+/// 2 (7 sqrt(2) + 7) m, as in `the_path_round_the_wall_has_its_hand_computed_length`).
+#[test]
+fn a_grid_away_from_the_origin_finds_its_cells_from_its_own_corner() {
+    let shift = |p: Vec3| [p[0] + 100.0, p[1] + 200.0, p[2]];
+    let area = Aabb::new(shift([0.0, 0.0, 0.0]), shift([24.0, 20.0, 6.0]));
+    let wall = Aabb::new(shift([10.9, -1.0, -10.0]), shift([11.1, 14.0, 10.0]));
+    let g = Guidance::new(area, &[wall], &[shift([3.0, 3.0, 3.0])], CELL);
+    let p = shift([17.0, 3.0, 3.0]);
+    assert!(!g.line_of_sight(&p, &shift([3.0, 3.0, 3.0])));
+    assert_close(g.path_length(0, &p), 14.0 * 2f64.sqrt() + 14.0, "from the centre of (8, 1), moved");
+    assert_eq!(g.target_point(0, &p), shift([11.0, 17.0, 3.0]), "the carrot at the gap, moved");
+}
+
+/// A point beyond the grid's +x edge, (30, 3, 3), is taken to the edge cell of its row, (11, 1, 1),
+/// centre (23, 3, 3), not to a cell of another row: from (11, 1) to the gap (5, 8) is (6, 7) cells,
+/// then (4, 7) to (1, 1), so 2 (10 sqrt(2) + 4) m, plus the 7 m from the point to the cell's centre.
+#[test]
+fn a_point_beyond_the_grid_is_taken_to_the_nearest_edge_cell() {
+    let g = wall_grid();
+    let p = [30.0, 3.0, 3.0];
+    assert!(!g.line_of_sight(&p, &[3.0, 3.0, 3.0]));
+    assert_close(g.path_length(0, &p), 20.0 * 2f64.sqrt() + 8.0 + 7.0, "from beyond the +x edge");
+    // Above the grid (z = 9, beyond its 6 m): the top cell (8, 1, 2), centre (17, 3, 5), one layer
+    // above the target's. The path of `the_path_round_the_wall_has_its_hand_computed_length` with
+    // one of its seven diagonal moves also down a layer (2 sqrt(3) m instead of 2 sqrt(2), the
+    // cheapest way to change layers): 2 (6 sqrt(2) + sqrt(3) + 7) m, plus the 4 m up to the point.
+    let q = [17.0, 3.0, 9.0];
+    let by_hand = 2.0 * (6.0 * 2f64.sqrt() + 3f64.sqrt() + 7.0) + 4.0;
+    assert_close(g.path_length(0, &q), by_hand, "from above the grid");
 }
