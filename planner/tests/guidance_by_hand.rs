@@ -159,3 +159,28 @@ fn a_point_beyond_the_grid_is_taken_to_the_nearest_edge_cell() {
     let by_hand = 2.0 * (6.0 * 2f64.sqrt() + 3f64.sqrt() + 7.0) + 4.0;
     assert_close(g.path_length(0, &q), by_hand, "from above the grid");
 }
+
+/// The free cell nearest a blocked one can lie on the -x side: (10.6, 1.2, 3) is in blocked cell
+/// (5, 0, 1); the centre (9, 1, 3) of (4, 0, 1) is sqrt(2.6) m away, (13, 1, 3) of (6, 0, 1)
+/// sqrt(5.8) m. Target 1 (cell (10, 8, 1)) is behind the wall; from (4, 0) its field runs (1, 8)
+/// cells to the gap (5, 8), then 5 straight: 2 (sqrt(2) + 7) + 10 m, plus the sqrt(2.6) m.
+#[test]
+fn the_nearest_free_cell_is_searched_on_both_sides() {
+    let g = wall_grid();
+    let p = [10.6, 1.2, 3.0];
+    assert!(!g.line_of_sight(&p, &[21.0, 17.0, 3.0]));
+    assert_close(g.path_length(1, &p), 2.0 * 2f64.sqrt() + 24.0 + 2.6f64.sqrt(), "from (4, 0, 1)");
+}
+
+/// Equally near free cells: the first in z, then y, then x order (the lower coordinates) is taken,
+/// so a result does not depend on anything but the grid. (11, 1, 3), on the wall, is 2 m from both
+/// (9, 1, 3) of (4, 0, 1) and (13, 1, 3) of (6, 0, 1), the only free cells that near; from (4, 0)
+/// to target 0 (cell (1, 1)) is 2 (sqrt(2) + 2) m, plus the 2 m. From (6, 0) it would be round the
+/// wall, 2 (5 sqrt(2) + 10) + 2 m.
+#[test]
+fn between_equally_near_free_cells_the_lower_one_is_taken() {
+    let g = wall_grid();
+    let p = [11.0, 1.0, 3.0];
+    assert!(!g.line_of_sight(&p, &[3.0, 3.0, 3.0]), "the point is on the wall");
+    assert_close(g.path_length(0, &p), 2.0 * 2f64.sqrt() + 6.0, "from (4, 0, 1)");
+}
