@@ -184,3 +184,28 @@ fn between_equally_near_free_cells_the_lower_one_is_taken() {
     assert!(!g.line_of_sight(&p, &[3.0, 3.0, 3.0]), "the point is on the wall");
     assert_close(g.path_length(0, &p), 2.0 * 2f64.sqrt() + 6.0, "from (4, 0, 1)");
 }
+
+/// The same tie along y: a wall at y = 9 (0.2 m thick) from below the grid to x = 14 blocks row
+/// j = 4 for i = 0..=7. (5, 9, 3), on it, is 2 m from (5, 7, 3) of (2, 3, 1) and (5, 11, 3) of
+/// (2, 5, 1); the lower, (2, 3, 1), is taken: 4 m straight to target (5, 3, 3), plus the 2 m.
+#[test]
+fn between_equally_near_free_cells_the_lower_one_in_y_is_taken() {
+    let wall = Aabb::new([-1.0, 8.9, -10.0], [14.0, 9.1, 10.0]);
+    let g = Guidance::new(area(), &[wall], &[[5.0, 3.0, 3.0]], CELL);
+    let p = [5.0, 9.0, 3.0];
+    assert!(!g.line_of_sight(&p, &[5.0, 3.0, 3.0]), "the point is on the wall");
+    assert_close(g.path_length(0, &p), 6.0, "from (2, 3, 1)");
+}
+
+/// And along z: a floor at z = 3 over the whole grid blocks layer 1 and parts the other two. From
+/// (5, 3, 3), on it, the cells below and above, (2, 1, 0) and (2, 1, 2), are both 2 m away; the
+/// lower is taken, where target (5, 3, 1) sits: 2 m. From the upper one no path would reach it.
+#[test]
+fn between_equally_near_free_cells_the_lower_one_in_z_is_taken() {
+    let floor = Aabb::new([-1.0, -1.0, 2.9], [25.0, 21.0, 3.1]);
+    let g = Guidance::new(area(), &[floor], &[[5.0, 3.0, 1.0]], CELL);
+    let p = [5.0, 3.0, 3.0];
+    assert!(!g.line_of_sight(&p, &[5.0, 3.0, 1.0]), "the point is on the floor");
+    assert_close(g.path_length(0, &p), 2.0, "from (2, 1, 0)");
+    assert_eq!(g.path_length(0, &[5.0, 3.0, 5.0]), f64::INFINITY, "above the floor");
+}
