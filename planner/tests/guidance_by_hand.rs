@@ -209,3 +209,15 @@ fn between_equally_near_free_cells_the_lower_one_in_z_is_taken() {
     assert_close(g.path_length(0, &p), 2.0, "from (2, 1, 0)");
     assert_eq!(g.path_length(0, &[5.0, 3.0, 5.0]), f64::INFINITY, "above the floor");
 }
+
+/// A blocked cell in the top layer: a ceiling at z = 5 over the whole grid blocks layer 2. From
+/// (5, 3, 5), on it, the nearest free cell is the one right below, (2, 1, 1) at 2 m, not one two
+/// layers down; target (5, 3, 3) is its centre: 2 m.
+#[test]
+fn in_the_top_layer_the_nearest_free_cell_is_the_one_below() {
+    let ceiling = Aabb::new([-1.0, -1.0, 4.9], [25.0, 21.0, 5.1]);
+    let g = Guidance::new(area(), &[ceiling], &[[5.0, 3.0, 3.0]], CELL);
+    let p = [5.0, 3.0, 5.0];
+    assert!(!g.line_of_sight(&p, &[5.0, 3.0, 3.0]), "the point is on the ceiling");
+    assert_close(g.path_length(0, &p), 2.0, "from (2, 1, 1)");
+}
