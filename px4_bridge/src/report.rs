@@ -11,12 +11,11 @@ pub struct StreamStats {
     first_ns: Option<u64>,
     last_ns: Option<u64>,
     pub sent: u64,
-    pub largest_gap_ns: u64,
     pub gaps_over_100ms: u64,
     /// Sends outside the schedule, right after a new command arrived.
     pub immediate: u64,
     pub send_errors: u64,
-    /// The longest gaps, longest first, with the monotonic time each one ended: a late send can
+    /// The longest gaps (the largest first), with the monotonic time each one ended: a late send can
     /// then be matched against what else happened on the machine (another process, stolen time).
     worst: Vec<(u64, u64)>,
 }
@@ -28,7 +27,6 @@ impl StreamStats {
     pub fn record(&mut self, now_ns: u64) {
         if let Some(last) = self.last_ns {
             let gap = now_ns.saturating_sub(last);
-            self.largest_gap_ns = self.largest_gap_ns.max(gap);
             self.gaps_over_100ms += (gap > 100_000_000) as u64;
             if self.worst.len() < WORST_GAPS || gap > self.worst[WORST_GAPS - 1].0 {
                 let at = self.worst.partition_point(|&(g, _)| g >= gap);
@@ -50,7 +48,7 @@ impl StreamStats {
             sent: self.sent,
             duration_s,
             rate_hz: if duration_s > 0.0 { (self.sent.saturating_sub(1)) as f64 / duration_s } else { 0.0 },
-            largest_gap_ms: self.largest_gap_ns as f64 * 1e-6,
+            largest_gap_ms: self.worst.first().map_or(0, |&(gap, _)| gap) as f64 * 1e-6,
             gaps_over_100ms: self.gaps_over_100ms,
             immediate_sends: self.immediate,
             send_errors: self.send_errors,
@@ -196,8 +194,8 @@ mod tests {
         assert!((sum.largest_gap_ms - 150.0).abs() < 1e-9);
         assert_eq!(sum.gaps_over_100ms, 1);
         assert!((sum.rate_hz - 4.0 / 0.3).abs() < 1e-9);
-        let ms = |x: f64| (x * 1e3).round() as u64;
-        let gaps: Vec<(u64, u64)> = sum.longest_gaps.iter().map(|g| (ms(g.gap_ms * 1e-3), ms(g.ended_after_first_s))).collect();
+        let gaps: Vec<(u64, u64)> =
+            sum.longest_gaps.iter().map(|g| (g.gap_ms.round() as u64, (g.ended_after_first_s * 1e3).round() as u64)).collect();
         assert_eq!(gaps, [(150, 250), (50, 50), (50, 100), (50, 300)], "longest first, ties in time order");
         let mut many = StreamStats::default();
         for i in 0..20u64 {

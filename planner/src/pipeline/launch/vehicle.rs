@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// One mode change or failsafe, as the bridge or the mock logged it.
@@ -49,8 +49,8 @@ pub struct VehicleStats {
     pub mock: Option<MockView>,
 }
 
-/// One gap of the setpoint stream, as the bridge measured it.
-#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+/// One gap of the setpoint stream, as the bridge measured it (its report's `longest_gaps`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct SetpointGap {
     pub gap_ms: f64,
     /// Since the first setpoint [s].
@@ -109,18 +109,7 @@ pub(crate) fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats 
         setpoint_rate_hz: num(&b, &["setpoint_stream", "rate_hz"]),
         setpoint_largest_gap_ms: num(&b, &["setpoint_stream", "largest_gap_ms"]),
         setpoint_gaps_over_100ms: num(&b, &["setpoint_stream", "gaps_over_100ms"]) as u64,
-        setpoint_longest_gaps: b["setpoint_stream"]["longest_gaps"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .map(|g| SetpointGap {
-                        gap_ms: num(g, &["gap_ms"]),
-                        ended_after_first_s: num(g, &["ended_after_first_s"]),
-                        ended_monotonic_s: num(g, &["ended_monotonic_s"]),
-                    })
-                    .collect()
-            })
-            .unwrap_or_default(),
+        setpoint_longest_gaps: serde_json::from_value(b["setpoint_stream"]["longest_gaps"].clone()).unwrap_or_default(),
         time_to_offboard_s: b["first_heartbeat_to_offboard_ack_s"].as_f64(),
         time_to_offboard_heartbeat_s: b["first_heartbeat_to_offboard_heartbeat_s"].as_f64(),
         offboard_requests: num(&b, &["offboard_requests"]) as u64,
@@ -133,5 +122,43 @@ pub(crate) fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats 
         command_to_setpoint_p50_us: num(&b, &["command_to_setpoint_latency", "p50_us"]),
         command_to_setpoint_p99_us: num(&b, &["command_to_setpoint_latency", "p99_us"]),
         mock,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gaps as the bridge's report writes them (`setpoint_stream.longest_gaps`, px4_bridge's
+    /// `report::Gap`), and a report without them (an older bridge): no gaps, the rest read.
+    #[test]
+    fn the_longest_gaps_are_read_from_the_bridge_report() {
+        let dir = std::env::temp_dir().join(format!("sar-vehicle-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bridge.json");
+        let gap = |ms: f64, end: f64| serde_json::json!({"gap_ms": ms, "ended_monotonic_s": 1000.0 + end, "ended_after_first_s": end});
+        let report = serde_json::json!({
+            "mavlink": "udpin:127.0.0.1:14540",
+            "memory_locked": true,
+            "setpoint_stream": {"rate_hz": 20.0, "largest_gap_ms": 84.3, "gaps_over_100ms": 0,
+                                "longest_gaps": [gap(84.3, 118.2), gap(51.0, 3.5)]},
+        });
+        std::fs::write(&path, report.to_string()).unwrap();
+        let v = vehicle_stats(&path, None);
+        assert!(v.bridge_report && v.bridge_memory_locked);
+        assert_eq!(
+            v.setpoint_longest_gaps,
+            [
+                SetpointGap { gap_ms: 84.3, ended_after_first_s: 118.2, ended_monotonic_s: 1118.2 },
+                SetpointGap { gap_ms: 51.0, ended_after_first_s: 3.5, ended_monotonic_s: 1003.5 },
+            ]
+        );
+        let mut old = report;
+        old["setpoint_stream"].as_object_mut().unwrap().remove("longest_gaps");
+        std::fs::write(&path, old.to_string()).unwrap();
+        let v = vehicle_stats(&path, None);
+        assert!(v.setpoint_longest_gaps.is_empty());
+        assert_eq!(v.setpoint_largest_gap_ms, 84.3);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
