@@ -37,22 +37,17 @@ faces = ["-x", "+x"]
 "#;
 
 #[test]
-fn cuboids_inside_an_obstacle_are_reported_and_the_rest_searched() {
-    // A slab in front of the +x face swallows its cuboids (x 190..192) entirely, and it hides the
-    // whole face: 10 m from it, between the face and the slab, no position is in the resolution
-    // band around d = 20 m.
+fn a_face_no_position_can_image_gets_no_cuboids_and_is_listed_with_its_hider() {
+    // A slab in front of the +x face would swallow its cuboids (x 190..192) entirely, and it hides
+    // the whole face: 10 m from it, between the face and the slab, no position is in the
+    // resolution band around d = 20 m.
     let text = format!("{BASE}\n[[obstacle]]\nmin = [180.0, 100.0, 0.0]\nmax = [200.0, 210.0, 80.0]\n");
     let scn = Scenario::parse(&text, Path::new("hard.toml")).unwrap();
     let slab = "[180.0, 100.0, 0.0]-[200.0, 210.0, 80.0]";
-    let plus_x_cuboids = |r: &planner::simulate::SimResult| -> Vec<usize> {
-        r.cuboids.iter().enumerate().filter(|(_, c)| c.face.name() == "+x").map(|(i, _)| i).collect()
-    };
     // The default (camera-footprint credit): the mission is complete over the imageable area, and
     // the summary says what it could not image and why. The +x face is half of the searched area.
     let r = simulate(&scn, &PlannerOptions::default(), false);
     let s = &r.summary;
-    let plus_x = plus_x_cuboids(&r);
-    assert!(!plus_x.is_empty());
     assert_eq!(s.status, MissionStatus::Complete, "{:?}", s.reason);
     assert!((s.occluded_fraction - 0.5).abs() < 1e-9 && (s.coverage - 0.5).abs() < 1e-9, "{} {}", s.occluded_fraction, s.coverage);
     assert_eq!(s.imageable_coverage, 1.0);
@@ -71,23 +66,46 @@ fn cuboids_inside_an_obstacle_are_reported_and_the_rest_searched() {
             ),
         "{line}"
     );
-    for n in &plus_x {
-        let u = s.unreachable.iter().find(|u| u.cuboid == *n).expect("+x cuboid reported");
-        assert!(u.reason.contains(&format!("obstacle {slab}")), "{}", u.reason);
+    // No cuboid is sent where nothing can be imaged: the four +x cells (2 x 2 of 15 m) have none
+    // and are listed as `occluded`, whole, named by the slab; so nothing is left unreachable.
+    assert!(r.cuboids.iter().all(|c| c.face.name() == "-x"), "{:?}", r.cuboids);
+    assert!(!r.cuboids.is_empty());
+    assert_eq!(s.cuboid_adjustments.len(), 4, "{:?}", s.cuboid_adjustments);
+    for a in &s.cuboid_adjustments {
+        assert_eq!((a.face, a.action, a.occluded_fraction), ("+x", "occluded", 1.0), "{a:?}");
+        assert_eq!(a.hidden_by, format!("obstacle[0] {slab}"), "{a:?}");
     }
-    assert_eq!(s.unreachable.len(), plus_x.len(), "only the +x cuboids are unreachable: {:?}", s.unreachable);
+    assert!(s.unreachable.is_empty(), "{:?}", s.unreachable);
     assert!(s.min_clearance_m >= 0.0, "{}", s.min_clearance_m);
+}
 
+#[test]
+fn cuboids_inside_an_obstacle_are_reported_unreachable_and_the_rest_searched() {
+    // A thinner slab, x in [190.5, 193] (grown by the 1 m margin: [189.5, 194]), swallows the +x
+    // cuboids (x 190..192) but leaves the near end of the resolution band, x in [188, 189.5), free,
+    // with a clear view of the face: the cells are imageable, so their cuboids are kept, and the
+    // mission must say it cannot reach them.
+    let text = format!("{BASE}\n[[obstacle]]\nmin = [190.5, 100.0, 0.0]\nmax = [193.0, 210.0, 80.0]\n");
+    let scn = Scenario::parse(&text, Path::new("hard.toml")).unwrap();
+    let slab = "[190.5, 100.0, 0.0]-[193.0, 210.0, 80.0]";
     // The paper's credit (a position inside the cuboid) and guidance (the nearest centroid): the +x
     // cuboids stay unvisited, so the mission is incomplete, the reason naming them; everything
     // else is searched.
     let options = PlannerOptions { credit: planner::mission::credit::Credit::Cuboid, sweep: false, ..PlannerOptions::default() };
     let r = simulate(&scn, &options, false);
     let s = &r.summary;
+    let plus_x: Vec<usize> = r.cuboids.iter().enumerate().filter(|(_, c)| c.face.name() == "+x").map(|(i, _)| i).collect();
+    assert_eq!(plus_x.len(), 4, "{:?}", r.cuboids);
+    assert!(s.cuboid_adjustments.is_empty(), "{:?}", s.cuboid_adjustments);
     assert_eq!(s.status, MissionStatus::Incomplete);
     for (n, seen) in r.visited.iter().enumerate() {
         assert!(*seen != plus_x.contains(&n), "cuboid {n}: visited {seen}");
     }
+    for n in &plus_x {
+        let u = s.unreachable.iter().find(|u| u.cuboid == *n).expect("+x cuboid reported");
+        assert!(u.reason.contains(&format!("obstacle {slab}")), "{}", u.reason);
+    }
+    assert_eq!(s.unreachable.len(), plus_x.len(), "only the +x cuboids are unreachable: {:?}", s.unreachable);
     assert!(s.reason.as_ref().unwrap().contains("4 unreachable"), "{:?}", s.reason);
     assert!(s.min_clearance_m >= 0.0, "{}", s.min_clearance_m);
 }

@@ -257,7 +257,8 @@ pub fn keep_out_label(scn: &Scenario, n: usize) -> String {
     format!("{kind} [{:.1}, {:.1}, {:.1}]-[{:.1}, {:.1}, {:.1}]", b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2])
 }
 
-fn hider_label(scn: &Scenario, h: Hider) -> String {
+/// What [`Hider`] names, as reports print it.
+pub fn hider_label(scn: &Scenario, h: Hider) -> String {
     match h {
         Hider::Box(n) => keep_out_label(scn, n),
         Hider::Bounds => "the surveillance area".to_string(),

@@ -142,23 +142,32 @@ fn a_plate_no_shift_clears_splits_its_cell_twice_and_drops_what_still_fails() {
 
 /// Face points behind a wall flush with the face (x in [10, 10.5]) cannot be imaged from anywhere:
 /// any segment from one leaves through the wall. With the plate scene's plate, one such wall over
-/// A's quarter y, z in [0, 5] and one over all of B: that quarter, having no imageable point, gets
-/// no cuboid and no entry; B, a whole cell with none, keeps its cuboid as generated and unlisted
-/// (there is nothing it could fail to see; only quarters are dropped for it). Nothing else
-/// changes: the other points stay imageable straight on; walls can only hide more, so what failed
-/// on the plate still fails (A on the same two sight lines); and what passed still does: over the
-/// last 0.5 m before the face, where the walls are, a line strays from its point by 0.5 / delta of
-/// the point's lateral offset from the position (< 0.5 m inside a footprint), too little for the
-/// passing quarters' lines (e.g. from y >= 5 to points at y >= 5.42 next to the first wall).
+/// A's quarter y, z in [0, 5] and one over all of B: that quarter and B, having no imageable point,
+/// get no cuboid (a UAV sent there would image nothing) and are listed as `occluded`, the whole of
+/// each cell (fraction 1), named by the wall in front of its first point: the straight-on view
+/// from (15, 0.5, 0.5) to (10, 0.5, 0.5) crosses wall 1 only (the plate is at y >= 8), the one
+/// from (15, 10.5, 0.5) to (10, 10.5, 0.5) wall 2 only (y = 10.5 > 10, the plate's edge). The
+/// quarter's entry takes the place of its `split` entry; B's comes last, in B's place. Nothing
+/// else changes: the other points stay imageable straight on; walls can only hide more, so what
+/// failed on the plate still fails (A on the same two sight lines); and what passed still does:
+/// over the last 0.5 m before the face, where the walls are, a line strays from its point by
+/// 0.5 / delta of the point's lateral offset from the position (< 0.5 m inside a footprint), too
+/// little for the passing quarters' lines (e.g. from y >= 5 to points at y >= 5.42 next to the
+/// first wall).
 #[test]
-fn a_quarter_with_nothing_imageable_gets_no_cuboid_a_whole_cell_keeps_its_own() {
+fn a_cell_or_quarter_with_nothing_imageable_gets_no_cuboid_and_is_listed_as_occluded() {
     let walls = [PLATE, ([10.0, -1.0, 0.0], [10.5, 5.0, 5.0]), ([10.0, 10.0, 0.0], [10.5, 21.0, 11.0])];
     let (kept, adjusted) = visible_cuboids(&scene(&walls), CuboidMode::Paper);
     let (mut want_kept, mut want_adjusted) = plate_outcome();
+    let occluded =
+        |y: [f64; 2], z: [f64; 2], by: &str| CuboidAdjustment { occluded_fraction: 1.0, ..listed("occluded", y, z, [0.0; 2], by) };
     let first_quarter = cuboid([0.0, 5.0], [0.0, 5.0], [0.0; 2]);
-    want_kept.retain(|c| *c != first_quarter);
-    want_adjusted.retain(|a| a.cell != first_quarter.cell);
-    assert_eq!((want_kept.len(), want_adjusted.len()), (6, 9));
+    let b = cuboid([10.0, 20.0], [0.0, 10.0], [0.0; 2]);
+    want_kept.retain(|c| *c != first_quarter && *c != b);
+    assert_eq!(want_adjusted[0].cell, first_quarter.cell);
+    want_adjusted[0] = occluded([0.0, 5.0], [0.0, 5.0], "obstacle[1] [10.0, -1.0, 0.0]-[10.5, 5.0, 5.0]");
+    want_adjusted.push(occluded([10.0, 20.0], [0.0, 10.0], "obstacle[2] [10.0, 10.0, 0.0]-[10.5, 21.0, 11.0]"));
+    assert_eq!((want_kept.len(), want_adjusted.len()), (5, 11));
     assert_eq!(kept, want_kept);
     assert_eq!(adjusted, want_adjusted);
 }

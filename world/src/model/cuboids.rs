@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::camera::footprint_side;
 use super::geometry::{Aabb, Vec3};
-use crate::coverage::{blockers_of, first_blocker, imageable, keep_out_label, resolution_band, CoverageSettings, FaceGrid};
+use crate::coverage::{blockers_of, first_blocker, hider_label, imageable, resolution_band, CoverageSettings, FaceGrid, Hider};
 use crate::scenario::{CuboidMode, Face, ObjectOfInterest, Scenario};
 
 /// Smallest lateral tolerance a `guaranteed` cuboid is given [m]; faces are split one cell finer
@@ -145,7 +145,8 @@ pub struct CuboidAdjustment {
     /// The face cell of the cuboid.
     pub cell: Aabb,
     /// `moved` (by `shift`, to where it sees every imageable point of the cell), `split` (a
-    /// quarter of a hidden cell, given its own cuboid, which sees it) or `dropped` (none of these).
+    /// quarter of a hidden cell, given its own cuboid, which sees it), `occluded` (no admissible
+    /// position images any point of the cell: no cuboid) or `dropped` (none of these).
     pub action: &'static str,
     /// Lateral shift of a moved cuboid [m] (zero when dropped).
     pub shift: Vec3,
@@ -216,8 +217,8 @@ const MAX_SPLITS: usize = 2;
 /// some admissible position can image ([`imageable`]). One that fails is moved laterally by the
 /// smallest shift (1 m steps, up to half a footprint) that passes and keeps its centre out of the
 /// grown keep-out boxes; else its cell is split into quarters, each with its own cuboid, tested
-/// the same way (at most [`MAX_SPLITS`] times; a quarter with nothing imageable gets no cuboid);
-/// what still fails is dropped. Every change is listed.
+/// the same way (at most [`MAX_SPLITS`] times); what still fails is dropped. A cell or quarter with
+/// nothing imageable gets no cuboid. Every change is listed.
 pub fn visible_cuboids(scn: &Scenario, mode: CuboidMode) -> (Vec<SearchCuboid>, Vec<CuboidAdjustment>) {
     let mut kept = Vec::new();
     let mut adjustments = Vec::new();
@@ -246,12 +247,16 @@ fn place_visible(
     }
     let points: Vec<Vec3> = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b)).collect();
     let targets: Vec<Vec3> = points.iter().copied().filter(|q| imageable(scn, &grid, q, &blockers, &settings).is_ok()).collect();
-    if targets.is_empty() && splits > 0 {
+    if targets.is_empty() {
+        // No admissible position images any point of the cell: a cuboid would only send the UAV
+        // where it sees nothing, so none is kept, and the cell is listed with what hides it.
+        let hider = points.iter().find_map(|q| imageable(scn, &grid, q, &blockers, &settings).err()).unwrap_or(Hider::Bounds);
+        adjustments.push(adjustment(scn, &c, "occluded", [0.0; 3], Hidden::By(hider), &targets, &points));
         return;
     }
     let Some(hider) = hidden_from(scn, &grid, &c.bounds, &targets, &blockers, mode) else {
         if splits > 0 {
-            adjustments.push(adjustment(scn, &c, "split", [0.0; 3], None, &targets, &points));
+            adjustments.push(adjustment(scn, &c, "split", [0.0; 3], Hidden::Seen, &targets, &points));
         }
         kept.push(c);
         return;
@@ -270,7 +275,7 @@ fn place_visible(
         (free && hidden_from(scn, &grid, &b, &targets, &blockers, mode).is_none()).then_some((b, shift))
     });
     if let Some((bounds, shift)) = moved {
-        adjustments.push(adjustment(scn, &c, "moved", shift, Some(hider), &targets, &points));
+        adjustments.push(adjustment(scn, &c, "moved", shift, Hidden::from_test(hider), &targets, &points));
         kept.push(SearchCuboid { bounds, ..c });
         return;
     }
@@ -293,7 +298,28 @@ fn place_visible(
         }
         return;
     }
-    adjustments.push(adjustment(scn, &c, "dropped", [0.0; 3], Some(hider), &targets, &points));
+    adjustments.push(adjustment(scn, &c, "dropped", [0.0; 3], Hidden::from_test(hider), &targets, &points));
+}
+
+/// What an adjustment names as hiding its cell.
+enum Hidden {
+    /// The result of [`imageable`] for every point of a cell that nothing images.
+    By(Hider),
+    /// The footprint: in `guaranteed` mode the cell is wider than it ([`hidden_from`]'s `usize::MAX`).
+    Footprint,
+    /// Nothing: a quarter of a hidden cell that its own cuboid sees.
+    Seen,
+}
+
+impl Hidden {
+    /// From [`hidden_from`]'s answer: a keep-out box index, or `usize::MAX` for the footprint.
+    fn from_test(n: usize) -> Self {
+        if n == usize::MAX {
+            Hidden::Footprint
+        } else {
+            Hidden::By(Hider::Box(n))
+        }
+    }
 }
 
 fn adjustment(
@@ -301,14 +327,14 @@ fn adjustment(
     c: &SearchCuboid,
     action: &'static str,
     shift: Vec3,
-    hider: Option<usize>,
+    hidden: Hidden,
     targets: &[Vec3],
     points: &[Vec3],
 ) -> CuboidAdjustment {
-    let hidden_by = match hider {
-        Some(n) if n < scn.keep_out_boxes().len() => keep_out_label(scn, n),
-        Some(_) => "the footprint (the cell is wider than it)".into(),
-        None => "(a quarter of a hidden cell, which it sees)".into(),
+    let hidden_by = match hidden {
+        Hidden::By(h) => hider_label(scn, h),
+        Hidden::Footprint => "the footprint (the cell is wider than it)".into(),
+        Hidden::Seen => "(a quarter of a hidden cell, which it sees)".into(),
     };
     CuboidAdjustment {
         object: c.object,

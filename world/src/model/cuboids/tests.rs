@@ -215,21 +215,23 @@ fn cuboid_for_sizes_a_cell_as_search_cuboids_does() {
 }
 
 /// What an adjustment reports: the box that hid the cell by its label (an obstacle, or an
-/// object, indexed after the obstacles), the footprint for `usize::MAX`, the quarter text for
-/// none; and the share of the cell's test points that nothing can image, 1 - 3/4 = 0.25 here.
+/// object, indexed after the obstacles), the footprint for `hidden_from`'s `usize::MAX`, the
+/// surveillance area, the quarter text for a quarter that is seen; and the share of the cell's
+/// test points that nothing can image, 1 - 3/4 = 0.25 here.
 #[test]
 fn adjustments_name_the_hider_and_the_occluded_share() {
     let scn = box_scene(&[([11.0, 9.7, 0.0], [13.0, 10.3, 15.0])]);
     let c = search_cuboids(&scn.objects, 90.0, CuboidMode::Paper, 0.5).remove(0);
     let points = [[10.0, 0.5, 0.5], [10.0, 1.5, 0.5], [10.0, 0.5, 1.5], [10.0, 1.5, 1.5]];
-    let cases: [(Option<usize>, &str); 4] = [
-        (Some(0), "obstacle[0] [11.0, 9.7, 0.0]-[13.0, 10.3, 15.0]"),
-        (Some(1), "object[0] [0.0, 0.0, 0.0]-[10.0, 20.0, 10.0]"),
-        (Some(usize::MAX), "the footprint (the cell is wider than it)"),
-        (None, "(a quarter of a hidden cell, which it sees)"),
+    let cases: [(Hidden, &str); 5] = [
+        (Hidden::from_test(0), "obstacle[0] [11.0, 9.7, 0.0]-[13.0, 10.3, 15.0]"),
+        (Hidden::from_test(1), "object[0] [0.0, 0.0, 0.0]-[10.0, 20.0, 10.0]"),
+        (Hidden::from_test(usize::MAX), "the footprint (the cell is wider than it)"),
+        (Hidden::By(Hider::Bounds), "the surveillance area"),
+        (Hidden::Seen, "(a quarter of a hidden cell, which it sees)"),
     ];
-    for (hider, label) in cases {
-        let a = adjustment(&scn, &c, "moved", [0.0, -1.0, 0.0], hider, &points[..3], &points);
+    for (hidden, label) in cases {
+        let a = adjustment(&scn, &c, "moved", [0.0, -1.0, 0.0], hidden, &points[..3], &points);
         let want = CuboidAdjustment {
             object: 0,
             face: "+x",
@@ -239,7 +241,7 @@ fn adjustments_name_the_hider_and_the_occluded_share() {
             hidden_by: label.to_string(),
             occluded_fraction: 0.25,
         };
-        assert_eq!(a, want, "{hider:?}");
+        assert_eq!(a, want, "{label}");
     }
 }
 
