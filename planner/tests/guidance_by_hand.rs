@@ -221,3 +221,26 @@ fn in_the_top_layer_the_nearest_free_cell_is_the_one_below() {
     assert!(!g.line_of_sight(&p, &[5.0, 3.0, 3.0]), "the point is on the ceiling");
     assert_close(g.path_length(0, &p), 2.0, "from (2, 1, 1)");
 }
+
+/// A tie in the descent: a wall at x = 11 (0.2 m thick) over y in [7, 15] blocks cells (5, 3..=7),
+/// mirror images about row j = 5 (centre y = 11), with gaps (5, 2) and (5, 8) equally far on
+/// either side. From (1, 11, 3), the centre of (0, 5, 1), to target (21, 11, 3), the centre of
+/// (10, 5, 1), both ways round are 2 (2 (3 sqrt(2) + 2)) m: (5, 3) cells to a gap, then (5, 3) on.
+/// The first step of the descent has two neighbours with the least field, (1, 4, 1) and (1, 6, 1),
+/// equal to the bit (mirrored paths add the same f32 lengths in the same order), and the lower
+/// one in y, first in neighbour order, is taken. The descent then runs (2, 3), (3, 2), (4, 2),
+/// (5, 2) (each the least field; every straight or off-path step lowers the field by less), and
+/// its next cell (6, 3), centre (13, 7), is behind the wall (the sight line is at y = 7.7 at
+/// x = 10.9), so the carrot is the gap cell's centre (11, 5, 3), below row 5, not its mirror
+/// (11, 17, 3). Pins the neighbour order on ties, as the free-cell tie tests pin theirs.
+#[test]
+fn between_equally_short_ways_round_the_descent_takes_the_lower_one_in_y() {
+    let wall = Aabb::new([10.9, 7.0, -10.0], [11.1, 15.0, 10.0]);
+    let g = Guidance::new(area(), &[wall], &[[21.0, 11.0, 3.0]], CELL);
+    let p = [1.0, 11.0, 3.0];
+    assert!(!g.line_of_sight(&p, &[21.0, 11.0, 3.0]), "the wall is in the way");
+    assert_close(g.path_length(0, &p), 4.0 * (3.0 * 2f64.sqrt() + 2.0), "either way round");
+    let carrot = g.target_point(0, &p);
+    assert_eq!(carrot, [11.0, 5.0, 3.0], "the lower gap");
+    assert!(g.line_of_sight(&p, &carrot));
+}

@@ -56,11 +56,11 @@ fn takes_over_from_loiter_without_a_jump_and_streams_steadily_without_any_comman
         b["first_heartbeat_to_offboard_heartbeat_s"].as_f64().unwrap_or(f64::NAN)
     );
     assert!(to_offboard < 2.0, "time to OFFBOARD {to_offboard} s");
-    assert!(f(&b, &["setpoint_stream", "rate_hz"]) >= 19.9);
-    assert!(f(&b, &["setpoint_stream", "largest_gap_ms"]) <= 100.0);
-    assert_eq!(f(&b, &["setpoint_stream", "gaps_over_100ms"]), 0.0);
-    assert!(f(&m, &["setpoints", "offboard_rate_hz"]) >= 19.9, "the mock's view of the rate");
-    assert!(f(&m, &["setpoints", "offboard_largest_gap_ms"]) <= 100.0, "the mock's view of the largest gap");
+    assert!(f(&b, &["setpoint_stream", "rate_hz"]) >= STREAM_MIN_RATE_HZ);
+    assert!(f(&b, &["setpoint_stream", "largest_gap_ms"]) <= STREAM_LARGEST_GAP_MS);
+    assert!(f(&b, &["setpoint_stream", "gaps_over_100ms"]) <= STREAM_GAPS_OVER_100MS);
+    assert!(f(&m, &["setpoints", "offboard_rate_hz"]) >= STREAM_MIN_RATE_HZ, "the mock's view of the rate");
+    assert!(f(&m, &["setpoints", "offboard_largest_gap_ms"]) <= STREAM_LARGEST_GAP_MS, "the mock's view of the largest gap");
     assert!(m["failsafes"].as_array().unwrap().is_empty(), "{}", m["failsafes"]);
     assert_eq!(b["final_phase"], "offboard");
     assert_eq!(f(&b, &["commands_received"]), 0.0);
@@ -120,7 +120,7 @@ fn planner_loss_holds_then_asks_for_loiter_and_the_vehicle_stops() {
     assert_eq!(b["failsafes"][0]["kind"], "planner_loss", "{}", b["failsafes"]);
     assert_eq!(b["final_phase"], "released");
     assert!(m["failsafes"].as_array().unwrap().is_empty(), "the bridge kept streaming until LOITER: {}", m["failsafes"]);
-    assert!(f(&b, &["setpoint_stream", "largest_gap_ms"]) <= 100.0);
+    assert!(f(&b, &["setpoint_stream", "largest_gap_ms"]) <= STREAM_LARGEST_GAP_MS);
     let lat = &b["command_to_setpoint_latency"];
     eprintln!("command -> first setpoint latency: {}", serde_json::to_string(lat).unwrap());
     assert!(f(lat, &["count"]) > 20.0);

@@ -129,8 +129,8 @@ fn run(name: &str, planner_extra: &[&str], until_done: bool, window: Duration) {
     );
     eprintln!("{name}: mock failsafes {} max speed {} min clearance {min_clearance:.2} m", m["failsafes"], m["max_speed"]);
     eprintln!("{name}: bridge failsafes {}", b["failsafes"]);
-    assert!(b["setpoint_stream"]["rate_hz"].as_f64().unwrap() >= 19.9);
-    assert!(b["setpoint_stream"]["largest_gap_ms"].as_f64().unwrap() <= 100.0);
+    assert!(b["setpoint_stream"]["rate_hz"].as_f64().unwrap() >= STREAM_MIN_RATE_HZ);
+    assert!(b["setpoint_stream"]["largest_gap_ms"].as_f64().unwrap() <= STREAM_LARGEST_GAP_MS);
     assert!(m["failsafes"].as_array().unwrap().is_empty());
     assert!(min_clearance >= 0.0, "inside the cube: {min_clearance}");
     if until_done {
@@ -196,5 +196,5 @@ fn kill_9_of_the_planner_mid_search_holds_then_loiters() {
     assert!(to_loiter <= 3.5, "{to_loiter} s");
     assert_eq!(b["failsafes"][0]["kind"], "planner_loss");
     assert!(m["failsafes"].as_array().unwrap().is_empty());
-    assert!(b["setpoint_stream"]["largest_gap_ms"].as_f64().unwrap() <= 100.0);
+    assert!(b["setpoint_stream"]["largest_gap_ms"].as_f64().unwrap() <= STREAM_LARGEST_GAP_MS);
 }

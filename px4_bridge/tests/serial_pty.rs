@@ -152,6 +152,6 @@ fn the_bridge_flies_over_a_serial_link() {
     assert_eq!(b["autopilot_sysid"], 1);
     assert_eq!(b["drops"]["crc_failures"], 0);
     assert!(seen.lock().unwrap().heartbeats >= 1);
-    assert!(b["setpoint_stream"]["rate_hz"].as_f64().unwrap() >= 19.9);
+    assert!(b["setpoint_stream"]["rate_hz"].as_f64().unwrap() >= STREAM_MIN_RATE_HZ);
     assert!(b["states_published"].as_u64().unwrap() >= 10, "LOCAL_POSITION_NED states over serial");
 }

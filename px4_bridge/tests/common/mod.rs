@@ -13,6 +13,19 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 use interfaces::{monotonic_ns, services, CommandSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION, MAX_HORIZON};
 
+/// What the tests hold the bridge's 20 Hz setpoint stream to. They guard against a regression
+/// (a thinned or stalled stream), generously, so that a host that takes a vCPU away for a while
+/// does not fail them: in this VM a SCHED_FIFO thread was measured to lose up to 99 ms under two
+/// CPU burners, and the bridge's stream showed one 133 ms gap in a loaded `./sar test`
+/// (docs/testing.md, "Flakes"). PX4 leaves OFFBOARD after `COM_OF_LOSS_T` (1 s by default)
+/// without a setpoint, four times the gap allowed here. The 100 ms target itself is reported in
+/// every run (`setpoint_stream.gaps_over_100ms`, `longest_gaps`) and measured in docs/px4.md.
+pub const STREAM_MIN_RATE_HZ: f64 = 19.0;
+/// See [`STREAM_MIN_RATE_HZ`].
+pub const STREAM_LARGEST_GAP_MS: f64 = 250.0;
+/// Gaps over 100 ms allowed in one run: a stall or two, not a stream that skips ticks.
+pub const STREAM_GAPS_OVER_100MS: f64 = 2.0;
+
 pub fn bridge_bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_px4_bridge"))
 }

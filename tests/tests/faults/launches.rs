@@ -54,18 +54,23 @@ fn launch_with_hook(run: &Run, max_steps: usize, hook: &str) -> (ExitStatus, Val
 #[test]
 fn solver_failing_on_every_tick_gets_flagged_fallbacks_on_time() {
     let run = Run::new("solverfail", 150, Duration::from_secs(80));
-    // 25 steps: the first few are holds while the search model is built (longer on a loaded machine).
-    let (status, s) = launch_with_hook(&run, 25, "--inject-solver-failure");
+    // 40 steps: the first are holds while the search model is built, 16 of them under two CPU
+    // burners (a 25-step run then had 9 solves, fewer than the 10 this test used to ask for).
+    let steps = 40;
+    let (status, s) = launch_with_hook(&run, steps, "--inject-solver-failure");
     assert!(status.success(), "planner launch: {status}");
     assert_eq!(s["status"], "incomplete", "{s:#}");
     let reason = s["reason"].as_str().unwrap_or_default();
     assert!(reason.contains("the solver failed") && reason.contains("--inject-solver-failure"), "{reason}");
     assert_eq!(s["pipeline"]["solver_failure_injected"], true);
-    assert!(u(&s, &["pipeline", "solves_failed"]) >= 10, "{s:#}");
+    // Every solve that came back failed (the last may still be running at shutdown), and there
+    // were enough of them to be more than a start-up accident.
+    let (started, failed) = (u(&s, &["pipeline", "solves_started"]), u(&s, &["pipeline", "solves_failed"]));
+    assert!(failed >= 5 && failed + 1 >= started, "{s:#}");
     let causes = &s["pipeline"]["fallback_causes"];
     let preparing = causes["preparing"].as_u64().unwrap_or(0);
-    assert!(causes["no_solution"].as_u64().unwrap_or(0) >= 10, "{s:#}");
-    assert_eq!(u(&s, &["fallbacks"]) + preparing, 25, "every search step a flagged fallback (or a hold while preparing): {s:#}");
+    assert!(causes["no_solution"].as_u64().unwrap_or(0) >= 5, "{s:#}");
+    assert_eq!(u(&s, &["fallbacks"]) + preparing, steps as u64, "every search step a flagged fallback (or a hold while preparing): {s:#}");
     assert_eq!(u(&s, &["pipeline", "late_publications"]), 0, "{s:#}");
     assert!(u(&s, &["deadline_misses"]) <= 1, "{s:#}");
     let left = services::leftover_files(&run.prefix);
