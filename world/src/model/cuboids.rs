@@ -246,11 +246,12 @@ fn place_visible(
         return;
     }
     let points: Vec<Vec3> = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b)).collect();
-    let targets: Vec<Vec3> = points.iter().copied().filter(|q| imageable(scn, &grid, q, &blockers, &settings).is_ok()).collect();
+    let verdicts: Vec<Result<(), Hider>> = points.iter().map(|q| imageable(scn, &grid, q, &blockers, &settings)).collect();
+    let targets: Vec<Vec3> = points.iter().zip(&verdicts).filter(|(_, v)| v.is_ok()).map(|(q, _)| *q).collect();
     if targets.is_empty() {
         // No admissible position images any point of the cell: a cuboid would only send the UAV
         // where it sees nothing, so none is kept, and the cell is listed with what hides it.
-        let hider = points.iter().find_map(|q| imageable(scn, &grid, q, &blockers, &settings).err()).unwrap_or(Hider::Bounds);
+        let hider = verdicts.iter().find_map(|v| v.err()).unwrap_or(Hider::Bounds);
         adjustments.push(adjustment(scn, &c, "occluded", [0.0; 3], Hidden::By(hider), &targets, &points));
         return;
     }
