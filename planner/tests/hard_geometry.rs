@@ -80,14 +80,45 @@ fn a_face_no_position_can_image_gets_no_cuboids_and_is_listed_with_its_hider() {
 }
 
 #[test]
-fn cuboids_inside_an_obstacle_are_reported_unreachable_and_the_rest_searched() {
-    // A thinner slab, x in [190.5, 193] (grown by the 1 m margin: [189.5, 194]), swallows the +x
-    // cuboids (x 190..192) but leaves the near end of the resolution band, x in [188, 189.5), free,
-    // with a clear view of the face: the cells are imageable, so their cuboids are kept, and the
-    // mission must say it cannot reach them.
+fn cuboids_an_obstacle_fills_move_to_the_free_near_end_of_the_band_and_the_face_is_searched() {
+    // A thinner slab, x in [190.5, 193] (grown by the 1 m margin: [189.5, 194]), fills the +x
+    // cuboids (depths 20..22 m, x 190..192) but leaves the near end of the resolution band,
+    // depths 18..20 m (x 188..190), free with a clear view of the face. Each 15 m cell still fits
+    // the footprint there (r(18) = 20.8 m >= 15 m + 2 x 0.25 m), so each cuboid moves 2 m
+    // nearer, whole, to x 188..190, and is listed as `nearer`, naming the slab.
     let text = format!("{BASE}\n[[obstacle]]\nmin = [190.5, 100.0, 0.0]\nmax = [193.0, 210.0, 80.0]\n");
     let scn = Scenario::parse(&text, Path::new("hard.toml")).unwrap();
     let slab = "[190.5, 100.0, 0.0]-[193.0, 210.0, 80.0]";
+    let options = PlannerOptions { credit: planner::mission::credit::Credit::Cuboid, sweep: false, ..PlannerOptions::default() };
+    let r = simulate(&scn, &options, false);
+    let s = &r.summary;
+    let plus_x: Vec<_> = r.cuboids.iter().filter(|c| c.face.name() == "+x").collect();
+    assert_eq!(plus_x.len(), 4, "{:?}", r.cuboids);
+    for c in &plus_x {
+        assert_eq!((c.bounds.min[0], c.bounds.max[0]), (188.0, 190.0), "{c:?}");
+        assert_eq!(c.depth_range, [18.0, 20.0]);
+    }
+    assert_eq!(s.cuboid_adjustments.len(), 4, "{:?}", s.cuboid_adjustments);
+    for a in &s.cuboid_adjustments {
+        assert_eq!((a.face, a.action, a.shift), ("+x", "nearer", [-2.0, 0.0, 0.0]), "{a:?}");
+        assert!(a.hidden_by.contains(slab), "{}", a.hidden_by);
+    }
+    // The paper's credit (a position inside the cuboid) now reaches every cuboid, out of the slab.
+    assert_eq!(s.status, MissionStatus::Complete, "{:?}", s.reason);
+    assert!(r.visited.iter().all(|v| *v), "{:?}", r.visited);
+    assert!(s.unreachable.is_empty(), "{:?}", s.unreachable);
+    assert!(s.min_clearance_m >= scn.agent.safety_margin - 0.05, "{}", s.min_clearance_m);
+}
+
+#[test]
+fn cuboids_inside_an_obstacle_with_no_room_nearer_are_reported_unreachable_and_the_rest_searched() {
+    // The slab x in [189.5, 193] (grown: [188.5, 194]) fills the +x cuboids (x 190..192) and the
+    // centre of the nearer place (x 189), leaving only a 0.5 m sliver of the band, x in
+    // [188, 188.5), from which the cells are imageable: their cuboids are kept, and the mission
+    // must say it cannot reach them.
+    let text = format!("{BASE}\n[[obstacle]]\nmin = [189.5, 100.0, 0.0]\nmax = [193.0, 210.0, 80.0]\n");
+    let scn = Scenario::parse(&text, Path::new("hard.toml")).unwrap();
+    let slab = "[189.5, 100.0, 0.0]-[193.0, 210.0, 80.0]";
     // The paper's credit (a position inside the cuboid) and guidance (the nearest centroid): the +x
     // cuboids stay unvisited, so the mission is incomplete, the reason naming them; everything
     // else is searched.

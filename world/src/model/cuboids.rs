@@ -6,7 +6,7 @@
 
 use serde::Serialize;
 
-use super::camera::footprint_side;
+use super::camera::{distance_for_footprint, footprint_side};
 use super::geometry::{Aabb, Vec3};
 use crate::coverage::{blockers_of, first_blocker, hider_label, imageable, resolution_band, CoverageSettings, FaceGrid, Hider};
 use crate::scenario::{CuboidMode, Face, ObjectOfInterest, Scenario};
@@ -145,10 +145,14 @@ pub struct CuboidAdjustment {
     /// The face cell of the cuboid.
     pub cell: Aabb,
     /// `moved` (by `shift`, to where it sees every imageable point of the cell), `split` (a
-    /// quarter of a hidden cell, given its own cuboid, which sees it), `occluded` (no admissible
-    /// position images any point of the cell: no cuboid) or `dropped` (none of these).
+    /// quarter of a hidden cell, given its own cuboid, which sees it), `nearer` (an obstacle
+    /// fills the cuboid: it is moved by `shift` along the normal to the near end of the
+    /// resolution band, in `guaranteed` mode as one cuboid per quarter of the cell when the
+    /// nearer footprint cannot hold the whole cell), `occluded` (no admissible position images
+    /// any point of the cell: no cuboid) or `dropped` (none of these).
     pub action: &'static str,
-    /// Lateral shift of a moved cuboid [m] (zero when dropped).
+    /// Shift of a moved cuboid's centre [m] (zero when dropped): lateral when `moved`, along the
+    /// face normal when `nearer`.
     pub shift: Vec3,
     /// The box that hid the cell from the generated cuboid.
     pub hidden_by: String,
@@ -169,8 +173,7 @@ fn hidden_from(scn: &Scenario, grid: &FaceGrid, bounds: &Aabb, targets: &[Vec3],
     let boxes = scn.keep_out_boxes();
     let margin = scn.agent.safety_margin;
     let (i, j) = lateral_axes(grid.face.axis());
-    let positions = (0..8).map(|c| [0, 1, 2].map(|a| if c >> a & 1 == 1 { bounds.max[a] } else { bounds.min[a] })).chain([bounds.centre()]);
-    for p in positions.filter(|p| !boxes.iter().any(|b| b.inflated(margin).contains_strictly(p, 0.0))) {
+    for p in test_positions(bounds).filter(|p| !boxes.iter().any(|b| b.inflated(margin).contains_strictly(p, 0.0))) {
         let half = 0.5 * footprint_side(grid.depth_of(&p), scn.camera.fov_deg) + 1e-9;
         for q in targets {
             let inside = (q[i] - p[i]).abs() <= half && (q[j] - p[j]).abs() <= half;
@@ -218,7 +221,9 @@ const MAX_SPLITS: usize = 2;
 /// smallest shift (1 m steps, up to half a footprint) that passes and keeps its centre out of the
 /// grown keep-out boxes; else its cell is split into quarters, each with its own cuboid, tested
 /// the same way (at most [`MAX_SPLITS`] times); what still fails is dropped. A cell or quarter with
-/// nothing imageable gets no cuboid. Every change is listed.
+/// nothing imageable gets no cuboid. A cuboid an obstacle fills ([`swallowed`]) is moved nearer
+/// the face ([`nearer`]) where the band leaves room, else kept for the mission to report
+/// unreachable. Every change is listed.
 pub fn visible_cuboids(scn: &Scenario, mode: CuboidMode) -> (Vec<SearchCuboid>, Vec<CuboidAdjustment>) {
     let mut kept = Vec::new();
     let mut adjustments = Vec::new();
@@ -255,6 +260,20 @@ fn place_visible(
         adjustments.push(adjustment(scn, &c, "occluded", [0.0; 3], Hidden::By(hider), &targets, &points));
         return;
     }
+    if let Some(filler) = swallowed(scn, &c.bounds) {
+        // The UAV can never be in this cuboid; a nearer one may see the cell from the free part
+        // of the band. Failing that it is kept, for the mission to report it unreachable, naming
+        // the box: shifting and splitting it as a hidden cell cost more than it gained
+        // (docs/performance.md, "Cuboids an obstacle fills").
+        match nearer(scn, mode, &c, &grid, &targets, &blockers) {
+            Some((near, shift)) => {
+                adjustments.push(adjustment(scn, &c, "nearer", shift, Hidden::By(Hider::Box(filler)), &targets, &points));
+                kept.extend(near);
+            }
+            None => kept.push(c),
+        }
+        return;
+    }
     let Some(hider) = hidden_from(scn, &grid, &c.bounds, &targets, &blockers, mode) else {
         if splits > 0 {
             adjustments.push(adjustment(scn, &c, "split", [0.0; 3], Hidden::Seen, &targets, &points));
@@ -281,25 +300,110 @@ fn place_visible(
         return;
     }
     if splits < MAX_SPLITS {
-        let mid = [0.5 * (c.cell.min[i] + c.cell.max[i]), 0.5 * (c.cell.min[j] + c.cell.max[j])];
-        for (lo_i, lo_j) in [(true, true), (false, true), (true, false), (false, false)] {
-            let mut q = c.cell;
-            if lo_i {
-                q.max[i] = mid[0]
-            } else {
-                q.min[i] = mid[0]
-            }
-            if lo_j {
-                q.max[j] = mid[1]
-            } else {
-                q.min[j] = mid[1]
-            }
+        for q in quarters(&c.cell, i, j) {
             let sub = cuboid_for(c.object, c.face, q, c.depth_range, mode, scn.camera.fov_deg);
             place_visible(scn, mode, sub, splits + 1, kept, adjustments);
         }
         return;
     }
     adjustments.push(adjustment(scn, &c, "dropped", [0.0; 3], Hidden::from_test(hider), &targets, &points));
+}
+
+/// The four quarters of a flat face cell, `(i, j)` its lateral axes.
+fn quarters(cell: &Aabb, i: usize, j: usize) -> [Aabb; 4] {
+    let mid = [0.5 * (cell.min[i] + cell.max[i]), 0.5 * (cell.min[j] + cell.max[j])];
+    [(true, true), (false, true), (true, false), (false, false)].map(|(lo_i, lo_j)| {
+        let mut q = *cell;
+        if lo_i {
+            q.max[i] = mid[0]
+        } else {
+            q.min[i] = mid[0]
+        }
+        if lo_j {
+            q.max[j] = mid[1]
+        } else {
+            q.min[j] = mid[1]
+        }
+        q
+    })
+}
+
+/// The test positions of [`hidden_from`] (the 8 corners and the centre of `bounds`).
+fn test_positions(bounds: &Aabb) -> impl Iterator<Item = Vec3> + '_ {
+    (0..8).map(|c| [0, 1, 2].map(|a| if c >> a & 1 == 1 { bounds.max[a] } else { bounds.min[a] })).chain([bounds.centre()])
+}
+
+/// The grown keep-out box (index into [`Scenario::keep_out_boxes`]) that holds the centre of a
+/// cuboid every one of whose test positions is inside a grown box: the UAV is never there, and
+/// [`hidden_from`] would have no position to test.
+fn swallowed(scn: &Scenario, bounds: &Aabb) -> Option<usize> {
+    let grown: Vec<Aabb> = scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin)).collect();
+    let inside = |p: &Vec3| grown.iter().position(|b| b.contains_strictly(p, 0.0));
+    if test_positions(bounds).all(|p| inside(&p).is_some()) {
+        inside(&bounds.centre())
+    } else {
+        None
+    }
+}
+
+/// A swallowed cuboid `c` moved along the normal to the near end of the resolution band, depths
+/// `[t, lo]` with `lo` its own near depth, and the shift of its centre. In `guaranteed` mode `t`
+/// is the nearest depth whose footprint still holds the cell with [`MIN_LATERAL_TOLERANCE`] a
+/// side (camera_model); where that leaves no depth, the cell's quarters are tried. Every new
+/// cuboid must have its centre out of the grown boxes and see its imageable points
+/// ([`hidden_from`]); quarters with no imageable point get none. `None` if any fails.
+fn nearer(
+    scn: &Scenario,
+    mode: CuboidMode,
+    c: &SearchCuboid,
+    grid: &FaceGrid,
+    targets: &[Vec3],
+    blockers: &[usize],
+) -> Option<(Vec<SearchCuboid>, Vec3)> {
+    let fov = scn.camera.fov_deg;
+    let band = resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth);
+    let [lo, hi] = c.depth_range;
+    let k = c.face.axis();
+    let (i, j) = lateral_axes(k);
+    let side = (c.cell.max[i] - c.cell.min[i]).max(c.cell.max[j] - c.cell.min[j]);
+    let start = |s: f64| match mode {
+        CuboidMode::Paper => band[0],
+        CuboidMode::Guaranteed => band[0].max(distance_for_footprint(s + 2.0 * MIN_LATERAL_TOLERANCE, fov)),
+    };
+    // Thinner than this along the normal, a cuboid leaves the MPC nothing to aim at.
+    const MIN_DEPTH_M: f64 = 0.25;
+    let cells = if start(side) <= lo - MIN_DEPTH_M {
+        vec![c.cell]
+    } else if mode == CuboidMode::Guaranteed && start(0.5 * side) <= lo - MIN_DEPTH_M {
+        quarters(&c.cell, i, j).to_vec()
+    } else {
+        return None;
+    };
+    let t = start(if cells.len() == 1 { side } else { 0.5 * side });
+    let boxes = scn.keep_out_boxes();
+    let mut near = Vec::new();
+    for cell in cells {
+        let own: Vec<Vec3> = targets
+            .iter()
+            .filter(|q| (cell.min[i]..=cell.max[i]).contains(&q[i]) && (cell.min[j]..=cell.max[j]).contains(&q[j]))
+            .copied()
+            .collect();
+        if own.is_empty() {
+            continue;
+        }
+        let n = cuboid_for(c.object, c.face, cell, [t, lo], mode, fov);
+        let free = !boxes.iter().any(|o| o.inflated(scn.agent.safety_margin).contains_strictly(&n.bounds.centre(), 0.0));
+        if !free || hidden_from(scn, grid, &n.bounds, &own, blockers, mode).is_some() {
+            return None;
+        }
+        near.push(n);
+    }
+    if near.is_empty() {
+        return None;
+    }
+    let mut shift = [0.0; 3];
+    shift[k] = c.face.sign() * 0.5 * (t - hi); // centre depth (t + lo)/2 against (lo + hi)/2
+    Some((near, shift))
 }
 
 /// What an adjustment names as hiding its cell.
