@@ -171,3 +171,40 @@ fn a_cell_or_quarter_with_nothing_imageable_gets_no_cuboid_and_is_listed_as_occl
     assert_eq!(kept, want_kept);
     assert_eq!(adjusted, want_adjusted);
 }
+
+#[test]
+fn a_cuboid_an_obstacle_fills_moves_nearer_in_quarters_when_the_nearer_footprint_cannot_hold_its_cell() {
+    // One 22.5 m cell (guaranteed mode: r(20) = 23.09 m >= 22.5 + 2 x 0.25) on the +x face
+    // (plane x = 162.5) at d = 20, cuboid depths 20..22 (x 182.5..184.5). The slab x in
+    // [183, 186], grown by the 1 m margin to [182, 187], holds all 9 test positions; the band's
+    // near end, depths 18..20 (x 180.5..182.5), is free with a clear view. The whole cell would
+    // need r(t) >= 23 m, t >= 19.92, leaving less than 0.25 m of depth; a quarter (11.25 m) needs
+    // only t >= 10.2, so t = 18 (the band's near end): four cuboids at x 180.5..182.5, each
+    // reaching 0.5 (r(18) - 11.25) = 4.77 m either side of its quarter's centre (camera_model).
+    let text = "name = \"t\"\n[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [20.0, 20.0, 10.0]\n\
+        [camera]\nfov_deg = 60.0\n[search]\nhorizon = 10\nweights = [0.3, 0.001, 1.5]\nmax_steps = 10\n\
+        [bounds]\nmin = [0.0, 0.0, 0.0]\nmax = [300.0, 300.0, 120.0]\n\
+        [[object]]\nmin = [140.0, 140.0, 0.0]\nmax = [162.5, 162.5, 22.5]\ndistance = 20.0\nfaces = [\"+x\"]\n\
+        [[obstacle]]\nmin = [183.0, 100.0, 0.0]\nmax = [186.0, 210.0, 80.0]\n";
+    let scn = Scenario::parse(text, Path::new("t.toml")).expect("scenario");
+    assert_eq!(scn.search.cuboid_mode, CuboidMode::Guaranteed);
+    let generated = search_cuboids(&scn.objects, 60.0, CuboidMode::Guaranteed, scn.search.cuboid_depth);
+    assert_eq!(generated.len(), 1);
+    assert_eq!((generated[0].bounds.min[0], generated[0].bounds.max[0]), (182.5, 184.5));
+    let (kept, adjusted) = visible_cuboids(&scn, CuboidMode::Guaranteed);
+    assert_eq!(kept.len(), 4, "{kept:?}");
+    let w = 0.5 * (2.0 * 18.0 * 30f64.to_radians().tan() - 11.25);
+    for (c, (y, z)) in kept.iter().zip([(140.0, 0.0), (151.25, 0.0), (140.0, 11.25), (151.25, 11.25)]) {
+        assert_eq!(c.cell, Aabb::new([162.5, y, z], [162.5, y + 11.25, z + 11.25]), "{c:?}");
+        assert_eq!(c.depth_range, [18.0, 20.0]);
+        assert_eq!((c.bounds.min[0], c.bounds.max[0]), (180.5, 182.5));
+        for (a, lo) in [(1, y), (2, z)] {
+            assert!((c.bounds.min[a] - (lo + 5.625 - w)).abs() < 1e-9 && (c.bounds.max[a] - (lo + 5.625 + w)).abs() < 1e-9, "{c:?}");
+        }
+    }
+    assert_eq!(adjusted.len(), 1, "{adjusted:?}");
+    let a = &adjusted[0];
+    assert_eq!((a.action, a.shift, a.occluded_fraction), ("nearer", [-2.0, 0.0, 0.0], 0.0));
+    assert_eq!(a.cell, generated[0].cell);
+    assert_eq!(a.hidden_by, "obstacle[0] [183.0, 100.0, 0.0]-[186.0, 210.0, 80.0]");
+}
