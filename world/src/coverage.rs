@@ -135,6 +135,12 @@ pub fn blockers_of(scn: &Scenario, grid: &FaceGrid, band: [f64; 2]) -> Vec<usize
     scn.keep_out_boxes().iter().enumerate().filter(|(n, b)| *n != own && b.overlaps_open(&hull)).map(|(n, _)| n).collect()
 }
 
+/// The box of `boxes` (its index) that, grown by `margin`, holds `p` strictly inside: a position
+/// the UAV is never at.
+pub fn grown_box_holding(boxes: &[Aabb], margin: f64, p: &Vec3) -> Option<usize> {
+    boxes.iter().position(|b| b.inflated(margin).contains_strictly(p, 0.0))
+}
+
 /// The first box (index into `boxes`, among `which`) the segment `from -> to` passes through.
 pub fn first_blocker(from: &Vec3, to: &Vec3, boxes: &[Aabb], which: &[usize]) -> Option<usize> {
     which.iter().copied().find(|n| boxes[*n].segment_intersects(from, to))
@@ -176,7 +182,7 @@ pub fn imageable(scn: &Scenario, grid: &FaceGrid, q: &Vec3, blockers: &[usize], 
                 p[j] += v * half;
                 let hider = if !scn.bounds.contains(&p, 0.0) {
                     Some(Hider::Bounds)
-                } else if let Some(n) = (0..boxes.len()).find(|n| boxes[*n].inflated(margin).contains_strictly(&p, 0.0)) {
+                } else if let Some(n) = grown_box_holding(&boxes, margin, &p) {
                     Some(Hider::Box(n))
                 } else {
                     first_blocker(&p, q, &boxes, blockers).map(Hider::Box)

@@ -8,7 +8,9 @@ use serde::Serialize;
 
 use super::camera::{distance_for_footprint, footprint_side};
 use super::geometry::{Aabb, Vec3};
-use crate::coverage::{blockers_of, first_blocker, hider_label, imageable, resolution_band, CoverageSettings, FaceGrid, Hider};
+use crate::coverage::{
+    blockers_of, first_blocker, grown_box_holding, hider_label, imageable, resolution_band, CoverageSettings, FaceGrid, Hider,
+};
 use crate::scenario::{CuboidMode, Face, ObjectOfInterest, Scenario};
 
 /// Smallest lateral tolerance a `guaranteed` cuboid is given [m]; faces are split one cell finer
@@ -173,7 +175,7 @@ fn hidden_from(scn: &Scenario, grid: &FaceGrid, bounds: &Aabb, targets: &[Vec3],
     let boxes = scn.keep_out_boxes();
     let margin = scn.agent.safety_margin;
     let (i, j) = lateral_axes(grid.face.axis());
-    for p in test_positions(bounds).filter(|p| !boxes.iter().any(|b| b.inflated(margin).contains_strictly(p, 0.0))) {
+    for p in test_positions(bounds).filter(|p| grown_box_holding(&boxes, margin, p).is_none()) {
         let half = 0.5 * footprint_side(grid.depth_of(&p), scn.camera.fov_deg) + 1e-9;
         for q in targets {
             let inside = (q[i] - p[i]).abs() <= half && (q[j] - p[j]).abs() <= half;
@@ -337,13 +339,11 @@ fn test_positions(bounds: &Aabb) -> impl Iterator<Item = Vec3> + '_ {
 /// cuboid every one of whose test positions is inside a grown box: the UAV is never there, and
 /// [`hidden_from`] would have no position to test.
 fn swallowed(scn: &Scenario, bounds: &Aabb) -> Option<usize> {
-    let grown: Vec<Aabb> = scn.keep_out_boxes().iter().map(|b| b.inflated(scn.agent.safety_margin)).collect();
-    let inside = |p: &Vec3| grown.iter().position(|b| b.contains_strictly(p, 0.0));
-    if test_positions(bounds).all(|p| inside(&p).is_some()) {
-        inside(&bounds.centre())
-    } else {
-        None
-    }
+    let boxes = scn.keep_out_boxes();
+    let holder = |p: &Vec3| grown_box_holding(&boxes, scn.agent.safety_margin, p);
+    // The centre is one of the test positions: its box is the answer when all are held.
+    let centre = holder(&bounds.centre())?;
+    test_positions(bounds).all(|p| holder(&p).is_some()).then_some(centre)
 }
 
 /// A swallowed cuboid `c` moved along the normal to the near end of the resolution band, depths
@@ -372,14 +372,13 @@ fn nearer(
     };
     // Thinner than this along the normal, a cuboid leaves the MPC nothing to aim at.
     const MIN_DEPTH_M: f64 = 0.25;
-    let cells = if start(side) <= lo - MIN_DEPTH_M {
-        vec![c.cell]
+    let (cells, t) = if start(side) <= lo - MIN_DEPTH_M {
+        (vec![c.cell], start(side))
     } else if mode == CuboidMode::Guaranteed && start(0.5 * side) <= lo - MIN_DEPTH_M {
-        quarters(&c.cell, i, j).to_vec()
+        (quarters(&c.cell, i, j).to_vec(), start(0.5 * side))
     } else {
         return None;
     };
-    let t = start(if cells.len() == 1 { side } else { 0.5 * side });
     let boxes = scn.keep_out_boxes();
     let mut near = Vec::new();
     for cell in cells {
@@ -392,7 +391,7 @@ fn nearer(
             continue;
         }
         let n = cuboid_for(c.object, c.face, cell, [t, lo], mode, fov);
-        let free = !boxes.iter().any(|o| o.inflated(scn.agent.safety_margin).contains_strictly(&n.bounds.centre(), 0.0));
+        let free = grown_box_holding(&boxes, scn.agent.safety_margin, &n.bounds.centre()).is_none();
         if !free || hidden_from(scn, grid, &n.bounds, &own, blockers, mode).is_some() {
             return None;
         }
