@@ -56,6 +56,10 @@ pub struct PlanFlags {
     /// guidance, a target running ahead along a visiting order of the cuboids).
     #[arg(long)]
     pub no_sweep: bool,
+    /// With sweep guidance, fly a head-on approach straight into the first cuboid and brake there
+    /// (default: join its row by a lead-in, arriving already moving along the row).
+    #[arg(long)]
+    pub no_lead_in: bool,
     /// Every setting as the paper has it (no pruning, no warm start, HiGHS defaults, cell-sized
     /// cuboids, avoidance at the samples); the other flags still apply on top.
     #[arg(long)]
@@ -131,6 +135,7 @@ impl PlanFlags {
             o.credit = if c == "cuboid" { Credit::Cuboid } else { Credit::Footprint };
         }
         o.sweep &= !self.no_sweep;
+        o.lead_in &= !self.no_lead_in;
         o.sensing_range = self.sensing_range;
         o.prune &= !self.no_prune;
         o.warm_start &= !self.no_warm_start;

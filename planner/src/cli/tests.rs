@@ -8,6 +8,7 @@ fn every_plan_flag() -> PlanFlags {
         cuboids: Some("guaranteed".into()),
         credit: Some("footprint".into()),
         no_sweep: true,
+        no_lead_in: true,
         paper: true,
         sensing_range: Some(80.0),
         no_prune: true,

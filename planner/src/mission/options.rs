@@ -48,6 +48,10 @@ pub struct PlannerOptions {
     /// of the cuboids, rows first, so the UAV sweeps through them instead of stopping in each
     /// (`search/sweep.rs`); off: the centroid of the nearest, as the paper.
     pub sweep: bool,
+    /// With `sweep`: a head-on approach to a row's first cuboid aims [`LEAD_IN_STEPS`] of travel
+    /// back along the row first, so the UAV reaches the cell already moving along the row
+    /// instead of braking to rest in it (`search/sweep.rs`).
+    pub lead_in: bool,
     /// How the next distance target is chosen (P2): the nearest (default; with `sweep`, by the
     /// sweep's order cost) or the first of a tour through all searchable cuboids.
     pub visit_order: VisitOrder,
@@ -57,6 +61,10 @@ pub struct PlannerOptions {
     /// After each P2 MILP, fix its binaries and solve the exact squared objective (a QP).
     pub qp_polish: bool,
 }
+
+/// Length of sweep guidance's lead-in, in steps of full-speed travel (`v_max dT`); tuned on fig5,
+/// fig6, integrated-fig6 and the `bench scale` worlds (docs/formulation.md, "Sweep guidance").
+pub(crate) const LEAD_IN_STEPS: f64 = 1.0;
 
 /// Default of [`PlannerOptions::tick_budget_ms`] [ms]: the p99 goal of issue 14 (50 ms) less a
 /// margin for HiGHS' overshoot past its limit (it checks between nodes) and the rollout.
@@ -81,6 +89,7 @@ impl Default for PlannerOptions {
             estimate: EstimateSettings::default(),
             credit: Credit::Footprint,
             sweep: true,
+            lead_in: true,
             visit_order: VisitOrder::Nearest,
             tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
             qp_polish: false,
@@ -122,6 +131,7 @@ impl PlannerOptions {
             solver_profile: SolverProfile::HighsDefaults,
             credit: Credit::Cuboid,
             sweep: false,
+            lead_in: false,
             visit_order: VisitOrder::Nearest,
             tick_budget_ms: None,
             ..Self::default()
@@ -200,6 +210,7 @@ impl PlannerOptions {
             guidance_cell: 5.0,
             stall_ticks: 60,
             sweep_lead_m: if self.sweep { 3.0 * scn.agent.v_max * scn.agent.dt } else { 0.0 },
+            sweep_lead_in_m: if self.sweep && self.lead_in { LEAD_IN_STEPS * scn.agent.v_max * scn.agent.dt } else { 0.0 },
             visit_order: self.visit_order,
             tick_budget_s: self.tick_budget_ms.map(|ms| 1e-3 * ms),
             qp_polish: self.qp_polish,

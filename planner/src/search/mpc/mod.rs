@@ -38,6 +38,9 @@ pub struct MpcSettings {
     /// Sweep guidance: `x*` runs this far ahead of the UAV along the visiting order of the
     /// unvisited cuboids (`sweep.rs`); 0: the centroid of the target cuboid, as the paper.
     pub sweep_lead_m: f64,
+    /// Sweep guidance's lead-in: a head-on approach to the first cuboid of a row aims this far
+    /// back along the row first, so the UAV reaches it moving along the row (`sweep.rs`); 0: none.
+    pub sweep_lead_in_m: f64,
     /// How the distance target is chosen among the searchable cuboids (`tour.rs`).
     pub visit_order: VisitOrder,
     /// Wall time of a tick (guidance + build + solve) within which HiGHS is stopped [s]; the

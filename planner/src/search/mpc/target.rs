@@ -28,11 +28,26 @@ impl Mpc {
         }
         let open: Vec<usize> = (0..self.cuboids.len()).filter(|&m| self.searchable(m, visited)).collect();
         let centres: Vec<Vec3> = self.cuboids.iter().map(|c| c.centre()).collect();
-        let order = crate::search::sweep::greedy_order(&x.position, n, &open, &centres, 4);
+        // A head-on approach joins the first row by a lead-in (`sweep::carrot`), so the row may go
+        // either way from the first cuboid: no turn is charged for the leg into it.
+        let c = centres[n];
+        let axis = self.face_axes[n];
+        let lateral = (0..3).filter(|&k| k != axis).map(|k| (c[k] - x.position[k]).powi(2)).sum::<f64>().sqrt();
+        let head_on = self.settings.sweep_lead_in_m > 0.0 && (c[axis] - x.position[axis]).abs() > lateral;
+        let from = if head_on { c } else { x.position };
+        let order = crate::search::sweep::greedy_order(&from, n, &open, &centres, 4);
         let points: Vec<Vec3> = order.iter().map(|&m| centres[m]).collect();
         let axes: Vec<usize> = order.iter().map(|&m| self.face_axes[m]).collect();
         let clear = |a: &Vec3, b: &Vec3| self.guidance.line_of_sight(a, b) && self.bounds.contains(b, 0.0);
-        crate::search::sweep::carrot(&x.position, &points, &axes, self.settings.sweep_lead_m, 2.0 * self.agent.v_max * self.agent.dt, clear)
+        crate::search::sweep::carrot(
+            &x.position,
+            &points,
+            &axes,
+            self.settings.sweep_lead_m,
+            2.0 * self.agent.v_max * self.agent.dt,
+            self.settings.sweep_lead_in_m,
+            clear,
+        )
     }
 
     /// The next distance target among the searchable cuboids, by [`MpcSettings::visit_order`]:
