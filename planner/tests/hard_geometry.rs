@@ -192,3 +192,61 @@ fn a_state_inside_a_grown_obstacle_plans_its_way_out() {
     }
     assert!(keep_out[0].signed_distance(&x.position) > -1e-6, "still inside the margin: {:?}", x.position);
 }
+
+#[test]
+fn a_cuboid_whose_nearest_free_point_does_not_image_its_cell_is_given_up_after_ten_ticks_at_rest() {
+    // gen-world seed 8, 8 objects: object[4]'s +y face with obstacle[1] standing in its band. The
+    // face's upper left cells are split into quarters that the obstacle half fills; two quarters'
+    // centres lie in the grown obstacle, and from their nearest free points (x ~415) part of the
+    // cell is hidden behind the obstacle. The UAV used to hold still there for the 60 ticks of the
+    // stall rule, twice (136 steps); now each is given up after 10 ticks at rest, with why.
+    let text = "name = \"hidden-quarter\"
+[agent]
+dt = 1.0
+mass = 3.35
+drag = 0.2
+u_max = 20.0
+v_max = 15.0
+start = [330.0, 300.0, 20.0]
+safety_margin = 1.0
+[camera]
+fov_deg = 60.0
+[search]
+horizon = 10
+weights = [0.3, 0.001, 1.5]
+max_steps = 200
+[bounds]
+min = [0.0, 0.0, 0.0]
+max = [600.0, 500.0, 150.0]
+[[object]]
+min = [389.62, 218.16, 0.0]
+max = [437.77, 244.95, 42.75]
+distance = 35.23
+faces = [\"+y\"]
+[[obstacle]]
+min = [419.34, 251.88, 0.0]
+max = [459.67, 289.73, 71.72]
+";
+    let scn = Scenario::parse(text, Path::new("hidden-quarter.toml")).unwrap();
+    let options = PlannerOptions { tick_budget_ms: None, ..PlannerOptions::default() };
+    let r = simulate(&scn, &options, false);
+    let s = &r.summary;
+    assert_eq!(s.status, MissionStatus::Incomplete);
+    assert_eq!(s.unreachable.len(), 2, "{:?}", s.unreachable);
+    for u in &s.unreachable {
+        assert!(u.reason.contains("10 ticks at rest at its nearest free point did not image the cell"), "{}", u.reason);
+        assert!(!r.visited[u.cuboid], "cuboid {} given up though visited", u.cuboid);
+    }
+    assert!(s.reason.as_ref().unwrap().contains("2 unreachable"), "{:?}", s.reason);
+    // Every other cuboid is searched, nothing is hit, and no stretch at rest outlasts the rule.
+    assert_eq!(r.visited.iter().filter(|v| **v).count(), r.visited.len() - 2);
+    assert!(s.min_clearance_m >= scn.agent.safety_margin - 0.05, "{}", s.min_clearance_m);
+    let (mut run, mut longest) = (0, 0);
+    for t in &r.ticks {
+        let at_rest = t.velocity.iter().map(|v| v * v).sum::<f64>() < 0.01;
+        run = if at_rest { run + 1 } else { 0 };
+        longest = longest.max(run);
+    }
+    assert!(longest <= 12, "held still for {longest} steps");
+    assert!(s.search_steps < 80, "{} steps", s.search_steps);
+}

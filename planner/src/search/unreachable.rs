@@ -20,6 +20,10 @@ pub enum Unreachable {
     NoPath,
     /// The committed target came no metre closer along its path for this many ticks.
     Stalled { ticks: usize },
+    /// The cuboid's centre is inside a keep-out box, and the UAV held still at its search point
+    /// (the nearest free point) for this many ticks without the cell being imaged from there: the
+    /// part of the cell it does not see is seen only from inside the box.
+    NotImagedFromSearchPoint { ticks: usize },
 }
 
 impl fmt::Display for Unreachable {
@@ -30,6 +34,9 @@ impl fmt::Display for Unreachable {
             Unreachable::CoveredByKeepOut => f.write_str("covered by keep-out boxes"),
             Unreachable::NoPath => f.write_str("no collision-free path from the UAV's position"),
             Unreachable::Stalled { ticks } => write!(f, "not reached: no progress towards it for {ticks} ticks"),
+            Unreachable::NotImagedFromSearchPoint { ticks } => {
+                write!(f, "its centre is in a keep-out box, and {ticks} ticks at rest at its nearest free point did not image the cell")
+            }
         }
     }
 }

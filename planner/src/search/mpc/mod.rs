@@ -12,7 +12,7 @@ use super::unreachable::{search_point, Unreachable};
 use crate::milp::{solve, SolveStatus, SolverSettings};
 use crate::mission::safety::is_safe;
 use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{Aabb, Vec3};
+use crate::model::geometry::{dist, Aabb, Vec3};
 
 mod starts;
 mod target;
@@ -50,6 +50,12 @@ pub struct MpcSettings {
     /// After the MILP, fix its binaries and solve the exact squared objective as a QP (`polish.rs`).
     pub qp_polish: bool,
 }
+
+/// Within this of a search point [m], and below this speed [m/s], the UAV is at rest there.
+const AT_REST_M: f64 = 1.0;
+/// Ticks at rest at an off-centre search point after which its cuboid is given up
+/// ([`Unreachable::NotImagedFromSearchPoint`]).
+const AT_SEARCH_POINT_TICKS: usize = 10;
 
 /// The least time limit a solve gets under [`MpcSettings::tick_budget_s`] [s].
 pub(crate) const MIN_SOLVE_S: f64 = 0.005;
@@ -140,6 +146,8 @@ pub struct Mpc {
     keep_out_labels: Vec<String>,
     /// Progress on the committed target: (best path length so far, ticks since it improved).
     progress: (f64, usize),
+    /// Ticks the UAV has been at rest at the committed target's off-centre search point.
+    at_search_point: usize,
     /// Per cuboid: the normal axis of its face (for `sweep_lead_m`; empty: not known).
     face_axes: Vec<usize>,
     /// Per cuboid: the point the guidance aims at (its search point).
@@ -180,6 +188,7 @@ impl Mpc {
             unreachable,
             keep_out_labels: labels,
             progress: (f64::INFINITY, 0),
+            at_search_point: 0,
             face_axes: Vec::new(),
             search_points,
         }
@@ -243,9 +252,27 @@ impl Mpc {
         let target_cuboid = keep.or_else(|| self.next_target(x, visited));
         if target_cuboid != self.committed {
             self.progress = (f64::INFINITY, 0);
+            self.at_search_point = 0;
         }
         self.committed = target_cuboid;
         if let Some(n) = target_cuboid {
+            // A search point off the centre (the centre is in a keep-out box) may not see all of
+            // the cell: at rest there the path length cannot shrink, and waiting out the stall
+            // rule held the UAV still for `stall_ticks`.
+            let speed = x.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let off_centre = self.search_points[n] != self.cuboids[n].centre();
+            if off_centre && dist(&x.position, &self.search_points[n]) < AT_REST_M && speed < AT_REST_M {
+                self.at_search_point += 1;
+            } else {
+                self.at_search_point = 0;
+            }
+            if self.at_search_point > AT_SEARCH_POINT_TICKS {
+                self.unreachable[n] = Some(Unreachable::NotImagedFromSearchPoint { ticks: AT_SEARCH_POINT_TICKS });
+                self.committed = None;
+                self.progress = (f64::INFINITY, 0);
+                self.at_search_point = 0;
+                return self.step(x, visited);
+            }
             // Stall detection: no metre of progress along the path for `stall_ticks` ticks.
             let d = self.guidance.path_length(n, &x.position);
             if d < self.progress.0 - 1.0 {
