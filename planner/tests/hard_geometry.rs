@@ -193,14 +193,11 @@ fn a_state_inside_a_grown_obstacle_plans_its_way_out() {
     assert!(keep_out[0].signed_distance(&x.position) > -1e-6, "still inside the margin: {:?}", x.position);
 }
 
-#[test]
-fn a_cuboid_whose_nearest_free_point_does_not_image_its_cell_is_given_up_after_ten_ticks_at_rest() {
-    // gen-world seed 8, 8 objects: object[4]'s +y face with obstacle[1] standing in its band. The
-    // face's upper left cells are split into quarters that the obstacle half fills; two quarters'
-    // centres lie in the grown obstacle, and from their nearest free points (x ~415) part of the
-    // cell is hidden behind the obstacle. The UAV used to hold still there for the 60 ticks of the
-    // stall rule, twice (136 steps); now each is given up after 10 ticks at rest, with why.
-    let text = "name = \"hidden-quarter\"
+/// gen-world seed 8, 8 objects: object[4]'s +y face with obstacle[1] standing in its band. The
+/// face's upper left cells are split into quarters that the obstacle half fills; two quarters'
+/// centres lie in the grown obstacle, and from their nearest free points (x ~415) part of the cell
+/// is hidden behind the obstacle's corner; it is seen from farther along the face (x ~406).
+const HIDDEN_QUARTER: &str = "name = \"hidden-quarter\"
 [agent]
 dt = 1.0
 mass = 3.35
@@ -227,26 +224,72 @@ faces = [\"+y\"]
 min = [419.34, 251.88, 0.0]
 max = [459.67, 289.73, 71.72]
 ";
-    let scn = Scenario::parse(text, Path::new("hidden-quarter.toml")).unwrap();
-    let options = PlannerOptions { tick_budget_ms: None, ..PlannerOptions::default() };
-    let r = simulate(&scn, &options, false);
+
+#[test]
+fn a_cuboid_whose_centre_is_in_an_obstacle_is_searched_from_a_point_that_sees_its_whole_cell() {
+    let scn = Scenario::parse(HIDDEN_QUARTER, Path::new("hidden-quarter.toml")).unwrap();
+    let grown = planner::mission::grown_keep_out(&scn);
+    let cuboids = planner::model::cuboids::scenario_cuboids(&scn, scn.search.cuboid_mode);
+    // The three quarters x 413.7..425.7: centres (x 419.7) in the grown obstacle, each with a
+    // vantage in the cuboid and out of the grown boxes. From the nearest free grid points (x 414.9)
+    // no quarter is seen whole; from the cuboids' far end (x 405.4) each is.
+    let blocked: Vec<usize> = (0..cuboids.len()).filter(|&n| grown.iter().any(|b| b.contains(&cuboids[n].bounds.centre(), 0.0))).collect();
+    assert_eq!(blocked.len(), 3, "{cuboids:?}");
+    let mut farther = 0;
+    for &n in &blocked {
+        let v = planner::model::cuboids::vantage(&scn, &cuboids[n]).expect("a point that sees the whole cell");
+        assert!(cuboids[n].bounds.contains(&v, 0.0) && !grown.iter().any(|b| b.contains(&v, 0.0)), "{v:?}");
+        farther += usize::from(v[0] < 414.0);
+    }
+    assert_eq!(farther, 3);
+    for c in cuboids.iter().filter(|c| !grown.iter().any(|b| b.contains(&c.bounds.centre(), 0.0))) {
+        assert_eq!(planner::model::cuboids::vantage(&scn, c), None, "a free centre is its own aim");
+    }
+    // The mission aims there, images every imageable point of the face and ends complete. Before,
+    // it held still at the nearest free points, 136 steps, 3 of 5 (imageable 0.9865).
+    let r = simulate(&scn, &PlannerOptions { tick_budget_ms: None, ..PlannerOptions::default() }, false);
     let s = &r.summary;
-    assert_eq!(s.status, MissionStatus::Incomplete);
-    assert_eq!(s.unreachable.len(), 2, "{:?}", s.unreachable);
-    for u in &s.unreachable {
-        assert!(u.reason.contains("10 ticks at rest at its nearest free point did not image the cell"), "{}", u.reason);
-        assert!(!r.visited[u.cuboid], "cuboid {} given up though visited", u.cuboid);
-    }
-    assert!(s.reason.as_ref().unwrap().contains("2 unreachable"), "{:?}", s.reason);
-    // Every other cuboid is searched, nothing is hit, and no stretch at rest outlasts the rule.
-    assert_eq!(r.visited.iter().filter(|v| **v).count(), r.visited.len() - 2);
+    assert_eq!(s.status, MissionStatus::Complete, "{:?}", s.reason);
+    assert!(r.visited.iter().all(|v| *v), "{:?}", r.visited);
+    assert!(s.imageable_coverage > 0.999, "{}", s.imageable_coverage);
+    assert!(s.unreachable.is_empty(), "{:?}", s.unreachable);
     assert!(s.min_clearance_m >= scn.agent.safety_margin - 0.05, "{}", s.min_clearance_m);
-    let (mut run, mut longest) = (0, 0);
-    for t in &r.ticks {
-        let at_rest = t.velocity.iter().map(|v| v * v).sum::<f64>() < 0.01;
-        run = if at_rest { run + 1 } else { 0 };
-        longest = longest.max(run);
+    assert!(s.search_steps < 40, "{} steps", s.search_steps);
+}
+
+#[test]
+fn a_cuboid_not_imaged_from_its_search_point_is_given_up_after_ten_ticks_at_rest_there() {
+    // The same quarters, with no vantage given (`Mpc::new`): the MPC aims at the nearest free
+    // point. Held at rest there, with the cell never imaged, the cuboid is given up on the 11th tick
+    // (the stall rule alone held the UAV still for 60).
+    let scn = Scenario::parse(HIDDEN_QUARTER, Path::new("hidden-quarter.toml")).unwrap();
+    let grown = planner::mission::grown_keep_out(&scn);
+    let cuboids = planner::model::cuboids::scenario_cuboids(&scn, scn.search.cuboid_mode);
+    let mut mpc = Mpc::new(
+        scn.agent_model(),
+        PlannerOptions::default().mpc_settings(&scn),
+        cuboids.iter().map(|c| c.bounds).collect(),
+        grown.clone(),
+        scn.bounds,
+        planner::mission::guidance_area(&scn, &cuboids),
+    );
+    // Only one of the quarters is left to search.
+    let n = (0..cuboids.len()).find(|&n| grown.iter().any(|b| b.contains(&cuboids[n].bounds.centre(), 0.0))).unwrap();
+    let visited: Vec<bool> = (0..cuboids.len()).map(|m| m != n).collect();
+    let first = mpc.step(&AgentState { position: [380.0, 290.0, 30.0], velocity: [0.0; 3] }, &visited);
+    assert_eq!(first.target_cuboid, Some(n));
+    let aim = first.target;
+    assert!(cuboids[n].bounds.contains(&aim, 0.0) && aim != cuboids[n].bounds.centre(), "{aim:?}");
+    let at_rest = AgentState { position: aim, velocity: [0.0; 3] };
+    for tick in 1..=10 {
+        let plan = mpc.step(&at_rest, &visited);
+        assert_eq!(plan.target_cuboid, Some(n), "tick {tick}");
+        assert!(mpc.unreachable().is_empty(), "given up after {tick} ticks");
     }
-    assert!(longest <= 12, "held still for {longest} steps");
-    assert!(s.search_steps < 80, "{} steps", s.search_steps);
+    let plan = mpc.step(&at_rest, &visited);
+    assert_eq!(plan.target_cuboid, None);
+    let why = mpc.unreachable();
+    assert_eq!(why.len(), 1);
+    assert_eq!(why[0].0, n);
+    assert!(why[0].1.to_string().contains("10 ticks at rest at its nearest free point did not image the cell"), "{}", why[0].1);
 }

@@ -154,7 +154,8 @@ impl Worker {
                 map.objects[c.object].searched_mask & (1 << bit) != 0
             })
             .collect();
-        let mut mpc = Mpc::new(
+        let vantages: Vec<Option<_>> = cuboids.iter().map(|c| crate::model::cuboids::vantage(&scn, c)).collect();
+        let mut mpc = Mpc::with_vantages(
             scn.agent_model(),
             self.options.mpc_settings(&scn),
             // The MPC aims inside what a visit is credited on; `V(n)` keeps the cuboids whole.
@@ -162,6 +163,7 @@ impl Worker {
             super::grown_keep_out_with(&scn, margins.keep_out_extra_m),
             scn.bounds,
             super::guidance_area(&scn, &cuboids),
+            &vantages,
         );
         mpc.set_keep_out_labels(super::keep_out_labels(&scn));
         mpc.set_face_axes(cuboids.iter().map(|c| c.face.axis()).collect());

@@ -7,7 +7,7 @@
 use serde::Serialize;
 
 use super::camera::{distance_for_footprint, footprint_side};
-use super::geometry::{Aabb, Vec3};
+use super::geometry::{dist, Aabb, Vec3};
 use crate::coverage::{
     blockers_of, first_blocker, grown_box_holding, hider_label, imageable, resolution_band, CoverageSettings, FaceGrid, Hider,
 };
@@ -191,6 +191,39 @@ fn hidden_from(scn: &Scenario, grid: &FaceGrid, bounds: &Aabb, targets: &[Vec3],
         }
     }
     None
+}
+
+/// Where in cuboid `c` the UAV should aim when its centre is inside a grown keep-out box: the free
+/// point of a 7 x 7 x 7 grid of the cuboid, nearest its centre, from which every imageable point of
+/// the cell is inside the footprint and in line of sight. `None` when the centre is free (aim at
+/// it) or no grid point sees the whole cell (aim at the nearest free point, as before).
+///
+/// The nearest free point alone may not see the cell: where an obstacle fills part of the cuboid,
+/// the part of the cell behind the obstacle's corner is seen only from farther along the face.
+pub fn vantage(scn: &Scenario, c: &SearchCuboid) -> Option<Vec3> {
+    let boxes = scn.keep_out_boxes();
+    let margin = scn.agent.safety_margin;
+    let centre = c.bounds.centre();
+    grown_box_holding(&boxes, margin, &centre)?;
+    let settings = CoverageSettings::default();
+    let grid = FaceGrid::new(c.object, c.face, &c.cell, CELL_TEST_GRID_M);
+    let blockers = blockers_of(scn, &grid, resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth));
+    let points = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b));
+    let targets: Vec<Vec3> = points.filter(|q| imageable(scn, &grid, q, &blockers, &settings).is_ok()).collect();
+    let (i, j) = lateral_axes(c.face.axis());
+    let steps = 6;
+    let mut candidates: Vec<Vec3> = (0..=steps)
+        .flat_map(|a| (0..=steps).flat_map(move |b| (0..=steps).map(move |k| [a, b, k])))
+        .map(|f| [0, 1, 2].map(|x| c.bounds.min[x] + f[x] as f64 / steps as f64 * (c.bounds.max[x] - c.bounds.min[x])))
+        .filter(|p| scn.bounds.contains(p, 0.0) && grown_box_holding(&boxes, margin, p).is_none())
+        .collect();
+    candidates.sort_by(|a, b| dist(a, &centre).total_cmp(&dist(b, &centre)));
+    candidates.into_iter().find(|p| {
+        let half = 0.5 * footprint_side(grid.depth_of(p), scn.camera.fov_deg);
+        targets
+            .iter()
+            .all(|q| (q[i] - p[i]).abs() <= half && (q[j] - p[j]).abs() <= half && first_blocker(p, q, &boxes, &blockers).is_none())
+    })
 }
 
 /// The cuboid of `cell` (a flat face cell) at camera distances `depth_range`, sized as

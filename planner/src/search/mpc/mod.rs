@@ -158,6 +158,21 @@ impl Mpc {
     /// `keep_out` must already be grown by the safety margin; `area` bounds the guidance grid.
     /// Panics, naming the field, on `settings.p2` that [`P2Options::validate`] refuses.
     pub fn new(agent: AgentModel, settings: MpcSettings, cuboids: Vec<Aabb>, keep_out: Vec<Aabb>, bounds: Aabb, area: Aabb) -> Self {
+        Self::with_vantages(agent, settings, cuboids, keep_out, bounds, area, &[])
+    }
+
+    /// [`Self::new`], with per cuboid a point to aim at instead of the nearest free one when its
+    /// centre is in a keep-out box (`world::model::cuboids::vantage`: a point that sees the whole
+    /// cell); taken only where it lies in the cuboid, in `bounds` and outside every box of `keep_out`.
+    pub fn with_vantages(
+        agent: AgentModel,
+        settings: MpcSettings,
+        cuboids: Vec<Aabb>,
+        keep_out: Vec<Aabb>,
+        bounds: Aabb,
+        area: Aabb,
+        vantages: &[Option<Vec3>],
+    ) -> Self {
         if let Err(e) = settings.p2.validate() {
             panic!("Mpc::new: P2 options: {e}");
         }
@@ -166,6 +181,11 @@ impl Mpc {
         let mut unreachable = vec![None; n];
         let mut search_points = Vec::with_capacity(n);
         for (i, c) in cuboids.iter().enumerate() {
+            let free = |p: &Vec3| c.contains(p, 0.0) && bounds.contains(p, 0.0) && !keep_out.iter().any(|o| o.contains(p, 1e-6));
+            if let Some(p) = vantages.get(i).copied().flatten().filter(|p| free(p)) {
+                search_points.push(p);
+                continue;
+            }
             match search_point(c, &keep_out, &bounds, &labels) {
                 Ok(p) => search_points.push(p),
                 Err(why) => {
