@@ -49,22 +49,7 @@ pub(super) fn search_point(c: &Aabb, keep_out: &[Aabb], bounds: &Aabb, keep_out_
     if free(&centre) {
         return Ok(centre);
     }
-    let steps = 6;
-    let mut best: Option<(f64, Vec3)> = None;
-    for i in 0..=steps {
-        for j in 0..=steps {
-            for k in 0..=steps {
-                let f = [i, j, k].map(|v| v as f64 / steps as f64);
-                let p = [0, 1, 2].map(|a| c.min[a] + f[a] * (c.max[a] - c.min[a]));
-                if free(&p) {
-                    let d = dist(&p, &centre);
-                    if best.is_none_or(|(bd, _)| d < bd) {
-                        best = Some((d, p));
-                    }
-                }
-            }
-        }
-    }
+    let best = c.grid_points(6).filter(free).map(|p| (dist(&p, &centre), p)).min_by(|a, b| a.0.total_cmp(&b.0));
     if let Some((_, p)) = best {
         return Ok(p);
     }

@@ -193,6 +193,21 @@ fn hidden_from(scn: &Scenario, grid: &FaceGrid, bounds: &Aabb, targets: &[Vec3],
     None
 }
 
+/// The test grid of cuboid `c`'s cell and the boxes that can stand between its zone and the face.
+fn cell_test_grid(scn: &Scenario, c: &SearchCuboid) -> (FaceGrid, Vec<usize>) {
+    let grid = FaceGrid::new(c.object, c.face, &c.cell, CELL_TEST_GRID_M);
+    let blockers = blockers_of(scn, &grid, resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth));
+    (grid, blockers)
+}
+
+/// Every point of `grid` and whether some admissible position images it ([`imageable`]).
+fn imageable_points(scn: &Scenario, grid: &FaceGrid, blockers: &[usize]) -> (Vec<Vec3>, Vec<Result<(), Hider>>) {
+    let settings = CoverageSettings::default();
+    let points: Vec<Vec3> = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b)).collect();
+    let verdicts = points.iter().map(|q| imageable(scn, grid, q, blockers, &settings)).collect();
+    (points, verdicts)
+}
+
 /// Where in cuboid `c` the UAV should aim when its centre is inside a grown keep-out box: the free
 /// point of a 7 x 7 x 7 grid of the cuboid, nearest its centre, from which every imageable point of
 /// the cell is inside the footprint and in line of sight. `None` when the centre is free (aim at
@@ -205,18 +220,12 @@ pub fn vantage(scn: &Scenario, c: &SearchCuboid) -> Option<Vec3> {
     let margin = scn.agent.safety_margin;
     let centre = c.bounds.centre();
     grown_box_holding(&boxes, margin, &centre)?;
-    let settings = CoverageSettings::default();
-    let grid = FaceGrid::new(c.object, c.face, &c.cell, CELL_TEST_GRID_M);
-    let blockers = blockers_of(scn, &grid, resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth));
-    let points = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b));
-    let targets: Vec<Vec3> = points.filter(|q| imageable(scn, &grid, q, &blockers, &settings).is_ok()).collect();
+    let (grid, blockers) = cell_test_grid(scn, c);
+    let (points, verdicts) = imageable_points(scn, &grid, &blockers);
+    let targets: Vec<Vec3> = points.iter().zip(&verdicts).filter(|(_, v)| v.is_ok()).map(|(q, _)| *q).collect();
     let (i, j) = lateral_axes(c.face.axis());
-    let steps = 6;
-    let mut candidates: Vec<Vec3> = (0..=steps)
-        .flat_map(|a| (0..=steps).flat_map(move |b| (0..=steps).map(move |k| [a, b, k])))
-        .map(|f| [0, 1, 2].map(|x| c.bounds.min[x] + f[x] as f64 / steps as f64 * (c.bounds.max[x] - c.bounds.min[x])))
-        .filter(|p| scn.bounds.contains(p, 0.0) && grown_box_holding(&boxes, margin, p).is_none())
-        .collect();
+    let mut candidates: Vec<Vec3> =
+        c.bounds.grid_points(6).filter(|p| scn.bounds.contains(p, 0.0) && grown_box_holding(&boxes, margin, p).is_none()).collect();
     candidates.sort_by(|a, b| dist(a, &centre).total_cmp(&dist(b, &centre)));
     candidates.into_iter().find(|p| {
         let half = 0.5 * footprint_side(grid.depth_of(p), scn.camera.fov_deg);
@@ -276,17 +285,14 @@ fn place_visible(
     kept: &mut Vec<SearchCuboid>,
     adjustments: &mut Vec<CuboidAdjustment>,
 ) {
-    let settings = CoverageSettings::default();
     let boxes = scn.keep_out_boxes();
     let margin = scn.agent.safety_margin;
-    let grid = FaceGrid::new(c.object, c.face, &c.cell, CELL_TEST_GRID_M);
-    let blockers = blockers_of(scn, &grid, resolution_band(scn.objects[c.object].distance, scn.search.cuboid_depth));
+    let (grid, blockers) = cell_test_grid(scn, &c);
     if blockers.is_empty() {
         kept.push(c);
         return;
     }
-    let points: Vec<Vec3> = (0..grid.n[0]).flat_map(|a| (0..grid.n[1]).map(move |b| (a, b))).map(|(a, b)| grid.point(a, b)).collect();
-    let verdicts: Vec<Result<(), Hider>> = points.iter().map(|q| imageable(scn, &grid, q, &blockers, &settings)).collect();
+    let (points, verdicts) = imageable_points(scn, &grid, &blockers);
     let targets: Vec<Vec3> = points.iter().zip(&verdicts).filter(|(_, v)| v.is_ok()).map(|(q, _)| *q).collect();
     if targets.is_empty() {
         // No admissible position images any point of the cell: a cuboid would only send the UAV

@@ -40,6 +40,12 @@ impl HalfSpace {
 }
 
 impl Aabb {
+    /// The `(steps + 1)^3` points of a regular grid over the box, corners included.
+    pub fn grid_points(&self, steps: usize) -> impl Iterator<Item = Vec3> + '_ {
+        let at = move |f: [usize; 3]| [0, 1, 2].map(|a| self.min[a] + f[a] as f64 / steps as f64 * (self.max[a] - self.min[a]));
+        (0..=steps).flat_map(move |i| (0..=steps).flat_map(move |j| (0..=steps).map(move |k| at([i, j, k]))))
+    }
+
     pub fn new(min: Vec3, max: Vec3) -> Self {
         Self { min, max }
     }
