@@ -24,7 +24,7 @@ pub mod validate;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the layout of any sample changes; receivers reject other versions.
-pub const LAYOUT_VERSION: u32 = 3;
+pub const LAYOUT_VERSION: u32 = 4;
 /// Objects of interest a [`MapSample`] can carry.
 pub const MAX_OBJECTS: usize = 32;
 /// Obstacles a [`MapSample`] can carry.
@@ -309,6 +309,82 @@ pub struct ActuationSample {
     pub reserved: u32,
 }
 
+/// Where a [`VehicleLimitsSample`]'s numbers come from ([`VehicleLimitsSample::source`], as `u32`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LimitsSource {
+    /// Not a valid source (a zeroed sample).
+    #[default]
+    Unknown = 0,
+    /// Read from the autopilot's parameters (PX4: `MPC_XY_VEL_MAX`, `MPC_Z_VEL_MAX_UP`,
+    /// `MPC_Z_VEL_MAX_DN`, `MPC_TILTMAX_AIR`, `MPC_ACC_HOR_MAX`) with PARAM_REQUEST_READ.
+    Vehicle = 1,
+    /// Not read: the operator's `--assume-limits` (an autopilot that does not answer parameter
+    /// requests); the numbers are the flag's.
+    Assumed = 2,
+}
+
+impl LimitsSource {
+    pub fn from_wire(v: u32) -> Option<Self> {
+        [LimitsSource::Vehicle, LimitsSource::Assumed].into_iter().find(|p| *p as u32 == v)
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LimitsSource::Unknown => "unknown",
+            LimitsSource::Vehicle => "vehicle",
+            LimitsSource::Assumed => "assumed",
+        }
+    }
+}
+
+/// Bits of [`VehicleLimitsSample::known_mask`]: which limits the sample carries.
+pub mod limit_bits {
+    /// `horizontal_speed_max_mps` (`MPC_XY_VEL_MAX`).
+    pub const HORIZONTAL_SPEED: u32 = 1 << 0;
+    /// `climb_speed_max_mps` (`MPC_Z_VEL_MAX_UP`).
+    pub const CLIMB_SPEED: u32 = 1 << 1;
+    /// `sink_speed_max_mps` (`MPC_Z_VEL_MAX_DN`).
+    pub const SINK_SPEED: u32 = 1 << 2;
+    /// `tilt_max_deg` (`MPC_TILTMAX_AIR`).
+    pub const TILT: u32 = 1 << 3;
+    /// `horizontal_accel_max_mps2` (`MPC_ACC_HOR_MAX`).
+    pub const HORIZONTAL_ACCEL: u32 = 1 << 4;
+    /// Every bit in use.
+    pub const ALL: u32 = (1 << 5) - 1;
+}
+
+/// The vehicle's own motion limits, published by a driver (the PX4 bridge) once it has read them
+/// from the autopilot, before it takes the vehicle over (history 1: a late subscriber still gets
+/// it). The planner flies the tighter of these and the scenario's `[agent]` limits.
+/// A field whose bit in `known_mask` is clear is not known and must be 0.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct VehicleLimitsSample {
+    /// Must equal [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// A [`LimitsSource`] as `u32`.
+    pub source: u32,
+    /// `CLOCK_MONOTONIC` time at publication [ns].
+    pub monotonic_ns: u64,
+    /// Bits of [`limit_bits`]: which of the fields below are known.
+    pub known_mask: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+    /// Largest horizontal speed, a norm over x and y [m/s] (`MPC_XY_VEL_MAX`).
+    pub horizontal_speed_max_mps: f64,
+    /// Largest climb rate [m/s] (`MPC_Z_VEL_MAX_UP`).
+    pub climb_speed_max_mps: f64,
+    /// Largest sink rate, positive [m/s] (`MPC_Z_VEL_MAX_DN`).
+    pub sink_speed_max_mps: f64,
+    /// Largest tilt in flight [deg] (`MPC_TILTMAX_AIR`): the horizontal acceleration is at most
+    /// `g tan(tilt)`.
+    pub tilt_max_deg: f64,
+    /// Largest horizontal acceleration of the autopilot's own trajectories [m/s^2]
+    /// (`MPC_ACC_HOR_MAX`).
+    pub horizontal_accel_max_mps2: f64,
+}
+
 // Compile-time size checks: a layout change must bump LAYOUT_VERSION and these numbers together.
 const _: () = assert!(core::mem::size_of::<WireBox>() == 48);
 const _: () = assert!(core::mem::size_of::<StateSample>() == 88);
@@ -316,6 +392,7 @@ const _: () = assert!(core::mem::size_of::<WireObject>() == 64);
 const _: () = assert!(core::mem::size_of::<MapSample>() == 24 + 64 * MAX_OBJECTS + 48 * MAX_OBSTACLES);
 const _: () = assert!(core::mem::size_of::<CommandSample>() == 16 + 40 + 24 + 2 * 24 * MAX_HORIZON + 16 + 24);
 const _: () = assert!(core::mem::size_of::<ActuationSample>() == 8 + 32 + 24 + 8);
+const _: () = assert!(core::mem::size_of::<VehicleLimitsSample>() == 24 + 40);
 const _: () = assert!(MAX_OBJECTS >= 32 && MAX_OBSTACLES >= 64);
 
 impl Phase {

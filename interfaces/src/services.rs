@@ -11,6 +11,7 @@
 //! | `sar/map` | [`MapSample`] | estimator | planner |
 //! | `sar/command` | [`CommandSample`] | planner | controller, launcher (monitor) |
 //! | `sar/actuation` | [`ActuationSample`] | controller | estimator |
+//! | `sar/vehicle_limits` | [`VehicleLimitsSample`] | PX4 bridge (once, before takeover) | planner |
 //!
 //! Every file iceoryx2 creates for a run starts with that run's prefix ([`config`]): runs (and
 //! tests) with different prefixes never see each other, and [`leftover_files`] finds what a run
@@ -27,12 +28,13 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
-use crate::{ActuationSample, CommandSample, MapSample, StateSample};
+use crate::{ActuationSample, CommandSample, MapSample, StateSample, VehicleLimitsSample};
 
 pub const STATE: &str = "sar/state";
 pub const MAP: &str = "sar/map";
 pub const COMMAND: &str = "sar/command";
 pub const ACTUATION: &str = "sar/actuation";
+pub const VEHICLE_LIMITS: &str = "sar/vehicle_limits";
 
 /// The one set of QoS settings every service is built with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -158,6 +160,9 @@ pub fn command(node: &Node<ipc::Service>) -> Result<Topic<CommandSample>, Servic
 }
 pub fn actuation(node: &Node<ipc::Service>) -> Result<Topic<ActuationSample>, ServiceError> {
     open(node, ACTUATION)
+}
+pub fn vehicle_limits(node: &Node<ipc::Service>) -> Result<Topic<VehicleLimitsSample>, ServiceError> {
+    open(node, VEHICLE_LIMITS)
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Topic<T> {

@@ -6,7 +6,7 @@
 //! [`RejectCounters`] and log them (rate-limited by [`RejectCounters::record`]).
 
 use crate::{
-    ActuationSample, ActuationSource, CommandSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, WireBox, LAYOUT_VERSION,
+    ActuationSample, ActuationSource, CommandSample, LimitsSource, VehicleLimitsSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, WireBox, LAYOUT_VERSION,
     MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
 };
 
@@ -251,6 +251,37 @@ pub fn validate_actuation(a: &ActuationSample, now_ns: u64) -> Result<(), Reject
     check_time(a.monotonic_ns, now_ns)?;
     finite(&a.force)?;
     in_range(&a.force, MAX_ABS_FORCE_N)
+}
+
+/// Largest accepted speed limit in a [`VehicleLimitsSample`] [m/s].
+pub const MAX_SPEED_LIMIT_MPS: f64 = 100.0;
+/// Largest accepted acceleration limit in a [`VehicleLimitsSample`] [m/s^2].
+pub const MAX_ACCEL_LIMIT_MPS2: f64 = 100.0;
+
+/// A known source, known bits only, every known limit finite and positive (a tilt below 90 deg),
+/// every unknown one 0.
+pub fn validate_limits(l: &VehicleLimitsSample, now_ns: u64) -> Result<(), RejectReason> {
+    use crate::limit_bits::*;
+    check_version(l.layout_version)?;
+    if LimitsSource::from_wire(l.source).is_none() || l.known_mask & !ALL != 0 || l.reserved != 0 {
+        return Err(RejectReason::UnknownEnum);
+    }
+    check_time(l.monotonic_ns, now_ns)?;
+    let fields = [
+        (HORIZONTAL_SPEED, l.horizontal_speed_max_mps, MAX_SPEED_LIMIT_MPS),
+        (CLIMB_SPEED, l.climb_speed_max_mps, MAX_SPEED_LIMIT_MPS),
+        (SINK_SPEED, l.sink_speed_max_mps, MAX_SPEED_LIMIT_MPS),
+        (TILT, l.tilt_max_deg, 89.0),
+        (HORIZONTAL_ACCEL, l.horizontal_accel_max_mps2, MAX_ACCEL_LIMIT_MPS2),
+    ];
+    for (bit, value, max) in fields {
+        finite(&[value])?;
+        let ok = if l.known_mask & bit != 0 { value > 0.0 && value <= max } else { value == 0.0 };
+        if !ok {
+            return Err(RejectReason::OutOfRange);
+        }
+    }
+    Ok(())
 }
 
 /// Rejects a `sequence` that does not increase (a duplicated or replayed sample).

@@ -441,3 +441,45 @@ proptest! {
         }
     }
 }
+
+fn px4_limits(now: u64) -> interfaces::VehicleLimitsSample {
+    use interfaces::limit_bits::*;
+    interfaces::VehicleLimitsSample {
+        layout_version: LAYOUT_VERSION,
+        source: interfaces::LimitsSource::Vehicle as u32,
+        monotonic_ns: now,
+        known_mask: HORIZONTAL_SPEED | CLIMB_SPEED | SINK_SPEED | TILT,
+        reserved: 0,
+        horizontal_speed_max_mps: 9.0,
+        climb_speed_max_mps: 2.5,
+        sink_speed_max_mps: 1.2,
+        tilt_max_deg: 35.0,
+        horizontal_accel_max_mps2: 0.0,
+    }
+}
+
+#[test]
+fn vehicle_limits_carry_known_positive_limits_and_zero_for_the_unknown_ones() {
+    use interfaces::validate::validate_limits;
+    let now = interfaces::monotonic_ns();
+    assert_eq!(validate_limits(&px4_limits(now), now), Ok(()));
+    let mut with_accel = px4_limits(now);
+    with_accel.known_mask |= interfaces::limit_bits::HORIZONTAL_ACCEL;
+    with_accel.horizontal_accel_max_mps2 = 3.0;
+    assert_eq!(validate_limits(&with_accel, now), Ok(()));
+    let bad: [(&str, fn(&mut interfaces::VehicleLimitsSample), RejectReason); 8] = [
+        ("layout", |l| l.layout_version += 1, RejectReason::LayoutVersion),
+        ("zeroed source", |l| l.source = 0, RejectReason::UnknownEnum),
+        ("unknown bit", |l| l.known_mask |= 1 << 9, RejectReason::UnknownEnum),
+        ("NaN speed", |l| l.horizontal_speed_max_mps = f64::NAN, RejectReason::NonFinite),
+        ("zero climb", |l| l.climb_speed_max_mps = 0.0, RejectReason::OutOfRange),
+        ("negative sink", |l| l.sink_speed_max_mps = -1.2, RejectReason::OutOfRange),
+        ("tilt of 90 deg", |l| l.tilt_max_deg = 90.0, RejectReason::OutOfRange),
+        ("an unknown limit with a value", |l| l.horizontal_accel_max_mps2 = 3.0, RejectReason::OutOfRange),
+    ];
+    for (what, spoil, reason) in bad {
+        let mut l = px4_limits(now);
+        spoil(&mut l);
+        assert_eq!(validate_limits(&l, now), Err(reason), "{what}");
+    }
+}
