@@ -1,7 +1,9 @@
 //! The bridge's MAVLink checked against an independent implementation, pymavlink: a Python peer
 //! (`tests/pymavlink_peer.py`) plays the autopilot with pymavlink-encoded frames and decodes and
-//! checks every frame the bridge sends. pymavlink must be installed (`python3 -m pip install
-//! pymavlink`): without it this test FAILS, it never passes silently.
+//! checks every frame the bridge sends. `./sar test` installs pymavlink (pinned,
+//! `tests/python/requirements.txt`) into its own virtual environment and names its interpreter in
+//! `SAR_PYTHON`; without `SAR_PYTHON` the test uses `python3`. Without pymavlink this test FAILS,
+//! it never passes silently.
 
 mod common;
 
@@ -14,14 +16,15 @@ const S: Duration = Duration::from_secs(1);
 
 #[test]
 fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
-    let probe = Command::new("python3").args(["-c", "import pymavlink"]).output();
+    let python = std::env::var("SAR_PYTHON").unwrap_or_else(|_| "python3".into());
+    let probe = Command::new(&python).args(["-c", "import pymavlink"]).output();
     match probe {
         Ok(o) if o.status.success() => {}
         Ok(o) => panic!(
-            "pymavlink is not installed (`python3 -c 'import pymavlink'`: {}): install it with `python3 -m pip install pymavlink`",
+            "pymavlink is not installed (`{python} -c 'import pymavlink'`: {}): run the tests with `./sar test`, which installs it, or `{python} -m pip install -r tests/python/requirements.txt`",
             String::from_utf8_lossy(&o.stderr).trim()
         ),
-        Err(e) => panic!("python3 not found ({e}): install python3 and `python3 -m pip install pymavlink`"),
+        Err(e) => panic!("{python} not found ({e}): run the tests with `./sar test`, which sets SAR_PYTHON to its own Python"),
     }
     let dir = scratch("pymavlink");
     let _clean = PrefixCleanup(prefix("pymavlink"));
@@ -33,7 +36,7 @@ fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
         spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--origin", "100,200,0", "--planner-loss-s", "60"]), &dir, "bridge");
     wait_log(&dir, "bridge", "ready", 10 * S);
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/pymavlink_peer.py");
-    let out = Command::new("python3").arg(&script).arg(port.to_string()).output().unwrap();
+    let out = Command::new(&python).arg(&script).arg(port.to_string()).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     eprintln!("pymavlink peer: {stdout}{}", String::from_utf8_lossy(&out.stderr));
     let state = listener.view.lock().unwrap().latest;
