@@ -20,6 +20,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, StateSample, LAYOUT_VERSION};
 use runtime::cli::EstimatorArgs;
+use runtime::resume_point::{resume_point_path, ResumePoint, WORDS as RESUME_WORDS};
 use runtime::run_report::{
     add_rejections, close_flight_log, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog,
     Histogram,
@@ -152,19 +153,36 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     // After spawning the load thread: it must not inherit the real-time policy.
     runtime::realtime::apply(runtime::realtime::Role::Estimator, a.rt_priority);
     // A restarted stub (`--resume`, as the launcher's supervisor starts it) flies on from the last
-    // state its predecessor recorded, with the sequence after it: the vehicle did not teleport.
-    let resumed =
-        if a.resume { report_path.as_ref().and_then(|p| runtime::run_report::last_estimator_tick(&flight_log_path(p))) } else { None };
-    if let Some(t) = &resumed {
+    // state its predecessor published, with the sequence after it: the vehicle neither teleports
+    // nor rewinds. That state is in the resume point (every publication is stored there); the
+    // flight log, which loses up to its last second on a kill, is only the fallback.
+    let mut resume_point = match &report_path {
+        Some(p) => Some(ResumePoint::open(&resume_point_path(p)).map_err(|e| e.to_string())?),
+        None => None,
+    };
+    let resumed: Option<(EstimatorTick, Option<u64>)> = if a.resume {
+        let from_point = resume_point.as_ref().and_then(|r| r.load()).map(decode_resume);
+        let from_log = report_path.as_ref().and_then(|p| runtime::run_report::last_estimator_tick(&flight_log_path(p)));
+        match (from_point, from_log) {
+            (Some(p), Some(l)) if l.sequence > p.0.sequence => Some((l, None)),
+            (Some(p), _) => Some(p),
+            (None, l) => l.map(|l| (l, None)),
+        }
+    } else {
+        None
+    };
+    if let Some((t, _)) = &resumed {
         eprintln!("[estimator] resuming after state {} at {:?}", t.sequence, t.position);
     }
+    let noise_state = resumed.as_ref().and_then(|r| r.1).unwrap_or(a.seed);
+    let resumed = resumed.map(|r| r.0);
     let mut plant = Plant {
         agent: scn.agent_model(),
         x: resumed.as_ref().map_or(AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity }, |t| AgentState {
             position: t.position,
             velocity: t.velocity,
         }),
-        noise: Noise { state: a.seed },
+        noise: Noise { state: noise_state },
         process_sigma_v: a.process_noise,
         measurement_sigma_p: a.measurement_noise,
     };
@@ -186,7 +204,7 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
     let mut actuation_watch = runtime::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
-    let publish_state = |plant: &mut Plant,
+    let mut publish_state = |plant: &mut Plant,
                          sequence: u64,
                          report: &mut EstimatorReport,
                          log: &mut Option<FlightLog>,
@@ -214,6 +232,9 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
             applied_force: applied.0,
             applied_source: applied.1.into(),
         };
+        if let Some(r) = resume_point.as_mut() {
+            r.store(&encode_resume(&tick, plant.noise.state));
+        }
         record(log, &EstimatorRecord::Tick(tick));
         Ok(())
     };
@@ -337,4 +358,43 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     }
     eprintln!("[estimator] stopped after {} states, {} missing actuations", report.states_published, report.missing_actuations);
     result
+}
+
+/// The resume point's record of one published state: its tick and the noise generator's state.
+fn encode_resume(t: &EstimatorTick, noise_state: u64) -> [u64; RESUME_WORDS] {
+    let mut w = [0u64; RESUME_WORDS];
+    w[0] = t.sequence;
+    w[1] = t.sim_time_s.to_bits();
+    for k in 0..3 {
+        w[2 + k] = t.position[k].to_bits();
+        w[5 + k] = t.velocity[k].to_bits();
+        w[8 + k] = t.applied_force[k].to_bits();
+    }
+    w[11] = match t.applied_source.as_str() {
+        "command" => 1,
+        "hold" => 2,
+        "missing" => 3,
+        _ => 0,
+    };
+    w[12] = noise_state;
+    w
+}
+
+fn decode_resume(w: [u64; RESUME_WORDS]) -> (EstimatorTick, Option<u64>) {
+    let v = |i: usize| [f64::from_bits(w[i]), f64::from_bits(w[i + 1]), f64::from_bits(w[i + 2])];
+    let source = match w[11] {
+        1 => "command",
+        2 => "hold",
+        3 => "missing",
+        _ => "none",
+    };
+    let tick = EstimatorTick {
+        sequence: w[0],
+        sim_time_s: f64::from_bits(w[1]),
+        position: v(2),
+        velocity: v(5),
+        applied_force: v(8),
+        applied_source: source.into(),
+    };
+    (tick, Some(w[12]))
 }

@@ -8,6 +8,7 @@
 //! - [`run_report`]: each process's report schema, its flight log (JSON lines from a writer
 //!   thread) and the fixed-size latency histograms.
 //! - [`cli`]: the processes' typed command lines (clap), and their way back into an argv.
+//! - [`resume_point`]: a process's latest published state, where its restarted successor finds it.
 //! - [`process`]: [`process::ProcessSet`], the supervisor that starts, restarts and stops them.
 
 pub mod atomic_write;
@@ -16,6 +17,7 @@ pub mod liveness;
 pub mod process;
 pub mod quantile;
 pub mod realtime;
+pub mod resume_point;
 pub mod run_report;
 pub mod wait;
 pub mod wake;

@@ -136,7 +136,7 @@ fn a_killed_planner_still_leaves_an_aborted_summary_with_the_reason() {
 }
 
 /// One `planner launch` in which each child is killed once (`kill -9`): the supervisor restarts
-/// each (the planner from its checkpoint, the estimator's plant from its last recorded state), and
+/// each (the planner from its checkpoint, the estimator's plant from its last published state), and
 /// the mission still completes, the summary counting one restart per process.
 #[test]
 fn every_child_killed_once_is_restarted_and_the_mission_completes() {
@@ -162,6 +162,10 @@ fn every_child_killed_once_is_restarted_and_the_mission_completes() {
     for what in ["planner", "controller", "estimator"] {
         assert_eq!(u(&s, &["pipeline", "restarts", what]), 1, "{what}: {s:#}");
     }
+    // The restarted plant resumed from its last published state: the history never went back, and
+    // the summary's count on the recorded path is the planner's own.
+    assert_eq!(s["pipeline"]["state_rewinds"], serde_json::json!([]), "{s:#}");
+    assert_eq!(u(&s, &["cuboids_visited"]), u(&s, &["pipeline", "planner_cuboids_visited"]), "{s:#}");
     assert!(s["min_clearance_m"].as_f64().is_some_and(|c| c >= 0.0), "{s:#}");
     assert!(!run.fired.load(Ordering::Relaxed), "watchdog fired");
     let left = services::leftover_files(&run.prefix);

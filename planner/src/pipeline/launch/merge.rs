@@ -177,6 +177,14 @@ pub(super) fn merge(
     if let Some(t) = solver_trouble(planner) {
         facts.notes.push(t);
     }
+    if !recorder.rewinds.is_empty() {
+        let list: Vec<String> = recorder.rewinds.iter().map(|r| format!("{} -> {}", r.from, r.to)).collect();
+        facts.notes.push(format!(
+            "the state history rewound {} time(s) (a restarted publisher went back: {}); the path keeps the later states of each sequence, while the planner kept the credit of the earlier ones",
+            recorder.rewinds.len(),
+            list.join(", ")
+        ));
+    }
     if let Some(why) = &planner.map_refused_reason {
         let n = planner.rejected.get("map").and_then(|r| r.get("too_many_search_cuboids")).copied().unwrap_or(0);
         facts.notes.push(crate::mission::summary::refused_maps_note(n, why));
@@ -233,6 +241,7 @@ pub(super) fn merge(
         restarts: BTreeMap::new(),
         vehicle: opt.vehicle,
         states_recorded: recorder.len(),
+        state_rewinds: recorder.rewinds.clone(),
         path_source,
     };
     let summary = LaunchSummary {

@@ -8,7 +8,7 @@
 
 mod merge;
 mod processes;
-mod recorder;
+pub mod recorder;
 pub mod vehicle;
 
 use std::collections::BTreeMap;
@@ -81,6 +81,9 @@ pub struct PipelineStats {
     pub vehicle: Vehicle,
     /// States the launcher's recorder took from the state service (the flown path).
     pub states_recorded: usize,
+    /// Where a restarted state publisher went back in its history (none when every restart resumed
+    /// from the last published state).
+    pub state_rewinds: Vec<recorder::Rewind>,
     /// Where the summary's path and clearance come from: the plant's truth (the estimator stub
     /// knows it, also under measurement noise) or the recorded states (any other vehicle).
     pub path_source: &'static str,
@@ -272,6 +275,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     for r in files.all() {
         let _ = std::fs::remove_file(r);
         let _ = std::fs::remove_file(super::run_report::flight_log_path(r));
+        let _ = std::fs::remove_file(runtime::resume_point::resume_point_path(r));
     }
 
     // The monitor's node first: it also removes what dead processes of this prefix left behind.

@@ -17,10 +17,21 @@ pub(crate) struct RecordedState {
     pub velocity: Vec3,
 }
 
+/// A restarted publisher that went back in its own history: it published `to` after `from`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Rewind {
+    pub from: u64,
+    pub to: u64,
+}
+
 #[derive(Default)]
 pub(crate) struct StateRecorder {
-    /// By sequence: a restarted publisher that sends a sequence again replaces it.
+    /// By sequence: a restarted publisher that sends a sequence again replaces it (and the rewind
+    /// is listed in `rewinds`).
     states: BTreeMap<u64, RecordedState>,
+    /// The newest sequence received, to tell a rewind.
+    last: Option<u64>,
+    pub rewinds: Vec<Rewind>,
     /// Valid-flag 0 samples (e.g. the bridge with the autopilot lost): not part of the path.
     pub invalid: u64,
     pub rejects: RejectCounters,
@@ -31,6 +42,10 @@ impl StateRecorder {
     pub fn drain(&mut self, rx: &Receiver<StateSample>) {
         let _ = rx.drain(|s| match validate_state(&s, monotonic_ns()) {
             Ok(()) if s.valid == 1 => {
+                if let Some(last) = self.last.filter(|l| s.sequence <= *l) {
+                    self.rewinds.push(Rewind { from: last, to: s.sequence });
+                }
+                self.last = Some(s.sequence);
                 self.states.insert(s.sequence, RecordedState { sequence: s.sequence, position: s.position, velocity: s.velocity });
             }
             Ok(()) => self.invalid += 1,
