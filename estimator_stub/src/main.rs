@@ -205,10 +205,10 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     let mut actuation_watch = runtime::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
     let mut publish_state = |plant: &mut Plant,
-                         sequence: u64,
-                         report: &mut EstimatorReport,
-                         log: &mut Option<FlightLog>,
-                         applied: ([f64; 3], &str)|
+                             sequence: u64,
+                             report: &mut EstimatorReport,
+                             log: &mut Option<FlightLog>,
+                             applied: ([f64; 3], &str)|
      -> Result<(), String> {
         let m = plant.measured();
         let s = StateSample {

@@ -467,7 +467,8 @@ fn vehicle_limits_carry_known_positive_limits_and_zero_for_the_unknown_ones() {
     with_accel.known_mask |= interfaces::limit_bits::HORIZONTAL_ACCEL;
     with_accel.horizontal_accel_max_mps2 = 3.0;
     assert_eq!(validate_limits(&with_accel, now), Ok(()));
-    let bad: [(&str, fn(&mut interfaces::VehicleLimitsSample), RejectReason); 8] = [
+    type Spoil = fn(&mut interfaces::VehicleLimitsSample);
+    let bad: [(&str, Spoil, RejectReason); 8] = [
         ("layout", |l| l.layout_version += 1, RejectReason::LayoutVersion),
         ("zeroed source", |l| l.source = 0, RejectReason::UnknownEnum),
         ("unknown bit", |l| l.known_mask |= 1 << 9, RejectReason::UnknownEnum),

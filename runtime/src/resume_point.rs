@@ -56,13 +56,14 @@ impl ResumePoint {
             .open(path)
             .map_err(|source| ResumePointError::Open { path: path.into(), source })?;
         if file.metadata().map(|m| m.len()).unwrap_or(0) != BYTES as u64 {
-            file.set_len(0).and_then(|_| file.set_len(BYTES as u64)).map_err(|source| ResumePointError::Open { path: path.into(), source })?;
+            file.set_len(0)
+                .and_then(|_| file.set_len(BYTES as u64))
+                .map_err(|source| ResumePointError::Open { path: path.into(), source })?;
         }
         // SAFETY: a fresh shared mapping of BYTES bytes of a file that is at least that long; the
         // result is checked before use. The file descriptor may be closed after mmap.
-        let ptr = unsafe {
-            libc::mmap(std::ptr::null_mut(), BYTES, libc::PROT_READ | libc::PROT_WRITE, libc::MAP_SHARED, file.as_raw_fd(), 0)
-        };
+        let ptr =
+            unsafe { libc::mmap(std::ptr::null_mut(), BYTES, libc::PROT_READ | libc::PROT_WRITE, libc::MAP_SHARED, file.as_raw_fd(), 0) };
         if ptr == libc::MAP_FAILED {
             return Err(ResumePointError::Map { path: path.into(), source: std::io::Error::last_os_error() });
         }

@@ -14,7 +14,11 @@ use runtime::write_atomic;
 
 const PANEL_PX: f64 = 240.0;
 const GAP_PX: f64 = 24.0;
-const TITLE_PX: f64 = 34.0;
+/// Three title lines above each panel: the face, what was imaged, its extent.
+const TITLE_PX: f64 = 50.0;
+const TITLE_FONT_PX: f64 = 12.0;
+/// A title line wider than this would run into the next panel's.
+const TITLE_MAX_PX: f64 = PANEL_PX + GAP_PX - 6.0;
 const PANELS_PER_ROW: usize = 4;
 
 fn class_of(state: PointState) -> &'static str {
@@ -56,26 +60,26 @@ pub(crate) fn render_face_coverage(scenario: &str, grids: &[FaceGrid]) -> String
         let x0 = GAP_PX + (n % PANELS_PER_ROW) as f64 * (PANEL_PX + GAP_PX);
         let y0 = 40.0 + (n / PANELS_PER_ROW) as f64 * (PANEL_PX + TITLE_PX + GAP_PX) + TITLE_PX;
         let count = |st: PointState| g.states.iter().filter(|x| **x == st).count() as f64 / g.states.len().max(1) as f64;
-        let _ = writeln!(
-            s,
-            r#"<text x="{x0:.1}" y="{:.1}">object[{}] {}: imaged {:.1} %, occluded {:.1} %</text>"#,
-            y0 - 20.0,
-            g.object,
-            g.face.name(),
-            100.0 * count(PointState::Imaged),
-            100.0 * count(PointState::Occluded)
-        );
-        let _ = writeln!(
-            s,
-            r#"<text x="{x0:.1}" y="{:.1}" fill="grey">{} {:.0}..{:.0} m across, {} {:.0}..{:.0} m up</text>"#,
-            y0 - 6.0,
-            AXIS_NAMES[i],
-            g.rect.min[i],
-            g.rect.max[i],
-            AXIS_NAMES[j],
-            g.rect.min[j],
-            g.rect.max[j]
-        );
+        let lines = [
+            (format!("object[{}] {}", g.object, g.face.name()), "font-weight:bold"),
+            (format!("imaged {:.1} %, occluded {:.1} %", 100.0 * count(PointState::Imaged), 100.0 * count(PointState::Occluded)), ""),
+            (
+                format!(
+                    "{} {:.0}..{:.0} m across, {} {:.0}..{:.0} m up",
+                    AXIS_NAMES[i], g.rect.min[i], g.rect.max[i], AXIS_NAMES[j], g.rect.min[j], g.rect.max[j]
+                ),
+                "fill:grey",
+            ),
+        ];
+        for (k, (text, style)) in lines.iter().enumerate() {
+            // Squeezed to the panel's pitch if a long line would reach the next panel.
+            let fit = if title_width_px(text) > TITLE_MAX_PX {
+                format!(r#" textLength="{TITLE_MAX_PX:.0}" lengthAdjust="spacingAndGlyphs""#)
+            } else {
+                String::new()
+            };
+            let _ = writeln!(s, r#"<text x="{x0:.1}" y="{:.1}" style="{style}"{fit}>{text}</text>"#, y0 - 38.0 + 15.0 * k as f64);
+        }
         let cell = g.cell();
         let (cw, ch) = (cell[0] * scale, cell[1] * scale);
         // Row b (second axis) is drawn upward from the panel's bottom edge.
@@ -109,6 +113,12 @@ pub(crate) fn render_face_coverage(scenario: &str, grids: &[FaceGrid]) -> String
     }
     s.push_str("</svg>\n");
     s
+}
+
+/// A generous estimate of a title line's width at [`TITLE_FONT_PX`] in a sans-serif font
+/// (0.62 em a character, wider than the average glyph).
+fn title_width_px(text: &str) -> f64 {
+    text.chars().count() as f64 * 0.62 * TITLE_FONT_PX
 }
 
 /// Writes `face_coverage.svg` into `dir`.
@@ -163,5 +173,33 @@ mod tests {
         let panel_top = 40.0 + TITLE_PX;
         assert!(y >= panel_top + 0.5 * PANEL_PX - 1e-6, "imaged row at y = {y}");
         assert!(svg.contains("imaged 25.0 %"));
+    }
+
+    /// Each title line fits the panel's pitch (or is squeezed to it), and the three lines of a
+    /// panel sit between the panel above and its own frame: the titles of fig6's 20 faces, two rows,
+    /// can each be read.
+    #[test]
+    fn panel_titles_never_run_into_each_other() {
+        let scn = Scenario::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig6.toml"))).expect("fig6");
+        let c = camera_coverage(&scn, &[scn.agent.start], &CoverageSettings::default());
+        assert!(c.grids.len() > PANELS_PER_ROW, "more than one row of panels");
+        let svg = render_face_coverage(&scn.name, &c.grids);
+        let attr = |line: &str, name: &str| -> Option<f64> { line.split(&format!(" {name}=\"")).nth(1)?.split('"').next()?.parse().ok() };
+        let titles: Vec<(f64, f64, &str)> = svg
+            .lines()
+            .filter(|l| l.starts_with("<text x=") && l.contains("style=") && !l.contains("font-size:15px"))
+            .map(|l| (attr(l, "x").unwrap(), attr(l, "y").unwrap(), l))
+            .collect();
+        assert_eq!(titles.len(), 3 * c.grids.len(), "three lines a panel");
+        for (x, y, line) in &titles {
+            let text = line.split('>').nth(1).and_then(|t| t.split('<').next()).unwrap();
+            let width = attr(line, "textLength").unwrap_or(title_width_px(text));
+            assert!(width <= TITLE_MAX_PX + 1e-9, "{text}: {width} px");
+            // Its panel: the column of x, the row whose title band holds y.
+            let col = ((x - GAP_PX) / (PANEL_PX + GAP_PX)).round();
+            assert!((x - (GAP_PX + col * (PANEL_PX + GAP_PX))).abs() < 1e-6);
+            let band = (y - 40.0).rem_euclid(PANEL_PX + TITLE_PX + GAP_PX);
+            assert!((TITLE_FONT_PX..=TITLE_PX).contains(&band), "{text}: baseline {band} px into its band");
+        }
     }
 }

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use interfaces::{FallbackCause, Phase, PlannerStatus};
+use serde::Serialize;
 
 use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
@@ -15,6 +16,94 @@ use crate::report::csv::write_trajectory_csv;
 use crate::report::svg::write_plots;
 use crate::report::{FlightLog, TickRecord};
 use crate::scenario::Scenario;
+
+/// The summary's verdict on the judged path beside the planner's own, cuboid by cuboid.
+///
+/// Both come from the same credit rule (`credit`: the camera's footprint along the path, or a
+/// position inside the cuboid) on the states of one run, but not on the same positions: the
+/// summary judges the recorded path (the plant's truth with the stubs, the states the vehicle
+/// published otherwise), the planner credits as it flies, on its filtered estimate of those states
+/// with margins against the estimate's error. Where they differ the summary says so and why.
+#[derive(Clone, Debug, Serialize)]
+pub struct Verdicts {
+    /// What the summary's status was judged on (`pipeline.path_source`).
+    pub judged_on: &'static str,
+    /// Cuboids credited on the judged path, of all the scenario's.
+    pub path_visited: usize,
+    /// Cuboids the planner credited on its own estimate (on its map), of its map's.
+    pub planner_visited: usize,
+    pub planner_total: usize,
+    /// The planner's own end ("complete", "max_steps", ...).
+    pub planner_end: String,
+    /// Cuboids (the summary's numbering) credited by one and not the other.
+    pub disagreements: Vec<Disagreement>,
+}
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Disagreement {
+    pub cuboid: usize,
+    pub object: usize,
+    pub face: String,
+    pub planner: bool,
+    pub path: bool,
+}
+
+impl Verdicts {
+    fn compare(cuboids: &[SearchCuboid], path: &[bool], planner: &PlannerReport, judged_on: &'static str) -> Self {
+        let disagreements = cuboids
+            .iter()
+            .enumerate()
+            .filter_map(|(n, c)| {
+                let (_, _, credited) = planner.cuboids.iter().find(|(min, max, _)| c.bounds.min == *min && c.bounds.max == *max)?;
+                (*credited != path[n]).then(|| Disagreement {
+                    cuboid: n,
+                    object: c.object,
+                    face: c.face.name().to_string(),
+                    planner: *credited,
+                    path: path[n],
+                })
+            })
+            .collect();
+        Verdicts {
+            judged_on,
+            path_visited: path.iter().filter(|v| **v).count(),
+            planner_visited: planner.cuboids.iter().filter(|c| c.2).count(),
+            planner_total: planner.cuboids.len(),
+            planner_end: planner.end.clone(),
+            disagreements,
+        }
+    }
+
+    /// Says in the summary's reason where the two verdicts part: never an `incomplete` beside a
+    /// planner's `complete` without the numbers and the cuboids.
+    fn explain(&self, summary: &mut Summary) {
+        if self.disagreements.is_empty() {
+            return;
+        }
+        let list = |planner: bool| -> Vec<String> {
+            self.disagreements
+                .iter()
+                .filter(|d| d.planner == planner)
+                .map(|d| format!("{} (object[{}] {})", d.cuboid, d.object, d.face))
+                .collect()
+        };
+        let (only_planner, only_path) = (list(true), list(false));
+        let mut why = format!(
+            "judged on the {}: {} of {} cuboids; the planner credited {} of its {} on its own estimate of the path",
+            self.judged_on, self.path_visited, summary.cuboids_total, self.planner_visited, self.planner_total
+        );
+        if !only_planner.is_empty() {
+            why += &format!(" (credited by the planner only: {})", only_planner.join(", "));
+        }
+        if !only_path.is_empty() {
+            why += &format!(" (credited on the judged path only: {})", only_path.join(", "));
+        }
+        summary.reason = Some(match summary.reason.take() {
+            Some(r) => format!("{r}; {why}"),
+            None => why,
+        });
+    }
+}
 
 pub(super) struct Merged {
     pub summary: LaunchSummary,
@@ -194,7 +283,9 @@ pub(super) fn merge(
         Some(why) => format!("{r}: planner: {why}"),
         None => r,
     });
-    let base: Summary = summarize(scn, &opt.planner, &cuboids, &path, &facts, abort.as_deref());
+    let mut base: Summary = summarize(scn, &opt.planner, &cuboids, &path, &facts, abort.as_deref());
+    let verdicts = Verdicts::compare(&cuboids, &base.cuboid_visited, planner, path_source);
+    verdicts.explain(&mut base);
     let visited = base.cuboid_visited.clone();
     let mut ipc = BTreeMap::new();
     ipc.insert("state_estimator_to_planner".to_string(), Percentiles::of(&planner.state_latency_us));
@@ -250,6 +341,7 @@ pub(super) fn merge(
         ipc_latency_us: ipc,
         state_to_command_us: Percentiles::of(&controller.state_to_command_us),
         pipeline,
+        verdicts,
         vehicle: None,
     };
     let log = FlightLog {

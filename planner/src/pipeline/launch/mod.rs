@@ -6,7 +6,7 @@
 //! merges their reports into the trajectory CSV, the plots and the summary JSON ([`merge`]: the
 //! `simulate` fields, the pipeline's timing and, with a PX4 vehicle, [`vehicle`]).
 
-mod merge;
+pub mod merge;
 mod processes;
 pub mod recorder;
 pub mod vehicle;
@@ -100,6 +100,8 @@ pub struct LaunchSummary {
     /// State publication -> command received by the controller [us].
     pub state_to_command_us: Percentiles,
     pub pipeline: PipelineStats,
+    /// The summary's verdict on the judged path beside the planner's own.
+    pub verdicts: merge::Verdicts,
     /// With a PX4 vehicle: the setpoint stream, time to OFFBOARD, mode changes, failsafes.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub vehicle: Option<VehicleStats>,
