@@ -15,12 +15,16 @@ pub struct ProcessSpec {
     /// Restarted by the policy when it fails. A vehicle link is not: after the PX4 bridge dies the
     /// autopilot's own failsafe holds, and taking OFFBOARD back is the operator's decision.
     pub restartable: bool,
+    /// Started in a process group of its own, so that the terminal's Ctrl-C (sent to the
+    /// launcher's foreground group) does not reach it: the stand-in of a system outside the
+    /// launcher's authority (`mock_px4`, a vehicle), which the launcher stops itself, last.
+    pub own_process_group: bool,
 }
 
 impl ProcessSpec {
     /// A restartable process started with `args` (its typed command line).
     pub fn new(name: &str, program: PathBuf, args: &impl crate::cli::ProcessArgs) -> Self {
-        ProcessSpec { name: name.into(), program, argv: args.to_argv(), restartable: true }
+        ProcessSpec { name: name.into(), program, argv: args.to_argv(), restartable: true, own_process_group: false }
     }
 }
 
@@ -161,6 +165,24 @@ impl ProcessSet {
         self.procs.iter().find(|p| p.spec.name == name)?.child.as_ref().map(Child::id)
     }
 
+    /// Waits up to `timeout` for a process to exit by itself (a bridge handing the vehicle back);
+    /// `true` once it has (or was not running).
+    pub fn wait_exit(&mut self, name: &str, timeout: Duration) -> bool {
+        let Some(p) = self.procs.iter_mut().find(|p| p.spec.name == name) else { return true };
+        p.restart_at = None;
+        let t0 = Instant::now();
+        loop {
+            match p.child.as_mut().map(|c| c.try_wait()) {
+                None | Some(Ok(Some(_))) | Some(Err(_)) => {
+                    p.child = None;
+                    return true;
+                }
+                Some(Ok(None)) if t0.elapsed() >= timeout => return false,
+                Some(Ok(None)) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+    }
+
     /// Stops one process (SIGTERM, then SIGKILL after `grace`); `false` if it had to be killed.
     pub fn stop(&mut self, name: &str, grace: Duration) -> bool {
         let Some(p) = self.procs.iter_mut().find(|p| p.spec.name == name) else { return true };
@@ -192,11 +214,13 @@ impl Drop for ProcessSet {
 }
 
 fn spawn(spec: &ProcessSpec) -> Result<Child, SupervisorError> {
-    Command::new(&spec.program).args(&spec.argv).spawn().map_err(|source| SupervisorError::Spawn {
-        name: spec.name.clone(),
-        program: spec.program.display().to_string(),
-        source,
-    })
+    let mut cmd = Command::new(&spec.program);
+    cmd.args(&spec.argv);
+    if spec.own_process_group {
+        use std::os::unix::process::CommandExt as _;
+        cmd.process_group(0);
+    }
+    cmd.spawn().map_err(|source| SupervisorError::Spawn { name: spec.name.clone(), program: spec.program.display().to_string(), source })
 }
 
 /// SIGTERM, then SIGKILL after `grace`; returns whether it exited by itself.
@@ -226,7 +250,13 @@ mod tests {
     use super::*;
 
     fn sh(name: &str, script: &str) -> ProcessSpec {
-        ProcessSpec { name: name.into(), program: "/bin/sh".into(), argv: vec!["-c".into(), script.into()], restartable: true }
+        ProcessSpec {
+            name: name.into(),
+            program: "/bin/sh".into(),
+            argv: vec!["-c".into(), script.into()],
+            restartable: true,
+            own_process_group: false,
+        }
     }
 
     fn poll_until(set: &mut ProcessSet, want: usize) -> Vec<ProcessEvent> {
@@ -257,6 +287,18 @@ mod tests {
         assert_eq!(set.restarts()["crash"], 2);
         assert_eq!(set.restarts()["calm"], 0);
         assert!(set.pid("calm").is_some());
+        set.stop_all(Duration::from_secs(2));
+        assert!(set.all_exited());
+    }
+
+    #[test]
+    fn wait_exit_waits_for_a_process_to_end_by_itself_and_no_longer() {
+        let mut set = ProcessSet::start(vec![sh("quick", "sleep 0.2"), sh("slow", "sleep 30")], RestartPolicy::Never).unwrap();
+        assert!(set.wait_exit("quick", Duration::from_secs(5)));
+        let t0 = Instant::now();
+        assert!(!set.wait_exit("slow", Duration::from_millis(300)));
+        assert!(t0.elapsed() >= Duration::from_millis(300));
+        assert!(set.pid("slow").is_some(), "still running: wait_exit sends no signal");
         set.stop_all(Duration::from_secs(2));
         assert!(set.all_exited());
     }

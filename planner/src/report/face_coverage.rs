@@ -176,7 +176,7 @@ mod tests {
     }
 
     /// Each title line fits the panel's pitch (or is squeezed to it), and the three lines of a
-    /// panel sit between the panel above and its own frame: the titles of fig6's 20 faces, two rows,
+    /// panel sit between the panel above and its own frame: the titles of fig6's eight faces, in two rows,
     /// can each be read.
     #[test]
     fn panel_titles_never_run_into_each_other() {

@@ -84,7 +84,13 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
     };
     // A restarted planner resumes from its checkpoint; a restarted stub goes on after its
     // predecessor (`--resume`: the estimator's plant from its last recorded state).
-    let mut specs = vec![ProcessSpec { name: "planner".into(), program: exe.clone(), argv: node.to_argv(), restartable: true }];
+    let mut specs = vec![ProcessSpec {
+        name: "planner".into(),
+        program: exe.clone(),
+        argv: node.to_argv(),
+        restartable: true,
+        own_process_group: false,
+    }];
     let sensing_range = opt.planner.sensing_range.unwrap_or(100.0);
     match opt.vehicle {
         Vehicle::Stub => {
@@ -157,7 +163,13 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                     report: Some(files.mock.clone()),
                     ..MockPx4Args::default()
                 };
-                specs.push(ProcessSpec { restartable: false, ..ProcessSpec::new("mock_px4", bin_dir.join("mock_px4"), &mock) });
+                // The vehicle's stand-in is outside the launcher's authority: the operator's Ctrl-C is
+                // not the vehicle's, so it runs in its own process group and is stopped last.
+                specs.push(ProcessSpec {
+                    restartable: false,
+                    own_process_group: true,
+                    ..ProcessSpec::new("mock_px4", bin_dir.join("mock_px4"), &mock)
+                });
             }
         }
     }
