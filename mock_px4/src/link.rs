@@ -55,14 +55,7 @@ impl Ord for Queued {
     }
 }
 
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
-pub struct LinkCounters {
-    pub datagrams_in: u64,
-    pub datagrams_out: u64,
-    pub lost_in: u64,
-    pub lost_out: u64,
-    pub send_errors: u64,
-}
+pub use runtime::run_report::mock_px4::LinkCounters;
 
 pub struct FaultyLink {
     socket: UdpSocket,

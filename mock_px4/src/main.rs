@@ -1,17 +1,22 @@
-//! `mock_px4`: a MAVLink vehicle simulator for the bridge's tests and the demo. It flies the
-//! paper's agent ([`plant`]) under a position controller, speaks PX4's MAVLink ([`messages`]) and
-//! enforces PX4's offboard rules ([`px4`]) over a UDP link with injected faults ([`link`]).
-//! One thread, a 1 ms loop; see docs/px4.md.
+//! `mock_px4`: a MAVLink vehicle simulator for the bridge's tests and the demo, as strict as PX4.
+//! It flies PX4's multicopter position controller ([`control`]) on an estimate ([`estimate`])
+//! of an airframe in the wind ([`plant`]), speaks PX4's MAVLink ([`messages`], the parameter
+//! protocol with PX4's defaults: [`params`]) and enforces the commander's rules ([`px4`]): the
+//! offboard rules and failsafes, arming, auto-disarm, takeoff, RTL and landing ([`sim`]), over a
+//! UDP link with injected faults ([`link`]). One thread, a 1 ms loop; see docs/px4.md.
 
 // Per-axis vector arithmetic reads best indexed.
 #![allow(clippy::needless_range_loop)]
 
 mod args;
+mod control;
+mod estimate;
 mod link;
 mod messages;
+mod params;
 mod plant;
 mod px4;
-mod report;
+mod sim;
 
 use std::net::{SocketAddr, ToSocketAddrs};
 use std::process::ExitCode;
@@ -21,12 +26,16 @@ use std::time::{Duration, Instant};
 use clap::Parser as _;
 use mavlink::dialects::common::{self as mav, MavMessage};
 use mavlink::{MavHeader, MavlinkReader};
+use runtime::run_report::mock_px4::{EkfReset, LandedState, MockPx4Record};
+use runtime::run_report::{flight_log_path, FlightLog};
 
 use args::Args;
+use estimate::Estimator;
 use link::{Faults, FaultyLink};
-use plant::{speed, Agent, Body, Target};
-use px4::{Mode, ModeLogic};
-use report::{ModeRequest, Report};
+use params::Params;
+use plant::{speed, Airframe, Vehicle};
+use px4::{Commander, Mode};
+use sim::{Hooks, Sim, Wind, COMPID};
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -50,39 +59,41 @@ fn main() -> ExitCode {
     }
 }
 
-/// A setpoint as received (NED), with the type mask applied.
-#[derive(Clone, Copy, Debug, Default)]
-struct Setpoint {
-    target: Target,
-    yaw: Option<f64>,
-}
+/// The thrust lags of a mid-size multicopter: its attitude loop (tilt) and its motors (collective).
+const THRUST_TAU_S: f64 = 0.15;
+const THRUST_TAU_Z_S: f64 = 0.05;
 
-struct Sim {
-    agent: Agent,
-    body: Body,
-    yaw: f64,
-    logic: ModeLogic,
-    setpoint: Option<Setpoint>,
-    /// Where a hold mode holds (latched once braked).
-    hold_at: Option<[f64; 3]>,
-    mode_seen: Mode,
-    report: Report,
-    last_offboard_setpoint_ns: Option<u64>,
-    offboard_setpoint_span: (Option<u64>, u64),
-    state_period_ns: u64,
-    ext_period_ns: u64,
-    sysid: u8,
+/// `T:MODE` of `--pilot-mode-at-s`.
+fn pilot_switch(s: &str) -> Result<(u64, Mode), String> {
+    let (t, m) = s.split_once(':').ok_or_else(|| format!("--pilot-mode-at-s {s:?}: expected T:MODE"))?;
+    let t: f64 = t.trim().parse().map_err(|e| format!("--pilot-mode-at-s {s:?}: {e}"))?;
+    if !(t >= 0.0 && t.is_finite()) {
+        return Err(format!("--pilot-mode-at-s {s:?}: T must be >= 0"));
+    }
+    Ok(((t * 1e9) as u64, Mode::parse(m.trim())?))
 }
-
-const COMPID: u8 = 1;
-const YAW_RATE_MAX: f64 = std::f64::consts::FRAC_PI_2;
 
 fn run(a: &Args) -> Result<(), String> {
-    let agent = Agent { mass: a.mass, eta: a.drag, dt: a.dt, u_max: a.u_max, v_max: a.v_max };
-    if !(agent.mass > 0.0 && agent.dt > 0.0 && (0.0..1.0).contains(&agent.eta) && a.step_ms > 0.0 && a.step_ms <= a.dt * 1e3) {
-        return Err("need --mass > 0, --dt > 0, 0 <= --drag < 1, 0 < --step-ms <= dT".into());
+    if !(a.mass > 0.0 && a.dt > 0.0 && (0.0..1.0).contains(&a.drag) && a.step_ms > 0.0 && a.step_ms <= 20.0) {
+        return Err("need --mass > 0, --dt > 0, 0 <= --drag < 1, 0 < --step-ms <= 20".into());
+    }
+    if !(a.gusts >= 0.0 && a.gusts.is_finite()) {
+        return Err("need --gusts >= 0".into());
     }
     let start_mode = Mode::parse(&a.start_mode)?;
+    if start_mode == Mode::OFFBOARD || start_mode == Mode::TAKEOFF {
+        return Err(format!("--start-mode {}: a vehicle cannot start in it", a.start_mode));
+    }
+    let mut params = Params::default();
+    params.set("MAV_SYS_ID", a.sysid as f64);
+    if let Some(t) = a.of_loss_t {
+        params.set("COM_OF_LOSS_T", t);
+    }
+    for p in &a.param {
+        params.set_from_arg(p)?;
+    }
+    let mut pilot: Vec<(u64, Mode)> = a.pilot_mode_at_s.iter().map(|s| pilot_switch(s)).collect::<Result<_, _>>()?;
+    pilot.sort_by_key(|p| p.0);
     let remote: SocketAddr =
         a.remote.to_socket_addrs().map_err(|e| format!("--remote {}: {e}", a.remote))?.next().ok_or("--remote: no address")?;
     let faults = Faults {
@@ -91,35 +102,51 @@ fn run(a: &Args) -> Result<(), String> {
         jitter_ns: (a.jitter_ms.max(0.0) * 1e6) as u64,
     };
     let mut link = FaultyLink::bind(&a.bind, faults, a.seed).map_err(|e| format!("--bind {}: {e}", a.bind))?;
+
+    let frame = Airframe { mass: a.mass, drag: a.drag * a.mass / a.dt, tau: THRUST_TAU_S, tau_z: THRUST_TAU_Z_S };
+    // On the ground when disarmed, or when the start is at ground level.
+    let grounded = a.disarmed || a.start[2] > -0.05;
+    let vehicle = if grounded { Vehicle::on_ground(frame, a.start) } else { Vehicle::hovering(frame, a.start) };
+    let landed = if grounded { LandedState::OnGround } else { LandedState::InAir };
+    // A pilot (and so an RC) is there when the start mode is flown by hand or a pilot hook is set.
+    let manual_control = start_mode.manual() || a.pilot_posctl_after_offboard_s.is_some() || !pilot.is_empty();
+    let cmd = Commander::new(start_mode, !a.disarmed, landed, manual_control);
+    let est = Estimator::new(a.seed, a.odometry_frame, a.start_yaw_deg.to_radians());
+    let wind = Wind::new(a.wind, a.gusts, a.seed);
+    let hooks = Hooks { no_param_answers: a.no_param_answers, drop_offboard_ack: a.drop_offboard_ack };
+    let mut sim = Sim::new(params, vehicle, est, wind, a.start_yaw_deg.to_radians(), cmd, a.state_hz, a.sysid, hooks);
+    sim.report.autopilot = a.autopilot;
+    sim.report.sysid = a.sysid;
+    sim.report.wind.mean_ned = a.wind;
+    sim.report.wind.gust_sigma_m_s = a.gusts;
+    sim.report.estimate.odometry_frame = a.odometry_frame;
+    sim.report.estimate.sigma_xy_m = estimate::SIGMA_XY_M;
+    sim.report.estimate.sigma_z_m = estimate::SIGMA_Z_M;
+
+    let mut flight_log = match &a.report {
+        Some(r) => Some(FlightLog::create(&flight_log_path(r)).map_err(|e| format!("{}: {e}", flight_log_path(r).display()))?),
+        None => None,
+    };
     eprintln!(
-        "[mock_px4] ready: {} -> {remote}, start {:?} NED in {}{}, loss {} delay {} ms jitter {} ms",
+        "[mock_px4] ready: {} -> {remote}, start {:?} NED in {}{}{}, wind {:?} m/s, loss {} delay {} ms jitter {} ms",
         link.local_addr().map_or("?".into(), |x| x.to_string()),
         a.start,
         start_mode.name(),
         if a.disarmed { " (disarmed)" } else { "" },
+        if grounded { " on the ground" } else { "" },
+        a.wind,
         a.loss,
         a.delay_ms,
         a.jitter_ms
     );
-    let mut sim = Sim {
-        agent,
-        body: Body { p: a.start, v: [0.0; 3] },
-        yaw: a.start_yaw_deg.to_radians(),
-        logic: ModeLogic::new(start_mode, !a.disarmed, (a.of_loss_t * 1e9) as u64),
-        setpoint: None,
-        hold_at: Some(a.start),
-        mode_seen: start_mode,
-        report: Report::default(),
-        last_offboard_setpoint_ns: None,
-        offboard_setpoint_span: (None, 0),
-        state_period_ns: (1e9 / a.state_hz.clamp(1.0, 1000.0)) as u64,
-        ext_period_ns: 500_000_000,
-        sysid: a.sysid,
-    };
+
     let t0 = Instant::now();
     let now_ns = || t0.elapsed().as_nanos() as u64;
     let step_ns = (a.step_ms * 1e6) as u64;
     let (mut sim_ns, mut next_state, mut next_hb, mut next_ext, mut next_sample) = (0u64, 0u64, 0u64, 0u64, 0u64);
+    let stray_ns = a.stray_ack_every_s.filter(|s| *s > 0.0).map(|s| (s * 1e9) as u64);
+    let mut next_stray = stray_ns.unwrap_or(u64::MAX);
+    let mut ekf_reset_ns = a.ekf_reset_at_s.map(|s| (s.max(0.0) * 1e9) as u64);
     let mut seq: u8 = 0;
     let mut header = || {
         seq = seq.wrapping_add(1);
@@ -127,6 +154,7 @@ fn run(a: &Args) -> Result<(), String> {
     };
     let pilot_ns = a.pilot_posctl_after_offboard_s.map(|s| (s * 1e9) as u64);
     let mut pilot_done = false;
+    let mut pilot_next = 0usize;
     loop {
         let now = now_ns();
         if STOP.load(Ordering::Relaxed) || a.duration_s.is_some_and(|d| now as f64 * 1e-9 >= d) {
@@ -143,36 +171,64 @@ fn run(a: &Args) -> Result<(), String> {
         }
         while sim_ns + step_ns <= now {
             sim_ns += step_ns;
-            sim.step(step_ns as f64 * 1e-9);
+            sim.step(sim_ns, step_ns as f64 * 1e-9);
         }
-        sim.logic.tick(now);
-        if let (Some(after), Some(first), false) = (pilot_ns, sim.logic.first_offboard_ns, pilot_done) {
+        sim.tick(now);
+        if let (Some(after), Some(first), false) = (pilot_ns, sim.cmd.first_offboard_ns, pilot_done) {
             if now >= first + after {
                 pilot_done = true;
-                sim.logic.set_mode(now, Mode::POSCTL, "pilot (test hook --pilot-posctl-after-offboard-s)".into());
+                sim.cmd.set_mode(now, Mode::POSCTL, "pilot (test hook --pilot-posctl-after-offboard-s)".into());
             }
+        }
+        while pilot_next < pilot.len() && now >= pilot[pilot_next].0 {
+            let mode = pilot[pilot_next].1;
+            pilot_next += 1;
+            // The pilot's switch goes through the same checks as a command (OFFBOARD needs its stream).
+            if mode == Mode::OFFBOARD && sim.cmd.recent_setpoints(now) <= 2 {
+                eprintln!("[mock_px4] {:.3} s: the pilot's OFFBOARD refused: no setpoint stream", now as f64 * 1e-9);
+            } else {
+                sim.cmd.set_mode(now, mode, "pilot (test hook --pilot-mode-at-s)".into());
+            }
+        }
+        if ekf_reset_ns.is_some_and(|t| now >= t) {
+            ekf_reset_ns = None;
+            let jump = sim.ekf_reset();
+            eprintln!(
+                "[mock_px4] {:.3} s: EKF reset, the estimate jumped {jump:.2?} m (reset_counter {})",
+                now as f64 * 1e-9,
+                sim.est.resets
+            );
+            sim.report.estimate.resets.push(EkfReset { t_s: now as f64 * 1e-9, jump_m: jump });
+        }
+        if now >= next_stray {
+            next_stray += stray_ns.expect("set with it");
+            sim.report.stray_acks_sent += 1;
+            let ack =
+                messages::command_ack(mav::MavCmd::MAV_CMD_DO_SET_MODE, runtime::run_report::mock_px4::CommandResult::Accepted, 42, 1);
+            link.send(now, messages::encode(header(), &ack), remote);
         }
         if now >= next_state {
             next_state = now.max(next_state + sim.state_period_ns);
-            let odo = messages::odometry(now / 1000, &sim.body, sim.yaw);
-            let lp = messages::local_position((now / 1_000_000) as u32, &sim.body);
+            let (p, v) = (sim.est_p(), sim.est_v());
+            let (var_p, var_v) = sim.est.variances();
+            let yaw = sim.est.yaw(sim.yaw);
+            let odo = messages::odometry(now / 1000, p, v, yaw, sim.est.frame, sim.est.resets, var_p, var_v);
+            let lp = messages::local_position((now / 1_000_000) as u32, p, v);
             link.send(now, messages::encode(header(), &odo), remote);
             link.send(now, messages::encode(header(), &lp), remote);
         }
         if now >= next_hb {
             next_hb += 1_000_000_000;
-            let hb = messages::heartbeat(sim.logic.mode, sim.logic.armed);
+            let hb = messages::heartbeat(sim.cmd.mode, sim.cmd.armed, a.autopilot, !sim.cmd.on_ground());
             link.send(now, messages::encode(header(), &hb), remote);
         }
         if now >= next_ext {
             next_ext = now.max(next_ext + sim.ext_period_ns);
-            link.send(now, messages::encode(header(), &messages::extended_sys_state(sim.logic.armed)), remote);
+            link.send(now, messages::encode(header(), &messages::extended_sys_state(sim.cmd.landed)), remote);
         }
         if now >= next_sample {
             next_sample += 100_000_000;
-            let b = &sim.body;
-            let off = (sim.logic.mode == Mode::OFFBOARD) as u8 as f64;
-            sim.report.samples.push([now as f64 * 1e-9, b.p[0], b.p[1], b.p[2], speed(b.v), off]);
+            runtime::run_report::record(&mut flight_log, &MockPx4Record::Path(sim.path_sample()));
         }
         // 1 ms loop: the delays and the failsafe timer resolve to a millisecond.
         let next = (now / 1_000_000 + 1) * 1_000_000;
@@ -181,200 +237,40 @@ fn run(a: &Args) -> Result<(), String> {
     let now = now_ns();
     let mut rep = std::mem::take(&mut sim.report);
     rep.duration_s = now as f64 * 1e-9;
-    rep.mode_timeline = sim.logic.timeline.clone();
-    rep.failsafes = sim.logic.failsafes.clone();
-    rep.final_mode = sim.logic.mode.name();
-    rep.armed = sim.logic.armed;
-    rep.final_speed = speed(sim.body.v);
-    rep.final_position_ned = sim.body.p;
+    rep.mode_timeline = sim.cmd.timeline.clone();
+    rep.failsafes = sim.cmd.failsafes.clone();
+    rep.arming = sim.cmd.arming.clone();
+    rep.final_mode = sim.cmd.mode.name();
+    rep.armed = sim.cmd.armed;
+    rep.landed_state = sim.cmd.landed;
+    rep.final_speed = speed(sim.vehicle.v);
+    rep.final_position_ned = sim.vehicle.p;
     rep.link = link.counters;
+    rep.params_in_force = sim.params.snapshot();
+    rep.estimate.reset_counter = sim.est.resets;
     if let (Some(first), last) = sim.offboard_setpoint_span {
         let span = last.saturating_sub(first) as f64 * 1e-9;
         if span > 0.0 {
             rep.setpoints.offboard_rate_hz = (rep.setpoints.in_offboard.saturating_sub(1)) as f64 / span;
         }
     }
+    rep.flight_log = runtime::run_report::close_flight_log(flight_log, "mock_px4");
     eprintln!(
-        "[mock_px4] stopped after {:.1} s in {}: {} setpoints ({} in OFFBOARD at {:.1} Hz, largest gap {:.0} ms), {} failsafes, max speed {:.2} m/s",
+        "[mock_px4] stopped after {:.1} s in {} ({}, {:?}): {} setpoints ({} in OFFBOARD at {:.1} Hz, largest gap {:.0} ms), {} failsafes, max speed {:.2} m/s, worst tracking {:.2} m",
         rep.duration_s,
         rep.final_mode,
+        if rep.armed { "armed" } else { "disarmed" },
+        rep.landed_state,
         rep.setpoints.received,
         rep.setpoints.in_offboard,
         rep.setpoints.offboard_rate_hz,
         rep.setpoints.offboard_largest_gap_ms,
         rep.failsafes.len(),
-        rep.max_speed
+        rep.max_speed,
+        rep.tracking.max_m
     );
     if let Some(path) = &a.report {
-        report::write(path, &rep).map_err(|e| format!("{}: {e}", path.display()))?;
+        runtime::run_report::write_json(path, &rep).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     Ok(())
-}
-
-impl Sim {
-    /// One message; returns the replies (to its sender).
-    fn handle(&mut self, now: u64, h: &MavHeader, msg: MavMessage) -> Vec<MavMessage> {
-        let from = format!("{}/{}", h.system_id, h.component_id);
-        let for_us = |t: u8| t == 0 || t == self.sysid;
-        match msg {
-            MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) => {
-                if !for_us(sp.target_system) {
-                    self.report.setpoints.ignored_target += 1;
-                } else if sp.coordinate_frame != mav::MavFrame::MAV_FRAME_LOCAL_NED {
-                    self.report.setpoints.ignored_frame += 1;
-                } else {
-                    match setpoint_of(&sp) {
-                        Some(s) => {
-                            self.report.setpoints.received += 1;
-                            self.logic.on_setpoint(now);
-                            if self.logic.mode == Mode::OFFBOARD {
-                                self.report.setpoints.in_offboard += 1;
-                                if let Some(last) = self.last_offboard_setpoint_ns {
-                                    let gap = now.saturating_sub(last) as f64 * 1e-6;
-                                    self.report.setpoints.offboard_largest_gap_ms = self.report.setpoints.offboard_largest_gap_ms.max(gap);
-                                }
-                                self.last_offboard_setpoint_ns = Some(now);
-                                self.offboard_setpoint_span.0.get_or_insert(now);
-                                self.offboard_setpoint_span.1 = now;
-                            }
-                            self.setpoint = Some(s);
-                        }
-                        None => self.report.setpoints.ignored_non_finite += 1,
-                    }
-                }
-                Vec::new()
-            }
-            MavMessage::COMMAND_LONG(c) if for_us(c.target_system) => {
-                let result = match c.command {
-                    mav::MavCmd::MAV_CMD_DO_SET_MODE => {
-                        let mode = Mode { main: c.param2 as u8, sub: c.param3 as u8 };
-                        let r = self.logic.request_mode(now, mode, from.clone());
-                        self.report.mode_requests.push(ModeRequest { t_s: now as f64 * 1e-9, mode: mode.name(), from, result: r });
-                        r
-                    }
-                    mav::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
-                        self.report.arm_requests += 1;
-                        let arm = c.param1 > 0.5;
-                        if arm != self.logic.armed {
-                            eprintln!("[mock_px4] {:.3} s: {} by {from}", now as f64 * 1e-9, if arm { "armed" } else { "disarmed" });
-                        }
-                        self.logic.armed = arm;
-                        px4::ACCEPTED
-                    }
-                    mav::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
-                        self.report.message_interval_requests += 1;
-                        let (id, us) = (c.param1 as u32, c.param2 as f64);
-                        match id {
-                            331 | 32 if us > 0.0 => self.state_period_ns = (us.clamp(1e6 / 50.0, 1e6 / 30.0) * 1e3) as u64,
-                            245 if us > 0.0 => self.ext_period_ns = (us.clamp(1e5, 2e6) * 1e3) as u64,
-                            _ => {}
-                        }
-                        px4::ACCEPTED
-                    }
-                    _ => px4::UNSUPPORTED,
-                };
-                vec![messages::command_ack(c.command, result, h.system_id as u8, h.component_id)]
-            }
-            _ => Vec::new(),
-        }
-    }
-
-    /// One plant step of `h` seconds.
-    fn step(&mut self, h: f64) {
-        // A hold mode entered (by a request, the pilot or a failsafe) holds where the vehicle stops.
-        if self.logic.mode != self.mode_seen {
-            self.mode_seen = self.logic.mode;
-            if self.mode_seen != Mode::OFFBOARD {
-                self.hold_at = None;
-            }
-        }
-        let u = if !self.logic.armed {
-            self.body.v = [0.0; 3];
-            [0.0; 3]
-        } else if self.logic.mode == Mode::OFFBOARD {
-            match self.setpoint {
-                Some(s) => {
-                    if let Some(y) = s.yaw {
-                        let d = wrap_pi(y - self.yaw);
-                        self.yaw = wrap_pi(self.yaw + d.clamp(-YAW_RATE_MAX * h, YAW_RATE_MAX * h));
-                    }
-                    self.hold_at = None;
-                    self.body.control(&self.agent, &s.target)
-                }
-                None => self.hold(),
-            }
-        } else {
-            self.hold()
-        };
-        self.body.step(&self.agent, u, h);
-        self.report.max_speed = self.report.max_speed.max(speed(self.body.v));
-    }
-
-    /// Hold modes: brake, then hold where the vehicle stopped.
-    fn hold(&mut self) -> [f64; 3] {
-        match self.hold_at {
-            Some(p) => self.body.control(&self.agent, &Target { p: Some(p), v: Some([0.0; 3]), a: None }),
-            None => {
-                if speed(self.body.v) < 0.3 {
-                    self.hold_at = Some(self.body.p);
-                }
-                self.body.control(&self.agent, &Target { p: None, v: Some([0.0; 3]), a: None })
-            }
-        }
-    }
-}
-
-fn wrap_pi(a: f64) -> f64 {
-    use std::f64::consts::PI;
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI
-    } else if a <= -PI {
-        a += 2.0 * PI
-    }
-    a
-}
-
-/// The setpoint with its type mask applied; `None` if a used field is not finite.
-fn setpoint_of(sp: &mav::SET_POSITION_TARGET_LOCAL_NED_DATA) -> Option<Setpoint> {
-    use mav::PositionTargetTypemask as M;
-    let m = sp.type_mask;
-    let vec = |ignore: M, x: f32, y: f32, z: f32| -> Result<Option<[f64; 3]>, ()> {
-        if m.contains(ignore) {
-            return Ok(None);
-        }
-        let v = [x as f64, y as f64, z as f64];
-        if v.iter().all(|c| c.is_finite()) {
-            Ok(Some(v))
-        } else {
-            Err(())
-        }
-    };
-    let p = vec(
-        M::POSITION_TARGET_TYPEMASK_X_IGNORE | M::POSITION_TARGET_TYPEMASK_Y_IGNORE | M::POSITION_TARGET_TYPEMASK_Z_IGNORE,
-        sp.x,
-        sp.y,
-        sp.z,
-    )
-    .ok()?;
-    let v = vec(
-        M::POSITION_TARGET_TYPEMASK_VX_IGNORE | M::POSITION_TARGET_TYPEMASK_VY_IGNORE | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE,
-        sp.vx,
-        sp.vy,
-        sp.vz,
-    )
-    .ok()?;
-    let a = if m.contains(M::POSITION_TARGET_TYPEMASK_FORCE_SET) {
-        None
-    } else {
-        vec(
-            M::POSITION_TARGET_TYPEMASK_AX_IGNORE | M::POSITION_TARGET_TYPEMASK_AY_IGNORE | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE,
-            sp.afx,
-            sp.afy,
-            sp.afz,
-        )
-        .ok()?
-    };
-    let yaw = if m.contains(M::POSITION_TARGET_TYPEMASK_YAW_IGNORE) || !sp.yaw.is_finite() { None } else { Some(sp.yaw as f64) };
-    Some(Setpoint { target: Target { p, v, a }, yaw })
 }

@@ -1,149 +1,137 @@
-//! The paper's agent under a multicopter position controller.
+//! The vehicle the controller flies: a point mass under a thrust vector, gravity and drag on the
+//! air-relative velocity, on a flat ground at NED z = 0.
 //!
-//! Plant (per axis, the paper's model at a fine internal step `h`): `p += h v`,
-//! `v = (1 - eta h / dT) v + h / m u`; the continuous-time drag `eta m / dT` and the mass are the
-//! paper's, so `h = dT` reproduces `x_t = Phi x_{t-1} + Gamma u_{t-1}` exactly. `|u_i| <= u_max`
-//! per axis and `|v| <= v_max`.
-//!
-//! Controller (PX4-like cascaded position/velocity loop flattened to one PD law with
-//! feed-forward): `a = a_ff + kp (p_sp - p) + kd (v_sp - v)`, `u = m a + drag v`, clipped.
+//! - Thrust: the controller's normalised thrust vector, reached through first-order lags, `tau`
+//!   for its horizontal part (the attitude loop: a multicopter tilts to point its thrust, it
+//!   cannot jump) and `tau_z` for the collective (the motors); `thrust / HOVER_THRUST * g` is the acceleration it gives (the airframe hovers at
+//!   `HOVER_THRUST`, whatever `MPC_THR_HOVER` the controller assumes).
+//! - Drag: `-drag (v - wind)`, linear (the `--drag`/`--dt` of the paper's model, so a vehicle
+//!   coasting in still air slows as the planner expects); the wind enters only here, so holding a
+//!   point in wind takes a steady tilt, which PX4's velocity integrator must find.
+//! - Ground: the vehicle cannot go below z = 0; standing on it, it stays put (friction) until the
+//!   thrust lifts it.
 
-/// The agent's parameters.
-#[derive(Clone, Copy, Debug)]
-pub struct Agent {
+use crate::control::{G, V3};
+
+/// The airframe's true hover thrust (normalised).
+pub const HOVER_THRUST: f64 = 0.5;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Airframe {
+    /// [kg]
     pub mass: f64,
-    /// Drag `eta` per `dt`.
-    pub eta: f64,
-    pub dt: f64,
-    pub u_max: f64,
-    pub v_max: f64,
+    /// Linear drag [N / (m/s)].
+    pub drag: f64,
+    /// Lag of the thrust vector's tilt (the attitude loop) [s].
+    pub tau: f64,
+    /// Lag of the collective thrust (the motors) [s].
+    pub tau_z: f64,
 }
 
-impl Agent {
-    /// Continuous-time drag coefficient [N / (m/s)].
-    pub fn drag(&self) -> f64 {
-        self.eta * self.mass / self.dt
+/// The true state, NED.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vehicle {
+    pub frame: Airframe,
+    pub p: V3,
+    pub v: V3,
+    /// The acceleration of the last step [m/s^2].
+    pub a: V3,
+    /// The thrust vector now (normalised, NED).
+    pub thrust: V3,
+}
+
+impl Vehicle {
+    /// In the air at `p`, at rest, at hover thrust.
+    pub fn hovering(frame: Airframe, p: V3) -> Self {
+        Vehicle { frame, p, v: [0.0; 3], a: [0.0; 3], thrust: [0.0, 0.0, -HOVER_THRUST] }
     }
-}
 
-/// Position [m], velocity [m/s] (any one right-handed frame: the mock uses local NED).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Body {
-    pub p: [f64; 3],
-    pub v: [f64; 3],
-}
+    /// Standing on the ground below `p`, motors off.
+    pub fn on_ground(frame: Airframe, p: V3) -> Self {
+        Vehicle { frame, p: [p[0], p[1], 0.0], v: [0.0; 3], a: [0.0; 3], thrust: [0.0; 3] }
+    }
 
-/// What the controller tracks; `None` components are not controlled.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Target {
-    pub p: Option<[f64; 3]>,
-    pub v: Option<[f64; 3]>,
-    pub a: Option<[f64; 3]>,
-}
+    pub fn on_the_ground(&self) -> bool {
+        self.p[2] >= -1e-6 && self.v[2] >= -1e-6
+    }
 
-pub const KP: f64 = 1.44;
-pub const KD: f64 = 2.16;
-
-impl Body {
-    /// One step of `h` seconds under force `u`.
-    pub fn step(&mut self, agent: &Agent, u: [f64; 3], h: f64) {
-        let decay = 1.0 - agent.eta * h / agent.dt;
+    /// One step of `h` seconds towards the thrust setpoint `thrust_sp` in `wind` (NED, m/s).
+    pub fn step(&mut self, thrust_sp: V3, wind: V3, h: f64) {
+        let k = [(h / self.frame.tau).min(1.0), (h / self.frame.tau).min(1.0), (h / self.frame.tau_z).min(1.0)];
+        let mut a = [0.0; 3];
         for i in 0..3 {
-            self.p[i] += h * self.v[i];
-            self.v[i] = decay * self.v[i] + h / agent.mass * u[i].clamp(-agent.u_max, agent.u_max);
+            self.thrust[i] += (thrust_sp[i] - self.thrust[i]) * k[i];
+            a[i] = self.thrust[i] * G / HOVER_THRUST - self.frame.drag / self.frame.mass * (self.v[i] - wind[i]);
         }
-        let s = speed(self.v);
-        if s > agent.v_max {
-            for c in &mut self.v {
-                *c *= agent.v_max / s;
-            }
+        a[2] += G;
+        if self.on_the_ground() && a[2] >= 0.0 {
+            // Pressed onto the ground: friction holds it.
+            self.p[2] = 0.0;
+            self.v = [0.0; 3];
+            self.a = [0.0; 3];
+            return;
         }
-    }
-
-    /// The controller's force for `target`.
-    pub fn control(&self, agent: &Agent, target: &Target) -> [f64; 3] {
-        let mut u = [0.0; 3];
-        let v_sp = target.v.map(|v| clip_norm(v, agent.v_max));
         for i in 0..3 {
-            let mut a = target.a.map_or(0.0, |a| a[i]);
-            if let Some(p) = target.p {
-                a += KP * (p[i] - self.p[i]);
-            }
-            a += KD * (v_sp.map_or(0.0, |v| v[i]) - self.v[i]);
-            u[i] = (agent.mass * a + agent.drag() * self.v[i]).clamp(-agent.u_max, agent.u_max);
+            self.v[i] += a[i] * h;
+            self.p[i] += self.v[i] * h;
         }
-        u
+        if self.p[2] > 0.0 {
+            // Touchdown: the ground stops it.
+            self.p[2] = 0.0;
+            self.v = [0.0; 3];
+        }
+        self.a = a;
     }
 }
 
-pub fn speed(v: [f64; 3]) -> f64 {
+pub fn speed(v: V3) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
-fn clip_norm(v: [f64; 3], max: f64) -> [f64; 3] {
-    let s = speed(v);
-    if s > max {
-        [v[0] * max / s, v[1] * max / s, v[2] * max / s]
-    } else {
-        v
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const AGENT: Agent = Agent { mass: 3.35, eta: 0.2, dt: 1.0, u_max: 20.0, v_max: 15.0 };
+    const FRAME: Airframe = Airframe { mass: 3.35, drag: 0.67, tau: 0.15, tau_z: 0.05 };
 
     #[test]
-    fn one_step_of_dt_is_the_papers_model() {
-        let mut b = Body { p: [1.0, 2.0, 3.0], v: [4.0, -5.0, 0.5] };
-        let u = [10.0, -3.0, 20.0];
-        let (p0, v0) = (b.p, b.v);
-        b.step(&AGENT, u, 1.0);
-        for i in 0..3 {
-            assert!((b.p[i] - (p0[i] + v0[i])).abs() < 1e-12);
-            assert!((b.v[i] - (0.8 * v0[i] + u[i] / 3.35)).abs() < 1e-12);
+    fn hover_thrust_holds_and_no_thrust_falls_to_the_ground() {
+        let mut v = Vehicle::hovering(FRAME, [0.0, 0.0, -10.0]);
+        for _ in 0..1000 {
+            v.step([0.0, 0.0, -HOVER_THRUST], [0.0; 3], 0.004);
         }
+        assert!((v.p[2] + 10.0).abs() < 1e-9 && speed(v.v) < 1e-9);
+        for _ in 0..2000 {
+            v.step([0.0; 3], [0.0; 3], 0.004);
+        }
+        assert_eq!(v.p[2], 0.0);
+        assert!(v.on_the_ground() && speed(v.v) == 0.0);
     }
 
     #[test]
-    fn the_fine_step_converges_to_the_same_continuous_drag() {
-        // Coasting for 1 s at 10 ms steps loses about the same speed as one step of dT.
-        let mut b = Body { p: [0.0; 3], v: [10.0, 0.0, 0.0] };
-        for _ in 0..100 {
-            b.step(&AGENT, [0.0; 3], 0.01);
+    fn coasting_loses_speed_to_drag_and_wind_carries_a_level_vehicle() {
+        let mut v = Vehicle::hovering(FRAME, [0.0, 0.0, -10.0]);
+        v.v = [10.0, 0.0, 0.0];
+        for _ in 0..250 {
+            v.step([0.0, 0.0, -HOVER_THRUST], [0.0; 3], 0.004);
         }
-        assert!((b.v[0] - 10.0 * (-0.2f64).exp()).abs() < 0.02, "{}", b.v[0]);
+        // The paper's model: 0.2 of the speed per second.
+        assert!((v.v[0] - 10.0 * (-0.2f64).exp()).abs() < 0.02, "{}", v.v[0]);
+        let mut v = Vehicle::hovering(FRAME, [0.0, 0.0, -10.0]);
+        for _ in 0..(60.0 / 0.004) as usize {
+            v.step([0.0, 0.0, -HOVER_THRUST], [3.0, 0.0, 0.0], 0.004);
+        }
+        assert!((v.v[0] - 3.0).abs() < 0.01, "drifts at the wind's speed: {:?}", v.v);
     }
 
     #[test]
-    fn holds_a_point_and_respects_the_limits() {
-        let mut b = Body { p: [0.0; 3], v: [0.0; 3] };
-        let t = Target { p: Some([100.0, 0.0, 0.0]), v: Some([0.0; 3]), a: None };
-        let mut vmax: f64 = 0.0;
-        for _ in 0..6000 {
-            let u = b.control(&AGENT, &t);
-            assert!(u.iter().all(|c| c.abs() <= 20.0));
-            b.step(&AGENT, u, 0.01);
-            vmax = vmax.max(speed(b.v));
+    fn the_thrust_lags_its_setpoint() {
+        let mut v = Vehicle::hovering(FRAME, [0.0, 0.0, -10.0]);
+        v.step([0.5, 0.0, -HOVER_THRUST], [0.0; 3], 0.004);
+        assert!(v.thrust[0] < 0.5 * 0.05, "{:?}", v.thrust);
+        for _ in 0..(0.15 / 0.004) as usize {
+            v.step([0.5, 0.0, -HOVER_THRUST], [0.0; 3], 0.004);
         }
-        assert!(vmax <= 15.0 + 1e-9);
-        assert!((b.p[0] - 100.0).abs() < 0.05, "{:?}", b.p);
-        assert!(speed(b.v) < 0.05);
-    }
-
-    #[test]
-    fn tracks_a_moving_setpoint_with_feed_forward() {
-        let mut b = Body { p: [0.0; 3], v: [2.0, 0.0, 0.0] };
-        let mut err: f64 = 0.0;
-        for k in 0..1000 {
-            let t = k as f64 * 0.01;
-            let target = Target { p: Some([2.0 * t, 0.0, 0.0]), v: Some([2.0, 0.0, 0.0]), a: Some([0.0; 3]) };
-            let u = b.control(&AGENT, &target);
-            b.step(&AGENT, u, 0.01);
-            err = err.max((b.p[0] - 2.0 * (t + 0.01)).abs());
-        }
-        assert!(err < 0.05, "{err}");
+        assert!((v.thrust[0] / 0.5 - (1.0 - (-1.0f64).exp())).abs() < 0.05, "one time constant: {:?}", v.thrust);
     }
 }

@@ -1,127 +1,33 @@
-//! The mock over a real UDP socket, driven by a test client written with the `mavlink` crate: what
-//! it sends, and PX4's offboard rules it enforces.
+//! The mock over a real UDP socket, driven by a raw MAVLink peer: what it sends, and PX4's
+//! offboard, addressing and failsafe rules it enforces, with the test hooks. The tests here run
+//! one at a time (their timing is to the millisecond).
 
-use std::net::{SocketAddr, UdpSocket};
-use std::process::{Child, Command, Stdio};
+mod common;
+
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use common::*;
 use mavlink::dialects::common::{self as mav, MavMessage};
-use mavlink::{MavHeader, MavlinkReader};
+use runtime::run_report::mock_px4::{AutopilotKind, CommandResult, FailsafeKind, LandedState};
 
-struct Client {
-    socket: UdpSocket,
-    mock: Option<SocketAddr>,
-    seq: u8,
-}
+static SERIAL: Mutex<()> = Mutex::new(());
 
-impl Client {
-    fn recv_for(&mut self, d: Duration, mut f: impl FnMut(&MavHeader, &MavMessage)) {
-        let t0 = Instant::now();
-        let mut buf = [0u8; 2048];
-        while t0.elapsed() < d {
-            if let Ok((n, from)) = self.socket.recv_from(&mut buf) {
-                self.mock = Some(from);
-                let mut r = MavlinkReader::new(&buf[..n]);
-                while let Ok((h, m)) = r.read_any_message::<MavMessage>() {
-                    f(&h, &m);
-                }
-            }
-        }
-    }
-
-    fn send(&mut self, m: &MavMessage) {
-        self.seq = self.seq.wrapping_add(1);
-        let mut raw = mavlink::MAVLinkV2MessageRaw::new();
-        raw.serialize_message(MavHeader { system_id: 1, component_id: 191, sequence: self.seq }, m);
-        self.socket.send_to(raw.raw_bytes(), self.mock.expect("the mock's address")).unwrap();
-    }
-
-    /// DO_SET_MODE; returns the ACK's result.
-    fn set_mode(&mut self, main: u8, sub: u8) -> u32 {
-        self.send(&MavMessage::COMMAND_LONG(mav::COMMAND_LONG_DATA {
-            param1: 1.0,
-            param2: main as f32,
-            param3: sub as f32,
-            command: mav::MavCmd::MAV_CMD_DO_SET_MODE,
-            target_system: 1,
-            target_component: 1,
-            ..Default::default()
-        }));
-        let mut result = None;
-        let t0 = Instant::now();
-        while result.is_none() && t0.elapsed() < Duration::from_secs(3) {
-            self.recv_for(Duration::from_millis(20), |_, m| {
-                if let MavMessage::COMMAND_ACK(a) = m {
-                    if a.command == mav::MavCmd::MAV_CMD_DO_SET_MODE {
-                        result = Some(a.result as u32);
-                    }
-                }
-            });
-        }
-        result.expect("a COMMAND_ACK")
-    }
-
-    /// Streams hold setpoints in `frame` at 20 Hz for `d`.
-    /// Sends setpoints in `frame` every 50 ms for `d`; returns how many it sent (fewer when the
-    /// machine is loaded).
-    fn stream(&mut self, frame: mav::MavFrame, d: Duration) -> u64 {
-        let t0 = Instant::now();
-        let mut sent = 0;
-        while t0.elapsed() < d {
-            sent += 1;
-            self.send(&MavMessage::SET_POSITION_TARGET_LOCAL_NED(mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
-                z: -10.0,
-                type_mask: mav::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
-                target_system: 1,
-                target_component: 1,
-                coordinate_frame: frame,
-                ..Default::default()
-            }));
-            self.recv_for(Duration::from_millis(50), |_, _| {});
-        }
-        sent
-    }
-}
-
-fn stop(child: &mut Child) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc_kill(child.id() as i32) };
-    let t0 = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        assert!(t0.elapsed() < Duration::from_secs(5), "mock did not stop");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-unsafe fn libc_kill(pid: i32) {
-    extern "C" {
-        fn kill(pid: i32, sig: i32) -> i32;
-    }
-    // SAFETY: forwarded to the caller.
-    unsafe { kill(pid, 15) };
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 #[test]
 fn speaks_px4_and_enforces_the_offboard_rules() {
-    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
-    socket.set_read_timeout(Some(Duration::from_millis(10))).unwrap();
-    let port = socket.local_addr().unwrap().port();
-    let dir = std::env::temp_dir().join(format!("mock_px4_rules_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let report = dir.join("mock.json");
-    let mut mock = Command::new(env!("CARGO_BIN_EXE_mock_px4"))
-        .args(["--remote", &format!("127.0.0.1:{port}"), "--bind", "127.0.0.1:0", "--start", "0,0,-10", "--report"])
-        .arg(&report)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut c = Client { socket, mock: None, seq: 0 };
+    let _g = serial();
+    let mut m = Mock::start("rules", &["--param", "COM_OBL_RC_ACT=5"]);
+    let c = &mut m.peer;
 
     // Telemetry: 2 s of it.
     let (mut hb, mut odo, mut lp, mut ext, mut mode) = (0, 0, 0, 0, 0u32);
-    c.recv_for(Duration::from_secs(2), |h, m| {
+    c.recv_for(2 * S, |h, msg| {
         assert_eq!((h.system_id, h.component_id), (1, 1));
-        match m {
+        match msg {
             MavMessage::HEARTBEAT(x) => {
                 hb += 1;
                 mode = x.custom_mode;
@@ -132,8 +38,13 @@ fn speaks_px4_and_enforces_the_offboard_rules() {
                 odo += 1;
                 assert_eq!(o.frame_id, mav::MavFrame::MAV_FRAME_LOCAL_NED);
                 assert_eq!(o.child_frame_id, mav::MavFrame::MAV_FRAME_BODY_FRD);
-                assert!((o.z + 10.0).abs() < 1e-4);
-                assert!(o.pose_covariance[0].is_nan(), "unknown covariance, as PX4");
+                // The estimate: the truth (z = -10) plus a bias of at most 0.5 m.
+                assert!((o.z + 10.0).abs() <= 0.5 + 1e-4, "{}", o.z);
+                // Real variances, as large as the bias they describe (0.15 m, 0.25 m).
+                assert!((o.pose_covariance[0] - 0.0225).abs() < 1e-6 && (o.pose_covariance[6] - 0.0225).abs() < 1e-6);
+                assert!((o.pose_covariance[11] - 0.0625).abs() < 1e-6);
+                assert!(o.velocity_covariance[0] > 0.0 && o.velocity_covariance[0].is_finite());
+                assert_eq!(o.reset_counter, 0);
             }
             MavMessage::LOCAL_POSITION_NED(_) => lp += 1,
             MavMessage::EXTENDED_SYS_STATE(e) => {
@@ -145,37 +56,213 @@ fn speaks_px4_and_enforces_the_offboard_rules() {
     });
     assert!((2..=3).contains(&hb), "{hb} HEARTBEATs in 2 s");
     assert!((55..=65).contains(&odo) && (55..=65).contains(&lp), "30 Hz: {odo} ODOMETRY, {lp} LOCAL_POSITION_NED in 2 s");
-    assert!(ext >= 3);
-    assert_eq!(mode, 0x0304_0000, "AUTO.LOITER");
+    assert!(ext >= 3, "EXTENDED_SYS_STATE at >= 1 Hz: {ext} in 2 s");
+    assert_eq!(mode, LOITER, "AUTO.LOITER");
 
     // OFFBOARD without setpoints, and with setpoints in the wrong frame: refused.
-    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_TEMPORARILY_REJECTED as u32);
-    let wrong_frame = c.stream(mav::MavFrame::MAV_FRAME_LOCAL_ENU, Duration::from_millis(1200));
-    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_TEMPORARILY_REJECTED as u32);
+    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
+    let t0 = Instant::now();
+    let mut wrong_frame = 0u64;
+    while t0.elapsed() < Duration::from_millis(1200) {
+        wrong_frame += 1;
+        c.send(&MavMessage::SET_POSITION_TARGET_LOCAL_NED(mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
+            z: -10.0,
+            type_mask: mav::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+            target_system: 1,
+            target_component: 1,
+            coordinate_frame: mav::MavFrame::MAV_FRAME_LOCAL_ENU,
+            ..Default::default()
+        }));
+        c.recv_for(Duration::from_millis(50), |_, _| {});
+    }
+    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
     // With LOCAL_NED setpoints at 20 Hz: accepted.
-    c.stream(mav::MavFrame::MAV_FRAME_LOCAL_NED, Duration::from_millis(1100));
-    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_ACCEPTED as u32);
-    // Setpoints stop: the failsafe to AUTO.LOITER, seen in the HEARTBEAT within COM_OF_LOSS_T + 1 s.
+    let here = c.odometry(S);
+    c.stream([here.x, here.y, here.z], Duration::from_millis(1100), |_, _| {});
+    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_ACCEPTED);
+    // Setpoints stop: the failsafe to what COM_OBL_RC_ACT 5 says (Hold), within COM_OF_LOSS_T + 1 s.
     let stopped = Instant::now();
-    let mut loiter_seen = None;
-    c.recv_for(Duration::from_millis(3000), |_, m| {
-        if let MavMessage::HEARTBEAT(x) = m {
-            if x.custom_mode == 0x0304_0000 && loiter_seen.is_none() {
-                loiter_seen = Some(stopped.elapsed());
-            }
+    let seen = c.wait_mode(LOITER, 3 * S).map(|_| stopped.elapsed()).expect("AUTO.LOITER after the setpoints stopped");
+    assert!(seen >= Duration::from_millis(900) && seen <= Duration::from_millis(2100), "{seen:?}");
+    let r = m.stop();
+    // Every wrong-frame setpoint was counted, and only those.
+    assert!(wrong_frame >= 5, "{wrong_frame}");
+    assert_eq!(r.setpoints.ignored_frame, wrong_frame);
+    assert_eq!(r.failsafes[0].kind, FailsafeKind::OffboardLoss);
+    let lost_after_ms: f64 = r.failsafes[0].detail["no setpoint for ".len()..].split(' ').next().unwrap().parse().unwrap();
+    assert!((1000.0..1010.0).contains(&lost_after_ms), "{lost_after_ms}");
+    assert!(r.failsafes[0].detail.ends_with("-> AUTO.LOITER"), "{}", r.failsafes[0].detail);
+    assert_eq!(r.final_mode, "AUTO.LOITER");
+    assert!(r.tracking.at_t_s.is_some() && r.tracking.max_m < 0.3, "held where it was: {:?}", r.tracking);
+}
+
+/// PX4's default COM_OBL_RC_ACT (0, Position mode) needs manual control; a vehicle without a
+/// pilot carries out NAV_RCL_ACT (2, Return). The failsafe is counted also after the peer stopped
+/// streaming and went quiet (the mission's end), up to the mock's own end.
+#[test]
+fn the_default_offboard_loss_returns_home_and_is_counted_after_the_stream_ends() {
+    let _g = serial();
+    let mut m = Mock::start("default_loss", &["--param", "RTL_RETURN_ALT=12", "--param", "RTL_DESCEND_ALT=10"]);
+    let c = &mut m.peer;
+    let here = c.odometry(S);
+    c.stream([here.x, here.y, here.z], Duration::from_millis(1200), |_, _| {});
+    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_ACCEPTED);
+    c.stream([here.x, here.y, here.z], S, |_, _| {});
+    let stopped = Instant::now();
+    // The peer is done: nothing sent from now on.
+    let seen = c.wait_mode(RTL, 3 * S).map(|_| stopped.elapsed()).expect("AUTO.RTL after the stream ended");
+    assert!(seen <= Duration::from_millis(2100), "{seen:?}");
+    std::thread::sleep(S);
+    let r = m.stop();
+    assert_eq!(r.failsafes.len(), 1, "{:?}", r.failsafes);
+    let f = &r.failsafes[0];
+    assert_eq!(f.kind, FailsafeKind::OffboardLoss);
+    assert!(f.detail.contains("COM_OBL_RC_ACT 0") && f.detail.contains("NAV_RCL_ACT 2") && f.detail.ends_with("AUTO.RTL"), "{}", f.detail);
+    let off = r.mode_timeline.iter().rev().find(|c| c.mode == "OFFBOARD").unwrap().t_s;
+    assert!(f.t_s > off + 1.9, "the failsafe at {} s, OFFBOARD at {off} s", f.t_s);
+    assert_eq!(r.final_mode, "AUTO.RTL");
+}
+
+#[test]
+fn acks_go_to_the_sender_and_commands_for_others_are_ignored() {
+    let _g = serial();
+    let mut m = Mock::start("addressing", &[]);
+    let c = &mut m.peer;
+    // A ground station's command: its ACK is addressed to it.
+    c.sysid = 255;
+    c.compid = 190;
+    c.command(mav::MavCmd::MAV_CMD_DO_SET_MODE, (1, 1), [1.0, 4.0, 3.0, 0.0, 0.0, 0.0, 0.0]);
+    let (result, to) = c.ack(mav::MavCmd::MAV_CMD_DO_SET_MODE, 3 * S).expect("an ACK");
+    assert_eq!((result, to), (mav::MavResult::MAV_RESULT_ACCEPTED, (255, 190)));
+    c.sysid = 1;
+    c.compid = 191;
+    // For system 9, for our system's component 50, and broadcast DO_SET_MODE (PX4's
+    // evaluate_target_ok): no ACK, no effect.
+    for target in [(9u8, 1u8), (1, 50), (0, 0)] {
+        c.command(mav::MavCmd::MAV_CMD_DO_SET_MODE, target, [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!(c.ack(mav::MavCmd::MAV_CMD_DO_SET_MODE, Duration::from_millis(700)).is_none(), "{target:?} answered");
+    }
+    // Broadcast is for REQUEST_AUTOPILOT_CAPABILITIES (answered, unsupported here).
+    c.command(mav::MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, (0, 0), [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert!(c.ack(mav::MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 2 * S).is_some());
+    // A PARAM_REQUEST_READ for another system: no PARAM_VALUE.
+    c.send(&MavMessage::PARAM_REQUEST_READ(mav::PARAM_REQUEST_READ_DATA {
+        param_index: 0,
+        target_system: 9,
+        target_component: 1,
+        param_id: "".into(),
+    }));
+    assert!(!c.recv_until(Duration::from_millis(700), |_, m| matches!(m, MavMessage::PARAM_VALUE(_))));
+    let r = m.stop();
+    assert_eq!(r.commands_ignored_other_system, 3, "system 9, broadcast, the parameter read");
+    assert_eq!(r.commands_ignored_other_component, 1);
+    assert_eq!(r.mode_requests.len(), 1);
+    assert_eq!(r.mode_requests[0].result, CommandResult::Accepted);
+    assert_eq!(r.mode_requests[0].from, "255/190");
+    assert_eq!(r.final_mode, "AUTO.LOITER");
+}
+
+#[test]
+fn drop_offboard_ack_accepts_without_an_ack_and_stray_acks_go_to_another_system() {
+    let _g = serial();
+    let mut m = Mock::start("acks", &["--drop-offboard-ack", "--stray-ack-every-s", "0.5"]);
+    let c = &mut m.peer;
+    let here = c.odometry(S);
+    let mut stray = 0;
+    c.stream([here.x, here.y, here.z], Duration::from_millis(2100), |_, msg| {
+        if let MavMessage::COMMAND_ACK(a) = msg {
+            assert_eq!((a.target_system, a.target_component), (42, 1), "only the stray ACKs so far");
+            assert_eq!(a.command, mav::MavCmd::MAV_CMD_DO_SET_MODE);
+            assert_eq!(a.result, mav::MavResult::MAV_RESULT_ACCEPTED);
+            stray += 1;
         }
     });
-    let seen = loiter_seen.expect("AUTO.LOITER after the setpoints stopped");
-    assert!(seen >= Duration::from_millis(900) && seen <= Duration::from_millis(2100), "{seen:?}");
-    stop(&mut mock);
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    // Every wrong-frame setpoint was counted, and only those (a count of what was sent: under load
-    // the 1.2 s stream sends fewer than its 24).
-    assert!(wrong_frame >= 5, "{wrong_frame}");
-    assert_eq!(r["setpoints"]["ignored_frame"].as_u64().unwrap(), wrong_frame);
-    assert_eq!(r["failsafes"][0]["kind"], "offboard_loss");
-    let lost_after_ms: f64 =
-        r["failsafes"][0]["detail"].as_str().unwrap()["no setpoint for ".len()..].split(' ').next().unwrap().parse().unwrap();
-    assert!((1000.0..1010.0).contains(&lost_after_ms), "{lost_after_ms}");
-    assert_eq!(r["final_mode"], "AUTO.LOITER");
+    assert!((3..=5).contains(&stray), "{stray} stray ACKs in 2.1 s at 2 Hz");
+    c.command(mav::MavCmd::MAV_CMD_DO_SET_MODE, (1, 1), [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let mut ours = false;
+    let mut offboard = false;
+    let t0 = Instant::now();
+    while t0.elapsed() < 2 * S {
+        c.setpoint(Some([here.x, here.y, here.z]), None);
+        c.recv_for(Duration::from_millis(50), |_, msg| match msg {
+            MavMessage::COMMAND_ACK(a) if a.target_system != 42 => ours = true,
+            MavMessage::HEARTBEAT(h) if h.custom_mode == OFFBOARD => offboard = true,
+            _ => {}
+        });
+    }
+    assert!(!ours, "the OFFBOARD ACK was sent");
+    assert!(offboard, "the HEARTBEAT shows OFFBOARD");
+    let r = m.stop();
+    assert!(r.stray_acks_sent >= 6, "{}", r.stray_acks_sent);
+    assert_eq!(r.mode_requests[0].result, CommandResult::Accepted);
+}
+
+#[test]
+fn the_autopilot_hook_the_frd_frame_and_the_ekf_reset() {
+    let _g = serial();
+    let mut m = Mock::start(
+        "estimate_hooks",
+        &["--autopilot", "ardupilot", "--odometry-frame", "local-frd", "--start-yaw-deg", "90", "--ekf-reset-at-s", "1.5"],
+    );
+    let c = &mut m.peer;
+    let mut before = None;
+    let mut jump = None;
+    let mut autopilot = None;
+    c.recv_for(3 * S, |_, msg| match msg {
+        MavMessage::HEARTBEAT(h) => autopilot = Some((h.autopilot, h.custom_mode)),
+        MavMessage::ODOMETRY(o) => {
+            assert_eq!(o.frame_id, mav::MavFrame::MAV_FRAME_LOCAL_FRD);
+            match (o.reset_counter, before) {
+                (0, _) => before = Some([o.x, o.y, o.z]),
+                (1, Some(b)) if jump.is_none() => {
+                    let d = ((o.x - b[0]).powi(2) + (o.y - b[1]).powi(2) + (o.z - b[2]).powi(2)).sqrt();
+                    jump = Some(d);
+                }
+                (1, _) => {}
+                (n, _) => panic!("reset_counter {n}"),
+            }
+        }
+        _ => {}
+    });
+    assert_eq!(autopilot, Some((mav::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, LOITER)), "PX4's custom modes, another autopilot");
+    let jump = jump.expect("reset_counter 1 within 3 s");
+    assert!((0.7..1.4).contains(&jump), "the estimate jumped {jump} m");
+    let r = m.stop();
+    assert_eq!(r.autopilot, AutopilotKind::Ardupilot);
+    assert_eq!((r.estimate.reset_counter, r.estimate.resets.len()), (1, 1));
+    assert!((r.estimate.resets[0].t_s - 1.5).abs() < 0.1, "{:?}", r.estimate.resets);
+    // The vehicle did not move with its estimate (it holds its estimated point, which jumped,
+    // so it flies by the jump: the path shows the truth, continuous).
+    let path = &r.path;
+    assert!(path.len() >= 20);
+    for w in path.windows(2) {
+        let d: f64 = (0..3).map(|i| (w[1].position_ned[i] - w[0].position_ned[i]).powi(2)).sum::<f64>().sqrt();
+        assert!(d < 0.5, "the truth jumped {d} m at {} s", w[1].t_s);
+    }
+    // The estimate is in the frame of the start heading (east is its x): the start 0,0,-10 is at
+    // x = 0 either way, but the flown path's estimate and truth differ by the rotation only.
+    let s = &path[0];
+    assert!((s.estimate_ned[2] - s.position_ned[2]).abs() <= 0.5 + 1e-9);
+}
+
+#[test]
+fn the_pilots_switch_at_a_time_and_no_param_answers() {
+    let _g = serial();
+    let mut m = Mock::start("pilot_params", &["--pilot-mode-at-s", "1.5:posctl", "--no-param-answers"]);
+    let c = &mut m.peer;
+    c.send(&MavMessage::PARAM_REQUEST_LIST(mav::PARAM_REQUEST_LIST_DATA { target_system: 1, target_component: 1 }));
+    c.send(&MavMessage::PARAM_REQUEST_READ(mav::PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: 1,
+        target_component: 1,
+        param_id: "MPC_XY_VEL_MAX".into(),
+    }));
+    assert!(!c.recv_until(Duration::from_millis(1000), |_, m| matches!(m, MavMessage::PARAM_VALUE(_))), "a PARAM_VALUE");
+    let t = c.wait_mode(POSCTL, 3 * S).expect("POSCTL from the pilot");
+    assert!(t < 2 * S);
+    let r = m.stop();
+    assert_eq!(r.params.unanswered, 2);
+    let change = r.mode_timeline.iter().find(|c| c.mode == "POSCTL").expect("in the timeline");
+    assert!((change.t_s - 1.5).abs() < 0.05 && change.reason.contains("--pilot-mode-at-s"), "{change:?}");
+    assert_eq!(r.landed_state, LandedState::InAir);
 }

@@ -5,6 +5,7 @@ use clap::Parser;
 use serde::{Deserialize, Serialize};
 
 use super::{parse_xyz, ProcessArgs};
+use crate::run_report::mock_px4::{AutopilotKind, OdometryFrame};
 
 #[derive(Parser, Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[command(name = "px4_bridge", version)]
@@ -91,39 +92,54 @@ pub struct MockPx4Args {
     /// Our MAVLink system id.
     #[arg(long, default_value_t = 1)]
     pub sysid: u8,
-    /// Start position, local NED [m] (PX4's local frame).
+    /// Start position, local NED [m] (PX4's local frame). With --disarmed the vehicle stands on the
+    /// ground below it (NED z = 0).
     #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
     pub start: [f64; 3],
     /// Start yaw, NED (clockwise from north) [deg].
     #[arg(long, default_value_t = 0.0)]
     pub start_yaw_deg: f64,
-    /// Start mode: loiter (AUTO.LOITER, armed, in the air, as after a takeoff), posctl, altctl,
-    /// manual; add --disarmed to start on the ground.
+    /// Start mode: loiter (AUTO.LOITER, armed, hovering, as after a takeoff), posctl, altctl,
+    /// manual (a pilot flying with sticks centred), rtl, land; add --disarmed to start on the ground.
     #[arg(long, default_value = "loiter")]
     pub start_mode: String,
     /// Start disarmed on the ground (the bridge's --arm or an operator must arm).
     #[arg(long)]
     pub disarmed: bool,
-    /// The paper's agent: mass [kg], drag eta per dT, dT [s], force limit [N], speed limit [m/s].
+    /// The vehicle's mass [kg].
     #[arg(long, default_value_t = 3.35)]
     pub mass: f64,
+    /// The vehicle's linear drag as the paper's model has it: the fraction `eta` of the air-relative
+    /// velocity lost per `--dt` seconds (drag force `eta m / dT` N per m/s).
     #[arg(long, default_value_t = 0.2)]
     pub drag: f64,
     #[arg(long, default_value_t = 1.0)]
     pub dt: f64,
+    /// The planner's force and speed limits [N], [m/s]: not used by the mock's flight, which PX4's
+    /// limits govern (MPC_XY_VEL_MAX, MPC_TILTMAX_AIR, ...: see --param); kept so that one
+    /// scenario's agent is passed whole.
     #[arg(long, default_value_t = 20.0)]
     pub u_max: f64,
     #[arg(long, default_value_t = 15.0)]
     pub v_max: f64,
     /// Internal integration step [ms].
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 4.0)]
     pub step_ms: f64,
     /// ODOMETRY and LOCAL_POSITION_NED rate [Hz] (SET_MESSAGE_INTERVAL may change it within 30-50 Hz).
     #[arg(long, default_value_t = 30.0)]
     pub state_hz: f64,
-    /// COM_OF_LOSS_T: offboard setpoint loss time [s].
-    #[arg(long, default_value_t = 1.0)]
-    pub of_loss_t: f64,
+    /// COM_OF_LOSS_T, the offboard setpoint loss time [s] (the same as --param COM_OF_LOSS_T=S).
+    #[arg(long)]
+    pub of_loss_t: Option<f64>,
+    /// A PX4 parameter's value, NAME=VALUE (repeatable; e.g. MPC_XY_VEL_MAX=9, COM_OBL_RC_ACT=5).
+    #[arg(long)]
+    pub param: Vec<String>,
+    /// Constant wind, NED [m/s] (where the air moves to).
+    #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
+    pub wind: [f64; 3],
+    /// Gusts on top of the wind: standard deviation per axis [m/s] (0: none; from --seed).
+    #[arg(long, default_value_t = 0.0)]
+    pub gusts: f64,
     /// Link faults: loss probability per datagram (both directions).
     #[arg(long, default_value_t = 0.0)]
     pub loss: f64,
@@ -133,17 +149,42 @@ pub struct MockPx4Args {
     /// Link faults: extra uniform delay in [0, J] ms per datagram.
     #[arg(long, default_value_t = 0.0)]
     pub jitter_ms: f64,
-    /// Seed of the fault generator.
+    /// Seed of the fault generator, the gusts and the estimate's drift.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Test hook, the estimator: an EKF reset this long after the start [s] (ODOMETRY's
+    /// reset_counter goes up by one and the estimate jumps by about a metre).
+    #[arg(long)]
+    pub ekf_reset_at_s: Option<f64>,
+    /// Test hook: the frame of ODOMETRY's pose (local-frd: a vehicle without a heading reference).
+    #[arg(long, value_enum, default_value_t = OdometryFrame::LocalNed)]
+    pub odometry_frame: OdometryFrame,
+    /// Test hook: the autopilot the HEARTBEAT claims (ardupilot: MAV_AUTOPILOT_ARDUPILOTMEGA with
+    /// PX4's custom modes).
+    #[arg(long, value_enum, default_value_t = AutopilotKind::Px4)]
+    pub autopilot: AutopilotKind,
+    /// Test hook: never answer a parameter request (PARAM_REQUEST_READ / _LIST, PARAM_SET).
+    #[arg(long)]
+    pub no_param_answers: bool,
+    /// Test hook: accept DO_SET_MODE OFFBOARD without sending its COMMAND_ACK (the HEARTBEAT shows it).
+    #[arg(long)]
+    pub drop_offboard_ack: bool,
+    /// Test hook: every S seconds a COMMAND_ACK (DO_SET_MODE, ACCEPTED) addressed to another
+    /// system (42/1), which a bridge must ignore [s].
+    #[arg(long)]
+    pub stray_ack_every_s: Option<f64>,
     /// Test hook, the pilot: switch to POSCTL this long after the first entry into OFFBOARD [s].
     /// (The mock also accepts MAV_CMD_DO_SET_MODE from any system, as PX4 does from a GCS.)
     #[arg(long)]
     pub pilot_posctl_after_offboard_s: Option<f64>,
+    /// Test hook, the pilot: switch to MODE at T seconds after the mock's start, T:MODE (repeatable;
+    /// MODE one of the --start-mode names, or offboard).
+    #[arg(long)]
+    pub pilot_mode_at_s: Vec<String>,
     /// Stop after this long [s] (default: at SIGINT / SIGTERM).
     #[arg(long)]
     pub duration_s: Option<f64>,
-    /// JSON report written at exit.
+    /// JSON report written at exit (and the flown path in a flight log beside it).
     #[arg(long)]
     pub report: Option<std::path::PathBuf>,
 }
@@ -206,12 +247,22 @@ mod tests {
         a.v_max = 5.0;
         a.step_ms = 5.0;
         a.state_hz = 50.0;
-        a.of_loss_t = 0.5;
+        a.of_loss_t = Some(0.5);
+        a.param = vec!["MPC_XY_VEL_MAX=9".into(), "COM_OBL_RC_ACT=5".into()];
+        a.wind = [3.0, -1.0, 0.5];
+        a.gusts = 0.7;
         a.loss = 0.1;
         a.delay_ms = 10.0;
         a.jitter_ms = 50.0;
         a.seed = 7;
+        a.ekf_reset_at_s = Some(4.0);
+        a.odometry_frame = OdometryFrame::LocalFrd;
+        a.autopilot = AutopilotKind::Ardupilot;
+        a.no_param_answers = true;
+        a.drop_offboard_ack = true;
+        a.stray_ack_every_s = Some(0.5);
         a.pilot_posctl_after_offboard_s = Some(3.0);
+        a.pilot_mode_at_s = vec!["1.5:posctl".into(), "8:rtl".into()];
         a.duration_s = Some(9.0);
         a.report = Some("m.json".into());
         round_trip(&a);

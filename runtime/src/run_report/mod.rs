@@ -19,6 +19,7 @@ use crate::Vec3;
 
 mod flight_log;
 mod histogram;
+pub mod mock_px4;
 
 pub use flight_log::{close_flight_log, record, FlightLog};
 pub use histogram::{Histogram, LatencySummary};
