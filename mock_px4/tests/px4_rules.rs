@@ -142,9 +142,12 @@ fn acks_go_to_the_sender_and_commands_for_others_are_ignored() {
         c.command(mav::MavCmd::MAV_CMD_DO_SET_MODE, target, [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         assert!(c.ack(mav::MavCmd::MAV_CMD_DO_SET_MODE, Duration::from_millis(700)).is_none(), "{target:?} answered");
     }
-    // Broadcast is for REQUEST_AUTOPILOT_CAPABILITIES (answered, unsupported here).
-    c.command(mav::MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, (0, 0), [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
-    assert!(c.ack(mav::MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 2 * S).is_some());
+    // Broadcast is for REQUEST_AUTOPILOT_CAPABILITIES (answered, unsupported here), deprecated in
+    // MAVLink and still what PX4 takes as broadcast.
+    #[allow(deprecated)]
+    let capabilities = mav::MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES;
+    c.command(capabilities, (0, 0), [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert!(c.ack(capabilities, 2 * S).is_some());
     // A PARAM_REQUEST_READ for another system: no PARAM_VALUE.
     c.send(&MavMessage::PARAM_REQUEST_READ(mav::PARAM_REQUEST_READ_DATA {
         param_index: 0,
