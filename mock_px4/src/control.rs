@@ -208,10 +208,8 @@ pub fn constrain_xy(v0: [f64; 2], v1: [f64; 2], max: f64) -> [f64; 2] {
     let sum = [v0[0] + v1[0], v0[1] + v1[1]];
     if n(sum) <= max {
         sum
-    } else if n(v0) >= max {
-        let u = unit(v0);
-        [u[0] * max, u[1] * max]
-    } else if n([v1[0] - v0[0], v1[1] - v0[1]]) < 0.001 {
+    } else if n(v0) >= max || n([v1[0] - v0[0], v1[1] - v0[1]]) < 0.001 {
+        // The position error alone exceeds the limit, or the two point the same way.
         let u = unit(v0);
         [u[0] * max, u[1] * max]
     } else if n(v0) < 0.001 {

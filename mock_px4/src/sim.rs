@@ -397,7 +397,11 @@ impl Sim {
         Some(match c.command {
             mav::MavCmd::MAV_CMD_DO_SET_MODE => {
                 let mode = Mode { main: c.param2 as u8, sub: c.param3 as u8 };
-                let r = if mode == Mode::TAKEOFF {
+                // PX4 reads param2/param3 as its custom mode only with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                // in param1 (Commander.cpp); without it they mean nothing to the mock.
+                let r = if (c.param1 as u32) & 1 == 0 {
+                    CommandResult::Unsupported
+                } else if mode == Mode::TAKEOFF {
                     self.start_takeoff(now, f32::NAN, from.clone(), true)
                 } else {
                     self.cmd.request_mode(now, mode, from.clone())

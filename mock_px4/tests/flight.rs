@@ -196,7 +196,7 @@ fn rtl_flies_home_lands_and_disarms() {
     let (states, disarmed) = landed_states(c, 45 * S, true);
     assert!(disarmed.is_some(), "not disarmed; landed states {states:?}");
     assert!(states.contains(&mav::MavLandedState::MAV_LANDED_STATE_LANDING), "{states:?}");
-    assert_eq!(c.odometry(S).z.abs() < 0.5, true);
+    assert!(c.odometry(S).z.abs() < 0.5, "on the ground");
     let r = m.stop();
     assert_eq!((r.armed, r.landed_state, r.final_mode.as_str()), (false, LandedState::OnGround, "AUTO.RTL"));
     assert_eq!(r.arming.last().map(|a| a.reason), Some(ArmingReason::Landed));

@@ -136,6 +136,9 @@ fn acks_go_to_the_sender_and_commands_for_others_are_ignored() {
     assert_eq!((result, to), (mav::MavResult::MAV_RESULT_ACCEPTED, (255, 190)));
     c.sysid = 1;
     c.compid = 191;
+    // Without MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in param1, param2/3 are no custom mode.
+    c.command(mav::MavCmd::MAV_CMD_DO_SET_MODE, (1, 1), [0.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    assert_eq!(c.ack(mav::MavCmd::MAV_CMD_DO_SET_MODE, 3 * S).map(|a| a.0), Some(mav::MavResult::MAV_RESULT_UNSUPPORTED));
     // For system 9, for our system's component 50, and broadcast DO_SET_MODE (PX4's
     // evaluate_target_ok): no ACK, no effect.
     for target in [(9u8, 1u8), (1, 50), (0, 0)] {
@@ -159,9 +162,10 @@ fn acks_go_to_the_sender_and_commands_for_others_are_ignored() {
     let r = m.stop();
     assert_eq!(r.commands_ignored_other_system, 3, "system 9, broadcast, the parameter read");
     assert_eq!(r.commands_ignored_other_component, 1);
-    assert_eq!(r.mode_requests.len(), 1);
+    assert_eq!(r.mode_requests.len(), 2);
     assert_eq!(r.mode_requests[0].result, CommandResult::Accepted);
     assert_eq!(r.mode_requests[0].from, "255/190");
+    assert_eq!(r.mode_requests[1].result, CommandResult::Unsupported);
     assert_eq!(r.final_mode, "AUTO.LOITER");
 }
 
