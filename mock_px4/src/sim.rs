@@ -783,3 +783,25 @@ enum Guidance {
     /// PX4's position controller on this setpoint; true if it asks to leave the ground.
     Control(ControlSetpoint, bool),
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gusts_are_seeded_and_as_strong_as_asked() {
+        let mean = [3.0, 0.0, 0.0];
+        let (mut a, mut b) = (Wind::new(mean, 1.0, 5), Wind::new(mean, 1.0, 5));
+        let (mut sum, mut sq, n) = (0.0, 0.0, 200_000);
+        for _ in 0..n {
+            let w = a.step(0.01);
+            assert_eq!(w, b.step(0.01), "the same seed, the same gusts");
+            sum += w[0];
+            sq += (w[0] - 3.0).powi(2);
+        }
+        let (m, sd) = (sum / n as f64, (sq / n as f64).sqrt());
+        assert!((m - 3.0).abs() < 0.3 && (sd - 1.0).abs() < 0.3, "mean {m}, sd {sd}");
+        let mut still = Wind::new(mean, 0.0, 5);
+        assert_eq!(still.step(0.01), mean);
+    }
+}

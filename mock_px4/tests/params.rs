@@ -132,3 +132,13 @@ fn parameters_by_name_by_index_listed_and_set_with_px4s_int32_encoding() {
     assert_eq!(r.failsafes[0].kind, FailsafeKind::OffboardLoss);
     assert!(r.failsafes[0].detail.ends_with("AUTO.LAND"), "{}", r.failsafes[0].detail);
 }
+
+#[test]
+fn an_unknown_parameter_on_the_command_line_is_refused() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mock_px4"))
+        .args(["--bind", "127.0.0.1:0", "--param", "MPC_NO_SUCH=1", "--duration-s", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no parameter MPC_NO_SUCH"));
+}

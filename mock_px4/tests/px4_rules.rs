@@ -273,3 +273,34 @@ fn the_pilots_switch_at_a_time_and_no_param_answers() {
     assert!((change.t_s - 1.5).abs() < 0.05 && change.reason.contains("--pilot-mode-at-s"), "{change:?}");
     assert_eq!(r.landed_state, LandedState::InAir);
 }
+
+/// NAV_DLL_ACT: once a ground station was heard, its silence for COM_DL_LOSS_T is a failsafe (here
+/// Return); the bridge's HEARTBEATs (a companion computer) are not a ground station's.
+#[test]
+fn ground_station_silence_is_the_datalink_failsafe_when_nav_dll_act_is_set() {
+    let _g = serial();
+    let mut m = Mock::start("datalink", &["--param", "NAV_DLL_ACT=2", "--param", "COM_DL_LOSS_T=5"]);
+    let c = &mut m.peer;
+    let heartbeat = |t: mav::MavType| {
+        MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: t,
+            autopilot: mav::MavAutopilot::MAV_AUTOPILOT_INVALID,
+            base_mode: mav::MavModeFlag::empty(),
+            system_status: mav::MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        })
+    };
+    c.send(&heartbeat(mav::MavType::MAV_TYPE_ONBOARD_CONTROLLER));
+    // No ground station yet: nothing happens however long.
+    assert!(c.wait_mode(RTL, Duration::from_millis(1500)).is_none());
+    c.sysid = 255;
+    c.send(&heartbeat(mav::MavType::MAV_TYPE_GCS));
+    let heard = Instant::now();
+    let t = c.wait_mode(RTL, 9 * S).map(|_| heard.elapsed()).expect("AUTO.RTL after the ground station went quiet");
+    assert!(t >= Duration::from_millis(4900) && t <= Duration::from_millis(6500), "{t:?}");
+    let r = m.stop();
+    assert_eq!(r.failsafes.len(), 1);
+    assert_eq!(r.failsafes[0].kind, FailsafeKind::DatalinkLoss);
+    assert!(r.failsafes[0].detail.ends_with("AUTO.RTL"), "{}", r.failsafes[0].detail);
+}
