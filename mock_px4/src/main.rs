@@ -107,7 +107,11 @@ fn run(a: &Args) -> Result<(), String> {
     // On the ground when disarmed, or when the start is at ground level.
     let grounded = a.disarmed || a.start[2] > -0.05;
     let vehicle = if grounded { Vehicle::on_ground(frame, a.start) } else { Vehicle::hovering(frame, a.start) };
-    let landed = if grounded { LandedState::OnGround } else { LandedState::InAir };
+    let landed = match (grounded, start_mode) {
+        (true, _) => LandedState::OnGround,
+        (false, Mode::LAND) => LandedState::Landing,
+        (false, _) => LandedState::InAir,
+    };
     // A pilot (and so an RC) is there when the start mode is flown by hand or a pilot hook is set.
     let manual_control = start_mode.manual() || a.pilot_posctl_after_offboard_s.is_some() || !pilot.is_empty();
     let cmd = Commander::new(start_mode, !a.disarmed, landed, manual_control);

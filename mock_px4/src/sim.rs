@@ -649,8 +649,9 @@ impl Sim {
                     next(self, RtlPhase::Descend);
                     return Guidance::Control(ControlSetpoint::hold([home[0], home[1], z]), false);
                 }
-                // Towards home at the cruise speed, slowing to stop over it (MPC_ACC_HOR).
-                let s = self.p("MPC_XY_CRUISE").min((2.0 * self.p("MPC_ACC_HOR") * d).sqrt() * 0.7).min(self.p("MPC_XY_P") * d * 2.0);
+                // Towards home at the cruise speed, slowing to stop over it at MPC_ACC_HOR (with a
+                // margin for the loop's lag, so that it does not overshoot home).
+                let s = self.p("MPC_XY_CRUISE").min((2.0 * self.p("MPC_ACC_HOR") * d).sqrt() * 0.7);
                 let u = [(home[0] - p[0]) / d, (home[1] - p[1]) / d];
                 Guidance::Control(
                     ControlSetpoint { pos: [f64::NAN, f64::NAN, z], vel: [u[0] * s, u[1] * s, f64::NAN], acc: [f64::NAN; 3] },

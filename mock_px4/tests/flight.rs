@@ -209,9 +209,9 @@ fn rtl_flies_home_lands_and_disarms() {
 
 #[test]
 fn land_descends_lands_and_disarms() {
-    let mut m = Mock::start("land", &["--start", "3,2,-4"]);
+    // Started in AUTO.LAND (--start-mode land); RTL's test asks for its mode with DO_SET_MODE.
+    let mut m = Mock::start("land", &["--start", "3,2,-4", "--start-mode", "land"]);
     let c = &mut m.peer;
-    assert_eq!(c.set_mode(4, 6), mav::MavResult::MAV_RESULT_ACCEPTED);
     let (states, disarmed) = landed_states(c, 25 * S, true);
     assert!(disarmed.is_some(), "not disarmed; landed states {states:?}");
     assert_eq!(states.first(), Some(&mav::MavLandedState::MAV_LANDED_STATE_LANDING), "{states:?}");
