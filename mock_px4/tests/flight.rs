@@ -57,6 +57,45 @@ fn a_far_setpoint_is_chased_at_the_configured_velocity_limits() {
     assert!(r.path.iter().any(|p| p.mode == "OFFBOARD"));
 }
 
+/// A moving setpoint with its velocity and acceleration as feed-forward (what the bridge sends from
+/// a plan) is tracked to within a few decimetres; from the position alone it would lag by metres
+/// (the controller's unit test measures both).
+#[test]
+fn a_moving_setpoint_with_feed_forward_is_tracked() {
+    use mav::PositionTargetTypemask as M;
+    let mut m = Mock::start("moving", &[]);
+    let c = &mut m.peer;
+    let here = c.odometry(S);
+    let p0 = [here.x, here.y, here.z];
+    c.stream(p0, Duration::from_millis(1200), |_, _| {});
+    assert_eq!(c.set_mode(6, 0), mav::MavResult::MAV_RESULT_ACCEPTED);
+    // East: 1 m/s^2 up to 4 m/s, then 4 m/s.
+    let t0 = Instant::now();
+    while t0.elapsed() < 9 * S {
+        let t = t0.elapsed().as_secs_f32();
+        let (x, v, a) = if t < 4.0 { (0.5 * t * t, t, 1.0) } else { (8.0 + 4.0 * (t - 4.0), 4.0, 0.0) };
+        c.send(&MavMessage::SET_POSITION_TARGET_LOCAL_NED(mav::SET_POSITION_TARGET_LOCAL_NED_DATA {
+            x: p0[0],
+            y: p0[1] + x,
+            z: p0[2],
+            vy: v,
+            afy: a,
+            type_mask: M::POSITION_TARGET_TYPEMASK_YAW_IGNORE | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+            target_system: 1,
+            target_component: 1,
+            coordinate_frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+            ..Default::default()
+        }));
+        c.recv_for(Duration::from_millis(50), |_, _| {});
+    }
+    let r = m.stop();
+    eprintln!("moving setpoint: worst tracking {:.3} m at {:?} s", r.tracking.max_m, r.tracking.at_t_s);
+    // A setpoint is up to 50 ms old when the next comes (more on a loaded machine): 0.2 m and more
+    // at 4 m/s of it is the stream's, not the controller's. Without the feed-forward: about 4 m.
+    assert!(r.tracking.max_m < 0.8, "{:?}", r.tracking);
+    assert!(r.max_horizontal_speed_m_s > 3.8, "it flew: {}", r.max_horizontal_speed_m_s);
+}
+
 #[test]
 fn the_integrator_holds_the_point_in_3_m_s_wind() {
     let mut m = Mock::start("wind", &["--wind", "3,0,0", "--duration-s", "25"]);
