@@ -23,9 +23,9 @@ fn speaks_px4_and_enforces_the_offboard_rules() {
     let mut m = Mock::start("rules", &["--param", "COM_OBL_RC_ACT=5"]);
     let c = &mut m.peer;
 
-    // Telemetry: 2 s of it.
+    // Telemetry: 3.5 s of it, from just after the first HEARTBEAT (Mock::start waited for it).
     let (mut hb, mut odo, mut lp, mut ext, mut mode) = (0, 0, 0, 0, 0u32);
-    c.recv_for(2 * S, |h, msg| {
+    c.recv_for(Duration::from_millis(3500), |h, msg| {
         assert_eq!((h.system_id, h.component_id), (1, 1));
         match msg {
             MavMessage::HEARTBEAT(x) => {
@@ -54,9 +54,9 @@ fn speaks_px4_and_enforces_the_offboard_rules() {
             _ => {}
         }
     });
-    assert!((2..=3).contains(&hb), "{hb} HEARTBEATs in 2 s");
-    assert!((55..=65).contains(&odo) && (55..=65).contains(&lp), "30 Hz: {odo} ODOMETRY, {lp} LOCAL_POSITION_NED in 2 s");
-    assert!(ext >= 3, "EXTENDED_SYS_STATE at >= 1 Hz: {ext} in 2 s");
+    assert!((3..=4).contains(&hb), "1 Hz: {hb} HEARTBEATs in 3.5 s");
+    assert!((98..=112).contains(&odo) && (98..=112).contains(&lp), "30 Hz: {odo} ODOMETRY, {lp} LOCAL_POSITION_NED in 3.5 s");
+    assert!(ext >= 5, "EXTENDED_SYS_STATE at >= 1 Hz: {ext} in 3.5 s");
     assert_eq!(mode, LOITER, "AUTO.LOITER");
 
     // OFFBOARD without setpoints, and with setpoints in the wrong frame: refused.
