@@ -8,24 +8,9 @@
 
 use mavlink::dialects::common::MavMessage;
 use mavlink::{MavHeader, MavlinkVersion, Message};
-use serde::Serialize;
 
-/// What the parser dropped.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct ParseCounters {
-    /// Frames whose CRC did not match.
-    pub crc_failures: u64,
-    /// Frames of a message id the common dialect does not know.
-    pub unknown_messages: u64,
-    /// Frames with a good CRC whose payload did not decode (e.g. an out-of-range enum).
-    pub decode_errors: u64,
-    /// Bytes before a start marker (line noise, partial frames).
-    pub garbage_bytes: u64,
-    /// Frames cut off at the end of a datagram.
-    pub truncated_frames: u64,
-    /// Frames with incompatibility flags this parser does not support.
-    pub unsupported_flags: u64,
-}
+/// What the parser dropped (the report's type).
+pub use runtime::run_report::bridge::ParseCounters;
 
 /// A decoded frame.
 #[derive(Clone, Debug)]

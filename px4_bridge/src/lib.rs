@@ -10,12 +10,16 @@
 
 pub mod age;
 pub mod args;
+pub mod brake;
 pub mod frames;
 pub mod framing;
+pub mod geometry;
 pub mod interp;
 pub mod ipc;
+pub mod limits;
 pub mod link;
 pub mod mode;
+pub mod params;
 pub mod px4_modes;
 pub mod realtime;
 pub mod report;

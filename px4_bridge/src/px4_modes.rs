@@ -30,6 +30,22 @@ impl Px4Mode {
     pub const OFFBOARD: Px4Mode = Px4Mode { main: MAIN_OFFBOARD, sub: 0 };
     pub const LOITER: Px4Mode = Px4Mode { main: MAIN_AUTO, sub: SUB_AUTO_LOITER };
     pub const POSCTL: Px4Mode = Px4Mode { main: MAIN_POSCTL, sub: 0 };
+    pub const TAKEOFF: Px4Mode = Px4Mode { main: MAIN_AUTO, sub: SUB_AUTO_TAKEOFF };
+    pub const RTL: Px4Mode = Px4Mode { main: MAIN_AUTO, sub: SUB_AUTO_RTL };
+    pub const LAND: Px4Mode = Px4Mode { main: MAIN_AUTO, sub: SUB_AUTO_LAND };
+    pub const MISSION: Px4Mode = Px4Mode { main: MAIN_AUTO, sub: SUB_AUTO_MISSION };
+
+    /// The mode of a PX4 name ([`Px4Mode::name`]'s inverse for the named modes).
+    pub fn from_name(name: &str) -> Option<Self> {
+        let name = name.trim().to_ascii_uppercase();
+        let mains = [MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_ACRO, MAIN_OFFBOARD, MAIN_STABILIZED, 8];
+        let subs = [SUB_AUTO_READY, SUB_AUTO_TAKEOFF, SUB_AUTO_LOITER, SUB_AUTO_MISSION, SUB_AUTO_RTL, SUB_AUTO_LAND, 7, 8, 9];
+        mains
+            .iter()
+            .map(|&main| Px4Mode { main, sub: 0 })
+            .chain(subs.iter().map(|&sub| Px4Mode { main: MAIN_AUTO, sub }))
+            .find(|m| m.name() == name)
+    }
 
     pub fn from_custom_mode(custom_mode: u32) -> Self {
         Px4Mode { main: ((custom_mode >> 16) & 0xff) as u8, sub: ((custom_mode >> 24) & 0xff) as u8 }
@@ -88,5 +104,17 @@ mod tests {
         assert_eq!(Px4Mode::LOITER.name(), "AUTO.LOITER");
         assert_eq!(Px4Mode::POSCTL.name(), "POSCTL");
         assert!(Px4Mode::from_custom_mode(0x0006_0000).is_offboard());
+        for m in [Px4Mode::LOITER, Px4Mode::POSCTL, Px4Mode::OFFBOARD, Px4Mode::RTL, Px4Mode::LAND, Px4Mode::TAKEOFF, Px4Mode::MISSION] {
+            assert_eq!(Px4Mode::from_name(&m.name()), Some(m));
+        }
+        assert_eq!(Px4Mode::from_name("auto.loiter"), Some(Px4Mode::LOITER));
+        assert_eq!(Px4Mode::from_name("HOVER"), None);
+        // Every name `--takeover-from` accepts is a mode.
+        let all = ["AUTO.LOITER", "AUTO.MISSION", "AUTO.READY", "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND"].join(",");
+        let a = <runtime::cli::BridgeArgs as clap::Parser>::try_parse_from(["px4_bridge", "--takeover-from", &all]).unwrap();
+        assert_eq!(a.takeover_from.len(), 5);
+        for n in &a.takeover_from {
+            assert!(Px4Mode::from_name(n).is_some(), "{n}");
+        }
     }
 }

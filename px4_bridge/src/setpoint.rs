@@ -11,14 +11,23 @@ use interfaces::{monotonic_ns, CommandSample, Phase, PlannerStatus, StateSample,
 use mavlink::dialects::common::{self as mav, MavMessage};
 use mavlink::MavHeader;
 
+use runtime::run_report::Histogram;
+
+use crate::brake::Brake;
 use crate::frames::{vec_enu_to_ned, yaw_enu_to_ned, Origin};
 use crate::framing::encode;
+use crate::geometry::Geometry;
 use crate::interp::{along_plan, Kinematic};
+use crate::limits::VERTICAL_BRAKE_MPS2;
 use crate::link::LinkTx;
-use crate::mode::Action;
+use crate::mode::{Action, Inputs};
 use crate::px4_modes::Px4Mode;
-use crate::report::{Histogram, StreamStats};
+use crate::report::StreamStats;
 use crate::shared::{Shared, State};
+
+/// Braking deceleration of a hold without known limits [m/s^2] (never streamed in practice:
+/// the takeover waits for the limits).
+const FALLBACK_BRAKE_MPS2: f64 = 2.0;
 
 #[derive(Clone, Copy, Debug)]
 pub struct StreamConfig {
@@ -28,6 +37,8 @@ pub struct StreamConfig {
     /// A state's deadline after its timestamp.
     pub deadline_offset_ns: u64,
     pub origin: Origin,
+    /// Setpoints are clamped into it.
+    pub geometry: Geometry,
     /// Our own (system, component); system `None`: the autopilot's.
     pub sysid: Option<u32>,
     pub compid: u8,
@@ -39,9 +50,13 @@ pub struct StreamConfig {
 #[derive(Default)]
 pub struct StreamResult {
     pub stats: StreamStats,
+    /// Command publication -> the first setpoint carrying it [us].
     pub latency: Histogram,
     pub commands_flown: u64,
     pub deadline_holds: u64,
+    pub setpoints_clamped: u64,
+    pub feed_forward_clamped: u64,
+    pub largest_tracking_error_m: f64,
 }
 
 /// The setpoint chosen for one send, in ENU.
@@ -100,8 +115,9 @@ pub struct Streamer {
     tx: LinkTx,
     shared: Arc<Shared>,
     t0_ns: u64,
-    /// The hold setpoint (latched where the vehicle was when the hold began).
-    hold: Option<(Kinematic, f64)>,
+    /// The hold: a braking ramp latched from the vehicle's state when the hold began, for the
+    /// machine's hold epoch it was latched in.
+    hold: Option<(Brake, f64, u64)>,
     held_yaw: Option<f64>,
     last_flown: Option<u64>,
     /// When the plan began to be followed (commands published before wait for OFFBOARD, and their
@@ -113,6 +129,7 @@ pub struct Streamer {
     next_interval_ns: u64,
     /// MAVLink packet sequence of our frames (every frame of the bridge is sent from here).
     seq: u8,
+    stop_seen: bool,
     result: StreamResult,
 }
 
@@ -133,24 +150,32 @@ impl Streamer {
             interval_requests_left: 3,
             next_interval_ns: 0,
             seq: 0,
+            stop_seen: false,
             result: StreamResult::default(),
         }
     }
 
-    /// Streams until `shared.stop`; returns what it measured.
+    /// Streams until the mode machine's hand-back is over (then sets `shared.stop` for the other
+    /// threads) or `shared.stop`; returns what it measured.
     pub fn run(mut self) -> StreamResult {
         let period = self.cfg.period_ns;
         let mut next = monotonic_ns() + period;
+        let mut actions: Vec<Action> = Vec::with_capacity(8);
+        let mut frames: Vec<Vec<u8>> = Vec::with_capacity(12);
+        let mut log: Vec<String> = Vec::with_capacity(16);
         loop {
             let shared = self.shared.clone();
             let mut st = shared.lock();
-            // Sleep until the next slot, a new command or the stop.
+            // Sleep until the next slot, a new command, the stop request or the stop.
             loop {
                 if shared.stop.load(Ordering::Relaxed) {
                     return self.result;
                 }
                 let now = monotonic_ns();
-                if now >= next || st.command_new {
+                // The stop request wakes the thread once (the hand-back begins at once).
+                let stop_new = shared.stop_requested.load(Ordering::Relaxed) && !self.stop_seen;
+                if now >= next || st.command_new || stop_new {
+                    self.stop_seen |= stop_new;
                     break;
                 }
                 st = shared.wake.wait_timeout(st, Duration::from_nanos(next - now)).unwrap_or_else(|e| e.into_inner()).0;
@@ -158,19 +183,32 @@ impl Streamer {
             let now = monotonic_ns();
             let scheduled = now >= next;
             let immediate = std::mem::take(&mut st.command_new);
-            let mut frames: Vec<Vec<u8>> = Vec::with_capacity(4);
+            frames.clear();
+            actions.clear();
             let mut carried: Option<(u64, u64)> = None;
+            // The boxes are lent to the machine, which lives in the same state (no copy).
+            let keep_out = std::mem::take(&mut st.keep_out);
+            let inputs = Inputs {
+                position: st.vehicle.map(|v| v.position),
+                keep_out: &keep_out,
+                last_command_ns: st.last_command_ns,
+                plan_done: st.plan_done,
+                stop_requested: shared.stop_requested.load(Ordering::Relaxed),
+                tracking_error_m: st.tracking_error_m,
+                limits_published: st.limits_published,
+            };
+            st.machine.step(now, &inputs, &mut actions);
+            st.keep_out = keep_out;
+            let mut streamed = false;
             if let Some((sys, comp)) = st.autopilot {
                 let (system_id, component_id) = (self.cfg.sysid.unwrap_or(sys), self.cfg.compid);
                 let header = move |seq: &mut u8| {
                     *seq = seq.wrapping_add(1);
                     MavHeader { system_id, component_id, sequence: *seq }
                 };
-                let (have_position, last_command_ns) = (st.vehicle.is_some(), st.last_command_ns);
-                let action = st.machine.step(now, have_position, last_command_ns);
                 // The setpoint first (its latency is measured at the end of the sends).
                 // An immediate send is only worth it for a command that is flown.
-                let stream_now = st.machine.streaming() && (scheduled || (immediate && st.machine.following_plan()));
+                let stream_now = st.machine.streaming(now) && (scheduled || (immediate && st.machine.following_plan()));
                 if stream_now {
                     let chosen = self.choose(&mut st, now);
                     carried = chosen.command;
@@ -178,8 +216,8 @@ impl Streamer {
                     let m = self.setpoint_message(&chosen, sys as u8, comp, boot_ms);
                     frames.push(encode(header(&mut self.seq), &m));
                 }
-                if let Some(a) = action {
-                    frames.push(encode(header(&mut self.seq), &command_for(a, sys as u8, comp)));
+                for a in &actions {
+                    frames.push(encode(header(&mut self.seq), &command_for(*a, sys as u8, comp)));
                 }
                 if now >= self.next_heartbeat_ns {
                     self.next_heartbeat_ns = now + 1_000_000_000;
@@ -189,6 +227,7 @@ impl Streamer {
                     self.interval_requests_left -= 1;
                     self.next_interval_ns = now + 1_000_000_000;
                     let us = (1e6 / self.cfg.state_hz) as f32;
+                    // ODOMETRY, LOCAL_POSITION_NED, and EXTENDED_SYS_STATE (2 Hz) for the landed state.
                     for (id, interval_us) in [(331u32, us), (32, us), (245, 500_000.0)] {
                         frames.push(encode(header(&mut self.seq), &set_message_interval(sys as u8, comp, id, interval_us)));
                     }
@@ -196,36 +235,45 @@ impl Streamer {
                 if stream_now && !scheduled {
                     self.result.stats.immediate += 1;
                 }
-                let streamed = stream_now;
-                drop(st);
-                let mut ok = true;
-                for f in &frames {
-                    if let Err(e) = self.tx.send(f) {
-                        ok = false;
-                        if self.result.stats.send_errors < 10 {
-                            eprintln!("[px4_bridge] send error: {e}");
+                streamed = stream_now;
+            }
+            let finished = st.machine.finished;
+            log.extend(st.machine.take_log());
+            drop(st);
+            // Outside the lock: the sends and the log.
+            let mut ok = true;
+            for f in &frames {
+                if let Err(e) = self.tx.send(f) {
+                    ok = false;
+                    if self.result.stats.send_errors < 10 {
+                        eprintln!("[px4_bridge] send error: {e}");
+                    }
+                }
+            }
+            let sent_ns = monotonic_ns();
+            for line in log.drain(..) {
+                eprintln!("{line}");
+            }
+            if streamed {
+                if ok {
+                    self.result.stats.record(sent_ns);
+                } else {
+                    self.result.stats.send_errors += 1;
+                }
+                if let Some((seq, published_ns)) = carried {
+                    if self.last_flown != Some(seq) {
+                        self.last_flown = Some(seq);
+                        self.result.commands_flown += 1;
+                        if self.following_since_ns.is_some_and(|t| published_ns >= t) {
+                            self.result.latency.record(sent_ns.saturating_sub(published_ns) as f64 * 1e-3);
                         }
                     }
                 }
-                let sent_ns = monotonic_ns();
-                if streamed {
-                    if ok {
-                        self.result.stats.record(sent_ns);
-                    } else {
-                        self.result.stats.send_errors += 1;
-                    }
-                    if let Some((seq, published_ns)) = carried {
-                        if self.last_flown != Some(seq) {
-                            self.last_flown = Some(seq);
-                            self.result.commands_flown += 1;
-                            if self.following_since_ns.is_some_and(|t| published_ns >= t) {
-                                self.result.latency.record(sent_ns.saturating_sub(published_ns) as f64 * 1e-3);
-                            }
-                        }
-                    }
-                }
-            } else {
-                drop(st);
+            }
+            if finished {
+                shared.stop.store(true, Ordering::Relaxed);
+                shared.wake.notify_all();
+                return self.result;
             }
             if scheduled {
                 next += period;
@@ -237,22 +285,25 @@ impl Streamer {
         }
     }
 
-    /// The setpoint for now: along the plan when there is one to fly, else the hold.
+    /// The setpoint for now: along the plan when there is one to fly (its feed-forward within
+    /// the vehicle's limits), else the braking hold; clamped into the bounds and above the floor.
     fn choose(&mut self, st: &mut State, now: u64) -> Chosen {
         let vehicle = st.vehicle;
+        let limits = st.machine.limits;
         let yaw_now = vehicle.and_then(|v| v.yaw);
         let held_yaw = *self.held_yaw.get_or_insert(yaw_now.unwrap_or(0.0));
+        st.tracking_error_m = None;
+        let mut chosen = None;
         if st.machine.following_plan() {
             self.following_since_ns.get_or_insert(now);
             let latest = st.published.back().copied();
             let command = st.command.as_ref().map(|(c, _)| c);
             match plan_to_fly(now, latest.as_ref(), command, self.cfg.deadline_offset_ns) {
                 Ok(c) => {
-                    let state = st.published_state(c.state_sequence).copied();
-                    if let Some(s) = state {
+                    if let Some(s) = st.published_state(c.state_sequence).copied() {
                         let n = c.horizon as usize;
                         let tau = now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-9;
-                        let k = along_plan(
+                        let mut k = along_plan(
                             s.position,
                             s.velocity,
                             &c.planned_positions[..n],
@@ -260,10 +311,13 @@ impl Streamer {
                             self.cfg.plan_dt_s,
                             tau,
                         );
+                        if limits.is_some_and(|l| l.clamp_feed_forward(&mut k)) {
+                            self.result.feed_forward_clamped += 1;
+                        }
                         let yaw = yaw_towards_objects(k.position, &st.objects, held_yaw);
                         self.hold = None;
                         self.held_yaw = Some(yaw);
-                        return Chosen { kinematic: k, yaw, command: Some((c.sequence, c.monotonic_ns)) };
+                        chosen = Some(Chosen { kinematic: k, yaw, command: Some((c.sequence, c.monotonic_ns)) });
                     }
                 }
                 Err(true) => {
@@ -276,12 +330,30 @@ impl Streamer {
                 Err(false) => {}
             }
         }
-        // A hold where the vehicle is now (latched, so that the hold does not drift with it).
-        let (k, yaw) = *self.hold.get_or_insert_with(|| {
-            let p = vehicle.map_or([0.0; 3], |v| v.position);
-            (Kinematic::hold(p), held_yaw)
+        let mut c = chosen.unwrap_or_else(|| {
+            // A hold: braking from the vehicle's state when it began (latched, so that the hold
+            // does not drift with the vehicle), re-latched when the machine asks (an EKF reset).
+            let epoch = st.machine.hold_epoch;
+            if self.hold.is_none_or(|(_, _, e)| e != epoch) {
+                let (p, v) = vehicle.map_or(([0.0; 3], [0.0; 3]), |v| (v.position, v.velocity));
+                let a_h = limits.map_or(FALLBACK_BRAKE_MPS2, |l| l.brake_decel());
+                let a_v = a_h.min(VERTICAL_BRAKE_MPS2);
+                self.hold = Some((Brake::new(p, v, now, a_h, a_v), held_yaw, epoch));
+            }
+            let (brake, yaw, _) = self.hold.expect("latched above");
+            Chosen { kinematic: brake.at(now), yaw, command: None }
         });
-        Chosen { kinematic: k, yaw, command: None }
+        if self.cfg.geometry.clamp(&mut c.kinematic.position) {
+            self.result.setpoints_clamped += 1;
+        }
+        if c.command.is_some() {
+            if let Some(v) = vehicle {
+                let e = (0..3).map(|i| (v.position[i] - c.kinematic.position[i]).powi(2)).sum::<f64>().sqrt();
+                st.tracking_error_m = Some(e);
+                self.result.largest_tracking_error_m = self.result.largest_tracking_error_m.max(e);
+            }
+        }
+        c
     }
 
     fn setpoint_message(&self, c: &Chosen, target_system: u8, target_component: u8, time_boot_ms: u32) -> MavMessage {
@@ -372,6 +444,17 @@ fn command_for(a: Action, target_system: u8, target_component: u8) -> MavMessage
             [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
             attempt.saturating_sub(1).min(255) as u8,
         ),
+        // Every parameter NaN, as MAVSDK's `takeoff_async_px4` sends it (its unset params are
+        // NaN): PX4 climbs to MIS_TAKEOFF_ALT above home, keeps its heading and position.
+        Action::Takeoff { attempt } => command_long(
+            target_system,
+            target_component,
+            mav::MavCmd::MAV_CMD_NAV_TAKEOFF,
+            [f32::NAN; 7],
+            attempt.saturating_sub(1).min(255) as u8,
+        ),
+        Action::ParamRead { name } => crate::params::request_read(target_system, target_component, name),
+        Action::ParamSet { name, value } => crate::params::set_real(target_system, target_component, name, value),
     }
 }
 

@@ -44,7 +44,8 @@ fn takes_over_from_loiter_without_a_jump_and_streams_steadily_without_any_comman
     wait_log(&dir, "bridge", "offboard: OFFBOARD", 10 * S);
     // The measurement window: 6 s in OFFBOARD with no planner at all.
     std::thread::sleep(6 * S);
-    stop(&mut bridge, 5 * S);
+    // The hand-back: AUTO.LOITER asked for, streamed until the mock's HEARTBEAT (1 Hz) shows it.
+    stop(&mut bridge, 10 * S);
     stop(&mut mock, 5 * S);
     let b = read_json(&br);
     let m = read_json(&mr);
@@ -61,8 +62,10 @@ fn takes_over_from_loiter_without_a_jump_and_streams_steadily_without_any_comman
     assert!(f(&b, &["setpoint_stream", "gaps_over_100ms"]) <= STREAM_GAPS_OVER_100MS);
     assert!(f(&m, &["setpoints", "offboard_rate_hz"]) >= STREAM_MIN_RATE_HZ, "the mock's view of the rate");
     assert!(f(&m, &["setpoints", "offboard_largest_gap_ms"]) <= STREAM_LARGEST_GAP_MS, "the mock's view of the largest gap");
-    assert!(m["failsafes"].as_array().unwrap().is_empty(), "{}", m["failsafes"]);
-    assert_eq!(b["final_phase"], "offboard");
+    assert!(m["failsafes"].as_array().unwrap().is_empty(), "handed back, not left to PX4's failsafe: {}", m["failsafes"]);
+    assert_eq!(b["final_phase"], "handed_back");
+    assert_eq!(b["handback"]["outcome"], "out_of_offboard", "{}", b["handback"]);
+    assert_eq!(m["final_mode"], "AUTO.LOITER");
     assert_eq!(f(&b, &["commands_received"]), 0.0);
     // No jump: the vehicle stays where it loitered.
     let s = samples(&m);
@@ -206,7 +209,8 @@ fn ten_percent_loss_and_50_ms_jitter_complete_without_a_failsafe() {
     });
     eprintln!("goal reached {:.1} s after OFFBOARD", t.as_secs_f64());
     drop(planner);
-    stop(&mut bridge, 5 * S);
+    // The hand-back over the lossy link: the LOITER request is resent each second.
+    stop(&mut bridge, 10 * S);
     stop(&mut mock, 5 * S);
     let b = read_json(&br);
     let m = read_json(&mr);
@@ -215,21 +219,19 @@ fn ten_percent_loss_and_50_ms_jitter_complete_without_a_failsafe() {
     assert!(m["failsafes"].as_array().unwrap().is_empty(), "{}", m["failsafes"]);
     assert!(b["failsafes"].as_array().unwrap().is_empty(), "{}", b["failsafes"]);
     assert!(f(&m, &["link", "lost_in"]) > 0.0 && f(&m, &["link", "lost_out"]) > 0.0, "faults were injected");
-    assert_eq!(m["final_mode"], "OFFBOARD");
+    assert_eq!(m["final_mode"], "AUTO.LOITER", "handed back at the stop");
 }
 
 #[test]
-fn arms_only_when_asked() {
+fn on_the_ground_without_arm_the_bridge_refuses_the_takeover() {
     let _g = serial();
     let _clean = PrefixCleanup(prefix("no_arm"));
-    let _clean_arm = PrefixCleanup(prefix("arm"));
-    // Without --arm: the bridge primes, says it waits for the operator, and never asks for OFFBOARD.
     let dir = scratch("no_arm");
     let port = free_port();
     let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
     let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix("no_arm"), &br, &[]), &dir, "bridge");
     let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &["--disarmed"]), &dir, "mock");
-    wait_log(&dir, "bridge", "waiting for the operator to arm", 10 * S);
+    wait_log(&dir, "bridge", "--arm was not given", 10 * S);
     // The window in which a bridge that arms on its own would do it.
     std::thread::sleep(3 * S);
     stop(&mut bridge, 5 * S);
@@ -238,20 +240,30 @@ fn arms_only_when_asked() {
     assert_eq!(m["arm_requests"], 0);
     assert!(m["mode_requests"].as_array().unwrap().is_empty());
     assert_eq!(m["armed"], false);
+    let b = read_json(&br);
+    assert_eq!(b["takeover_refusal"]["kind"], "on_the_ground", "{}", b["takeover_refusal"]);
+}
 
-    // With --arm: armed, then OFFBOARD.
+/// Needs the new mock (PARAM_SET answered with PARAM_VALUE, MAV_CMD_NAV_TAKEOFF flown): today's
+/// mock answers neither, so the bridge gives up at MIS_TAKEOFF_ALT.
+#[test]
+#[ignore = "needs the new mock_px4: PARAM_SET MIS_TAKEOFF_ALT and MAV_CMD_NAV_TAKEOFF"]
+fn arm_takes_off_to_the_start_then_takes_over() {
+    let _g = serial();
+    let _clean_arm = PrefixCleanup(prefix("arm"));
     let dir = scratch("arm");
     let port = free_port();
     let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
     let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix("arm"), &br, &["--arm", "--planner-loss-s", "60"]), &dir, "bridge");
     let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &["--disarmed"]), &dir, "mock");
-    wait_log(&dir, "mock", "-> OFFBOARD", 10 * S);
-    stop(&mut bridge, 5 * S);
+    wait_log(&dir, "mock", "-> OFFBOARD", 60 * S);
+    stop(&mut bridge, 10 * S);
     stop(&mut mock, 5 * S);
     let m = read_json(&mr);
     assert_eq!(m["arm_requests"], 1);
-    assert_eq!(m["armed"], true);
     let b = read_json(&br);
+    let kinds: Vec<&str> = b["events"].as_array().unwrap().iter().filter_map(|e| e["kind"].as_str()).collect();
+    assert!(kinds.contains(&"takeoff"), "{kinds:?}");
     eprintln!("with --arm: first HEARTBEAT -> OFFBOARD ack {} s", b["first_heartbeat_to_offboard_ack_s"]);
 }
 

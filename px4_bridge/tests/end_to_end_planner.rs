@@ -20,6 +20,8 @@ const S: Duration = Duration::from_secs(1);
 /// `scenarios/paper-fig5.toml`: the cube, and the start (PX4's home is 10 m below it).
 const CUBE: WireBox = WireBox { min: [225.0, 180.0, 0.0], max: [285.0, 240.0, 60.0] };
 const ORIGIN: &str = "60,230,0";
+/// `scenarios/paper-fig5.toml`'s `[bounds]`.
+const BOUNDS: &str = "0,0,0,600,400,120";
 
 fn planner_bin() -> std::path::PathBuf {
     let p = bridge_bin().with_file_name("planner");
@@ -91,7 +93,12 @@ fn run(name: &str, planner_extra: &[&str], until_done: bool, window: Duration) {
     let (br, mr, pr) = (dir.join("bridge.json"), dir.join("mock.json"), dir.join("planner.json"));
     let mapper = Mapper::start(&prefix);
     // Real time: a tick is the scenario's dT = 1 s.
-    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--origin", ORIGIN, "--tick-ms", "1000"]), &dir, "bridge");
+    let mut bridge = spawn(
+        &bridge_bin(),
+        &bridge_args(port, &prefix, &br, &["--origin", ORIGIN, "--start", "60,230,10", "--bounds", BOUNDS, "--tick-ms", "1000"]),
+        &dir,
+        "bridge",
+    );
     let mut planner_args: Vec<String> =
         ["node", "--scenario", &scenario(), "--prefix", &prefix, "--tick-ms", "1000", "--report", &pr.display().to_string()]
             .iter()
@@ -161,7 +168,12 @@ fn kill_9_of_the_planner_mid_search_holds_then_loiters() {
     let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
     let mapper = Mapper::start(&prefix);
     let listener = TestPlanner::listen(&prefix);
-    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--origin", ORIGIN, "--tick-ms", "1000"]), &dir, "bridge");
+    let mut bridge = spawn(
+        &bridge_bin(),
+        &bridge_args(port, &prefix, &br, &["--origin", ORIGIN, "--start", "60,230,10", "--bounds", BOUNDS, "--tick-ms", "1000"]),
+        &dir,
+        "bridge",
+    );
     let planner_args: Vec<String> =
         ["node", "--scenario", &scenario(), "--prefix", &prefix, "--tick-ms", "1000"].iter().map(|s| s.to_string()).collect();
     let mut planner = spawn(&planner_bin(), &planner_args, &dir, "planner");

@@ -32,8 +32,12 @@ fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
     let prefix = prefix("pymavlink");
     let br = dir.join("bridge.json");
     let listener = TestPlanner::listen(&prefix);
-    let mut bridge =
-        spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--origin", "100,200,0", "--planner-loss-s", "60"]), &dir, "bridge");
+    let mut bridge = spawn(
+        &bridge_bin(),
+        &bridge_args(port, &prefix, &br, &["--origin", "100,200,0", "--start", "97,205,12", "--planner-loss-s", "60"]),
+        &dir,
+        "bridge",
+    );
     wait_log(&dir, "bridge", "ready", 10 * S);
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/pymavlink_peer.py");
     let out = Command::new(&python).arg(&script).arg(port.to_string()).output().unwrap();
@@ -58,4 +62,8 @@ fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
         assert!(d[k].as_u64().unwrap() >= 1, "{k} not counted: {d}");
     }
     assert_eq!(d["decode_errors"], 0);
+    // pymavlink's PARAM_VALUEs are the limits flown.
+    assert_eq!(b["limits"]["source"], "vehicle", "{}", b["limits"]);
+    assert_eq!(b["limits"]["horizontal_speed_max_mps"], 12.0);
+    assert_eq!(b["limits"]["horizontal_accel_max_mps2"], 5.0);
 }

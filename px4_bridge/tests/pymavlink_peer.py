@@ -36,7 +36,9 @@ rx = mavlink2.MAVLink(None)
 rx.robust_parsing = True  # bad CRCs come back as BAD_DATA: counted, and the check fails on any
 
 failures = []
-seen = {"heartbeat": 0, "setpoint": 0, "set_message_interval": 0, "do_set_mode": 0, "bad_data": 0, "other": 0}
+seen = {"heartbeat": 0, "setpoint": 0, "set_message_interval": 0, "do_set_mode": 0, "param_request_read": 0, "bad_data": 0, "other": 0}
+# PX4's defaults of the limits the bridge reads (all REAL32 in PX4).
+PARAMS = {"MPC_XY_VEL_MAX": 12.0, "MPC_Z_VEL_MAX_UP": 3.0, "MPC_Z_VEL_MAX_DN": 1.5, "MPC_TILTMAX_AIR": 45.0, "MPC_ACC_HOR_MAX": 5.0}
 interval_ids = set()
 last_seq = None
 first_setpoint = None
@@ -94,9 +96,11 @@ def handle(m):
         check(m.coordinate_frame == mavlink2.MAV_FRAME_LOCAL_NED, "setpoint frame %d" % m.coordinate_frame)
         check(m.type_mask == mavlink2.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE, "type_mask %d" % m.type_mask)
         check((m.target_system, m.target_component) == (1, 1), "setpoint target %d/%d" % (m.target_system, m.target_component))
-        check(max(abs(m.x - POS_NED[0]), abs(m.y - POS_NED[1]), abs(m.z - POS_NED[2])) < 1e-3,
-              "hold setpoint at %s, expected %s" % ((m.x, m.y, m.z), POS_NED))
-        check(max(abs(m.vx), abs(m.vy), abs(m.vz), abs(m.afx), abs(m.afy), abs(m.afz)) == 0.0, "a hold at rest")
+        # The hold brakes from the 1 m/s the ODOMETRY reports at MPC_ACC_HOR_MAX (5 m/s^2): 0.1 m on.
+        check(max(abs(m.x - POS_NED[0]), abs(m.y - POS_NED[1]), abs(m.z - POS_NED[2])) < 0.15,
+              "hold setpoint at %s, expected within 0.15 m of %s" % ((m.x, m.y, m.z), POS_NED))
+        check(math.hypot(m.vx, m.vy) <= 1.0 + 1e-3 and abs(m.vz) < 1e-6, "a hold brakes from 1 m/s: v %s" % ((m.vx, m.vy, m.vz),))
+        check(math.hypot(m.afx, m.afy) <= 5.0 + 1e-3 and abs(m.afz) < 1e-6, "braking within 5 m/s^2: a %s" % ((m.afx, m.afy, m.afz),))
         check(abs(m.yaw - YAW_NED) < 1e-3, "hold yaw %f, expected %f" % (m.yaw, YAW_NED))
     elif t == "COMMAND_LONG":
         check((m.target_system, m.target_component) == (1, 1), "command target %d/%d" % (m.target_system, m.target_component))
@@ -117,6 +121,15 @@ def handle(m):
                 offboard_at = now
         else:
             check(False, "unexpected COMMAND_LONG %d" % m.command)
+    elif t == "PARAM_REQUEST_READ":
+        seen["param_request_read"] += 1
+        check((m.target_system, m.target_component) == (1, 1), "param target %d/%d" % (m.target_system, m.target_component))
+        check(m.param_index == -1, "PARAM_REQUEST_READ by index %d, expected by id (-1)" % m.param_index)
+        name = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
+        check(name in PARAMS, "unexpected parameter %r" % name)
+        if name in PARAMS:
+            idx = sorted(PARAMS).index(name)
+            sock.sendto(tx.param_value_encode(name.encode(), PARAMS[name], mavlink2.MAV_PARAM_TYPE_REAL32, 900, idx).pack(tx), dest)
     else:
         seen["other"] += 1
 
@@ -130,6 +143,8 @@ while True:
     if now >= next_hb:
         next_hb = now + 1.0
         send(heartbeat())
+        # PX4 sends EXTENDED_SYS_STATE; the bridge takes over only in the air.
+        send(tx.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED, mavlink2.MAV_LANDED_STATE_IN_AIR))
     if now >= next_odo:
         next_odo = now + 1 / 30
         send(odometry())
@@ -154,7 +169,8 @@ while True:
 
 check(seen["heartbeat"] >= 1, "no HEARTBEAT from the bridge")
 check(seen["setpoint"] >= 40, "only %d setpoints" % seen["setpoint"])
-check({331, 32} <= interval_ids, "SET_MESSAGE_INTERVAL for %s" % sorted(interval_ids))
+check({331, 32, 245} <= interval_ids, "SET_MESSAGE_INTERVAL for %s" % sorted(interval_ids))
+check(seen["param_request_read"] >= 5, "only %d PARAM_REQUEST_READ" % seen["param_request_read"])
 check(seen["do_set_mode"] >= 1, "no DO_SET_MODE")
 check(offboard_at is not None, "never asked for OFFBOARD")
 rate = None

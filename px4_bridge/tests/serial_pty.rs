@@ -51,6 +51,8 @@ struct Seen {
     setpoints: u64,
     heartbeats: u64,
     offboard_requested: bool,
+    /// The hand-back's AUTO.LOITER was asked for.
+    loiter_requested: bool,
 }
 
 #[test]
@@ -82,10 +84,13 @@ fn the_bridge_flies_over_a_serial_link() {
             let t0 = Instant::now();
             while !done.load(Ordering::Relaxed) {
                 let now = Instant::now();
-                let offboard = seen.lock().unwrap().offboard_requested;
+                let (offboard, loiter) = {
+                    let s = seen.lock().unwrap();
+                    (s.offboard_requested, s.loiter_requested)
+                };
                 if now >= next_hb {
                     next_hb += S;
-                    let custom_mode = if offboard { 6 << 16 } else { 0x0304_0000 };
+                    let custom_mode = if offboard && !loiter { 6 << 16 } else { 0x0304_0000 };
                     let hb = MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
                         custom_mode,
                         mavtype: mav::MavType::MAV_TYPE_QUADROTOR,
@@ -95,6 +100,12 @@ fn the_bridge_flies_over_a_serial_link() {
                         mavlink_version: 3,
                     });
                     let _ = tx.write_all(&frame(&mut seq, &hb));
+                    // Hovering: the bridge takes over only in the air.
+                    let ess = MavMessage::EXTENDED_SYS_STATE(mav::EXTENDED_SYS_STATE_DATA {
+                        vtol_state: mav::MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+                        landed_state: mav::MavLandedState::MAV_LANDED_STATE_IN_AIR,
+                    });
+                    let _ = tx.write_all(&frame(&mut seq, &ess));
                 }
                 if now >= next_odo {
                     next_odo += Duration::from_millis(33);
@@ -121,7 +132,11 @@ fn the_bridge_flies_over_a_serial_link() {
                             }
                             MavMessage::HEARTBEAT(_) => s.heartbeats += 1,
                             MavMessage::COMMAND_LONG(c) if c.command == mav::MavCmd::MAV_CMD_DO_SET_MODE => {
-                                s.offboard_requested = true;
+                                if c.param2 == 6.0 {
+                                    s.offboard_requested = true;
+                                } else if (c.param2, c.param3) == (4.0, 3.0) {
+                                    s.loiter_requested = true;
+                                }
                                 acks.push(c.command);
                             }
                             _ => {}
@@ -144,13 +159,16 @@ fn the_bridge_flies_over_a_serial_link() {
     };
     wait_log(&dir, "bridge", "offboard: OFFBOARD", 15 * S);
     wait_for("40 setpoints over the serial link", 10 * S, || seen.lock().unwrap().setpoints >= 40);
-    stop(&mut bridge, 5 * S);
+    // The hand-back: AUTO.LOITER asked for, the autopilot's next HEARTBEAT (1 Hz) shows it.
+    stop(&mut bridge, 8 * S);
     done.store(true, Ordering::Relaxed);
     autopilot.join().unwrap();
     let b = read_json(&br);
     eprintln!("serial: stream {} drops {}", b["setpoint_stream"], b["drops"]);
     assert_eq!(b["autopilot_sysid"], 1);
     assert_eq!(b["drops"]["crc_failures"], 0);
+    assert!(seen.lock().unwrap().loiter_requested, "handed back");
+    assert_eq!(b["handback"]["outcome"], "out_of_offboard", "{}", b["handback"]);
     assert!(seen.lock().unwrap().heartbeats >= 1);
     assert!(b["setpoint_stream"]["rate_hz"].as_f64().unwrap() >= STREAM_MIN_RATE_HZ);
     assert!(b["states_published"].as_u64().unwrap() >= 10, "LOCAL_POSITION_NED states over serial");

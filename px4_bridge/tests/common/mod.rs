@@ -12,6 +12,8 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 use interfaces::{monotonic_ns, services, CommandSample, Phase, PlannerStatus, StateSample, LAYOUT_VERSION, MAX_HORIZON};
+use mavlink::dialects::common::{self as mav, MavMessage};
+use mavlink::MavHeader;
 
 /// What the tests hold the bridge's 20 Hz setpoint stream to. They guard against a regression
 /// (a thinned or stalled stream), generously, so that a host that takes a vCPU away for a while
@@ -140,10 +142,28 @@ pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&s).unwrap()
 }
 
+/// The bridge's flags for a test: the given ones, plus defaults for those not given: a 100 ms
+/// tick, the frame of the mock (origin 0,0,0, start at the mock's loiter point 10 m up, a 1 km
+/// box), and limits assumed for an autopilot that does not answer PARAM_REQUEST_READ (today's
+/// mock), after a 1 s wait for the answer.
 pub fn bridge_args(port: u16, prefix: &str, report: &Path, extra: &[&str]) -> Vec<String> {
+    bridge_args_without(port, prefix, report, extra, &[])
+}
+
+/// [`bridge_args`] without the defaults of the flags in `omit`.
+pub fn bridge_args_without(port: u16, prefix: &str, report: &Path, extra: &[&str], omit: &[&str]) -> Vec<String> {
     let mut v: Vec<String> = ["--mavlink", &format!("udpin:127.0.0.1:{port}"), "--prefix", prefix].iter().map(|s| s.to_string()).collect();
-    if !extra.contains(&"--tick-ms") {
-        v.extend(["--tick-ms".to_string(), "100".to_string()]);
+    for (flag, value) in [
+        ("--tick-ms", "100"),
+        ("--origin", "0,0,0"),
+        ("--start", "0,0,10"),
+        ("--bounds", "-500,-500,0,500,500,100"),
+        ("--assume-limits", "15,5,5,45"),
+        ("--param-timeout-s", "1"),
+    ] {
+        if !extra.contains(&flag) && !omit.contains(&flag) {
+            v.extend([flag.to_string(), value.to_string()]);
+        }
     }
     v.push("--report".into());
     v.push(report.display().to_string());
@@ -292,4 +312,201 @@ pub fn samples(mock_report: &serde_json::Value) -> Vec<[f64; 6]> {
 
 pub fn prefix(name: &str) -> String {
     format!("px4t_{name}_{}_", std::process::id())
+}
+
+/// How the scripted autopilot behaves.
+#[derive(Clone, Debug)]
+pub struct PeerConfig {
+    /// HEARTBEAT `custom_mode` at the start (PX4's encoding).
+    pub custom_mode: u32,
+    pub armed: bool,
+    pub landed_state: mav::MavLandedState,
+    /// Answer PARAM_REQUEST_READ with PARAM_VALUE (PX4's defaults of the limits).
+    pub answer_params: bool,
+    /// ODOMETRY position, local NED [m].
+    pub position_ned: [f32; 3],
+    /// How long after a DO_SET_MODE AUTO.LOITER the HEARTBEAT still shows the old mode.
+    pub loiter_delay: Duration,
+}
+
+impl Default for PeerConfig {
+    fn default() -> Self {
+        PeerConfig {
+            custom_mode: LOITER,
+            armed: true,
+            landed_state: mav::MavLandedState::MAV_LANDED_STATE_IN_AIR,
+            answer_params: true,
+            position_ned: [0.0, 0.0, -10.0],
+            loiter_delay: Duration::ZERO,
+        }
+    }
+}
+
+/// PX4's AUTO.LOITER and OFFBOARD in HEARTBEAT `custom_mode`.
+pub const LOITER: u32 = 0x0304_0000;
+pub const OFFBOARD: u32 = 0x0006_0000;
+
+/// PX4's defaults of the limits the bridge reads.
+pub const PX4_PARAMS: [(&str, f32); 5] =
+    [("MPC_XY_VEL_MAX", 12.0), ("MPC_Z_VEL_MAX_UP", 3.0), ("MPC_Z_VEL_MAX_DN", 1.5), ("MPC_TILTMAX_AIR", 45.0), ("MPC_ACC_HOR_MAX", 5.0)];
+
+/// What the scripted autopilot saw and did.
+#[derive(Default, Debug)]
+pub struct PeerLog {
+    /// Receipt of each SET_POSITION_TARGET_LOCAL_NED [CLOCK_MONOTONIC ns].
+    pub setpoints_ns: Vec<u64>,
+    pub param_requests: Vec<String>,
+    /// DO_SET_MODE (main, sub) and its receipt [ns].
+    pub mode_requests: Vec<(u8, u8, u64)>,
+    /// When the HEARTBEAT first showed AUTO.LOITER after a LOITER request [ns].
+    pub loiter_shown_ns: Option<u64>,
+    pub custom_mode: u32,
+}
+
+impl PeerLog {
+    pub fn offboard_requested_ns(&self) -> Option<u64> {
+        self.mode_requests.iter().find(|r| (r.0, r.1) == (6, 0)).map(|r| r.2)
+    }
+    pub fn loiter_requested_ns(&self) -> Option<u64> {
+        self.mode_requests.iter().find(|r| (r.0, r.1) == (4, 3)).map(|r| r.2)
+    }
+}
+
+/// A PX4-like autopilot scripted in the test (system 1, component 1) over real UDP with frames
+/// of the `mavlink` crate: HEARTBEAT 1 Hz, EXTENDED_SYS_STATE 2 Hz, ODOMETRY 30 Hz (LOCAL_NED, at
+/// rest), PARAM_VALUE answers, COMMAND_ACKs addressed to the sender, OFFBOARD at once on request.
+pub struct ScriptedPx4 {
+    pub log: Arc<Mutex<PeerLog>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl ScriptedPx4 {
+    pub fn start(bridge_port: u16, cfg: PeerConfig) -> Self {
+        let log = Arc::new(Mutex::new(PeerLog { custom_mode: cfg.custom_mode, ..Default::default() }));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (l, st) = (log.clone(), stop.clone());
+        let thread = std::thread::spawn(move || {
+            let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+            sock.set_nonblocking(true).unwrap();
+            let dest = format!("127.0.0.1:{bridge_port}");
+            let mut seq = 0u8;
+            let mut send = |m: &MavMessage| {
+                seq = seq.wrapping_add(1);
+                let f = px4_bridge::framing::encode(MavHeader { system_id: 1, component_id: 1, sequence: seq }, m);
+                let _ = sock.send_to(&f, &dest);
+            };
+            let t0 = Instant::now();
+            let (mut next_hb, mut next_ess, mut next_odo) = (t0, t0, t0);
+            let mut loiter_at: Option<Instant> = None;
+            let mut parser = px4_bridge::framing::Parser::new();
+            let mut buf = [0u8; 4096];
+            while !st.load(Ordering::Relaxed) {
+                let now = Instant::now();
+                if loiter_at.is_some_and(|t| now >= t) {
+                    loiter_at = None;
+                    let mut g = l.lock().unwrap();
+                    g.custom_mode = LOITER;
+                    g.loiter_shown_ns = Some(monotonic_ns());
+                    next_hb = now;
+                }
+                let custom_mode = l.lock().unwrap().custom_mode;
+                if now >= next_hb {
+                    next_hb = now + Duration::from_secs(1);
+                    let mut base = mav::MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+                    if cfg.armed {
+                        base |= mav::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+                    }
+                    send(&MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+                        custom_mode,
+                        mavtype: mav::MavType::MAV_TYPE_QUADROTOR,
+                        autopilot: mav::MavAutopilot::MAV_AUTOPILOT_PX4,
+                        base_mode: base,
+                        system_status: mav::MavState::MAV_STATE_ACTIVE,
+                        mavlink_version: 3,
+                    }));
+                }
+                if now >= next_ess {
+                    next_ess = now + Duration::from_millis(500);
+                    send(&MavMessage::EXTENDED_SYS_STATE(mav::EXTENDED_SYS_STATE_DATA {
+                        vtol_state: mav::MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+                        landed_state: cfg.landed_state,
+                    }));
+                }
+                if now >= next_odo {
+                    next_odo = now + Duration::from_millis(33);
+                    let p = cfg.position_ned;
+                    send(&MavMessage::ODOMETRY(mav::ODOMETRY_DATA {
+                        time_usec: t0.elapsed().as_micros() as u64 + 1,
+                        x: p[0],
+                        y: p[1],
+                        z: p[2],
+                        q: [1.0, 0.0, 0.0, 0.0],
+                        pose_covariance: [f32::NAN; 21],
+                        velocity_covariance: [f32::NAN; 21],
+                        frame_id: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+                        child_frame_id: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+                        ..Default::default()
+                    }));
+                }
+                while let Ok((n, _)) = sock.recv_from(&mut buf) {
+                    parser.push(&buf[..n]);
+                    while let Some(f) = parser.next_frame() {
+                        let (sys, comp) = (f.header.system_id as u8, f.header.component_id);
+                        match f.message {
+                            MavMessage::SET_POSITION_TARGET_LOCAL_NED(_) => l.lock().unwrap().setpoints_ns.push(monotonic_ns()),
+                            MavMessage::PARAM_REQUEST_READ(r) => {
+                                let name = px4_bridge::params::param_name(&r.param_id.into());
+                                l.lock().unwrap().param_requests.push(name.clone());
+                                if let Some((i, (_, v))) =
+                                    PX4_PARAMS.iter().enumerate().find(|(_, (n, _))| *n == name).filter(|_| cfg.answer_params)
+                                {
+                                    send(&MavMessage::PARAM_VALUE(mav::PARAM_VALUE_DATA {
+                                        param_value: *v,
+                                        param_count: 900,
+                                        param_index: i as u16,
+                                        param_id: r.param_id,
+                                        param_type: mav::MavParamType::MAV_PARAM_TYPE_REAL32,
+                                    }));
+                                }
+                            }
+                            MavMessage::COMMAND_LONG(c) => {
+                                if c.command == mav::MavCmd::MAV_CMD_DO_SET_MODE {
+                                    let (main, sub) = (c.param2 as u8, c.param3 as u8);
+                                    let mut g = l.lock().unwrap();
+                                    g.mode_requests.push((main, sub, monotonic_ns()));
+                                    if (main, sub) == (6, 0) && g.custom_mode != OFFBOARD {
+                                        g.custom_mode = OFFBOARD;
+                                        next_hb = Instant::now();
+                                    } else if (main, sub) == (4, 3) && loiter_at.is_none() && g.custom_mode != LOITER {
+                                        loiter_at = Some(Instant::now() + cfg.loiter_delay);
+                                    }
+                                }
+                                send(&MavMessage::COMMAND_ACK(mav::COMMAND_ACK_DATA {
+                                    command: c.command,
+                                    result: mav::MavResult::MAV_RESULT_ACCEPTED,
+                                    target_system: sys,
+                                    target_component: comp,
+                                    ..Default::default()
+                                }));
+                            }
+                            _ => {}
+                        }
+                    }
+                    parser.end_of_datagram();
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        });
+        ScriptedPx4 { log, stop, thread: Some(thread) }
+    }
+}
+
+impl Drop for ScriptedPx4 {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }

@@ -24,9 +24,51 @@ pub struct BridgeArgs {
     /// A state's deadline as a fraction of the tick (the planner's --deadline-fraction).
     #[arg(long, default_value_t = 0.8)]
     pub deadline_fraction: f64,
-    /// Scenario (ENU) coordinates of PX4's local origin.
-    #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
-    pub origin: [f64; 3],
+    /// Scenario (ENU) coordinates of PX4's local origin (the EKF origin: where the autopilot's
+    /// local NED frame has its zero). No default: without it the bridge refuses to start (exit 2),
+    /// since a wrong origin flies the whole plan displaced.
+    #[arg(long, value_parser = parse_xyz)]
+    pub origin: Option<[f64; 3]>,
+    /// Scenario (ENU) start of the mission [m]: the vehicle must be within `--start-tolerance-m`
+    /// of it before the bridge takes over; with `--arm` its height above the origin is the takeoff
+    /// altitude. Required.
+    #[arg(long, value_parser = parse_xyz)]
+    pub start: Option<[f64; 3]>,
+    /// Largest distance from `--start` at which the bridge still takes over [m].
+    #[arg(long, default_value_t = 3.0)]
+    pub start_tolerance_m: f64,
+    /// The scenario's box, XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX [m, ENU]: setpoints are clamped into it and
+    /// the vehicle must be inside before the takeover. Required.
+    #[arg(long, value_parser = parse_bounds)]
+    pub bounds: Option<[f64; 6]>,
+    /// Lowest setpoint altitude [m, ENU z] (default: the bounds' ZMIN + 1 m, clear of the ground).
+    #[arg(long)]
+    pub z_floor: Option<f64>,
+    /// Keep-out boxes of the map (objects and obstacles) grown by this much for the takeover check [m].
+    #[arg(long, default_value_t = 1.0)]
+    pub safety_margin: f64,
+    /// Limits used when the autopilot does not answer PARAM_REQUEST_READ: MPC_XY_VEL_MAX,
+    /// MPC_Z_VEL_MAX_UP, MPC_Z_VEL_MAX_DN [m/s] and MPC_TILTMAX_AIR [deg] as XY,UP,DN,TILT_DEG.
+    /// Without it unreadable limits refuse the takeover.
+    #[arg(long, value_parser = parse_assumed_limits)]
+    pub assume_limits: Option<[f64; 4]>,
+    /// How long the parameters are asked for (PARAM_REQUEST_READ, resent every second) [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub param_timeout_s: f64,
+    /// Modes the bridge may take the vehicle over from (comma-separated PX4 names). MANUAL,
+    /// POSCTL, ALTCTL, ACRO, STABILIZED, RATTITUDE, AUTO.RTL, AUTO.LAND and OFFBOARD are refused.
+    #[arg(long, value_delimiter = ',', default_value = "AUTO.LOITER", value_parser = parse_start_mode)]
+    pub takeover_from: Vec<String>,
+    /// At the end (the planner's Done, SIGINT / SIGTERM) the bridge asks for AUTO.LOITER and streams
+    /// the hold until the vehicle is out of OFFBOARD, at most this long [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub handback_timeout_s: f64,
+    /// A distance between the vehicle and the setpoint above this [m] ...
+    #[arg(long, default_value_t = 8.0)]
+    pub max_tracking_error_m: f64,
+    /// ... for longer than this many ticks makes the bridge hold and ask for AUTO.LOITER.
+    #[arg(long, default_value_t = 3)]
+    pub tracking_error_ticks: u32,
     /// Setpoint stream rate [Hz].
     #[arg(long, default_value_t = 20.0)]
     pub setpoint_hz: f64,
@@ -72,6 +114,54 @@ pub struct BridgeArgs {
 }
 
 impl ProcessArgs for BridgeArgs {}
+
+/// PX4 modes a takeover is never allowed from: a pilot flies (MANUAL, POSCTL, ALTCTL, ACRO,
+/// STABILIZED, RATTITUDE), the vehicle is going home or landing (AUTO.RTL, AUTO.LAND: taking it
+/// over would cancel a failsafe's or the operator's decision), or another offboard controller has it.
+pub const NEVER_TAKEOVER_FROM: [&str; 9] =
+    ["MANUAL", "POSCTL", "ALTCTL", "ACRO", "STABILIZED", "RATTITUDE", "AUTO.RTL", "AUTO.LAND", "OFFBOARD"];
+
+/// PX4 modes `--takeover-from` may name (the vehicle flies itself, hovering or on a mission).
+pub const TAKEOVER_MODES: [&str; 5] = ["AUTO.LOITER", "AUTO.MISSION", "AUTO.READY", "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND"];
+
+fn parse_start_mode(s: &str) -> Result<String, String> {
+    let m = s.trim().to_ascii_uppercase();
+    if NEVER_TAKEOVER_FROM.contains(&m.as_str()) {
+        return Err(format!("{m} is never a takeover mode: a pilot, a return or a landing has the vehicle"));
+    }
+    if !TAKEOVER_MODES.contains(&m.as_str()) {
+        return Err(format!("{m:?}: not a PX4 mode the bridge takes over from ({})", TAKEOVER_MODES.join(", ")));
+    }
+    Ok(m)
+}
+
+/// `XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX`, each min below its max.
+pub fn parse_bounds(s: &str) -> Result<[f64; 6], String> {
+    let v = parse_numbers(s)?;
+    match v.as_slice() {
+        [a, b, c, d, e, f] if a < d && b < e && c < f => Ok([*a, *b, *c, *d, *e, *f]),
+        [_, _, _, _, _, _] => Err(format!("{s:?}: each minimum must be below its maximum")),
+        _ => Err(format!("{s:?}: expected XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")),
+    }
+}
+
+/// `XY,UP,DN,TILT_DEG`: three positive speeds [m/s] and a tilt within (0, 89] deg.
+pub fn parse_assumed_limits(s: &str) -> Result<[f64; 4], String> {
+    let v = parse_numbers(s)?;
+    match v.as_slice() {
+        [xy, up, dn, tilt] if *xy > 0.0 && *up > 0.0 && *dn > 0.0 && *tilt > 0.0 && *tilt <= 89.0 => Ok([*xy, *up, *dn, *tilt]),
+        _ => Err(format!("{s:?}: expected XY,UP,DN,TILT_DEG (speeds > 0 m/s, tilt within (0, 89] deg)")),
+    }
+}
+
+fn parse_numbers(s: &str) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}"))).collect::<Result<_, _>>()?;
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(v)
+    } else {
+        Err(format!("{s:?}: not finite"))
+    }
+}
 
 impl Default for BridgeArgs {
     fn default() -> Self {
@@ -171,7 +261,18 @@ mod tests {
         a.tick_ms = 250.0;
         a.plan_dt_s = Some(1.0);
         a.deadline_fraction = 0.7;
-        a.origin = [60.0, 230.5, -1.0];
+        a.origin = Some([60.0, 230.5, -1.0]);
+        a.start = Some([60.0, 230.0, 10.0]);
+        a.start_tolerance_m = 2.5;
+        a.bounds = Some([0.0, 0.0, 0.0, 300.0, 400.0, 80.5]);
+        a.z_floor = Some(2.5);
+        a.safety_margin = 1.5;
+        a.assume_limits = Some([10.0, 3.0, 1.5, 35.0]);
+        a.param_timeout_s = 7.0;
+        a.takeover_from = vec!["AUTO.LOITER".into(), "AUTO.MISSION".into()];
+        a.handback_timeout_s = 9.0;
+        a.max_tracking_error_m = 6.5;
+        a.tracking_error_ticks = 5;
         a.setpoint_hz = 25.0;
         a.planner_loss_s = 2.0;
         a.heartbeat_loss_s = 4.0;
@@ -186,6 +287,23 @@ mod tests {
         a.no_lock_memory = true;
         a.report = Some("b.json".into());
         round_trip(&a);
+    }
+
+    #[test]
+    fn the_bridge_refuses_pilot_and_landing_modes_and_bad_geometry_at_parse_time() {
+        let parse = |extra: &[&str]| BridgeArgs::try_parse_from(std::iter::once("px4_bridge").chain(extra.iter().copied()));
+        assert_eq!(parse(&[]).unwrap().takeover_from, ["AUTO.LOITER"]);
+        assert_eq!(parse(&["--takeover-from", "auto.loiter,AUTO.MISSION"]).unwrap().takeover_from, ["AUTO.LOITER", "AUTO.MISSION"]);
+        for m in NEVER_TAKEOVER_FROM {
+            let e = parse(&["--takeover-from", &format!("AUTO.LOITER,{m}")]).unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{m}");
+        }
+        assert!(parse(&["--takeover-from", "FLYING"]).is_err());
+        assert!(parse(&["--bounds", "0,0,0,10,10"]).is_err());
+        assert!(parse(&["--bounds", "0,0,10,10,10,5"]).is_err(), "zmin above zmax");
+        assert!(parse(&["--assume-limits", "10,3,1,95"]).is_err(), "tilt over 89 deg");
+        assert!(parse(&["--assume-limits", "10,3,1"]).is_err());
+        assert!(parse(&[]).unwrap().origin.is_none(), "the origin has no default");
     }
 
     #[test]

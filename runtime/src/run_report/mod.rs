@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Vec3;
 
+pub mod bridge;
 mod flight_log;
 mod histogram;
 
