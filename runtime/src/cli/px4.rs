@@ -27,22 +27,22 @@ pub struct BridgeArgs {
     /// Scenario (ENU) coordinates of PX4's local origin (the EKF origin: where the autopilot's
     /// local NED frame has its zero). No default: without it the bridge refuses to start (exit 2),
     /// since a wrong origin flies the whole plan displaced.
-    #[arg(long, value_parser = parse_xyz)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_xyz)]
     pub origin: Option<[f64; 3]>,
     /// Scenario (ENU) start of the mission [m]: the vehicle must be within `--start-tolerance-m`
     /// of it before the bridge takes over; with `--arm` its height above the origin is the takeoff
     /// altitude. Required.
-    #[arg(long, value_parser = parse_xyz)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_xyz)]
     pub start: Option<[f64; 3]>,
     /// Largest distance from `--start` at which the bridge still takes over [m].
     #[arg(long, default_value_t = 3.0)]
     pub start_tolerance_m: f64,
     /// The scenario's box, XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX [m, ENU]: setpoints are clamped into it and
     /// the vehicle must be inside before the takeover. Required.
-    #[arg(long, value_parser = parse_bounds)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_bounds)]
     pub bounds: Option<[f64; 6]>,
     /// Lowest setpoint altitude [m, ENU z] (default: the bounds' ZMIN + 1 m, clear of the ground).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub z_floor: Option<f64>,
     /// Keep-out boxes of the map (objects and obstacles) grown by this much for the takeover check [m].
     #[arg(long, default_value_t = 1.0)]
@@ -263,9 +263,13 @@ mod tests {
         a.deadline_fraction = 0.7;
         a.origin = Some([60.0, 230.5, -1.0]);
         a.start = Some([60.0, 230.0, 10.0]);
+        round_trip(&a);
+        // Values that start with a minus sign are values, not flags.
+        a.origin = Some([-60.0, 230.5, -1.0]);
+        a.start = Some([-60.0, 230.0, 10.0]);
         a.start_tolerance_m = 2.5;
-        a.bounds = Some([0.0, 0.0, 0.0, 300.0, 400.0, 80.5]);
-        a.z_floor = Some(2.5);
+        a.bounds = Some([-100.0, 0.0, 0.0, 300.0, 400.0, 80.5]);
+        a.z_floor = Some(-2.5);
         a.safety_margin = 1.5;
         a.assume_limits = Some([10.0, 3.0, 1.5, 35.0]);
         a.param_timeout_s = 7.0;
