@@ -188,9 +188,7 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     let ipc = ipc_result?;
 
     let mut st = shared.lock();
-    for line in st.machine.take_log() {
-        eprintln!("{line}");
-    }
+    let last_lines = st.machine.take_log();
     let m = &st.machine;
     let since_hb = |t: Option<u64>| match (m.first_heartbeat_ns, t) {
         (Some(a), Some(b)) => Some(b.saturating_sub(a) as f64 * 1e-9),
@@ -241,6 +239,9 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
         message_interval_acks: st.message_interval_acks,
     };
     drop(st);
+    for line in last_lines {
+        eprintln!("{line}");
+    }
     let s = &rep.setpoint_stream;
     let handback = rep.handback.as_ref().map_or("no hand-back".to_string(), |h| {
         format!(

@@ -533,10 +533,16 @@ impl ModeMachine {
         }
     }
 
+    /// True if a COMMAND_ACK with these targets answers the bridge (before the autopilot is
+    /// known nothing is ours).
+    pub fn ack_is_ours(&self, target_system: u8, target_component: u8) -> bool {
+        self.own_ids == Some((target_system, target_component))
+    }
+
     /// A COMMAND_ACK; one for another system or component (a GCS's, another companion's) is
     /// counted and ignored.
     pub fn on_ack(&mut self, now_ns: u64, command: u16, result: u8, target_system: u8, target_component: u8) {
-        if self.own_ids.is_some_and(|own| own != (target_system, target_component)) {
+        if !self.ack_is_ours(target_system, target_component) {
             self.acks_for_others += 1;
             return;
         }
@@ -754,7 +760,12 @@ impl ModeMachine {
                 }
             }
             Phase::Priming { since_ns } => {
-                if now_ns.saturating_sub(since_ns) < self.cfg.prime_ns || !alive {
+                if let Some(why) = self.limits_failure.clone() {
+                    self.refuse(now_ns, RefusalKind::LimitsUnreadable, limits_refusal(&why));
+                    return;
+                }
+                // The limits are known and on `sar/vehicle_limits` before the OFFBOARD request.
+                if now_ns.saturating_sub(since_ns) < self.cfg.prime_ns || !alive || self.limits.is_none() || !inp.limits_published {
                     return;
                 }
                 if let Err((kind, reason)) = self.takeover_check(inp) {
@@ -913,11 +924,7 @@ impl ModeMachine {
             return;
         }
         if let Some(why) = self.limits_failure.clone() {
-            let reason = format!(
-                "the vehicle's limits could not be read ({why}); the plan's feed-forward cannot be checked against them: \
-                 no takeover (--assume-limits XY,UP,DN,TILT_DEG flies given ones)"
-            );
-            self.refuse(now_ns, RefusalKind::LimitsUnreadable, reason);
+            self.refuse(now_ns, RefusalKind::LimitsUnreadable, limits_refusal(&why));
             return;
         }
         let since_first = now_ns.saturating_sub(self.first_heartbeat_ns.unwrap_or(now_ns));
@@ -934,7 +941,9 @@ impl ModeMachine {
                 return;
             }
         };
-        if self.limits.is_none() || inp.position.is_none() || !inp.limits_published {
+        // The limits may still be on their way: priming waits for them at its end, so that
+        // a slow parameter answer does not add to the time to OFFBOARD.
+        if inp.position.is_none() {
             return;
         }
         let mode = self.mode.unwrap_or(Px4Mode { main: 0, sub: 0 });
@@ -946,6 +955,10 @@ impl ModeMachine {
             }
         } else if landed == LANDED_ON_GROUND {
             if self.cfg.arm {
+                // Never launch a vehicle the bridge may not take over: the limits first.
+                if self.limits.is_none() {
+                    return;
+                }
                 let h = self.cfg.takeoff_altitude_m;
                 self.event(now_ns, EventKind::Takeoff, format!("on the ground with --arm: PARAM_SET {TAKEOFF_ALT_PARAM} {h} m"));
                 self.phase = Phase::SettingTakeoffAltitude { attempt: 1, sent_ns: now_ns };
@@ -1011,6 +1024,13 @@ impl ModeMachine {
             Phase::GaveUp { .. } => FinalPhase::GaveUp,
         }
     }
+}
+
+fn limits_refusal(why: &str) -> String {
+    format!(
+        "the vehicle's limits could not be read ({why}); the plan's feed-forward cannot be checked against them: \
+         no takeover (--assume-limits XY,UP,DN,TILT_DEG flies given ones)"
+    )
 }
 
 #[cfg(test)]

@@ -157,7 +157,9 @@ impl VehicleLink {
             },
             MavMessage::COMMAND_ACK(a) => {
                 let command = a.command as u32 as u16;
-                if command == mav::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as u32 as u16 {
+                if command == mav::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as u32 as u16
+                    && st.machine.ack_is_ours(a.target_system, a.target_component)
+                {
                     st.message_interval_acks += 1;
                 }
                 st.machine.on_ack(now, command, a.result as u32 as u8, a.target_system, a.target_component);

@@ -116,12 +116,15 @@ fn unreadable_limits_refuse_the_takeover_and_say_why() {
     wait_log(&dir, "bridge", "ready", 10 * S);
     let peer = ScriptedPx4::start(port, PeerConfig { answer_params: false, ..Default::default() });
     wait_log(&dir, "bridge", "takeover_refused", 10 * S);
+    let refused_ns = monotonic_ns();
     // The window in which a bridge that flies without limits would ask for OFFBOARD.
     std::thread::sleep(3 * S);
     stop(&mut bridge, 10 * S);
     let log = peer.log.lock().unwrap();
     assert!(log.mode_requests.is_empty(), "{:?}", log.mode_requests);
-    assert!(log.setpoints_ns.is_empty(), "{} setpoints", log.setpoints_ns.len());
+    // The priming hold (ignored by PX4 outside OFFBOARD) stops with the refusal.
+    let after = log.setpoints_ns.iter().filter(|t| **t > refused_ns + 200_000_000).count();
+    assert_eq!(after, 0, "{after} setpoints after the refusal");
     assert!(log.param_requests.len() >= 10, "asked again: {:?}", log.param_requests);
     let text = common::log(&dir, "bridge");
     assert!(text.contains("limits could not be read") && text.contains("--assume-limits"), "{text}");

@@ -104,8 +104,7 @@ fn reads_the_limits_primes_one_second_then_asks_and_follows_on_ack() {
     r.m.on_extended_sys_state(150 * MS, LANDED_IN_AIR);
     r.step(160 * MS);
     assert_eq!(r.m.limits.map(|l| (l.source, l.xy_speed, l.acc_hor)), Some((interfaces::LimitsSource::Vehicle, 12.0, Some(5.0))));
-    r.step(170 * MS);
-    assert_eq!(r.m.phase, Phase::Priming { since_ns: 170 * MS });
+    assert_eq!(r.m.phase, Phase::Priming { since_ns: 160 * MS });
     assert!(r.m.streaming(170 * MS) && !r.m.following_plan());
     assert!(r.step(1_100 * MS).is_empty(), "less than 1 s of priming");
     assert_eq!(r.step(1_170 * MS), [Action::SetMode { mode: Px4Mode::OFFBOARD, attempt: 1 }]);
@@ -133,7 +132,9 @@ fn missing_parameters_are_asked_again_and_then_refuse_the_takeover() {
     r.m.on_param_value(10 * MS, "MPC_XY_VEL_MAX", 12.0);
     assert!(r.step(500 * MS).is_empty(), "not resent before a second");
     assert_eq!(r.step(1_000 * MS).len(), 4, "only the four missing ones again");
-    let mut t = 1_000 * MS;
+    assert!(matches!(r.m.phase, Phase::Priming { .. }), "priming meanwhile (PX4 ignores setpoints outside OFFBOARD)");
+    assert_eq!(r.offboard_requests_in(1_050 * MS, 4_900 * MS), 0, "but no OFFBOARD request without the limits");
+    let mut t = 4_900 * MS;
     while t < 6 * S {
         t += 100 * MS;
         r.m.on_heartbeat(t, hb(Px4Mode::LOITER, true));
@@ -507,8 +508,7 @@ fn arm_from_the_ground_sets_the_takeoff_altitude_arms_takes_off_then_takes_over(
     r.step(0);
     r.answer_params(5 * MS);
     r.m.on_extended_sys_state(5 * MS, LANDED_ON_GROUND);
-    r.step(10 * MS);
-    assert_eq!(r.step(20 * MS), [Action::ParamSet { name: TAKEOFF_ALT_PARAM, value: 10.0 }]);
+    assert_eq!(r.step(10 * MS), [Action::ParamSet { name: TAKEOFF_ALT_PARAM, value: 10.0 }], "once the limits are known");
     assert!(!r.m.streaming(20 * MS), "nothing streamed on the ground");
     r.m.on_param_value(30 * MS, TAKEOFF_ALT_PARAM, 10.0);
     assert_eq!(r.step(40 * MS), [Action::Arm { attempt: 1 }]);
