@@ -46,7 +46,9 @@ fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
     let state = listener.view.lock().unwrap().latest;
     let states = listener.view.lock().unwrap().states;
     drop(listener);
-    stop(&mut bridge, 5 * S);
+    // The peer is gone with the vehicle "in OFFBOARD": the hand-back streams the hold for its
+    // 5 s timeout before the bridge exits.
+    stop(&mut bridge, 10 * S);
     assert!(out.status.success(), "pymavlink found problems: {stdout}");
     let b = read_json(&br);
     eprintln!("bridge drops: {}", b["drops"]);
@@ -66,4 +68,5 @@ fn pymavlink_decodes_the_bridge_and_the_bridge_decodes_pymavlink() {
     assert_eq!(b["limits"]["source"], "vehicle", "{}", b["limits"]);
     assert_eq!(b["limits"]["horizontal_speed_max_mps"], 12.0);
     assert_eq!(b["limits"]["horizontal_accel_max_mps2"], 5.0);
+    assert_eq!(b["handback"]["outcome"], "timeout", "{}", b["handback"]);
 }

@@ -96,9 +96,10 @@ def handle(m):
         check(m.coordinate_frame == mavlink2.MAV_FRAME_LOCAL_NED, "setpoint frame %d" % m.coordinate_frame)
         check(m.type_mask == mavlink2.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE, "type_mask %d" % m.type_mask)
         check((m.target_system, m.target_component) == (1, 1), "setpoint target %d/%d" % (m.target_system, m.target_component))
-        # The hold brakes from the 1 m/s the ODOMETRY reports at MPC_ACC_HOR_MAX (5 m/s^2): 0.1 m on.
-        check(max(abs(m.x - POS_NED[0]), abs(m.y - POS_NED[1]), abs(m.z - POS_NED[2])) < 0.15,
-              "hold setpoint at %s, expected within 0.15 m of %s" % ((m.x, m.y, m.z), POS_NED))
+        # The hold brakes from the 1 m/s the ODOMETRY reports: at MPC_ACC_HOR_MAX (5 m/s^2) 0.1 m on,
+        # at the bridge's 2 m/s^2 before the limits are in 0.25 m on.
+        check(max(abs(m.x - POS_NED[0]), abs(m.y - POS_NED[1]), abs(m.z - POS_NED[2])) < 0.26,
+              "hold setpoint at %s, expected within 0.26 m of %s" % ((m.x, m.y, m.z), POS_NED))
         check(math.hypot(m.vx, m.vy) <= 1.0 + 1e-3 and abs(m.vz) < 1e-6, "a hold brakes from 1 m/s: v %s" % ((m.vx, m.vy, m.vz),))
         check(math.hypot(m.afx, m.afy) <= 5.0 + 1e-3 and abs(m.afz) < 1e-6, "braking within 5 m/s^2: a %s" % ((m.afx, m.afy, m.afz),))
         check(abs(m.yaw - YAW_NED) < 1e-3, "hold yaw %f, expected %f" % (m.yaw, YAW_NED))

@@ -573,3 +573,18 @@ fn other_messages_of_the_autopilot_keep_it_alive_without_heartbeats() {
     assert_eq!(r.m.failsafes.len(), 1);
     assert!(r.m.failsafes[0].detail.contains("nothing from the autopilot"), "{}", r.m.failsafes[0].detail);
 }
+
+#[test]
+fn arm_never_launches_without_the_limits() {
+    let mut r = Rig::new(ModeConfig { arm: true, ..Default::default() });
+    r.position = Some([0.0, 0.0, 0.0]);
+    r.m.on_heartbeat(0, hb(Px4Mode::LOITER, false));
+    r.m.on_extended_sys_state(0, LANDED_ON_GROUND);
+    let mut sent = Vec::new();
+    for k in 0..80 {
+        r.m.on_heartbeat(k * 100 * MS, hb(Px4Mode::LOITER, false));
+        sent.extend(r.step(k * 100 * MS).into_iter().filter(|a| !matches!(a, Action::ParamRead { .. })));
+    }
+    assert!(sent.is_empty(), "no PARAM_SET, no arming, no takeoff: {sent:?}");
+    assert!(matches!(r.m.phase, Phase::Refused { kind: RefusalKind::LimitsUnreadable, .. }), "{:?}", r.m.phase);
+}
