@@ -5,11 +5,13 @@
 //!   (`r(d) = 2 d tan(phi/2)`), search cuboids and their coverage.
 //! - [`coverage`]: the camera coverage of a flown path, with occlusion (the summary's `coverage`).
 //! - [`imaging`]: the camera's record of imaged face points, sample by sample (coverage and `V(n)` credit).
+//! - [`limits`]: the motion limits in force (scenario, vehicle, the paper's per-axis box) and their sources.
 //! - [`map`]: wire maps ([`interfaces::MapSample`]) to and from the scenario's boxes.
 //! - [`reveal`]: the mapping stand-in that reveals the ground truth within sensing range.
 
 pub mod coverage;
 pub mod imaging;
+pub mod limits;
 pub mod map;
 pub mod model;
 pub mod reveal;

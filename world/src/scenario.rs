@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::camera::footprint_side;
 use crate::model::cuboids::cuboid_count;
+use crate::model::dynamics::{MotionLimits, GRAVITY};
 use crate::model::geometry::{Aabb, Vec3};
 
 /// A face of an axis-aligned object, named by its outward normal.
@@ -102,6 +103,45 @@ pub struct AgentConfig {
     /// Clearance kept from every obstacle and object box [m].
     #[serde(default = "default_safety_margin")]
     pub safety_margin: f64,
+    /// A multicopter's limits on top of the per-axis `v_max` / `u_max` (not in the paper; absent:
+    /// not limited). Largest horizontal speed, a norm over x and y [m/s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizontal_speed_max: Option<f64>,
+    /// Largest climb rate [m/s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub climb_speed_max: Option<f64>,
+    /// Largest sink rate, positive [m/s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sink_speed_max: Option<f64>,
+    /// Largest tilt [deg], in (0, 90): the horizontal force is at most `m g tan(tilt)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_max_deg: Option<f64>,
+    /// Largest horizontal acceleration `|u_xy| / m` [m/s^2] (with a tilt: the tighter of the two).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizontal_accel_max: Option<f64>,
+}
+
+impl AgentConfig {
+    /// The multicopter limits this `[agent]` states (the tilt as its acceleration `g tan(tilt)`,
+    /// the tighter of it and `horizontal_accel_max`).
+    pub fn motion_limits(&self) -> MotionLimits {
+        let tilt = self.tilt_max_deg.map(tilt_accel);
+        let accel = match (tilt, self.horizontal_accel_max) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        MotionLimits {
+            horizontal_speed: self.horizontal_speed_max,
+            climb_speed: self.climb_speed_max,
+            sink_speed: self.sink_speed_max,
+            horizontal_accel: accel,
+        }
+    }
+}
+
+/// Horizontal acceleration of a tilt [m/s^2]: `g tan(tilt)` (the thrust holds the weight).
+pub fn tilt_accel(tilt_deg: f64) -> f64 {
+    GRAVITY * tilt_deg.to_radians().tan()
 }
 
 fn default_safety_margin() -> f64 {
@@ -387,6 +427,32 @@ fn validate(raw: ScenarioFile, path: &Path) -> Result<Scenario, ScenarioError> {
     if let Some(k) = (0..3).find(|&k| a.start_velocity[k].abs() > a.v_max) {
         return Err(c.fail(format!("agent.start_velocity[{k}]"), format!("exceeds v_max {}: {}", a.v_max, a.start_velocity[k])));
     }
+    for (key, v) in [
+        ("agent.horizontal_speed_max", a.horizontal_speed_max),
+        ("agent.climb_speed_max", a.climb_speed_max),
+        ("agent.sink_speed_max", a.sink_speed_max),
+        ("agent.horizontal_accel_max", a.horizontal_accel_max),
+    ] {
+        if let Some(v) = v {
+            c.positive(key, v)?;
+        }
+    }
+    if let Some(t) = a.tilt_max_deg {
+        c.finite("agent.tilt_max_deg", t)?;
+        if !(t > 0.0 && t < 90.0) {
+            return Err(c.fail("agent.tilt_max_deg", format!("must be in (0, 90) degrees, got {t}")));
+        }
+    }
+    let [vx, vy, vz] = a.start_velocity;
+    if let Some(h) = a.horizontal_speed_max.filter(|h| vx.hypot(vy) > *h) {
+        return Err(c.fail("agent.start_velocity", format!("horizontal speed {} exceeds horizontal_speed_max {h}", vx.hypot(vy))));
+    }
+    if let Some(up) = a.climb_speed_max.filter(|up| vz > *up) {
+        return Err(c.fail("agent.start_velocity[2]", format!("climbs at {vz}, more than climb_speed_max {up}")));
+    }
+    if let Some(dn) = a.sink_speed_max.filter(|dn| -vz > *dn) {
+        return Err(c.fail("agent.start_velocity[2]", format!("sinks at {}, more than sink_speed_max {dn}", -vz)));
+    }
     let fov = c.positive("camera.fov_deg", raw.camera.fov_deg)?;
     if fov >= 180.0 {
         return Err(c.fail("camera.fov_deg", format!("must be < 180, got {fov}")));
@@ -488,9 +554,16 @@ fn validate(raw: ScenarioFile, path: &Path) -> Result<Scenario, ScenarioError> {
 }
 
 impl Scenario {
+    /// This scenario flying `limits` (written into its `[agent]`; see [`crate::limits`]).
+    pub fn with_limits(&self, limits: &crate::limits::LimitsInForce) -> Self {
+        let mut s = self.clone();
+        limits.apply_to(&mut s.agent);
+        s
+    }
+
     pub fn agent_model(&self) -> crate::model::dynamics::AgentModel {
         let a = &self.agent;
-        crate::model::dynamics::AgentModel::new(a.dt, a.mass, a.drag, a.v_max, a.u_max)
+        crate::model::dynamics::AgentModel::new(a.dt, a.mass, a.drag, a.v_max, a.u_max).with_limits(a.motion_limits())
     }
 
     /// Every box the agent must avoid: obstacles and the objects of interest themselves.
