@@ -240,9 +240,27 @@ pub struct NodeArgs {
     /// Test hook: the solver thread panics on its first P2 solve.
     #[arg(long)]
     pub inject_solver_panic: bool,
+    /// Hold every state and start no solve until the vehicle's limits (`sar/vehicle_limits`) have
+    /// arrived; then fly, per limit, the tighter of the scenario's and the vehicle's.
+    #[arg(long)]
+    pub await_vehicle_limits: bool,
+    /// Share of the vehicle's limits planned with, in (0, 1]: PX4's position loop needs the rest
+    /// to correct tracking errors (docs/formulation.md, "Multicopter limits").
+    #[arg(long, default_value_t = crate::pipeline::planner_node::DEFAULT_VEHICLE_LIMIT_FRACTION, value_parser = parse_fraction)]
+    pub vehicle_limit_fraction: f64,
     #[command(flatten)]
     #[serde(flatten)]
     pub plan: PlanFlags,
+}
+
+/// `--vehicle-limit-fraction`: a number in (0, 1].
+fn parse_fraction(text: &str) -> Result<f64, String> {
+    let v: f64 = text.parse().map_err(|e| format!("{text:?}: {e}"))?;
+    if v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be in (0, 1], got {v}"))
+    }
 }
 
 impl NodeArgs {
@@ -262,6 +280,8 @@ impl NodeArgs {
             loop_mission: false,
             inject_solver_failure: false,
             inject_solver_panic: false,
+            await_vehicle_limits: false,
+            vehicle_limit_fraction: crate::pipeline::planner_node::DEFAULT_VEHICLE_LIMIT_FRACTION,
             plan: PlanFlags::default(),
         }
     }

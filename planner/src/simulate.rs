@@ -163,6 +163,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
     facts.unreachable = unreachable_on(&cuboids, core.visits().cuboids(), core.unreachable());
     facts.assessment = assessment_summary(&core);
     facts.map_cuboids = Some(core.visits().len());
+    facts.limits = Some(core.limits().clone());
     if let Some(why) = &core.record.p2_no_solution_reason {
         facts.notes.push(format!("{} search solves gave no usable plan (latest: {why})", core.record.p2_no_solution));
     }

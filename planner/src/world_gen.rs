@@ -120,6 +120,11 @@ pub(crate) fn generate_world_in(seed: u64, objects: usize, obstacles: usize, ass
             start: round3(&start),
             start_velocity: [0.0; 3],
             safety_margin: 1.0,
+            horizontal_speed_max: None,
+            climb_speed_max: None,
+            sink_speed_max: None,
+            tilt_max_deg: None,
+            horizontal_accel_max: None,
         },
         camera: CameraConfig { fov_deg: 60.0 },
         search: SearchConfig {

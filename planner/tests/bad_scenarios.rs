@@ -145,6 +145,46 @@ fn bad_scenarios_exit_2_with_one_readable_line() {
     assert!(failures.is_empty(), "{} problem(s):\n{}", failures.len(), failures.join("\n"));
 }
 
+/// The multicopter keys of `[agent]` (docs/formulation.md, "Multicopter limits"): each refused
+/// when not positive and finite (the tilt also at 90 deg or more), and a start velocity over one
+/// of them refused, each naming the key and the value.
+#[test]
+fn bad_limit_keys_exit_2_with_one_readable_line() {
+    let with = |keys: &str| variant("safety_margin = 1.0\n", &format!("safety_margin = 1.0\n{keys}"));
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        ("horizontal-speed-negative", with("horizontal_speed_max = -9.0\n"), vec!["agent.horizontal_speed_max", "> 0", "-9"]),
+        ("horizontal-speed-nan", with("horizontal_speed_max = nan\n"), vec!["agent.horizontal_speed_max", "finite"]),
+        ("climb-zero", with("climb_speed_max = 0.0\n"), vec!["agent.climb_speed_max", "> 0", "got 0"]),
+        ("climb-inf", with("climb_speed_max = inf\n"), vec!["agent.climb_speed_max", "finite", "inf"]),
+        ("sink-negative", with("sink_speed_max = -1.2\n"), vec!["agent.sink_speed_max", "> 0", "-1.2"]),
+        ("accel-zero", with("horizontal_accel_max = 0.0\n"), vec!["agent.horizontal_accel_max", "> 0"]),
+        ("tilt-90", with("tilt_max_deg = 90.0\n"), vec!["agent.tilt_max_deg", "(0, 90)", "got 90"]),
+        ("tilt-negative", with("tilt_max_deg = -35.0\n"), vec!["agent.tilt_max_deg", "(0, 90)", "-35"]),
+        ("tilt-nan", with("tilt_max_deg = nan\n"), vec!["agent.tilt_max_deg", "finite"]),
+        ("tilt-wrong-type", with("tilt_max_deg = \"steep\"\n"), vec!["agent.tilt_max_deg", "invalid type"]),
+        (
+            "start-faster-than-horizontal",
+            with("horizontal_speed_max = 9.0\nstart_velocity = [7.0, 7.0, 0.0]\n"),
+            vec!["agent.start_velocity", "horizontal speed 9.899", "horizontal_speed_max 9"],
+        ),
+        (
+            "start-climbing-too-fast",
+            with("climb_speed_max = 2.5\nstart_velocity = [0.0, 0.0, 3.0]\n"),
+            vec!["agent.start_velocity[2]", "climbs at 3", "climb_speed_max 2.5"],
+        ),
+        (
+            "start-sinking-too-fast",
+            with("sink_speed_max = 1.2\nstart_velocity = [0.0, 0.0, -2.0]\n"),
+            vec!["agent.start_velocity[2]", "sinks at 2", "sink_speed_max 1.2"],
+        ),
+    ];
+    let mut failures = Vec::new();
+    for (case, text, want) in &cases {
+        failures.extend(check(case, Some(text), want));
+    }
+    assert!(failures.is_empty(), "{} problem(s):\n{}", failures.len(), failures.join("\n"));
+}
+
 #[test]
 fn paper_fig5_unmodified_runs() {
     let dir = case_dir("control");

@@ -44,6 +44,8 @@ fn the_node_command_line_round_trips_with_every_flag_set() {
     a.loop_mission = true;
     a.inject_solver_failure = true;
     a.inject_solver_panic = true;
+    a.await_vehicle_limits = true;
+    a.vehicle_limit_fraction = 0.9;
     a.plan = every_plan_flag();
     let Command::Node(back) = parse(&a.to_argv()).unwrap().command else { panic!("not node") };
     assert_eq!(back, a, "{:?}", a.to_argv());

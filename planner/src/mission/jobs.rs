@@ -14,6 +14,7 @@ use crate::model::dynamics::AgentState;
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
 use crate::search::{Formulation, Mpc, Plan, Unreachable};
+use world::limits::LimitsInForce;
 
 /// (P1) from `state` past `waypoints`, keeping out of `keep_out` (the map in hand, grown).
 #[derive(Clone, Debug)]
@@ -43,6 +44,9 @@ pub enum Job {
     /// estimate's error (targets shrunk, keep-out grown).
     SetMap(Box<MapSample>, EstimateMargins),
     Step(StepJob),
+    /// Fly these limits from now on (the vehicle's arrived before the mission started): the
+    /// worker's scenario takes them and its model goes (the next map job builds it with them).
+    SetLimits(Box<LimitsInForce>),
     Stop,
 }
 
@@ -76,6 +80,8 @@ pub enum Outcome {
     Failed {
         sequence: u64,
     },
+    /// [`Job::SetLimits`] done.
+    LimitsSet,
 }
 
 /// Test hooks of the planner node (`--solve-delay-ms`, `--inject-solver-failure`, `--inject-solver-panic`).
@@ -112,6 +118,12 @@ impl Worker {
             Job::Assess(job) => Some(self.assess(job)),
             Job::SetMap(map, margins) => Some(self.set_map(&map, &margins)),
             Job::Step(job) => Some(self.step(job)),
+            Job::SetLimits(limits) => {
+                self.scenario = self.scenario.with_limits(&limits);
+                self.mpc = None;
+                self.map_version = 0;
+                Some(Outcome::LimitsSet)
+            }
         }
     }
 

@@ -26,7 +26,7 @@ pub mod visits;
 
 pub use world::{map, reveal};
 
-pub use self::core::{Command, MissionCore, MissionEnd, MissionPhase, SolveInfo};
+pub use self::core::{Command, LimitsAfterStart, MissionCore, MissionEnd, MissionPhase, SolveInfo};
 pub use jobs::{AssessJob, Job, Outcome, StepJob, Worker, WorkerHooks};
 pub use map::{map_sample, scenario_on_map};
 pub use options::{OptionsError, PlannerOptions};

@@ -60,6 +60,9 @@ pub struct PlannerOptions {
     pub tick_budget_ms: Option<f64>,
     /// After each P2 MILP, fix its binaries and solve the exact squared objective (a QP).
     pub qp_polish: bool,
+    /// Fly the tighter of the scenario's and the vehicle's limits once a vehicle limits sample
+    /// arrives (the planner node); off in the paper's mode, which flies the scenario's alone.
+    pub vehicle_limits: bool,
 }
 
 /// Length of sweep guidance's lead-in, in steps of full-speed travel (`v_max dT`); tuned on fig5,
@@ -93,6 +96,7 @@ impl Default for PlannerOptions {
             visit_order: VisitOrder::Nearest,
             tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
             qp_polish: false,
+            vehicle_limits: true,
         }
     }
 }
@@ -134,6 +138,9 @@ impl PlannerOptions {
             lead_in: false,
             visit_order: VisitOrder::Nearest,
             tick_budget_ms: None,
+            // The paper's model knows only the per-axis box: the vehicle's limits are not added
+            // (the scenario's `[agent]` limits are, when the file states them).
+            vehicle_limits: false,
             ..Self::default()
         }
     }
@@ -193,6 +200,7 @@ impl PlannerOptions {
             }
         }
         solver.extra.extend(self.highs_options.iter().cloned());
+        let travel = scn.agent_model().axis_speed() * scn.agent.dt;
         MpcSettings {
             horizon: scn.search.horizon,
             weights: scn.search.weights,
@@ -209,8 +217,10 @@ impl PlannerOptions {
             solver,
             guidance_cell: 5.0,
             stall_ticks: 60,
-            sweep_lead_m: if self.sweep { 3.0 * scn.agent.v_max * scn.agent.dt } else { 0.0 },
-            sweep_lead_in_m: if self.sweep && self.lead_in { LEAD_IN_STEPS * scn.agent.v_max * scn.agent.dt } else { 0.0 },
+            // Steps of full-speed travel along an axis: `v_max dT`, or the horizontal limit's when
+            // it is tighter (`AgentModel::axis_speed`; the same numbers without it).
+            sweep_lead_m: if self.sweep { 3.0 * travel } else { 0.0 },
+            sweep_lead_in_m: if self.sweep && self.lead_in { LEAD_IN_STEPS * travel } else { 0.0 },
             visit_order: self.visit_order,
             tick_budget_s: self.tick_budget_ms.map(|ms| 1e-3 * ms),
             qp_polish: self.qp_polish,

@@ -14,6 +14,7 @@ use crate::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchC
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
 use crate::search::Formulation;
+use world::limits::LimitsInForce;
 use world::coverage::{camera_coverage, sample_path, CameraCoverage, CoverageSettings, FaceCoverage, FaceGrid};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -171,6 +172,9 @@ pub struct Summary {
     pub assessment: Option<AssessmentSummary>,
     /// Cuboids that could not be searched, each with the reason.
     pub unreachable: Vec<UnreachableCuboid>,
+    /// The motion limits the planner flew, each with its source (`scenario`, `vehicle`,
+    /// `assumed`, `paper_per_axis`; docs/formulation.md, "Multicopter limits").
+    pub limits: LimitsInForce,
 }
 
 impl Summary {
@@ -236,6 +240,8 @@ pub(crate) struct PlannerFacts {
     pub notes: Vec<String>,
     /// Cuboids on the planner's last map (fewer than the ground truth's: objects never revealed).
     pub map_cuboids: Option<usize>,
+    /// The limits the planner flew (`None`: the scenario's, [`LimitsInForce::of_scenario`]).
+    pub limits: Option<LimitsInForce>,
 }
 
 /// The summary of a mission flown on `scn` (the ground truth) with `cuboids` (its search cuboids).
@@ -347,6 +353,7 @@ pub(crate) fn summarize(
         objective_error_bound: facts.objective_error_bound,
         assessment: facts.assessment.clone(),
         unreachable: facts.unreachable.clone(),
+        limits: facts.limits.clone().unwrap_or_else(|| LimitsInForce::of_scenario(&scn.agent)),
     }
 }
 

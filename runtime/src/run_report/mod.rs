@@ -167,6 +167,10 @@ pub struct PlannerReport {
     pub state_latency: LatencySummary,
     #[serde(default)]
     pub map_latency: LatencySummary,
+    /// The motion limits the planner flew, each with its source: a `world::limits::LimitsInForce`
+    /// as JSON (this crate does not depend on `world`; `serde_json::from_value` reads it back).
+    #[serde(default)]
+    pub limits_in_force: Option<serde_json::Value>,
 }
 
 /// An `f64` that JSON may carry as `null` (serde_json writes NaN and infinities so).

@@ -24,6 +24,7 @@ use crate::model::dynamics::{AgentModel, AgentState};
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::{check_search_cuboids, Scenario};
 use crate::search::{Plan, PlanSource, Unreachable};
+use world::limits::LimitsInForce;
 
 mod assessment_flight;
 mod estimate_input;
@@ -176,7 +177,16 @@ pub struct MissionCore {
     estimate_sigma_m: f64,
     /// Margins of the wire's sigma; the model and the keep-out boxes are built with them.
     margins: EstimateMargins,
+    /// The motion limits flown, with their sources (the scenario's until [`Self::set_limits`]).
+    limits: LimitsInForce,
+    /// The worker has not been told of [`Self::limits`] yet.
+    limits_dirty: bool,
 }
+
+/// Why [`MissionCore::set_limits`] refused new limits.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("the mission has already planned on a state with the limits in force ({0}); new limits apply only before it starts")]
+pub struct LimitsAfterStart(pub String);
 
 impl MissionCore {
     pub fn new(scenario: Scenario, options: PlannerOptions) -> Self {
@@ -225,9 +235,37 @@ impl MissionCore {
             filter: PositionFilter::default(),
             estimate_sigma_m: 0.0,
             margins: EstimateMargins::default(),
+            limits: LimitsInForce::of_scenario(&scenario.agent),
+            limits_dirty: false,
             scenario,
             options,
         }
+    }
+
+    /// The motion limits in force and where each came from.
+    pub fn limits(&self) -> &LimitsInForce {
+        &self.limits
+    }
+
+    /// Flies `limits` from now on (the planner node, once the vehicle's limits arrived): the
+    /// scenario, the agent model (fallback, safety check, braking) and, through
+    /// [`Job::SetLimits`] and a new map job, the worker's P1 and P2 take them, exactly as if the
+    /// scenario had stated them. Refused once the mission has planned on a state: the plan in
+    /// flight, the held plan and the model's pruning were made with the old limits, and swapping
+    /// them mid-flight would cost ticks of fallbacks while the model is rebuilt
+    /// (docs/formulation.md, "Multicopter limits").
+    pub fn set_limits(&mut self, limits: LimitsInForce) -> Result<(), LimitsAfterStart> {
+        if self.latest_state.is_some() {
+            return Err(LimitsAfterStart(self.limits.describe()));
+        }
+        self.scenario = self.scenario.with_limits(&limits);
+        self.agent = self.scenario.agent_model();
+        self.fallback.agent = self.agent;
+        self.limits = limits;
+        self.limits_dirty = true;
+        // A model built on the old limits (or on its way) is rebuilt on the new ones.
+        self.map_dirty |= self.latest_map.is_some();
+        Ok(())
     }
 
     /// P1 re-plans in real time: the solve gets `time_limit_s` and the plan takes over
@@ -453,9 +491,21 @@ impl MissionCore {
         if self.job_out {
             return None;
         }
-        let job = self.assess_job().or_else(|| self.map_job()).or_else(|| self.step_job(step_time_limit_s))?;
+        let job = self
+            .limits_job()
+            .or_else(|| self.assess_job())
+            .or_else(|| self.map_job())
+            .or_else(|| self.step_job(step_time_limit_s))?;
         self.job_out = true;
         Some(job)
+    }
+
+    fn limits_job(&mut self) -> Option<Job> {
+        if !self.limits_dirty {
+            return None;
+        }
+        self.limits_dirty = false;
+        Some(Job::SetLimits(Box::new(self.limits.clone())))
     }
 
     fn map_job(&mut self) -> Option<Job> {
@@ -490,7 +540,7 @@ impl MissionCore {
                 }
                 self.on_stepped(sequence, &plan)
             }
-            Outcome::Skipped { .. } => None,
+            Outcome::Skipped { .. } | Outcome::LimitsSet => None,
             Outcome::Failed { sequence } => {
                 self.record.p2_no_solution += 1;
                 self.record.p2_no_solution_reason = Some("the solver failed without a plan".into());

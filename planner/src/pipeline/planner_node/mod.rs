@@ -16,8 +16,9 @@ use std::time::Duration;
 
 use crossbeam::channel::{unbounded, Sender, TryRecvError};
 use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::validate::{validate_map, validate_state, RejectCounters, SequenceCheck};
-use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, StateSample};
+use interfaces::validate::{validate_limits, validate_map, validate_state, RejectCounters, SequenceCheck};
+use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, StateSample, VehicleLimitsSample};
+use world::limits::LimitsInForce;
 
 use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
 use super::liveness::InputWatch;
@@ -45,7 +46,17 @@ pub struct NodeSettings {
     pub max_time_limit_s: f64,
     /// A P1 re-plan may take this long [s]; the vehicle flies on meanwhile.
     pub replan_time_limit_s: f64,
+    /// Hold every state (no solve) until a valid vehicle limits sample has arrived.
+    pub await_vehicle_limits: bool,
+    /// Share of the vehicle's limits planned with ([`DEFAULT_VEHICLE_LIMIT_FRACTION`]).
+    pub vehicle_limit_fraction: f64,
 }
+
+/// Share of the vehicle's limits the planner flies by default: PX4's position loop adds
+/// `P x error` on top of the planned (feed-forward) velocity and acceleration and caps the sum at
+/// the vehicle's limit, so a plan at 100 % leaves it no authority to correct a tracking error;
+/// 15 % is left for it (a departure, docs/formulation.md, "Multicopter limits").
+pub const DEFAULT_VEHICLE_LIMIT_FRACTION: f64 = 0.85;
 
 impl NodeSettings {
     pub fn new(timing: Timing, scenario: &Scenario) -> Self {
@@ -61,6 +72,8 @@ impl NodeSettings {
             // Five ticks (at least 0.5 s): the vehicle flies on meanwhile, and the re-plan starts
             // from where it will be then, so a longer solve plans from further along the old plan.
             replan_time_limit_s: asm_limit.min((5.0 * timing.tick_ms * 1e-3).max(0.5)),
+            await_vehicle_limits: false,
+            vehicle_limit_fraction: DEFAULT_VEHICLE_LIMIT_FRACTION,
         }
     }
 
@@ -99,6 +112,16 @@ pub struct PlannerNode {
     pub report: PlannerReport,
     /// Where ticks and solves go (the report keeps only counters and summaries).
     pub log: Option<FlightLog>,
+    /// The scenario's limits: a vehicle sample tightens these (not the limits of an earlier sample).
+    scenario_limits: LimitsInForce,
+    /// No valid vehicle limits sample yet while [`NodeSettings::await_vehicle_limits`]: every
+    /// state is held and no job is started.
+    awaiting_limits: bool,
+    /// Vehicle limits samples refused by `validate_limits`.
+    limits_rejects: RejectCounters,
+    /// Vehicle limits samples that would have changed the limits after the mission started.
+    limits_refused_after_start: u64,
+    apply_vehicle_limits: bool,
 }
 
 /// A search solve is declared hung after `factor * time limit + grace`.
@@ -107,9 +130,17 @@ const SOLVER_HANG_GRACE_S: f64 = 2.0;
 
 impl PlannerNode {
     pub fn new(settings: NodeSettings, scenario: Scenario, options: PlannerOptions, jobs: Sender<Job>) -> Self {
+        let apply_vehicle_limits = options.vehicle_limits;
         let mut mission = MissionCore::new(scenario.clone(), options);
         mission.set_replan_timing(settings.replan_lookahead(), settings.replan_time_limit_s);
+        let scenario_limits = mission.limits().clone();
+        let report = PlannerReport { limits_in_force: serde_json::to_value(&scenario_limits).ok(), ..Default::default() };
         Self {
+            awaiting_limits: settings.await_vehicle_limits,
+            scenario_limits,
+            limits_rejects: RejectCounters::default(),
+            limits_refused_after_start: 0,
+            apply_vehicle_limits,
             settings,
             scenario_name: scenario.name.clone(),
             mission,
@@ -120,8 +151,54 @@ impl PlannerNode {
             build_estimate_ms: 10.0,
             last_time_limit_ms: 0.0,
             checkpointed: None,
-            report: PlannerReport::default(),
+            report,
             log: None,
+        }
+    }
+
+    /// Whether the node still holds for the vehicle's limits (`--await-vehicle-limits`).
+    pub fn awaiting_vehicle_limits(&self) -> bool {
+        self.awaiting_limits
+    }
+
+    /// A vehicle limits sample (validated here, rejections counted under `vehicle_limits`). Before
+    /// the mission has planned on a state, the limits in force become, per limit, the tighter of
+    /// the scenario's and the vehicle's scaled by [`NodeSettings::vehicle_limit_fraction`], and the
+    /// mission core is reconfigured with them ([`MissionCore::set_limits`], the path `simulate`'s
+    /// scenario limits take). Afterwards a sample that would change them is refused and counted
+    /// (`rejected["vehicle_limits"]["after_start"]`): see [`MissionCore::set_limits`] for why.
+    pub fn on_vehicle_limits(&mut self, s: &VehicleLimitsSample, now_ns: u64) {
+        if let Err(r) = validate_limits(s, now_ns) {
+            self.limits_rejects.record("planner", "vehicle_limits", r);
+            return;
+        }
+        if !self.apply_vehicle_limits {
+            if self.awaiting_limits {
+                eprintln!("[planner] vehicle limits received; the paper's mode flies the scenario's limits only");
+            }
+            self.awaiting_limits = false;
+            return;
+        }
+        let limits = self.scenario_limits.tightened_by(s, self.settings.vehicle_limit_fraction);
+        if limits == *self.mission.limits() {
+            // The same sample again (history, a republishing driver): nothing changes.
+            self.awaiting_limits = false;
+            return;
+        }
+        match self.mission.set_limits(limits) {
+            Ok(()) => {
+                eprintln!("[planner] limits in force: {}", self.mission.limits().describe());
+                self.report.limits_in_force = serde_json::to_value(self.mission.limits()).ok();
+                self.awaiting_limits = false;
+                self.dispatch(now_ns);
+            }
+            Err(e) => {
+                self.limits_refused_after_start += 1;
+                if self.limits_refused_after_start <= 10 {
+                    eprintln!("[planner] vehicle limits sample refused: {e}");
+                }
+                self.report.rejected.entry("vehicle_limits".into()).or_default().insert("after_start".into(), self.limits_refused_after_start);
+            }
         }
     }
 
@@ -230,6 +307,11 @@ impl PlannerNode {
             let c = self.mission.hold(s.sequence, &state, FallbackCause::StaleState);
             return self.answer(c);
         }
+        if self.awaiting_limits {
+            // As while P1 is prepared: hold, plan nothing (the mission has not started).
+            let c = self.mission.hold(s.sequence, &state, FallbackCause::Preparing);
+            return self.answer(c);
+        }
         if let Some(c) = self.mission.on_measured_state(s.sequence, state, s.position_sigma_m) {
             self.answer(c);
         }
@@ -252,6 +334,10 @@ impl PlannerNode {
     /// Starts the mission's next job if the solver is idle, with the HiGHS time limit left
     /// before the pending state's deadline.
     fn dispatch(&mut self, now_ns: u64) {
+        if self.awaiting_limits {
+            // No model is built and no solve started before the limits are known.
+            return;
+        }
         let limit = self.pending.filter(|p| !p.answered && !p.solve_sent).and_then(|p| {
             let publish_at = p.deadline_ns.saturating_sub(self.settings.publish_margin_ns);
             let left_s = publish_at.saturating_sub(now_ns) as f64 * 1e-9 - self.build_estimate_ms * 1e-3;
@@ -466,6 +552,11 @@ impl PlannerNode {
             });
         }
         self.report.unsafe_brakes = r.unsafe_brakes;
+        self.report.limits_in_force = serde_json::to_value(self.mission.limits()).ok();
+        for (reason, n) in self.limits_rejects.nonzero() {
+            // Set, not added: finish may run more than once.
+            self.report.rejected.entry("vehicle_limits".into()).or_default().insert(reason.as_str().into(), n);
+        }
         self.report.no_solution_reason = r.p2_no_solution_reason.clone();
         if self.report.end.is_empty() {
             self.report.end = self.mission.end().map_or("interrupted", |e| e.as_str()).into();

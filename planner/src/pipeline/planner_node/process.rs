@@ -45,7 +45,9 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     let prefix = &a.prefix;
     let timing = Timing::checked(a.tick_ms, a.deadline_fraction)?;
     let report_path = a.report.clone();
-    let settings = NodeSettings::new(timing, &scenario);
+    let mut settings = NodeSettings::new(timing, &scenario);
+    settings.await_vehicle_limits = a.await_vehicle_limits;
+    settings.vehicle_limit_fraction = a.vehicle_limit_fraction;
     let options = a.plan.options()?;
     let (solve_delay_ms, inject_failure, inject_panic) = (a.solve_delay_ms, a.inject_solver_failure, a.inject_solver_panic);
     let solver_cpus = crate::pipeline::realtime::parse_cpu_list("--solver-cpus", &a.solver_cpus)?;
@@ -62,8 +64,11 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     let state_topic = services::state(&node)?;
     let map_topic = services::map(&node)?;
     let command_topic = services::command(&node)?;
+    let limits_topic = services::vehicle_limits(&node)?;
     // The state subscriber last: the estimator starts its clock once it sees it.
     let map_rx = map_topic.receiver()?;
+    // History 1: the driver's one sample reaches this subscriber even when published before it.
+    let limits_rx = limits_topic.receiver()?;
     let command_tx = command_topic.sender()?;
     let state_rx = state_topic.receiver()?;
 
@@ -105,6 +110,7 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
     let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
     let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
+    let _g5 = waitset.attach_notification(limits_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
     let waiter = crate::pipeline::wait::Waiter::new(a.wake.mode())?;
     let _g4 = waiter.attach(&waitset)?;
     let answer_immediately = a.answer_immediately;
@@ -115,6 +121,9 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     let mut state_seq = SequenceCheck::default();
     let mut command_sequence = 0u64;
     eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
+    if a.await_vehicle_limits {
+        eprintln!("[planner] holding until the vehicle's limits arrive on {}", services::VEHICLE_LIMITS);
+    }
     let mut fatal: Option<NodeError> = None;
     'run: loop {
         let now = monotonic_ns();
@@ -146,6 +155,12 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
             fatal = Some(NodeError::Solver(e));
             break 'run;
         }
+        // Before the states: a sample that arrived with a state applies to it.
+        limits_rx.drain(|l| {
+            if !answer_immediately {
+                planner.on_vehicle_limits(&l, monotonic_ns());
+            }
+        })?;
         map_rx.drain(|m| {
             let now = monotonic_ns();
             match validate_map(&m, now) {

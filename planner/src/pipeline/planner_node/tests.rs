@@ -153,3 +153,136 @@ fn a_map_needing_too_many_search_cuboids_is_refused_counted_and_reported_once() 
     assert_eq!(node.mission.map_version(), 2);
     assert_eq!(node.report.rejected["map"]["too_many_search_cuboids"], 2);
 }
+
+/// fig5 as shipped (no multicopter limits in the file), its node holding for the vehicle's limits,
+/// and an in-process worker that runs the node's jobs with real HiGHS solves.
+fn awaiting_fig5(options: PlannerOptions) -> (PlannerNode, Receiver<Job>, crate::mission::Worker, Scenario) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-fig5.toml");
+    let scn = Scenario::load(&path).expect("fig5");
+    let (tx, rx) = unbounded();
+    let mut settings = NodeSettings::new(Timing { tick_ms: 100.0, deadline_fraction: 0.8 }, &scn);
+    settings.await_vehicle_limits = true;
+    let worker = crate::mission::Worker::new(scn.clone(), options.clone(), crate::mission::WorkerHooks::default());
+    (PlannerNode::new(settings, scn.clone(), options, tx), rx, worker, scn)
+}
+
+fn fig5_state(sequence: u64, t: u64, scn: &Scenario) -> StateSample {
+    StateSample { position: scn.agent.start, velocity: [1.0, 0.0, 0.0], ..state(sequence, t) }
+}
+
+/// The PX4 bridge's sample: 8 m/s horizontal, 2 m/s climb, 1 m/s sink, 30 deg tilt.
+fn vehicle_limits(t: u64) -> VehicleLimitsSample {
+    use interfaces::{limit_bits, LimitsSource};
+    VehicleLimitsSample {
+        layout_version: LAYOUT_VERSION,
+        source: LimitsSource::Vehicle as u32,
+        monotonic_ns: t,
+        known_mask: limit_bits::HORIZONTAL_SPEED | limit_bits::CLIMB_SPEED | limit_bits::SINK_SPEED | limit_bits::TILT,
+        horizontal_speed_max_mps: 8.0,
+        climb_speed_max_mps: 2.0,
+        sink_speed_max_mps: 1.0,
+        tilt_max_deg: 30.0,
+        ..Default::default()
+    }
+}
+
+/// Runs every job the node asks for on the worker (a P2 solve with a generous time limit, so the
+/// plan is HiGHS' and not a fallback) and hands the outcomes back at `now`.
+fn run_jobs(node: &mut PlannerNode, jobs: &Receiver<Job>, worker: &mut crate::mission::Worker, now: u64) -> Vec<&'static str> {
+    let mut ran = Vec::new();
+    while let Ok(job) = jobs.try_recv() {
+        ran.push(match &job {
+            Job::SetLimits(_) => "limits",
+            Job::SetMap(..) => "map",
+            Job::Step(_) => "step",
+            Job::Assess(_) => "assess",
+            Job::Stop => "stop",
+        });
+        let job = match job {
+            Job::Step(mut j) => {
+                j.time_limit_s = 10.0;
+                Job::Step(j)
+            }
+            other => other,
+        };
+        if let Some(outcome) = worker.run(job) {
+            node.on_outcome(outcome, now);
+        }
+    }
+    ran
+}
+
+#[test]
+fn the_node_holds_until_the_vehicle_limits_arrive_then_plans_within_the_tighter_limits() {
+    use crate::mission::map_sample;
+    use world::limits::LimitSource;
+    let (mut node, jobs, mut worker, scn) = awaiting_fig5(PlannerOptions::default());
+    let objects: Vec<&crate::scenario::ObjectOfInterest> = scn.objects.iter().collect();
+    node.on_map(&map_sample(&objects, &[], 1), T0);
+    assert!(jobs.try_recv().is_err(), "no model is built before the limits are known");
+    // Every state is held, as while P1 is prepared, and nothing is solved.
+    for k in 0..3 {
+        let t = T0 + k * 100 * MS;
+        node.on_state(&fig5_state(k, t, &scn), t + MS);
+        let (cmd, _) = node.poll(t + MS).expect("an answer at once");
+        assert_eq!((cmd.status, cmd.fallback_cause), (PlannerStatus::Hold as u32, FallbackCause::Preparing as u32), "state {k}");
+        assert!(jobs.try_recv().is_err(), "no solve while awaiting the limits");
+    }
+    // A malformed sample (a negative speed) is rejected, counted, and changes nothing.
+    let mut bad = vehicle_limits(T0);
+    bad.horizontal_speed_max_mps = -8.0;
+    node.on_vehicle_limits(&bad, T0 + 300 * MS);
+    assert!(node.awaiting_vehicle_limits());
+    node.finish();
+    assert_eq!(node.report.rejected["vehicle_limits"]["out_of_range"], 1);
+    node.on_state(&fig5_state(3, T0 + 300 * MS, &scn), T0 + 301 * MS);
+    let (cmd, _) = node.poll(T0 + 301 * MS).expect("still held");
+    assert_eq!(cmd.fallback_cause, FallbackCause::Preparing as u32);
+
+    // The valid sample: per limit the tighter of the scenario's (none: the per-axis box) and the
+    // vehicle's at 85 %: 6.8 m/s horizontal, 1.7 climb, 0.85 sink, 0.85 g tan 30 = 4.81 m/s^2.
+    node.on_vehicle_limits(&vehicle_limits(T0), T0 + 350 * MS);
+    assert!(!node.awaiting_vehicle_limits());
+    let l = node.mission().limits().clone();
+    assert_eq!((l.horizontal_speed_mps.value, l.horizontal_speed_mps.source), (8.0 * 0.85, LimitSource::Vehicle));
+    assert_eq!((l.climb_speed_mps.value, l.sink_speed_mps.value), (2.0 * 0.85, 1.0 * 0.85));
+    let report: world::limits::LimitsInForce = serde_json::from_value(node.report.limits_in_force.clone().expect("reported")).unwrap();
+    assert_eq!(report, l);
+    assert_eq!(run_jobs(&mut node, &jobs, &mut worker, T0 + 360 * MS), vec!["limits", "map"], "the worker takes the limits, then the model is built");
+
+    // The next state is planned by a real P2 solve within the limits.
+    let t = T0 + 400 * MS;
+    node.on_state(&fig5_state(4, t, &scn), t + MS);
+    assert_eq!(run_jobs(&mut node, &jobs, &mut worker, t + 2 * MS), vec!["step"]);
+    let (cmd, _) = node.poll(t + 2 * MS).expect("the plan");
+    assert!(matches!(PlannerStatus::from_wire(cmd.status), Some(PlannerStatus::Optimal | PlannerStatus::TimeLimited)), "{}", cmd.status);
+    let v = &cmd.planned_velocities[..cmd.horizon as usize];
+    let fastest = v.iter().map(|w| w[0].hypot(w[1])).fold(0.0, f64::max);
+    assert!(fastest <= 6.8 + 1e-6, "horizontal {fastest} m/s");
+    assert!(fastest > 6.0, "the plan flies near its limit, well under the scenario's 15 m/s per axis: {fastest}");
+    assert!(v.iter().all(|w| w[2] <= 1.7 + 1e-6 && w[2] >= -0.85 - 1e-6), "{v:?}");
+    let force = cmd.force[0].hypot(cmd.force[1]);
+    assert!(force <= scn.agent.mass * 0.85 * crate::model::dynamics::GRAVITY * 30f64.to_radians().tan() + 1e-6, "{force}");
+
+    // A different sample once the mission has started is refused and counted; the limits stay.
+    let mut later = vehicle_limits(T0 + 400 * MS);
+    later.horizontal_speed_max_mps = 5.0;
+    node.on_vehicle_limits(&later, t + 3 * MS);
+    assert_eq!(node.report.rejected["vehicle_limits"]["after_start"], 1);
+    assert_eq!(node.mission().limits(), &l);
+    // The same sample again (history) is no refusal.
+    node.on_vehicle_limits(&vehicle_limits(T0), t + 4 * MS);
+    assert_eq!(node.report.rejected["vehicle_limits"]["after_start"], 1);
+}
+
+#[test]
+fn the_papers_mode_flies_the_scenarios_limits_only() {
+    let (mut node, jobs, _, scn) = awaiting_fig5(PlannerOptions::paper());
+    node.on_state(&fig5_state(0, T0, &scn), T0 + MS);
+    assert!(node.poll(T0 + MS).is_some_and(|(c, _)| c.fallback_cause == FallbackCause::Preparing as u32));
+    node.on_vehicle_limits(&vehicle_limits(T0), T0 + 50 * MS);
+    assert!(!node.awaiting_vehicle_limits(), "the sample ends the wait");
+    assert_eq!(node.mission().limits(), &world::limits::LimitsInForce::of_scenario(&scn.agent), "but is not flown");
+    assert!(node.mission().limits().motion_limits().is_none());
+    assert!(jobs.try_recv().is_err(), "no limits job");
+}

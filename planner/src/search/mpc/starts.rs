@@ -31,9 +31,11 @@ impl Mpc {
             for k in 0..3 {
                 // Position after the next step is p + dT v; aim the velocity after it at the target.
                 let gap = target[k] - (state.position[k] + a.dt * state.velocity[k]);
-                let v_want = (gap / (2.0 * a.dt)).clamp(-a.v_max, a.v_max);
+                let (v_lo, v_hi) = a.velocity_bounds(k);
+                let v_want = (gap / (2.0 * a.dt)).clamp(v_lo, v_hi);
                 u[k] = (v_want - a.phi * state.velocity[k]) / a.gamma;
             }
+            // Clipped to every limit of the model (the cuts too), so the start is feasible.
             let u = a.clip_control(&state, &u);
             state = a.step(&state, &u);
             out.push(u);

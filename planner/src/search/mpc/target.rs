@@ -44,7 +44,7 @@ impl Mpc {
             &points,
             &axes,
             self.settings.sweep_lead_m,
-            2.0 * self.agent.v_max * self.agent.dt,
+            2.0 * self.agent.axis_speed() * self.agent.dt,
             self.settings.sweep_lead_in_m,
             clear,
         )
