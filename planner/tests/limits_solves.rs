@@ -32,8 +32,10 @@ fn extremes(states: &[AgentState], controls: &[Vec3]) -> (f64, f64, f64, f64) {
 }
 
 fn p2_plan(agent: &AgentModel, scn: &Scenario, x0: AgentState, target: Vec3) -> (Vec<Vec3>, Vec<AgentState>) {
-    let cubs: Vec<Aabb> =
-        search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth).iter().map(|c| c.bounds).collect();
+    let cubs: Vec<Aabb> = search_cuboids(&scn.objects, scn.camera.fov_deg, scn.search.cuboid_mode, scn.search.cuboid_depth)
+        .iter()
+        .map(|c| c.bounds)
+        .collect();
     let visited = vec![false; cubs.len()];
     let keep_out = [scn.objects[0].bounds.inflated(scn.agent.safety_margin)];
     let pb = P2Problem {
@@ -51,7 +53,7 @@ fn p2_plan(agent: &AgentModel, scn: &Scenario, x0: AgentState, target: Vec3) -> 
     let model = P2Model::build(&pb, &P2Options::default());
     let settings = SolverSettings { time_limit_s: 30.0, ..Default::default() };
     let sol = solve(&model.milp, None, &settings);
-    assert!(matches!(sol.status, SolveStatus::Optimal | SolveStatus::TimeLimit), "{:?}", sol.status);
+    assert!(matches!(sol.status, SolveStatus::Optimal | SolveStatus::TimeLimited), "{:?}", sol.status);
     assert!(model.milp.max_violation(&sol.x) <= 1e-6);
     let controls = model.controls(&sol.x);
     let states = agent.rollout(&x0, &controls);
@@ -94,7 +96,7 @@ fn a_p1_solve_plans_within_the_horizontal_norms_and_the_climb_and_sink_limits() 
     let waypoints = [[120.0, 120.0, 40.0], [200.0, 40.0, 10.0]];
     let settings = SolverSettings { time_limit_s: 60.0, mip_rel_gap: 0.01, ..Default::default() };
     let plan = plan_assessment(&limited.agent_model(), &x0, &waypoints, 30, &limited.bounds, &settings);
-    assert!(matches!(plan.status, SolveStatus::Optimal | SolveStatus::TimeLimit), "{:?}", plan.status);
+    assert!(matches!(plan.status, SolveStatus::Optimal | SolveStatus::TimeLimited), "{:?}", plan.status);
     let (h, up, down, f) = extremes(&plan.states, &plan.controls);
     assert!(h <= 9.0 + 1e-6 && up <= 2.5 + 1e-6 && down <= 1.2 + 1e-6 && f <= FORCE_XY + 1e-6, "limited P1: {h} {up} {down} {f}");
     assert!(h > 8.0 && up > 2.0 && down > 1.0, "the limited plan uses its limits: {h} {up} {down}");

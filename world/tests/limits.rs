@@ -94,7 +94,8 @@ fn the_paper_model_has_no_cuts_and_implied_cuts_are_left_out() {
     let wide = AgentModel::new(1.0, 3.35, 0.2, 15.0, 20.0).with_limits(MotionLimits { horizontal_speed: Some(20.0), ..Default::default() });
     assert_eq!(wide.speed_cuts().len(), 8);
     // At sqrt(2) v_max or more the box implies the norm: no cut.
-    let wider = AgentModel::new(1.0, 3.35, 0.2, 15.0, 20.0).with_limits(MotionLimits { horizontal_speed: Some(21.3), ..Default::default() });
+    let wider =
+        AgentModel::new(1.0, 3.35, 0.2, 15.0, 20.0).with_limits(MotionLimits { horizontal_speed: Some(21.3), ..Default::default() });
     assert!(wider.speed_cuts().is_empty());
 }
 
@@ -194,7 +195,8 @@ fn reachable_boxes_bound_every_limited_rollout_and_match_by_hand() {
     assert!((b[2].max[0] - (a + 9.0)).abs() < 1e-9 && (b[2].min[1] + a + 9.0).abs() < 1e-9, "{:?}", b[2]);
 }
 
-const PX4_AGENT: &str = "name = \"t\"\n[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [50.0, 50.0, 10.0]\n\
+const PX4_AGENT: &str =
+    "name = \"t\"\n[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [50.0, 50.0, 10.0]\n\
 horizontal_speed_max = 9.0\nclimb_speed_max = 2.5\nsink_speed_max = 1.2\ntilt_max_deg = 35.0\n\
 [camera]\nfov_deg = 60.0\n[search]\nhorizon = 5\nweights = [0.3, 0.001, 0.001]\nmax_steps = 10\n";
 
@@ -242,8 +244,15 @@ fn a_vehicle_sample_tightens_per_limit_at_its_fraction() {
     assert_eq!(l.vehicle_limit_fraction, Some(0.85));
     // An assumed sample is named so; a vehicle limit replaces the paper's per-axis box even when
     // larger than v_max (it is a norm the box does not state).
-    let plain = LimitsInForce::of_scenario(&Scenario::parse(&PX4_AGENT.replace("sink_speed_max = 1.2\n", ""), std::path::Path::new("t.toml")).unwrap().agent);
-    let s = VehicleLimitsSample { source: LimitsSource::Assumed as u32, known_mask: limit_bits::SINK_SPEED, sink_speed_max_mps: 20.0, ..Default::default() };
+    let plain = LimitsInForce::of_scenario(
+        &Scenario::parse(&PX4_AGENT.replace("sink_speed_max = 1.2\n", ""), std::path::Path::new("t.toml")).unwrap().agent,
+    );
+    let s = VehicleLimitsSample {
+        source: LimitsSource::Assumed as u32,
+        known_mask: limit_bits::SINK_SPEED,
+        sink_speed_max_mps: 20.0,
+        ..Default::default()
+    };
     let l = plain.tightened_by(&s, 0.9);
     assert_eq!((l.sink_speed_mps.value, l.sink_speed_mps.source), (18.0, LimitSource::Assumed));
 }

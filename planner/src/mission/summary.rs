@@ -14,8 +14,8 @@ use crate::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchC
 use crate::model::geometry::{Aabb, Vec3};
 use crate::scenario::Scenario;
 use crate::search::Formulation;
-use world::limits::LimitsInForce;
 use world::coverage::{camera_coverage, sample_path, CameraCoverage, CoverageSettings, FaceCoverage, FaceGrid};
+use world::limits::LimitsInForce;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

@@ -491,11 +491,8 @@ impl MissionCore {
         if self.job_out {
             return None;
         }
-        let job = self
-            .limits_job()
-            .or_else(|| self.assess_job())
-            .or_else(|| self.map_job())
-            .or_else(|| self.step_job(step_time_limit_s))?;
+        let job =
+            self.limits_job().or_else(|| self.assess_job()).or_else(|| self.map_job()).or_else(|| self.step_job(step_time_limit_s))?;
         self.job_out = true;
         Some(job)
     }

@@ -197,7 +197,11 @@ impl PlannerNode {
                 if self.limits_refused_after_start <= 10 {
                     eprintln!("[planner] vehicle limits sample refused: {e}");
                 }
-                self.report.rejected.entry("vehicle_limits".into()).or_default().insert("after_start".into(), self.limits_refused_after_start);
+                self.report
+                    .rejected
+                    .entry("vehicle_limits".into())
+                    .or_default()
+                    .insert("after_start".into(), self.limits_refused_after_start);
             }
         }
     }

@@ -248,7 +248,11 @@ fn the_node_holds_until_the_vehicle_limits_arrive_then_plans_within_the_tighter_
     assert_eq!((l.climb_speed_mps.value, l.sink_speed_mps.value), (2.0 * 0.85, 1.0 * 0.85));
     let report: world::limits::LimitsInForce = serde_json::from_value(node.report.limits_in_force.clone().expect("reported")).unwrap();
     assert_eq!(report, l);
-    assert_eq!(run_jobs(&mut node, &jobs, &mut worker, T0 + 360 * MS), vec!["limits", "map"], "the worker takes the limits, then the model is built");
+    assert_eq!(
+        run_jobs(&mut node, &jobs, &mut worker, T0 + 360 * MS),
+        vec!["limits", "map"],
+        "the worker takes the limits, then the model is built"
+    );
 
     // The next state is planned by a real P2 solve within the limits.
     let t = T0 + 400 * MS;
