@@ -6,8 +6,8 @@
 //! [`RejectCounters`] and log them (rate-limited by [`RejectCounters::record`]).
 
 use crate::{
-    ActuationSample, ActuationSource, CommandSample, FallbackCause, LimitsSource, MapSample, Phase, PlannerStatus, StateSample,
-    VehicleLimitsSample, WireBox, LAYOUT_VERSION, MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
+    ActuationSample, ActuationSource, CommandSample, LimitsSource, VehicleLimitsSample, FallbackCause, MapSample, Phase, PlannerStatus, StateSample, WireBox, LAYOUT_VERSION,
+    MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
 };
 
 /// Why a sample was rejected.
