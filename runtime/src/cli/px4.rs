@@ -5,6 +5,7 @@ use clap::Parser;
 use serde::{Deserialize, Serialize};
 
 use super::{parse_xyz, ProcessArgs};
+use crate::run_report::mock_px4::{AutopilotKind, OdometryFrame};
 
 #[derive(Parser, Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[command(name = "px4_bridge", version)]
@@ -24,9 +25,51 @@ pub struct BridgeArgs {
     /// A state's deadline as a fraction of the tick (the planner's --deadline-fraction).
     #[arg(long, default_value_t = 0.8)]
     pub deadline_fraction: f64,
-    /// Scenario (ENU) coordinates of PX4's local origin.
-    #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
-    pub origin: [f64; 3],
+    /// Scenario (ENU) coordinates of PX4's local origin (the EKF origin: where the autopilot's
+    /// local NED frame has its zero). No default: without it the bridge refuses to start (exit 2),
+    /// since a wrong origin flies the whole plan displaced.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_xyz)]
+    pub origin: Option<[f64; 3]>,
+    /// Scenario (ENU) start of the mission [m]: the vehicle must be within `--start-tolerance-m`
+    /// of it before the bridge takes over; with `--arm` its height above the origin is the takeoff
+    /// altitude. Required.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_xyz)]
+    pub start: Option<[f64; 3]>,
+    /// Largest distance from `--start` at which the bridge still takes over [m].
+    #[arg(long, default_value_t = 3.0)]
+    pub start_tolerance_m: f64,
+    /// The scenario's box, XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX [m, ENU]: setpoints are clamped into it and
+    /// the vehicle must be inside before the takeover. Required.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_bounds)]
+    pub bounds: Option<[f64; 6]>,
+    /// Lowest setpoint altitude [m, ENU z] (default: the bounds' ZMIN + 1 m, clear of the ground).
+    #[arg(long, allow_hyphen_values = true)]
+    pub z_floor: Option<f64>,
+    /// Keep-out boxes of the map (objects and obstacles) grown by this much for the takeover check [m].
+    #[arg(long, default_value_t = 1.0)]
+    pub safety_margin: f64,
+    /// Limits used when the autopilot does not answer PARAM_REQUEST_READ: MPC_XY_VEL_MAX,
+    /// MPC_Z_VEL_MAX_UP, MPC_Z_VEL_MAX_DN [m/s] and MPC_TILTMAX_AIR [deg] as XY,UP,DN,TILT_DEG.
+    /// Without it unreadable limits refuse the takeover.
+    #[arg(long, value_parser = parse_assumed_limits)]
+    pub assume_limits: Option<[f64; 4]>,
+    /// How long the parameters are asked for (PARAM_REQUEST_READ, resent every second) [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub param_timeout_s: f64,
+    /// Modes the bridge may take the vehicle over from (comma-separated PX4 names). MANUAL,
+    /// POSCTL, ALTCTL, ACRO, STABILIZED, RATTITUDE, AUTO.RTL, AUTO.LAND and OFFBOARD are refused.
+    #[arg(long, value_delimiter = ',', default_value = "AUTO.LOITER", value_parser = parse_start_mode)]
+    pub takeover_from: Vec<String>,
+    /// At the end (the planner's Done, SIGINT / SIGTERM) the bridge asks for AUTO.LOITER and streams
+    /// the hold until the vehicle is out of OFFBOARD, at most this long [s].
+    #[arg(long, default_value_t = 5.0)]
+    pub handback_timeout_s: f64,
+    /// A distance between the vehicle and the setpoint above this [m] ...
+    #[arg(long, default_value_t = 8.0)]
+    pub max_tracking_error_m: f64,
+    /// ... for longer than this many ticks makes the bridge hold and ask for AUTO.LOITER.
+    #[arg(long, default_value_t = 3)]
+    pub tracking_error_ticks: u32,
     /// Setpoint stream rate [Hz].
     #[arg(long, default_value_t = 20.0)]
     pub setpoint_hz: f64,
@@ -73,6 +116,54 @@ pub struct BridgeArgs {
 
 impl ProcessArgs for BridgeArgs {}
 
+/// PX4 modes a takeover is never allowed from: a pilot flies (MANUAL, POSCTL, ALTCTL, ACRO,
+/// STABILIZED, RATTITUDE), the vehicle is going home or landing (AUTO.RTL, AUTO.LAND: taking it
+/// over would cancel a failsafe's or the operator's decision), or another offboard controller has it.
+pub const NEVER_TAKEOVER_FROM: [&str; 9] =
+    ["MANUAL", "POSCTL", "ALTCTL", "ACRO", "STABILIZED", "RATTITUDE", "AUTO.RTL", "AUTO.LAND", "OFFBOARD"];
+
+/// PX4 modes `--takeover-from` may name (the vehicle flies itself, hovering or on a mission).
+pub const TAKEOVER_MODES: [&str; 5] = ["AUTO.LOITER", "AUTO.MISSION", "AUTO.READY", "AUTO.FOLLOW_TARGET", "AUTO.PRECLAND"];
+
+fn parse_start_mode(s: &str) -> Result<String, String> {
+    let m = s.trim().to_ascii_uppercase();
+    if NEVER_TAKEOVER_FROM.contains(&m.as_str()) {
+        return Err(format!("{m} is never a takeover mode: a pilot, a return or a landing has the vehicle"));
+    }
+    if !TAKEOVER_MODES.contains(&m.as_str()) {
+        return Err(format!("{m:?}: not a PX4 mode the bridge takes over from ({})", TAKEOVER_MODES.join(", ")));
+    }
+    Ok(m)
+}
+
+/// `XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX`, each min below its max.
+pub fn parse_bounds(s: &str) -> Result<[f64; 6], String> {
+    let v = parse_numbers(s)?;
+    match v.as_slice() {
+        [a, b, c, d, e, f] if a < d && b < e && c < f => Ok([*a, *b, *c, *d, *e, *f]),
+        [_, _, _, _, _, _] => Err(format!("{s:?}: each minimum must be below its maximum")),
+        _ => Err(format!("{s:?}: expected XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")),
+    }
+}
+
+/// `XY,UP,DN,TILT_DEG`: three positive speeds [m/s] and a tilt within (0, 89] deg.
+pub fn parse_assumed_limits(s: &str) -> Result<[f64; 4], String> {
+    let v = parse_numbers(s)?;
+    match v.as_slice() {
+        [xy, up, dn, tilt] if *xy > 0.0 && *up > 0.0 && *dn > 0.0 && *tilt > 0.0 && *tilt <= 89.0 => Ok([*xy, *up, *dn, *tilt]),
+        _ => Err(format!("{s:?}: expected XY,UP,DN,TILT_DEG (speeds > 0 m/s, tilt within (0, 89] deg)")),
+    }
+}
+
+fn parse_numbers(s: &str) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}"))).collect::<Result<_, _>>()?;
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(v)
+    } else {
+        Err(format!("{s:?}: not finite"))
+    }
+}
+
 impl Default for BridgeArgs {
     fn default() -> Self {
         BridgeArgs::parse_from(["px4_bridge"])
@@ -91,39 +182,54 @@ pub struct MockPx4Args {
     /// Our MAVLink system id.
     #[arg(long, default_value_t = 1)]
     pub sysid: u8,
-    /// Start position, local NED [m] (PX4's local frame).
+    /// Start position, local NED [m] (PX4's local frame). With --disarmed the vehicle stands on the
+    /// ground below it (NED z = 0).
     #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
     pub start: [f64; 3],
     /// Start yaw, NED (clockwise from north) [deg].
     #[arg(long, default_value_t = 0.0)]
     pub start_yaw_deg: f64,
-    /// Start mode: loiter (AUTO.LOITER, armed, in the air, as after a takeoff), posctl, altctl,
-    /// manual; add --disarmed to start on the ground.
+    /// Start mode: loiter (AUTO.LOITER, armed, hovering, as after a takeoff), posctl, altctl,
+    /// manual (a pilot flying with sticks centred), rtl, land; add --disarmed to start on the ground.
     #[arg(long, default_value = "loiter")]
     pub start_mode: String,
     /// Start disarmed on the ground (the bridge's --arm or an operator must arm).
     #[arg(long)]
     pub disarmed: bool,
-    /// The paper's agent: mass [kg], drag eta per dT, dT [s], force limit [N], speed limit [m/s].
+    /// The vehicle's mass [kg].
     #[arg(long, default_value_t = 3.35)]
     pub mass: f64,
+    /// The vehicle's linear drag as the paper's model has it: the fraction `eta` of the air-relative
+    /// velocity lost per `--dt` seconds (drag force `eta m / dT` N per m/s).
     #[arg(long, default_value_t = 0.2)]
     pub drag: f64,
     #[arg(long, default_value_t = 1.0)]
     pub dt: f64,
+    /// The planner's force and speed limits [N], [m/s]: not used by the mock's flight, which PX4's
+    /// limits govern (MPC_XY_VEL_MAX, MPC_TILTMAX_AIR, ...: see --param); kept so that one
+    /// scenario's agent is passed whole.
     #[arg(long, default_value_t = 20.0)]
     pub u_max: f64,
     #[arg(long, default_value_t = 15.0)]
     pub v_max: f64,
     /// Internal integration step [ms].
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 4.0)]
     pub step_ms: f64,
     /// ODOMETRY and LOCAL_POSITION_NED rate [Hz] (SET_MESSAGE_INTERVAL may change it within 30-50 Hz).
     #[arg(long, default_value_t = 30.0)]
     pub state_hz: f64,
-    /// COM_OF_LOSS_T: offboard setpoint loss time [s].
-    #[arg(long, default_value_t = 1.0)]
-    pub of_loss_t: f64,
+    /// COM_OF_LOSS_T, the offboard setpoint loss time [s] (the same as --param COM_OF_LOSS_T=S).
+    #[arg(long)]
+    pub of_loss_t: Option<f64>,
+    /// A PX4 parameter's value, NAME=VALUE (repeatable; e.g. MPC_XY_VEL_MAX=9, COM_OBL_RC_ACT=5).
+    #[arg(long)]
+    pub param: Vec<String>,
+    /// Constant wind, NED [m/s] (where the air moves to).
+    #[arg(long, default_value = "0,0,0", value_parser = parse_xyz)]
+    pub wind: [f64; 3],
+    /// Gusts on top of the wind: standard deviation per axis [m/s] (0: none; from --seed).
+    #[arg(long, default_value_t = 0.0)]
+    pub gusts: f64,
     /// Link faults: loss probability per datagram (both directions).
     #[arg(long, default_value_t = 0.0)]
     pub loss: f64,
@@ -133,17 +239,42 @@ pub struct MockPx4Args {
     /// Link faults: extra uniform delay in [0, J] ms per datagram.
     #[arg(long, default_value_t = 0.0)]
     pub jitter_ms: f64,
-    /// Seed of the fault generator.
+    /// Seed of the fault generator, the gusts and the estimate's drift.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Test hook, the estimator: an EKF reset this long after the start [s] (ODOMETRY's
+    /// reset_counter goes up by one and the estimate jumps by about a metre).
+    #[arg(long)]
+    pub ekf_reset_at_s: Option<f64>,
+    /// Test hook: the frame of ODOMETRY's pose (local-frd: a vehicle without a heading reference).
+    #[arg(long, value_enum, default_value_t = OdometryFrame::LocalNed)]
+    pub odometry_frame: OdometryFrame,
+    /// Test hook: the autopilot the HEARTBEAT claims (ardupilot: MAV_AUTOPILOT_ARDUPILOTMEGA with
+    /// PX4's custom modes).
+    #[arg(long, value_enum, default_value_t = AutopilotKind::Px4)]
+    pub autopilot: AutopilotKind,
+    /// Test hook: never answer a parameter request (PARAM_REQUEST_READ / _LIST, PARAM_SET).
+    #[arg(long)]
+    pub no_param_answers: bool,
+    /// Test hook: accept DO_SET_MODE OFFBOARD without sending its COMMAND_ACK (the HEARTBEAT shows it).
+    #[arg(long)]
+    pub drop_offboard_ack: bool,
+    /// Test hook: every S seconds a COMMAND_ACK (DO_SET_MODE, ACCEPTED) addressed to another
+    /// system (42/1), which a bridge must ignore [s].
+    #[arg(long)]
+    pub stray_ack_every_s: Option<f64>,
     /// Test hook, the pilot: switch to POSCTL this long after the first entry into OFFBOARD [s].
     /// (The mock also accepts MAV_CMD_DO_SET_MODE from any system, as PX4 does from a GCS.)
     #[arg(long)]
     pub pilot_posctl_after_offboard_s: Option<f64>,
+    /// Test hook, the pilot: switch to MODE at T seconds after the mock's start, T:MODE (repeatable;
+    /// MODE one of the --start-mode names, or offboard).
+    #[arg(long)]
+    pub pilot_mode_at_s: Vec<String>,
     /// Stop after this long [s] (default: at SIGINT / SIGTERM).
     #[arg(long)]
     pub duration_s: Option<f64>,
-    /// JSON report written at exit.
+    /// JSON report written at exit (and the flown path in a flight log beside it).
     #[arg(long)]
     pub report: Option<std::path::PathBuf>,
 }
@@ -171,7 +302,22 @@ mod tests {
         a.tick_ms = 250.0;
         a.plan_dt_s = Some(1.0);
         a.deadline_fraction = 0.7;
-        a.origin = [60.0, 230.5, -1.0];
+        a.origin = Some([60.0, 230.5, -1.0]);
+        a.start = Some([60.0, 230.0, 10.0]);
+        round_trip(&a);
+        // Values that start with a minus sign are values, not flags.
+        a.origin = Some([-60.0, 230.5, -1.0]);
+        a.start = Some([-60.0, 230.0, 10.0]);
+        a.start_tolerance_m = 2.5;
+        a.bounds = Some([-100.0, 0.0, 0.0, 300.0, 400.0, 80.5]);
+        a.z_floor = Some(-2.5);
+        a.safety_margin = 1.5;
+        a.assume_limits = Some([10.0, 3.0, 1.5, 35.0]);
+        a.param_timeout_s = 7.0;
+        a.takeover_from = vec!["AUTO.LOITER".into(), "AUTO.MISSION".into()];
+        a.handback_timeout_s = 9.0;
+        a.max_tracking_error_m = 6.5;
+        a.tracking_error_ticks = 5;
         a.setpoint_hz = 25.0;
         a.planner_loss_s = 2.0;
         a.heartbeat_loss_s = 4.0;
@@ -186,6 +332,23 @@ mod tests {
         a.no_lock_memory = true;
         a.report = Some("b.json".into());
         round_trip(&a);
+    }
+
+    #[test]
+    fn the_bridge_refuses_pilot_and_landing_modes_and_bad_geometry_at_parse_time() {
+        let parse = |extra: &[&str]| BridgeArgs::try_parse_from(std::iter::once("px4_bridge").chain(extra.iter().copied()));
+        assert_eq!(parse(&[]).unwrap().takeover_from, ["AUTO.LOITER"]);
+        assert_eq!(parse(&["--takeover-from", "auto.loiter,AUTO.MISSION"]).unwrap().takeover_from, ["AUTO.LOITER", "AUTO.MISSION"]);
+        for m in NEVER_TAKEOVER_FROM {
+            let e = parse(&["--takeover-from", &format!("AUTO.LOITER,{m}")]).unwrap_err();
+            assert_eq!(e.exit_code(), 2, "{m}");
+        }
+        assert!(parse(&["--takeover-from", "FLYING"]).is_err());
+        assert!(parse(&["--bounds", "0,0,0,10,10"]).is_err());
+        assert!(parse(&["--bounds", "0,0,10,10,10,5"]).is_err(), "zmin above zmax");
+        assert!(parse(&["--assume-limits", "10,3,1,95"]).is_err(), "tilt over 89 deg");
+        assert!(parse(&["--assume-limits", "10,3,1"]).is_err());
+        assert!(parse(&[]).unwrap().origin.is_none(), "the origin has no default");
     }
 
     #[test]
@@ -206,12 +369,22 @@ mod tests {
         a.v_max = 5.0;
         a.step_ms = 5.0;
         a.state_hz = 50.0;
-        a.of_loss_t = 0.5;
+        a.of_loss_t = Some(0.5);
+        a.param = vec!["MPC_XY_VEL_MAX=9".into(), "COM_OBL_RC_ACT=5".into()];
+        a.wind = [3.0, -1.0, 0.5];
+        a.gusts = 0.7;
         a.loss = 0.1;
         a.delay_ms = 10.0;
         a.jitter_ms = 50.0;
         a.seed = 7;
+        a.ekf_reset_at_s = Some(4.0);
+        a.odometry_frame = OdometryFrame::LocalFrd;
+        a.autopilot = AutopilotKind::Ardupilot;
+        a.no_param_answers = true;
+        a.drop_offboard_ack = true;
+        a.stray_ack_every_s = Some(0.5);
         a.pilot_posctl_after_offboard_s = Some(3.0);
+        a.pilot_mode_at_s = vec!["1.5:posctl".into(), "8:rtl".into()];
         a.duration_s = Some(9.0);
         a.report = Some("m.json".into());
         round_trip(&a);
