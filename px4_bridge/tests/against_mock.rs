@@ -130,6 +130,35 @@ fn planner_loss_holds_then_asks_for_loiter_and_the_vehicle_stops() {
 }
 
 #[test]
+fn the_planners_done_hands_the_vehicle_back_and_the_bridge_exits_by_itself() {
+    let _g = serial();
+    let _clean = PrefixCleanup(prefix("done"));
+    let dir = scratch("done");
+    let port = free_port();
+    let prefix = prefix("done");
+    let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
+    let planner = TestPlanner::start(&prefix, [20.0, 0.0, 10.0], 4.0, 0.1);
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &[]), &dir, "bridge");
+    let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &[]), &dir, "mock");
+    wait_log(&dir, "bridge", "offboard: OFFBOARD", 15 * S);
+    wait_for("cruise", 20 * S, || planner.speed().is_some_and(|v| v > 3.0));
+    planner.done.store(true, Ordering::Relaxed);
+    let t = wait_for("the bridge's own exit", 15 * S, || bridge.try_wait().unwrap().is_some());
+    let status = bridge.wait().unwrap();
+    drop(planner);
+    stop(&mut mock, 5 * S);
+    eprintln!("Done -> bridge exit {:.2} s", t.as_secs_f64());
+    assert!(status.success(), "{status:?}");
+    let b = read_json(&br);
+    let m = read_json(&mr);
+    assert_eq!(b["handback"]["cause"], "planner_done", "{}", b["handback"]);
+    assert_eq!(b["handback"]["outcome"], "out_of_offboard");
+    assert_eq!(b["final_vehicle_mode"], "AUTO.LOITER");
+    assert_eq!(m["final_mode"], "AUTO.LOITER");
+    assert!(m["failsafes"].as_array().unwrap().is_empty(), "handed back, not left to PX4's failsafe: {}", m["failsafes"]);
+}
+
+#[test]
 fn kill_9_of_the_bridge_makes_the_mock_failsafe_within_1_1_s() {
     let _g = serial();
     let _clean = PrefixCleanup(prefix("kill_bridge"));

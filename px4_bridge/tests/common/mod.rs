@@ -195,6 +195,8 @@ pub struct PlannerView {
 pub struct TestPlanner {
     pub view: Arc<Mutex<PlannerView>>,
     pub answering: Arc<AtomicBool>,
+    /// Answer with `Phase::Done` (the mission is over).
+    pub done: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -212,8 +214,9 @@ impl TestPlanner {
     fn with(prefix: &str, goal: [f64; 3], speed: f64, dt: f64, answer: bool) -> Self {
         let view = Arc::new(Mutex::new(PlannerView::default()));
         let answering = Arc::new(AtomicBool::new(answer));
+        let done = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
-        let (v, a, s, prefix) = (view.clone(), answering.clone(), stop.clone(), prefix.to_string());
+        let (v, a, d, s, prefix) = (view.clone(), answering.clone(), done.clone(), stop.clone(), prefix.to_string());
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let thread = std::thread::spawn(move || {
             let node = services::create_node("test_planner", &prefix).unwrap();
@@ -239,7 +242,10 @@ impl TestPlanner {
                         continue;
                     }
                     seq += 1;
-                    let c = plan(&st, goal, speed, dt, seq);
+                    let mut c = plan(&st, goal, speed, dt, seq);
+                    if d.load(Ordering::Relaxed) {
+                        c.phase = Phase::Done as u32;
+                    }
                     command_tx.send(&c).unwrap();
                     let mut view = v.lock().unwrap();
                     view.commands += 1;
@@ -248,7 +254,7 @@ impl TestPlanner {
             }
         });
         ready_rx.recv_timeout(Duration::from_secs(10)).expect("test planner ready");
-        TestPlanner { view, answering, stop, thread: Some(thread) }
+        TestPlanner { view, answering, done, stop, thread: Some(thread) }
     }
 
     pub fn speed(&self) -> Option<f64> {
