@@ -191,3 +191,57 @@ fn sigterm_hands_the_vehicle_back_and_streams_until_the_heartbeat_shows_loiter()
     assert_eq!(b["final_vehicle_mode"], "AUTO.LOITER");
     assert!(h["loiter_requests"].as_u64().unwrap() >= 1);
 }
+
+#[test]
+fn a_vehicle_in_posctl_is_not_taken_over_and_an_impostor_heartbeat_is_ignored() {
+    let _g = serial();
+    let prefix = prefix("posctl");
+    let _clean = PrefixCleanup(prefix.clone());
+    let dir = scratch("posctl");
+    let port = free_port();
+    let br = dir.join("bridge.json");
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &[]), &dir, "bridge");
+    wait_log(&dir, "bridge", "ready", 10 * S);
+    // A pilot flies it in POSCTL (0x00030000); an impostor shows the same ids from another port.
+    let peer = ScriptedPx4::start(port, PeerConfig { custom_mode: 0x0003_0000, impostor: true, ..Default::default() });
+    wait_log(&dir, "bridge", "takeover_refused", 10 * S);
+    std::thread::sleep(3 * S);
+    stop(&mut bridge, 10 * S);
+    let log = peer.log.lock().unwrap();
+    assert!(log.mode_requests.is_empty(), "{:?}", log.mode_requests);
+    let b = read_json(&br);
+    assert_eq!(b["takeover_refusal"]["kind"], "start_mode", "{}", b["takeover_refusal"]);
+    assert!(b["takeover_refusal"]["reason"].as_str().unwrap().contains("POSCTL"));
+    assert!(b["heartbeats_other_address"].as_u64().unwrap() >= 4, "{}", b["heartbeats_other_address"]);
+    assert_eq!(b["mode_changes"].as_array().unwrap().len(), 0, "the impostor's mode is not the vehicle's: {}", b["mode_changes"]);
+    assert!(common::log(&dir, "bridge").contains("ignored, counted"));
+}
+
+#[test]
+fn local_frd_odometry_is_refused_not_read_as_ned() {
+    let _g = serial();
+    let prefix = prefix("frd");
+    let _clean = PrefixCleanup(prefix.clone());
+    let dir = scratch("frd");
+    let port = free_port();
+    let br = dir.join("bridge.json");
+    let listener = TestPlanner::listen(&prefix);
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--planner-loss-s", "60"]), &dir, "bridge");
+    wait_log(&dir, "bridge", "ready", 10 * S);
+    let peer = ScriptedPx4::start(
+        port,
+        PeerConfig { odometry_frame: mavlink::dialects::common::MavFrame::MAV_FRAME_LOCAL_FRD, ..Default::default() },
+    );
+    wait_log(&dir, "bridge", "LOCAL_FRD", 10 * S);
+    // The window in which a bridge reading FRD as NED would publish states and take over.
+    std::thread::sleep(4 * S);
+    let states = listener.view.lock().unwrap().states;
+    drop(listener);
+    stop(&mut bridge, 10 * S);
+    let log = peer.log.lock().unwrap();
+    assert!(log.mode_requests.is_empty(), "{:?}", log.mode_requests);
+    assert_eq!(states, 0, "no state from FRD odometry");
+    let b = read_json(&br);
+    assert!(b["odometry_local_frd_refused"].as_u64().unwrap() >= 60, "{}", b["odometry_local_frd_refused"]);
+    assert_eq!(common::log(&dir, "bridge").matches("LOCAL_FRD").count(), 1, "said once");
+}

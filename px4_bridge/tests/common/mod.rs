@@ -333,6 +333,10 @@ pub struct PeerConfig {
     pub position_ned: [f32; 3],
     /// How long after a DO_SET_MODE AUTO.LOITER the HEARTBEAT still shows the old mode.
     pub loiter_delay: Duration,
+    /// ODOMETRY's `frame_id` (PX4 without a heading reference sends LOCAL_FRD).
+    pub odometry_frame: mav::MavFrame,
+    /// A second socket sends the autopilot's HEARTBEAT (same ids, POSCTL) from another port.
+    pub impostor: bool,
 }
 
 impl Default for PeerConfig {
@@ -344,6 +348,8 @@ impl Default for PeerConfig {
             answer_params: true,
             position_ned: [0.0, 0.0, -10.0],
             loiter_delay: Duration::ZERO,
+            odometry_frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+            impostor: false,
         }
     }
 }
@@ -404,6 +410,9 @@ impl ScriptedPx4 {
             };
             let t0 = Instant::now();
             let (mut next_hb, mut next_ess, mut next_odo) = (t0, t0, t0);
+            // Starts after the real autopilot's first HEARTBEAT.
+            let mut next_impostor = t0 + Duration::from_millis(300);
+            let impostor = UdpSocket::bind("127.0.0.1:0").unwrap();
             let mut loiter_at: Option<Instant> = None;
             let mut parser = px4_bridge::framing::Parser::new();
             let mut buf = [0u8; 4096];
@@ -450,10 +459,23 @@ impl ScriptedPx4 {
                         q: [1.0, 0.0, 0.0, 0.0],
                         pose_covariance: [f32::NAN; 21],
                         velocity_covariance: [f32::NAN; 21],
-                        frame_id: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+                        frame_id: cfg.odometry_frame,
                         child_frame_id: mav::MavFrame::MAV_FRAME_LOCAL_NED,
                         ..Default::default()
                     }));
+                }
+                if cfg.impostor && now >= next_impostor {
+                    next_impostor = now + Duration::from_millis(500);
+                    let hb = MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+                        custom_mode: 0x0003_0000,
+                        mavtype: mav::MavType::MAV_TYPE_QUADROTOR,
+                        autopilot: mav::MavAutopilot::MAV_AUTOPILOT_PX4,
+                        base_mode: mav::MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                        system_status: mav::MavState::MAV_STATE_ACTIVE,
+                        mavlink_version: 3,
+                    });
+                    let f = px4_bridge::framing::encode(MavHeader { system_id: 1, component_id: 1, sequence: 0 }, &hb);
+                    let _ = impostor.send_to(&f, &dest);
                 }
                 while let Ok((n, _)) = sock.recv_from(&mut buf) {
                     parser.push(&buf[..n]);
