@@ -195,6 +195,8 @@ pub struct PlannerView {
 pub struct TestPlanner {
     pub view: Arc<Mutex<PlannerView>>,
     pub answering: Arc<AtomicBool>,
+    /// Answer with `Phase::Done` (the mission is over).
+    pub done: Arc<AtomicBool>,
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -212,8 +214,9 @@ impl TestPlanner {
     fn with(prefix: &str, goal: [f64; 3], speed: f64, dt: f64, answer: bool) -> Self {
         let view = Arc::new(Mutex::new(PlannerView::default()));
         let answering = Arc::new(AtomicBool::new(answer));
+        let done = Arc::new(AtomicBool::new(false));
         let stop = Arc::new(AtomicBool::new(false));
-        let (v, a, s, prefix) = (view.clone(), answering.clone(), stop.clone(), prefix.to_string());
+        let (v, a, d, s, prefix) = (view.clone(), answering.clone(), done.clone(), stop.clone(), prefix.to_string());
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let thread = std::thread::spawn(move || {
             let node = services::create_node("test_planner", &prefix).unwrap();
@@ -239,7 +242,10 @@ impl TestPlanner {
                         continue;
                     }
                     seq += 1;
-                    let c = plan(&st, goal, speed, dt, seq);
+                    let mut c = plan(&st, goal, speed, dt, seq);
+                    if d.load(Ordering::Relaxed) {
+                        c.phase = Phase::Done as u32;
+                    }
                     command_tx.send(&c).unwrap();
                     let mut view = v.lock().unwrap();
                     view.commands += 1;
@@ -248,7 +254,7 @@ impl TestPlanner {
             }
         });
         ready_rx.recv_timeout(Duration::from_secs(10)).expect("test planner ready");
-        TestPlanner { view, answering, stop, thread: Some(thread) }
+        TestPlanner { view, answering, done, stop, thread: Some(thread) }
     }
 
     pub fn speed(&self) -> Option<f64> {
@@ -327,6 +333,10 @@ pub struct PeerConfig {
     pub position_ned: [f32; 3],
     /// How long after a DO_SET_MODE AUTO.LOITER the HEARTBEAT still shows the old mode.
     pub loiter_delay: Duration,
+    /// ODOMETRY's `frame_id` (PX4 without a heading reference sends LOCAL_FRD).
+    pub odometry_frame: mav::MavFrame,
+    /// A second socket sends the autopilot's HEARTBEAT (same ids, POSCTL) from another port.
+    pub impostor: bool,
 }
 
 impl Default for PeerConfig {
@@ -338,6 +348,8 @@ impl Default for PeerConfig {
             answer_params: true,
             position_ned: [0.0, 0.0, -10.0],
             loiter_delay: Duration::ZERO,
+            odometry_frame: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+            impostor: false,
         }
     }
 }
@@ -398,6 +410,9 @@ impl ScriptedPx4 {
             };
             let t0 = Instant::now();
             let (mut next_hb, mut next_ess, mut next_odo) = (t0, t0, t0);
+            // Starts after the real autopilot's first HEARTBEAT.
+            let mut next_impostor = t0 + Duration::from_millis(300);
+            let impostor = UdpSocket::bind("127.0.0.1:0").unwrap();
             let mut loiter_at: Option<Instant> = None;
             let mut parser = px4_bridge::framing::Parser::new();
             let mut buf = [0u8; 4096];
@@ -444,10 +459,23 @@ impl ScriptedPx4 {
                         q: [1.0, 0.0, 0.0, 0.0],
                         pose_covariance: [f32::NAN; 21],
                         velocity_covariance: [f32::NAN; 21],
-                        frame_id: mav::MavFrame::MAV_FRAME_LOCAL_NED,
+                        frame_id: cfg.odometry_frame,
                         child_frame_id: mav::MavFrame::MAV_FRAME_LOCAL_NED,
                         ..Default::default()
                     }));
+                }
+                if cfg.impostor && now >= next_impostor {
+                    next_impostor = now + Duration::from_millis(500);
+                    let hb = MavMessage::HEARTBEAT(mav::HEARTBEAT_DATA {
+                        custom_mode: 0x0003_0000,
+                        mavtype: mav::MavType::MAV_TYPE_QUADROTOR,
+                        autopilot: mav::MavAutopilot::MAV_AUTOPILOT_PX4,
+                        base_mode: mav::MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                        system_status: mav::MavState::MAV_STATE_ACTIVE,
+                        mavlink_version: 3,
+                    });
+                    let f = px4_bridge::framing::encode(MavHeader { system_id: 1, component_id: 1, sequence: 0 }, &hb);
+                    let _ = impostor.send_to(&f, &dest);
                 }
                 while let Ok((n, _)) = sock.recv_from(&mut buf) {
                     parser.push(&buf[..n]);
