@@ -381,9 +381,35 @@ pub struct LaunchArgs {
     /// `--vehicle mavlink`: the autopilot's MAVLink address (udpin:HOST:PORT, serial:DEVICE:BAUD, ...).
     #[arg(long, default_value = "udpin:0.0.0.0:14540")]
     pub mavlink: String,
-    /// `--vehicle mavlink`: scenario (ENU) coordinates of PX4's local origin.
-    #[arg(long, value_parser = parse_xyz)]
+    /// `--vehicle mavlink`: the scenario (ENU) coordinates of PX4's local origin, the EKF origin
+    /// (where the autopilot's local NED frame has its zero). Required with `--vehicle mavlink`.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_xyz)]
     pub origin: Option<[f64; 3]>,
+    /// With a PX4 vehicle: the bridge takes over only within this distance of the scenario's start [m].
+    #[arg(long, default_value_t = 3.0)]
+    pub start_tolerance_m: f64,
+    /// With a PX4 vehicle: modes the bridge may take the vehicle over from (comma-separated PX4
+    /// names; default AUTO.LOITER; pilot, return and landing modes are never allowed).
+    #[arg(long, value_delimiter = ',')]
+    pub takeover_from: Vec<String>,
+    /// With a PX4 vehicle that does not answer parameter requests: the limits to assume,
+    /// XY,UP,DN,TILT_DEG (MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_UP, MPC_Z_VEL_MAX_DN [m/s], MPC_TILTMAX_AIR
+    /// [deg]); without it unreadable limits refuse the takeover.
+    #[arg(long, value_parser = runtime::cli::parse_assumed_limits)]
+    pub assume_limits: Option<[f64; 4]>,
+    /// `--vehicle mock-px4`: a PX4 parameter of the mock, NAME=VALUE (repeatable; e.g.
+    /// MPC_XY_VEL_MAX=9).
+    #[arg(long)]
+    pub mock_param: Vec<String>,
+    /// `--vehicle mock-px4`: constant wind at the mock, NED [m/s] (where the air moves to).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_xyz, default_value = "0,0,0")]
+    pub mock_wind: [f64; 3],
+    /// `--vehicle mock-px4`: the mock's start mode (loiter, posctl, altctl, manual, rtl, land).
+    #[arg(long, default_value = "loiter")]
+    pub mock_start_mode: String,
+    /// `--vehicle mock-px4`: the mock starts disarmed on the ground below the scenario's start.
+    #[arg(long)]
+    pub mock_disarmed: bool,
     /// `--vehicle mavlink`: arm the vehicle (otherwise the operator arms it).
     #[arg(long)]
     pub arm: bool,

@@ -10,7 +10,7 @@
 mod px4;
 mod stubs;
 
-pub use px4::{BridgeArgs, MockPx4Args};
+pub use px4::{parse_assumed_limits, BridgeArgs, MockPx4Args};
 pub use stubs::{ControllerArgs, EstimatorArgs};
 
 use std::process::ExitCode;

@@ -262,6 +262,8 @@ pub(super) fn merge(
         Vec::<UnreachableCuboid>::new()
     };
     facts.end = planner.end.clone();
+    // The limits the planner flew (the tighter of the scenario's and the vehicle's, with sources).
+    facts.limits = planner.limits_in_force.clone().and_then(|v| serde_json::from_value(v).ok());
     facts.map_cuboids = Some(planner.cuboids.len());
     if let Some(t) = solver_trouble(planner) {
         facts.notes.push(t);

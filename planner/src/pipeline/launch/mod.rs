@@ -32,6 +32,11 @@ use recorder::StateRecorder;
 use runtime::process::{ProcessEvent, ProcessSet, RestartPolicy};
 use vehicle::VehicleStats;
 
+/// The bridge's `--handback-timeout-s` (its default, which the launcher passes).
+const BRIDGE_HANDBACK_TIMEOUT_S: f64 = 5.0;
+/// PX4's `COM_OF_LOSS_T` as the mock has it (its default) [s].
+const MOCK_OFFBOARD_LOSS_S: f64 = 1.0;
+
 /// The pipeline's timing and counts, beside the `simulate` fields.
 #[derive(Clone, Debug, Serialize)]
 pub struct PipelineStats {
@@ -130,6 +135,13 @@ pub(crate) struct Options {
     pub mavlink: String,
     pub origin: Option<[f64; 3]>,
     pub arm: bool,
+    pub start_tolerance_m: f64,
+    pub takeover_from: Vec<String>,
+    pub assume_limits: Option<[f64; 4]>,
+    pub mock_params: Vec<String>,
+    pub mock_wind: [f64; 3],
+    pub mock_start_mode: String,
+    pub mock_disarmed: bool,
     pub mock_loss: f64,
     pub mock_delay_ms: f64,
     pub mock_jitter_ms: f64,
@@ -163,6 +175,17 @@ impl Options {
                 "--mock-loss within [0, 1], --mock-delay-ms and --mock-jitter-ms >= 0, --planner-loss-s > 0".into(),
             ));
         }
+        if a.vehicle == Vehicle::Mavlink && a.origin.is_none() {
+            return Err(LaunchError::Input(
+                "--vehicle mavlink needs --origin X,Y,Z: the scenario (ENU) coordinates of PX4's local origin, the EKF origin \
+                 (where the autopilot's local NED frame has its zero, usually the home position); a wrong origin flies the \
+                 whole plan displaced"
+                    .into(),
+            ));
+        }
+        if !(a.start_tolerance_m > 0.0) {
+            return Err(LaunchError::Input(format!("--start-tolerance-m must be > 0, got {}", a.start_tolerance_m)));
+        }
         let layout = match &a.layout {
             None => super::realtime::Layout::for_this_machine(),
             Some(name) => super::realtime::Layout::parse(name)?,
@@ -194,6 +217,13 @@ impl Options {
             mavlink: a.mavlink,
             origin: a.origin,
             arm: a.arm,
+            start_tolerance_m: a.start_tolerance_m,
+            takeover_from: a.takeover_from,
+            assume_limits: a.assume_limits,
+            mock_params: a.mock_param,
+            mock_wind: a.mock_wind,
+            mock_start_mode: a.mock_start_mode,
+            mock_disarmed: a.mock_disarmed,
             mock_loss: a.mock_loss,
             mock_delay_ms: a.mock_delay_ms,
             mock_jitter_ms: a.mock_jitter_ms,
@@ -387,12 +417,32 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     // stop the planner and the controller.
     let restarts = children.as_ref().map(|c| c.restarts()).unwrap_or_default();
     if let Some(set) = children.as_mut() {
-        // The source of states first: the estimator stub, or the mock autopilot (a real vehicle
-        // goes on flying: the bridge, stopped, leaves it to its failsafe hold).
-        set.stop("estimator", Duration::from_secs(5));
-        set.stop("mock_px4", Duration::from_secs(5));
-        std::thread::sleep(Duration::from_secs_f64(opt.tick_ms * 1e-3));
-        recorder.drain(&state_rx);
+        match opt.vehicle {
+            Vehicle::Stub => {
+                // The source of states first, then give the last state its tick to be answered.
+                set.stop("estimator", Duration::from_secs(5));
+                std::thread::sleep(Duration::from_secs_f64(opt.tick_ms * 1e-3));
+                recorder.drain(&state_rx);
+            }
+            Vehicle::MockPx4 | Vehicle::Mavlink => {
+                // The bridge hands the vehicle back (AUTO.LOITER, the hold streamed until the
+                // vehicle is out of OFFBOARD) and exits by itself after the planner's Done; asked to
+                // stop (an abort) it does the same. Never cut its stream while the vehicle may still
+                // be in OFFBOARD: that is PX4's offboard-loss failsafe.
+                let handback = Duration::from_secs_f64(BRIDGE_HANDBACK_TIMEOUT_S + 3.0);
+                let done = abort_reason.is_none();
+                if !(done && set.wait_exit("bridge", handback)) {
+                    set.stop("bridge", handback);
+                }
+                recorder.drain(&state_rx);
+                if opt.vehicle == Vehicle::MockPx4 {
+                    // The vehicle flies on after the bridge: watched for two offboard-loss times
+                    // more, a failsafe after the end is in the mock's report.
+                    std::thread::sleep(Duration::from_secs_f64(2.0 * MOCK_OFFBOARD_LOSS_S + 0.5));
+                    set.stop("mock_px4", Duration::from_secs(5));
+                }
+            }
+        }
         set.stop_all(Duration::from_secs(5));
     }
     recorder.drain(&state_rx);
@@ -440,10 +490,11 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
             (ControllerReport::default(), m)
         }
     };
+    let origin = processes::px4_origin(opt, scn).unwrap_or_default();
     let vehicle = match opt.vehicle {
         Vehicle::Stub => None,
-        Vehicle::MockPx4 => Some(vehicle::vehicle_stats(&files.bridge, Some(&files.mock))),
-        Vehicle::Mavlink => Some(vehicle::vehicle_stats(&files.bridge, None)),
+        Vehicle::MockPx4 => Some(vehicle::vehicle_stats(&files.bridge, Some(&files.mock), scn, origin)),
+        Vehicle::Mavlink => Some(vehicle::vehicle_stats(&files.bridge, None, scn, origin)),
     };
     if vehicle.as_ref().is_some_and(|v| !v.bridge_report) {
         notes.push("bridge report missing".into());

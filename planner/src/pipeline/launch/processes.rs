@@ -44,14 +44,14 @@ impl RunFiles {
     }
 }
 
-/// PX4's local origin in scenario coordinates: `--origin`, or for the mock the scenario's start on
-/// the ground, so that the mock (loitering at the start, as after a takeoff) starts at NED
-/// (0, 0, -z).
-pub(crate) fn px4_origin(opt: &Options, scn: &Scenario) -> [f64; 3] {
+/// PX4's local origin in scenario coordinates: `--origin` (required with `--vehicle mavlink`:
+/// `Options` refuses a launch without it), or for the mock the scenario's start on the ground, so
+/// that the mock (loitering at the start, as after a takeoff) starts at NED (0, 0, -z).
+pub(crate) fn px4_origin(opt: &Options, scn: &Scenario) -> Option<[f64; 3]> {
     match (opt.vehicle, opt.origin) {
-        (_, Some(o)) => o,
-        (Vehicle::MockPx4, None) => [scn.agent.start[0], scn.agent.start[1], 0.0],
-        _ => [0.0; 3],
+        (_, Some(o)) => Some(o),
+        (Vehicle::MockPx4, None) => Some([scn.agent.start[0], scn.agent.start[1], 0.0]),
+        _ => None,
     }
 }
 
@@ -80,6 +80,9 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
         inject_solver_failure: opt.inject_solver_failure,
         inject_solver_panic: opt.inject_solver_panic,
         plan: opt.plan_flags.clone(),
+        // A PX4 vehicle's own limits come from the bridge before the takeover: nothing is planned
+        // before they are in.
+        await_vehicle_limits: opt.vehicle != Vehicle::Stub,
         ..NodeArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
     };
     // A restarted planner resumes from its checkpoint; a restarted stub goes on after its
@@ -128,20 +131,30 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 ..EstimatorArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
             };
             specs.push(ProcessSpec::new("mapper", bin_dir.join("estimator_stub"), &mapper));
-            let origin = px4_origin(opt, scn);
+            let origin = px4_origin(opt, scn).ok_or("--vehicle mavlink needs --origin (the EKF origin)")?;
             let port = if opt.vehicle == Vehicle::MockPx4 { Some(free_udp_port()?) } else { None };
-            let bridge = BridgeArgs {
+            let b = &scn.bounds;
+            let mut bridge = BridgeArgs {
                 mavlink: port.map_or(opt.mavlink.clone(), |p| format!("udpin:127.0.0.1:{p}")),
                 prefix: opt.prefix.clone(),
                 tick_ms: opt.tick_ms,
                 deadline_fraction: opt.deadline_fraction,
-                origin,
+                origin: Some(origin),
+                start: Some(scn.agent.start),
+                start_tolerance_m: opt.start_tolerance_m,
+                bounds: Some([b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]]),
+                safety_margin: scn.agent.safety_margin,
+                assume_limits: opt.assume_limits,
+                handback_timeout_s: super::BRIDGE_HANDBACK_TIMEOUT_S,
                 planner_loss_s: opt.planner_loss_s,
                 arm: opt.arm,
                 rt_priority: opt.rt_priority,
                 report: Some(files.bridge.clone()),
                 ..BridgeArgs::default()
             };
+            if !opt.takeover_from.is_empty() {
+                bridge.takeover_from = opt.takeover_from.clone();
+            }
             // Not restarted: after the bridge dies the autopilot's failsafe holds the vehicle, and
             // taking OFFBOARD back is the operator's call.
             specs.push(ProcessSpec { restartable: false, ..ProcessSpec::new("bridge", bin_dir.join("px4_bridge"), &bridge) });
@@ -156,6 +169,12 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                     dt: a.dt,
                     u_max: a.u_max,
                     v_max: a.v_max,
+                    start_mode: opt.mock_start_mode.clone(),
+                    disarmed: opt.mock_disarmed,
+                    param: opt.mock_params.clone(),
+                    wind: opt.mock_wind,
+                    // An orphaned mock (its launcher killed) ends by itself.
+                    duration_s: Some(opt.timeout.map_or(3600.0, |t| t.as_secs_f64() + 60.0)),
                     loss: opt.mock_loss,
                     delay_ms: opt.mock_delay_ms,
                     jitter_ms: opt.mock_jitter_ms,

@@ -1,11 +1,19 @@
-//! What a PX4 vehicle's run adds to the summary: the setpoint stream, the time to OFFBOARD, the
-//! mode changes and the failsafes, from the bridge's report (and the mock autopilot's own view).
-//! The reports are read as JSON: the planner does not link the bridge.
+//! What a PX4 vehicle's run adds to the summary: the setpoint stream, the takeover (or why there
+//! was none), the limits flown, the hand-back and the vehicle's final mode, the mode changes and the
+//! failsafes, from the bridge's report (and the mock autopilot's own view, with the camera coverage
+//! of the path the mock really flew). Both reports are read through the structs their writers use
+//! (`runtime::run_report::{bridge, mock_px4}`): the planner does not link the bridge.
 
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
-use serde_json::Value;
+use runtime::run_report::bridge::{self, BridgeReport, FinalPhase, Handback, LimitsReport, TakeoverRefusal};
+use runtime::run_report::mock_px4::{read_mock_report, FailsafeKind, MockPx4Report};
+use serde::Serialize;
+
+pub use runtime::run_report::bridge::Gap as SetpointGap;
+
+use crate::mission::summary::{flown_camera_coverage, FlownPath};
+use crate::scenario::Scenario;
 
 /// One mode change or failsafe, as the bridge or the mock logged it.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -17,8 +25,11 @@ pub struct VehicleEvent {
 
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct VehicleStats {
-    /// The bridge's report was there (a killed bridge writes none).
+    /// The bridge's report was there and read (a killed bridge writes none).
     pub bridge_report: bool,
+    /// Why it could not be read, if it could not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bridge_report_error: Option<String>,
     pub mavlink: String,
     /// The bridge locked its memory in RAM (`mlockall`).
     pub bridge_memory_locked: bool,
@@ -34,9 +45,25 @@ pub struct VehicleStats {
     /// From the first HEARTBEAT to the first HEARTBEAT in OFFBOARD [s] (PX4's HEARTBEAT is 1 Hz).
     pub time_to_offboard_heartbeat_s: Option<f64>,
     pub offboard_requests: u64,
-    /// The bridge's phase at the end (offboard, pilot_has_control, loiter_requested, ...).
-    pub final_phase: String,
+    /// The bridge's phase at the end (handed_back, released, refused, ...).
+    pub final_phase: FinalPhase,
+    /// The vehicle's mode in the bridge's last HEARTBEAT (PX4's name), and whether it was armed.
+    pub final_mode: Option<String>,
+    pub final_armed: bool,
+    /// The limits the bridge read from the vehicle (or assumed), as it published them.
+    pub limits_read: Option<LimitsReport>,
+    /// Why the bridge did not take the vehicle over, if it did not.
+    pub takeover_refusal: Option<TakeoverRefusal>,
+    /// Why the vehicle was released for good (the pilot's switch, an autopilot failsafe, a disarm).
+    pub release_reason: Option<String>,
+    /// The hand-back at the end: cause, outcome, the vehicle's mode after it.
+    pub handback: Option<Handback>,
+    /// The largest distance between the vehicle and the bridge's setpoint while the plan was flown [m].
+    pub largest_tracking_error_m: f64,
+    pub tracking_error_holds: u64,
+    pub ekf_resets: u64,
     pub mode_changes: Vec<VehicleEvent>,
+    /// The bridge's own failsafes (planner loss, autopilot lost, tracking error, EKF reset).
     pub failsafes: Vec<VehicleEvent>,
     /// States for which no command arrived by the deadline: the bridge held.
     pub deadline_holds: u64,
@@ -49,79 +76,136 @@ pub struct VehicleStats {
     pub mock: Option<MockView>,
 }
 
-/// One gap of the setpoint stream, as the bridge measured it (its report's `longest_gaps`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct SetpointGap {
-    pub gap_ms: f64,
-    /// Since the first setpoint [s].
-    pub ended_after_first_s: f64,
-    /// `CLOCK_MONOTONIC` [s], to match against other logs of the machine.
-    pub ended_monotonic_s: f64,
-}
-
+/// What the mock autopilot saw and flew.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct MockView {
     pub offboard_setpoint_rate_hz: f64,
     pub offboard_largest_gap_ms: f64,
+    /// PX4's failsafes as the mock ran them, during the run and after it (the mock is watched
+    /// for two offboard-loss times after the bridge has exited).
     pub failsafes: Vec<VehicleEvent>,
+    /// Of those, the ones after the bridge had stopped streaming.
+    pub failsafes_after_the_end: usize,
     pub final_mode: String,
+    pub final_armed: bool,
     pub max_speed: f64,
+    pub max_horizontal_speed_m_s: f64,
+    pub max_climb_rate_m_s: f64,
+    pub max_sink_rate_m_s: f64,
     pub final_speed: f64,
+    /// The largest |position - position setpoint| in OFFBOARD [m] (the mock's estimate).
+    pub largest_tracking_error_m: f64,
+    /// The PX4 parameters the mock flew with that the run set (`--mock-param`), and its wind [m/s NED].
+    pub params_in_force: std::collections::BTreeMap<String, f64>,
+    pub wind_ned: [f64; 3],
+    /// Camera coverage of the path the mock really flew (its truth, 10 Hz), every phase.
+    pub flown_coverage: f64,
+    pub flown_imageable_coverage: f64,
+    /// Samples of that path.
+    pub flown_samples: usize,
 }
 
-fn read(path: &Path) -> Option<Value> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+fn bridge_events(v: &[bridge::Event]) -> Vec<VehicleEvent> {
+    v.iter().map(|e| VehicleEvent { t_s: e.t_s, kind: enum_name(&e.kind), detail: e.detail.clone() }).collect()
 }
 
-fn num(v: &Value, path: &[&str]) -> f64 {
-    path.iter().fold(v, |x, p| &x[*p]).as_f64().unwrap_or(0.0)
+/// A serde enum's snake_case name.
+fn enum_name<T: Serialize>(v: &T) -> String {
+    serde_json::to_value(v).ok().and_then(|j| j.as_str().map(str::to_string)).unwrap_or_default()
 }
 
-fn events(v: &Value) -> Vec<VehicleEvent> {
-    v.as_array()
-        .map(|a| {
-            a.iter()
-                .map(|e| VehicleEvent {
-                    t_s: e["t_s"].as_f64().unwrap_or(0.0),
-                    kind: e["kind"].as_str().or(e["mode"].as_str()).unwrap_or("").to_string(),
-                    detail: e["detail"].as_str().or(e["reason"].as_str()).unwrap_or("").to_string(),
-                })
-                .collect()
-        })
-        .unwrap_or_default()
+/// ENU scenario coordinates of a local NED position (the bridge's conversion).
+fn ned_to_enu(p: [f64; 3], origin: [f64; 3]) -> [f64; 3] {
+    [p[1] + origin[0], p[0] + origin[1], -p[2] + origin[2]]
 }
 
-/// The vehicle's statistics from the bridge's report and, if given, the mock's.
-pub(crate) fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats {
-    let mock = mock.and_then(read).map(|m| MockView {
-        offboard_setpoint_rate_hz: num(&m, &["setpoints", "offboard_rate_hz"]),
-        offboard_largest_gap_ms: num(&m, &["setpoints", "offboard_largest_gap_ms"]),
-        failsafes: events(&m["failsafes"]),
-        final_mode: m["final_mode"].as_str().unwrap_or("").into(),
-        max_speed: num(&m, &["max_speed"]),
-        final_speed: num(&m, &["final_speed"]),
-    });
-    let Some(b) = read(bridge) else { return VehicleStats { mock, ..Default::default() } };
+fn mock_view(m: &MockPx4Report, scn: &Scenario, origin: [f64; 3], stream_ended_s: Option<f64>) -> MockView {
+    let positions: Vec<[f64; 3]> = m.path.iter().map(|s| ned_to_enu(s.position_ned, origin)).collect();
+    let dt = match m.path.as_slice() {
+        [a, b, ..] => (b.t_s - a.t_s).max(1e-3),
+        _ => 0.1,
+    };
+    let (coverage, imageable) = match positions.split_first() {
+        Some((start, rest)) => {
+            let path = FlownPath { dt, start: *start, positions: rest.to_vec(), search: vec![true; rest.len()] };
+            let c = flown_camera_coverage(scn, &path);
+            (c.fraction, c.imageable_fraction)
+        }
+        None => (0.0, 0.0),
+    };
+    // The mock's clock starts before the bridge's; the last setpoint the mock received is where
+    // the stream ended in its own time.
+    let last_setpoint_s = m.path.iter().rev().find(|s| s.mode == "OFFBOARD").map(|s| s.t_s);
+    let ended = stream_ended_s.or(last_setpoint_s);
+    MockView {
+        offboard_setpoint_rate_hz: m.setpoints.offboard_rate_hz,
+        offboard_largest_gap_ms: m.setpoints.offboard_largest_gap_ms,
+        failsafes: m.failsafes.iter().map(|f| VehicleEvent { t_s: f.t_s, kind: enum_name(&f.kind), detail: f.detail.clone() }).collect(),
+        failsafes_after_the_end: m
+            .failsafes
+            .iter()
+            .filter(|f| f.kind == FailsafeKind::OffboardLoss && ended.is_some_and(|e| f.t_s >= e))
+            .count(),
+        final_mode: m.final_mode.clone(),
+        final_armed: m.armed,
+        max_speed: m.max_speed,
+        max_horizontal_speed_m_s: m.max_horizontal_speed_m_s,
+        max_climb_rate_m_s: m.max_climb_rate_m_s,
+        max_sink_rate_m_s: m.max_sink_rate_m_s,
+        final_speed: m.final_speed,
+        largest_tracking_error_m: m.tracking.max_m,
+        params_in_force: m.params_in_force.clone(),
+        wind_ned: m.wind.mean_ned,
+        flown_coverage: coverage,
+        flown_imageable_coverage: imageable,
+        flown_samples: m.path.len(),
+    }
+}
+
+/// The vehicle's statistics from the bridge's report and, if given, the mock's; `origin` is PX4's
+/// local origin in scenario coordinates (to put the mock's flown path on the scenario).
+pub(crate) fn vehicle_stats(bridge_path: &Path, mock: Option<&Path>, scn: &Scenario, origin: [f64; 3]) -> VehicleStats {
+    let mock = mock.and_then(|p| read_mock_report(p).map_err(|e| eprintln!("[launch] mock report: {e}")).ok());
+    let b: BridgeReport = match bridge::read(bridge_path) {
+        Ok(b) => b,
+        Err(e) => {
+            return VehicleStats {
+                bridge_report_error: Some(e.to_string()),
+                mock: mock.as_ref().map(|m| mock_view(m, scn, origin, None)),
+                ..Default::default()
+            }
+        }
+    };
     VehicleStats {
         bridge_report: true,
-        mavlink: b["mavlink"].as_str().unwrap_or("").into(),
-        bridge_memory_locked: b["memory_locked"].as_bool().unwrap_or(false),
-        setpoint_rate_hz: num(&b, &["setpoint_stream", "rate_hz"]),
-        setpoint_largest_gap_ms: num(&b, &["setpoint_stream", "largest_gap_ms"]),
-        setpoint_gaps_over_100ms: num(&b, &["setpoint_stream", "gaps_over_100ms"]) as u64,
-        setpoint_longest_gaps: serde_json::from_value(b["setpoint_stream"]["longest_gaps"].clone()).unwrap_or_default(),
-        time_to_offboard_s: b["first_heartbeat_to_offboard_ack_s"].as_f64(),
-        time_to_offboard_heartbeat_s: b["first_heartbeat_to_offboard_heartbeat_s"].as_f64(),
-        offboard_requests: num(&b, &["offboard_requests"]) as u64,
-        final_phase: b["final_phase"].as_str().unwrap_or("").into(),
-        mode_changes: events(&b["mode_changes"]),
-        failsafes: events(&b["failsafes"]),
-        deadline_holds: num(&b, &["deadline_holds"]) as u64,
-        commands_flown: num(&b, &["commands_flown"]) as u64,
-        states_refused_stale: num(&b, &["states_refused_stale"]) as u64,
-        command_to_setpoint_p50_us: num(&b, &["command_to_setpoint_latency", "p50_us"]),
-        command_to_setpoint_p99_us: num(&b, &["command_to_setpoint_latency", "p99_us"]),
-        mock,
+        bridge_report_error: None,
+        mavlink: b.mavlink.clone(),
+        bridge_memory_locked: b.memory_locked,
+        setpoint_rate_hz: b.setpoint_stream.rate_hz,
+        setpoint_largest_gap_ms: b.setpoint_stream.largest_gap_ms,
+        setpoint_gaps_over_100ms: b.setpoint_stream.gaps_over_100ms,
+        setpoint_longest_gaps: b.setpoint_stream.longest_gaps.clone(),
+        time_to_offboard_s: b.first_heartbeat_to_offboard_ack_s,
+        time_to_offboard_heartbeat_s: b.first_heartbeat_to_offboard_heartbeat_s,
+        offboard_requests: b.offboard_requests as u64,
+        final_phase: b.final_phase,
+        final_mode: b.handback.as_ref().and_then(|h| h.final_vehicle_mode.clone()).or(b.final_vehicle_mode.clone()),
+        final_armed: b.final_armed,
+        limits_read: b.limits.clone(),
+        takeover_refusal: b.takeover_refusal.clone(),
+        release_reason: b.release_reason.clone(),
+        handback: b.handback.clone(),
+        largest_tracking_error_m: b.largest_tracking_error_m,
+        tracking_error_holds: b.tracking_error_holds,
+        ekf_resets: b.ekf_resets,
+        mode_changes: bridge_events(&b.mode_changes),
+        failsafes: b.failsafes.iter().map(|f| VehicleEvent { t_s: f.t_s, kind: enum_name(&f.kind), detail: f.detail.clone() }).collect(),
+        deadline_holds: b.deadline_holds,
+        commands_flown: b.commands_flown,
+        states_refused_stale: b.states_refused_stale,
+        command_to_setpoint_p50_us: b.command_to_setpoint_latency.p50,
+        command_to_setpoint_p99_us: b.command_to_setpoint_latency.p99,
+        mock: mock.as_ref().map(|m| mock_view(m, scn, origin, None)),
     }
 }
 
@@ -129,36 +213,33 @@ pub(crate) fn vehicle_stats(bridge: &Path, mock: Option<&Path>) -> VehicleStats 
 mod tests {
     use super::*;
 
-    /// The gaps as the bridge's report writes them (`setpoint_stream.longest_gaps`, px4_bridge's
-    /// `report::Gap`), and a report without them (an older bridge): no gaps, the rest read.
+    /// The report the bridge writes is the one the launcher reads: a field renamed on one side
+    /// fails here, not as a silent 0 in the summary.
     #[test]
-    fn the_longest_gaps_are_read_from_the_bridge_report() {
+    fn the_bridge_report_is_read_through_its_own_struct() {
         let dir = std::env::temp_dir().join(format!("sar-vehicle-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("bridge.json");
-        let gap = |ms: f64, end: f64| serde_json::json!({"gap_ms": ms, "ended_monotonic_s": 1000.0 + end, "ended_after_first_s": end});
-        let report = serde_json::json!({
-            "mavlink": "udpin:127.0.0.1:14540",
-            "memory_locked": true,
-            "setpoint_stream": {"rate_hz": 20.0, "largest_gap_ms": 84.3, "gaps_over_100ms": 0,
-                                "longest_gaps": [gap(84.3, 118.2), gap(51.0, 3.5)]},
-        });
-        std::fs::write(&path, report.to_string()).unwrap();
-        let v = vehicle_stats(&path, None);
+        let mut report = BridgeReport { mavlink: "udpin:127.0.0.1:14540".into(), memory_locked: true, ..Default::default() };
+        report.setpoint_stream.rate_hz = 20.0;
+        report.setpoint_stream.largest_gap_ms = 84.3;
+        report.final_phase = FinalPhase::HandedBack;
+        report.final_vehicle_mode = Some("AUTO.LOITER".into());
+        runtime::run_report::write_json(&path, &report).unwrap();
+        let scn = Scenario::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).unwrap();
+        let v = vehicle_stats(&path, None, &scn, [0.0; 3]);
         assert!(v.bridge_report && v.bridge_memory_locked);
-        assert_eq!(
-            v.setpoint_longest_gaps,
-            [
-                SetpointGap { gap_ms: 84.3, ended_after_first_s: 118.2, ended_monotonic_s: 1118.2 },
-                SetpointGap { gap_ms: 51.0, ended_after_first_s: 3.5, ended_monotonic_s: 1003.5 },
-            ]
-        );
-        let mut old = report;
-        old["setpoint_stream"].as_object_mut().unwrap().remove("longest_gaps");
-        std::fs::write(&path, old.to_string()).unwrap();
-        let v = vehicle_stats(&path, None);
-        assert!(v.setpoint_longest_gaps.is_empty());
-        assert_eq!(v.setpoint_largest_gap_ms, 84.3);
+        assert_eq!((v.setpoint_rate_hz, v.setpoint_largest_gap_ms), (20.0, 84.3));
+        assert_eq!(v.final_phase, FinalPhase::HandedBack);
+        assert_eq!(v.final_mode.as_deref(), Some("AUTO.LOITER"));
+        std::fs::write(&path, "{\"mavlink\": 3}").unwrap();
+        let v = vehicle_stats(&path, None, &scn, [0.0; 3]);
+        assert!(!v.bridge_report && v.bridge_report_error.is_some(), "a malformed report is said, not read as zeros");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn ned_to_enu_is_the_bridges_conversion() {
+        assert_eq!(ned_to_enu([-30.0, 10.0, -30.0], [60.0, 230.0, 0.0]), [70.0, 200.0, 30.0]);
     }
 }
