@@ -410,6 +410,10 @@ pub struct LaunchArgs {
     /// `--vehicle mock-px4`: the mock starts disarmed on the ground below the scenario's start.
     #[arg(long)]
     pub mock_disarmed: bool,
+    /// `--vehicle mock-px4`, test hook: the mock starts this far from the scenario's start, ENU [m]
+    /// (the bridge must then refuse the takeover).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_xyz, default_value = "0,0,0")]
+    pub mock_start_offset: [f64; 3],
     /// `--vehicle mavlink`: arm the vehicle (otherwise the operator arms it).
     #[arg(long)]
     pub arm: bool,

@@ -265,5 +265,9 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     if let Some(path) = &a.report {
         report::write(path, &rep).map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    Ok(())
+    // No takeover: a failure of the run, said in a sentence (the launcher ends the mission on it).
+    match &rep.takeover_refusal {
+        Some(r) if rep.final_phase == runtime::run_report::bridge::FinalPhase::Refused => Err(format!("takeover refused: {}", r.reason)),
+        _ => Ok(()),
+    }
 }

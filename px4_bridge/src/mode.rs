@@ -631,6 +631,11 @@ impl ModeMachine {
         self.event(now_ns, EventKind::TakeoverRefused, reason.clone());
         self.refusal = Some(TakeoverRefusal { t_s: self.t(now_ns), kind, reason: reason.clone() });
         self.phase = Phase::Refused { kind, reason };
+        // A refusal is final: with no OFFBOARD to hand back the bridge is done (its caller says
+        // why and exits); while the vehicle may still be in OFFBOARD the hold goes on streaming.
+        if !self.may_be_offboard(now_ns) {
+            self.finished = true;
+        }
     }
 
     fn give_up(&mut self, now_ns: u64, reason: String) {

@@ -84,6 +84,7 @@ fn the_launch_command_line_round_trips_with_every_flag_set() {
         mock_wind: [3.0, -1.0, 0.0],
         mock_start_mode: "posctl".into(),
         mock_disarmed: true,
+        mock_start_offset: [40.0, -3.0, 0.0],
         mock_loss: 0.1,
         mock_delay_ms: 5.0,
         mock_jitter_ms: 50.0,

@@ -142,6 +142,7 @@ pub(crate) struct Options {
     pub mock_wind: [f64; 3],
     pub mock_start_mode: String,
     pub mock_disarmed: bool,
+    pub mock_start_offset: [f64; 3],
     pub mock_loss: f64,
     pub mock_delay_ms: f64,
     pub mock_jitter_ms: f64,
@@ -224,6 +225,7 @@ impl Options {
             mock_wind: a.mock_wind,
             mock_start_mode: a.mock_start_mode,
             mock_disarmed: a.mock_disarmed,
+            mock_start_offset: a.mock_start_offset,
             mock_loss: a.mock_loss,
             mock_delay_ms: a.mock_delay_ms,
             mock_jitter_ms: a.mock_jitter_ms,
@@ -498,6 +500,14 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     };
     if vehicle.as_ref().is_some_and(|v| !v.bridge_report) {
         notes.push("bridge report missing".into());
+    }
+    if let Some(r) = vehicle.as_ref().and_then(|v| v.takeover_refusal.as_ref()) {
+        // The bridge never took the vehicle over: the run ends there, and the summary says why.
+        let why = format!("takeover refused: {}", r.reason);
+        abort_reason = Some(match abort_reason.take() {
+            Some(a) => format!("{why} ({a})"),
+            None => why,
+        });
     }
     if !notes.is_empty() {
         eprintln!("[launch] {}", notes.join("; "));

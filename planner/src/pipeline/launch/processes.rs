@@ -163,7 +163,7 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 let mock = MockPx4Args {
                     remote: format!("127.0.0.1:{port}"),
                     bind: "127.0.0.1:0".into(),
-                    start: enu_to_ned(a.start, origin),
+                    start: enu_to_ned([0, 1, 2].map(|k| a.start[k] + opt.mock_start_offset[k]), origin),
                     mass: a.mass,
                     drag: a.drag,
                     dt: a.dt,
