@@ -1,4 +1,4 @@
-//! The pipeline under the estimate's error (issue 14 item 5), end to end: real processes, real
+//! The pipeline under the estimate's error, end to end: real processes, real
 //! iceoryx2 shared memory, the estimator stub adding measurement and process noise. The planner
 //! must not credit a cuboid the vehicle did not enter (its count never above the ground truth's)
 //! and must keep the safety margin on the true path.

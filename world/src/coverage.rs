@@ -1,4 +1,4 @@
-//! Camera coverage as the camera achieved it (issue 14): the share of each searched face that the
+//! Camera coverage as the camera achieved it: the share of each searched face that the
 //! gimballed camera imaged from the flown path at the required resolution, with a clear line of
 //! sight, and the share that no admissible camera position can image at all (occluded).
 //!

@@ -1,4 +1,4 @@
-//! The camera's record of which face points it has imaged, kept sample by sample (issue 14 item 3).
+//! The camera's record of which face points it has imaged, kept sample by sample.
 //!
 //! One rule for both users: [`crate::coverage::camera_coverage`] feeds it the flown path (the
 //! summary's `coverage`), and the mission feeds it the measured path to credit `V(n)` when a cell

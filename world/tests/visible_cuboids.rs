@@ -1,4 +1,4 @@
-//! `visible_cuboids` (issue 14 item 2) on small scenes worked out by hand: which lateral shift a
+//! `visible_cuboids` on small scenes worked out by hand: which lateral shift a
 //! hidden cuboid is moved by, how far it may go, how its cell is split, what is dropped and what is
 //! listed.
 //!

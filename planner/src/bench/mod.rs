@@ -13,7 +13,7 @@ pub mod soak;
 
 pub use runtime::Quantiles;
 
-/// The default before issue 14, to compare against: `V(n)` by a position inside the cuboid, `x*`
+/// The default before footprint credit, sweep guidance and the tick budget, to compare against: `V(n)` by a position inside the cuboid, `x*`
 /// the centroid of the nearest, no tick budget (`--credit cuboid --no-sweep --visit-order nearest
 /// --tick-budget-ms 0`).
 pub(crate) fn old_default() -> crate::mission::PlannerOptions {

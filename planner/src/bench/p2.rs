@@ -15,7 +15,7 @@ pub(crate) const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune
 /// Extra configurations that separate the effect of the HiGHS settings from the formulation.
 /// `paper-as-written` is [`PlannerOptions::paper`]: also the paper's cell-sized cuboids and
 /// avoidance at the samples only.
-/// `old-default` is the default before issue 14 ([`super::old_default`]).
+/// `old-default` is the default before footprint credit, sweep guidance and the tick budget ([`super::old_default`]).
 pub(crate) const EXTRA_CONFIGURATIONS: [&str; 4] =
     ["paper+tuned-highs", "compact+prune+warm+highs-defaults", "paper-as-written", "old-default"];
 

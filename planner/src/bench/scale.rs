@@ -13,7 +13,7 @@ use crate::scenario::Scenario;
 use crate::search::VisitOrder;
 use crate::simulate::simulate;
 
-/// Side of the square area of the worlds [m] (issue 14 item 4).
+/// Side of the square area of the worlds [m].
 pub(crate) const AREA_SIDE_M: f64 = 900.0;
 
 /// Seeds of the worlds unless `--seeds` says otherwise.
@@ -40,7 +40,7 @@ impl Default for ScaleConfig {
 }
 
 /// Configurations of `bench scale`: `default` is [`PlannerOptions::default`]; `old-default` the
-/// default before issue 14 ([`super::old_default`]); `tour` and `no-budget` change one setting of
+/// default before footprint credit, sweep guidance and the tick budget ([`super::old_default`]); `tour` and `no-budget` change one setting of
 /// the default; `qp-polish` adds the QP polish to it.
 pub(crate) const CONFIGURATIONS: [&str; 5] = ["default", "old-default", "tour", "no-budget", "qp-polish"];
 

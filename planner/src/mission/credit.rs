@@ -1,4 +1,4 @@
-//! How a cuboid earns `V(n) = 1` (issue 14 item 3).
+//! How a cuboid earns `V(n) = 1`.
 //!
 //! The paper credits a cuboid when the agent's position lies inside it (Sec. VI-B, `V(n)`); a
 //! `guaranteed` cuboid is small enough that this means its cell is imaged, a `paper` cuboid is

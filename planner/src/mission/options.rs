@@ -69,7 +69,7 @@ pub struct PlannerOptions {
 /// fig6, integrated-fig6 and the `bench scale` worlds (docs/formulation.md, "Sweep guidance").
 pub(crate) const LEAD_IN_STEPS: f64 = 1.0;
 
-/// Default of [`PlannerOptions::tick_budget_ms`] [ms]: the p99 goal of issue 14 (50 ms) less a
+/// Default of [`PlannerOptions::tick_budget_ms`] [ms]: the p99 goal of a P2 tick (50 ms) less a
 /// margin for HiGHS' overshoot past its limit (it checks between nodes) and the rollout.
 pub(crate) const DEFAULT_TICK_BUDGET_MS: f64 = 40.0;
 

@@ -1,4 +1,4 @@
-//! QP polish (issue 14 item 6): the MILP's squares are tangent-plane epigraphs (`epigraph.rs`);
+//! QP polish: the MILP's squares are tangent-plane epigraphs (`epigraph.rs`);
 //! with its binaries fixed, the paper's exact quadratic objective is a convex QP over the
 //! continuous variables, solved here by HiGHS' QP solver.
 

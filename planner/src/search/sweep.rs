@@ -1,5 +1,5 @@
 //! Sweep guidance: a distance target `x*` that runs ahead of the UAV along a visiting order of the
-//! unvisited cuboids (issue 14 item 3), instead of the paper's static centroid of the nearest one.
+//! unvisited cuboids, instead of the paper's static centroid of the nearest one.
 //!
 //! With `x*` the centroid and the distance applied at every step, each plan ends at rest in the
 //! cuboid: on fig5 every cuboid cost about five steps (accelerate, brake to zero, turn). Footprint

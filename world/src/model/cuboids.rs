@@ -259,7 +259,7 @@ fn cuboid_for(object: usize, face: Face, cell: Aabb, depth_range: [f64; 2], mode
 /// Times a hidden cell is split into quarters before its cuboid is dropped (30 m -> 7.5 m cells).
 const MAX_SPLITS: usize = 2;
 
-/// The scenario's search cuboids with none that cannot see its cell (issue 14 item 2): each
+/// The scenario's search cuboids with none that cannot see its cell: each
 /// cuboid of [`search_cuboids`] is tested with [`hidden_from`] against the points of its cell that
 /// some admissible position can image ([`imageable`]). One that fails is moved laterally by the
 /// smallest shift (1 m steps, up to half a footprint) that passes and keeps its centre out of the
