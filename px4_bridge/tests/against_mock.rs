@@ -166,7 +166,9 @@ fn kill_9_of_the_bridge_makes_the_mock_failsafe_within_1_1_s() {
     let port = free_port();
     let (br, mr) = (dir.join("bridge.json"), dir.join("mock.json"));
     let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix("kill_bridge"), &br, &["--planner-loss-s", "60"]), &dir, "bridge");
-    let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &[]), &dir, "mock");
+    // The operator's offboard-loss action is Hold (COM_OBL_RC_ACT 5; PX4's default without an RC
+    // is Return, which the mock would fly as well).
+    let mut mock = spawn(&mock_bin(), &mock_args(port, &mr, &["--param", "COM_OBL_RC_ACT=5"]), &dir, "mock");
     wait_log(&dir, "mock", "-> OFFBOARD", 10 * S);
     std::thread::sleep(2 * S);
     bridge.kill().unwrap(); // SIGKILL
