@@ -67,13 +67,18 @@ fn takes_over_from_loiter_without_a_jump_and_streams_steadily_without_any_comman
     assert_eq!(b["handback"]["outcome"], "out_of_offboard", "{}", b["handback"]);
     assert_eq!(m["final_mode"], "AUTO.LOITER");
     assert_eq!(f(&b, &["commands_received"]), 0.0);
-    // No jump: the vehicle stays where it loitered.
-    let s = samples(&m);
-    let worst = s.iter().map(|x| dist([x[1], x[2], x[3]], [0.0, 0.0, -10.0])).fold(0.0, f64::max);
+    // No jump: the vehicle's estimate (what PX4 holds and the bridge latched its hold at) stays
+    // where it loitered; the truth wanders with the estimate's drifting bias.
+    let s = samples(&mr);
+    let path = runtime::run_report::mock_px4::read_flown_path(&mr).unwrap();
+    let at_start = path.first().map(|p| p.estimate_ned).unwrap();
+    let worst = path.iter().filter(|p| p.mode == "OFFBOARD").map(|p| dist(p.estimate_ned, at_start)).fold(0.0, f64::max);
     let offboard_samples = s.iter().filter(|x| x[5] > 0.5).count();
     eprintln!("largest excursion from the loiter point: {worst:.4} m over {offboard_samples} samples in OFFBOARD");
     assert!(offboard_samples >= 50);
-    assert!(worst < 0.1, "jump of {worst} m at the takeover");
+    // PX4's position loop hovers within a decimetre or so on a drifting estimate; a takeover that
+    // jumped (a hold latched elsewhere, a wrong frame) moves it metres.
+    assert!(worst < 0.3, "jump of {worst} m at the takeover");
     assert!(f(&m, &["max_speed"]) < 0.1);
 }
 
@@ -215,7 +220,7 @@ fn the_pilots_posctl_is_final() {
     assert_eq!(b["final_phase"], "released");
     assert_eq!(f(&b, &["offboard_requests"]), 1.0);
     let posctl_t = m["mode_timeline"].as_array().unwrap().iter().find(|c| c["mode"] == "POSCTL").unwrap()["t_s"].as_f64().unwrap();
-    let received_after: Vec<f64> = samples(&m).iter().filter(|s| s[0] > posctl_t + 2.0).map(|s| s[5]).collect();
+    let received_after: Vec<f64> = samples(&mr).iter().filter(|s| s[0] > posctl_t + 2.0).map(|s| s[5]).collect();
     assert!(received_after.iter().all(|o| *o == 0.0));
     // The bridge said so.
     assert!(log(&dir, "bridge").contains("commanding stopped for good"));

@@ -119,7 +119,9 @@ fn unreadable_limits_refuse_the_takeover_and_say_why() {
     let refused_ns = monotonic_ns();
     // The window in which a bridge that flies without limits would ask for OFFBOARD.
     std::thread::sleep(3 * S);
-    stop(&mut bridge, 10 * S);
+    // A refusal is final: the bridge has exited by itself, with a failure.
+    let status = bridge.try_wait().unwrap().expect("the bridge exits after refusing the takeover");
+    assert!(!status.success(), "{status}");
     let log = peer.log.lock().unwrap();
     assert!(log.mode_requests.is_empty(), "{:?}", log.mode_requests);
     // The priming hold (ignored by PX4 outside OFFBOARD) stops with the refusal.
@@ -132,7 +134,7 @@ fn unreadable_limits_refuse_the_takeover_and_say_why() {
     assert_eq!(b["takeover_refusal"]["kind"], "limits_unreadable", "{}", b["takeover_refusal"]);
     assert_eq!(b["final_phase"], "refused");
     assert!(b["limits"].is_null());
-    assert_eq!(b["handback"]["outcome"], "not_in_offboard");
+    assert!(b["handback"].is_null(), "nothing to hand back: {}", b["handback"]);
 }
 
 #[test]
@@ -193,7 +195,7 @@ fn sigterm_hands_the_vehicle_back_and_streams_until_the_heartbeat_shows_loiter()
 }
 
 #[test]
-fn a_vehicle_in_posctl_is_not_taken_over_and_an_impostor_heartbeat_is_ignored() {
+fn a_vehicle_in_posctl_is_not_taken_over_and_the_bridge_says_why_and_exits() {
     let _g = serial();
     let prefix = prefix("posctl");
     let _clean = PrefixCleanup(prefix.clone());
@@ -202,18 +204,48 @@ fn a_vehicle_in_posctl_is_not_taken_over_and_an_impostor_heartbeat_is_ignored() 
     let br = dir.join("bridge.json");
     let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &[]), &dir, "bridge");
     wait_log(&dir, "bridge", "ready", 10 * S);
-    // A pilot flies it in POSCTL (0x00030000); an impostor shows the same ids from another port.
-    let peer = ScriptedPx4::start(port, PeerConfig { custom_mode: 0x0003_0000, impostor: true, ..Default::default() });
+    // A pilot flies it in POSCTL (0x00030000).
+    let peer = ScriptedPx4::start(port, PeerConfig { custom_mode: 0x0003_0000, ..Default::default() });
     wait_log(&dir, "bridge", "takeover_refused", 10 * S);
-    std::thread::sleep(3 * S);
-    stop(&mut bridge, 10 * S);
+    // A refusal is final: the bridge exits by itself, with a failure and the sentence.
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = bridge.try_wait().unwrap() {
+            break s;
+        }
+        assert!(t0.elapsed() < 10 * S, "the bridge did not exit after refusing the takeover");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert!(!status.success(), "{status}");
+    assert!(common::log(&dir, "bridge").contains("error: takeover refused: the vehicle is in POSCTL"));
     let log = peer.log.lock().unwrap();
     assert!(log.mode_requests.is_empty(), "{:?}", log.mode_requests);
     let b = read_json(&br);
     assert_eq!(b["takeover_refusal"]["kind"], "start_mode", "{}", b["takeover_refusal"]);
     assert!(b["takeover_refusal"]["reason"].as_str().unwrap().contains("POSCTL"));
+}
+
+/// HEARTBEATs with the autopilot's ids in POSCTL from another UDP address (an impostor, or a
+/// second link) are counted and ignored: the vehicle in AUTO.LOITER is taken over and never
+/// released for the impostor's "pilot" mode.
+#[test]
+fn an_impostor_heartbeat_from_another_address_is_ignored() {
+    let _g = serial();
+    let prefix = prefix("impostor");
+    let _clean = PrefixCleanup(prefix.clone());
+    let dir = scratch("impostor");
+    let port = free_port();
+    let br = dir.join("bridge.json");
+    let mut bridge = spawn(&bridge_bin(), &bridge_args(port, &prefix, &br, &["--planner-loss-s", "60"]), &dir, "bridge");
+    wait_log(&dir, "bridge", "ready", 10 * S);
+    let _peer = ScriptedPx4::start(port, PeerConfig { impostor: true, ..Default::default() });
+    wait_log(&dir, "bridge", "offboard: DO_SET_MODE OFFBOARD", 15 * S);
+    std::thread::sleep(3 * S);
+    stop(&mut bridge, 10 * S);
+    let b = read_json(&br);
     assert!(b["heartbeats_other_address"].as_u64().unwrap() >= 4, "{}", b["heartbeats_other_address"]);
-    assert_eq!(b["mode_changes"].as_array().unwrap().len(), 0, "the impostor's mode is not the vehicle's: {}", b["mode_changes"]);
+    assert!(b["release_reason"].is_null(), "released for the impostor's mode: {}", b["release_reason"]);
+    assert!(b["takeover_refusal"].is_null(), "{}", b["takeover_refusal"]);
     assert!(common::log(&dir, "bridge").contains("ignored, counted"));
 }
 

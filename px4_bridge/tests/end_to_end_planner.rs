@@ -122,7 +122,7 @@ fn run(name: &str, planner_extra: &[&str], until_done: bool, window: Duration) {
     let m = read_json(&mr);
     let origin = [60.0, 230.0, 0.0];
     let min_clearance =
-        samples(&m).iter().map(|s| clearance([s[2] + origin[0], s[1] + origin[1], -s[3] + origin[2]])).fold(f64::INFINITY, f64::min);
+        samples(&mr).iter().map(|s| clearance([s[2] + origin[0], s[1] + origin[1], -s[3] + origin[2]])).fold(f64::INFINITY, f64::min);
     eprintln!("{name}: last command phase {} cuboids {}/{}", last.phase, last.cuboids_visited, last.cuboids_total);
     eprintln!("{name}: bridge stream {}", b["setpoint_stream"]);
     eprintln!(

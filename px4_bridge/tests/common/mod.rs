@@ -275,7 +275,13 @@ impl Drop for TestPlanner {
     }
 }
 
-/// A plan from `s` straight towards `goal` at `speed`, stopping there (the horizon is full).
+/// Deceleration of the test planner's approach [m/s^2]: well inside a PX4 multicopter's (a plan
+/// that stops from 5 m/s within one 0.1 s step asks for 50 m/s^2, which PX4 cannot fly: it
+/// overshoots and the goal is circled).
+const APPROACH_DECEL: f64 = 2.0;
+
+/// A plan from `s` straight towards `goal` at `speed`, braking at [`APPROACH_DECEL`] to stop there
+/// (the horizon is full).
 pub fn plan(s: &StateSample, goal: [f64; 3], speed: f64, dt: f64, seq: u64) -> CommandSample {
     let d: Vec<f64> = (0..3).map(|i| goal[i] - s.position[i]).collect();
     let dist = d.iter().map(|c| c * c).sum::<f64>().sqrt();
@@ -291,27 +297,31 @@ pub fn plan(s: &StateSample, goal: [f64; 3], speed: f64, dt: f64, seq: u64) -> C
         deadline_ns: s.monotonic_ns + (0.8 * dt * 1e9) as u64,
         ..Default::default()
     };
+    let mut travelled = 0.0;
     for k in 0..10.min(MAX_HORIZON) {
-        let travelled = (speed * dt * (k + 1) as f64).min(dist);
-        let moving = speed * dt * ((k + 1) as f64) < dist;
+        // As fast as `speed` allows while the rest can still be braked at APPROACH_DECEL.
+        let v = speed.min((2.0 * APPROACH_DECEL * (dist - travelled).max(0.0)).sqrt());
+        travelled = (travelled + v * dt).min(dist);
+        let v_next = speed.min((2.0 * APPROACH_DECEL * (dist - travelled).max(0.0)).sqrt());
         for i in 0..3 {
             c.planned_positions[k][i] = s.position[i] + dir[i] * travelled;
-            c.planned_velocities[k][i] = if moving { dir[i] * speed } else { 0.0 };
+            c.planned_velocities[k][i] = dir[i] * v_next;
         }
     }
     c.monotonic_ns = monotonic_ns();
     c
 }
 
-/// Mock samples: `[t_s, x, y, z, speed, offboard]`.
-pub fn samples(mock_report: &serde_json::Value) -> Vec<[f64; 6]> {
-    mock_report["samples"]
-        .as_array()
-        .unwrap()
+/// The mock's flown path (its flight log beside the report at `mock_report`), as
+/// `[t_s, x, y, z, speed, offboard]` (true NED position [m], speed [m/s], 1.0 in OFFBOARD).
+pub fn samples(mock_report: &Path) -> Vec<[f64; 6]> {
+    runtime::run_report::mock_px4::read_flown_path(mock_report)
+        .unwrap_or_else(|e| panic!("the mock's flown path: {e}"))
         .iter()
         .map(|s| {
-            let a = s.as_array().unwrap();
-            [0, 1, 2, 3, 4, 5].map(|i| a[i].as_f64().unwrap())
+            let v = s.velocity_ned;
+            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            [s.t_s, s.position_ned[0], s.position_ned[1], s.position_ned[2], speed, if s.mode == "OFFBOARD" { 1.0 } else { 0.0 }]
         })
         .collect()
 }
