@@ -280,10 +280,9 @@ fn on_the_ground_without_arm_the_bridge_refuses_the_takeover() {
     assert_eq!(b["takeover_refusal"]["kind"], "on_the_ground", "{}", b["takeover_refusal"]);
 }
 
-/// Needs the new mock (PARAM_SET answered with PARAM_VALUE, MAV_CMD_NAV_TAKEOFF flown): today's
-/// mock answers neither, so the bridge gives up at MIS_TAKEOFF_ALT.
+/// `--arm` from the ground: MIS_TAKEOFF_ALT set (PARAM_SET, echoed by PARAM_VALUE), armed,
+/// MAV_CMD_NAV_TAKEOFF flown to AUTO.LOITER in the air, then the normal takeover.
 #[test]
-#[ignore = "needs the new mock_px4: PARAM_SET MIS_TAKEOFF_ALT and MAV_CMD_NAV_TAKEOFF"]
 fn arm_takes_off_to_the_start_then_takes_over() {
     let _g = serial();
     let _clean_arm = PrefixCleanup(prefix("arm"));
