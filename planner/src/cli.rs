@@ -23,6 +23,8 @@ pub struct PlannerCli {
     pub command: Command,
 }
 
+// Parsed once at start-up and matched once: boxing the large variants would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// The closed loop in one process: the mission core, the plant and the map stand-in.
