@@ -119,7 +119,7 @@ fn ned_to_enu(p: [f64; 3], origin: [f64; 3]) -> [f64; 3] {
     [p[1] + origin[0], p[0] + origin[1], -p[2] + origin[2]]
 }
 
-fn mock_view(m: &MockPx4Report, scn: &Scenario, origin: [f64; 3], stream_ended_s: Option<f64>) -> MockView {
+fn mock_view(m: &MockPx4Report, scn: &Scenario, origin: [f64; 3]) -> MockView {
     let positions: Vec<[f64; 3]> = m.path.iter().map(|s| ned_to_enu(s.position_ned, origin)).collect();
     let dt = match m.path.as_slice() {
         [a, b, ..] => (b.t_s - a.t_s).max(1e-3),
@@ -135,8 +135,7 @@ fn mock_view(m: &MockPx4Report, scn: &Scenario, origin: [f64; 3], stream_ended_s
     };
     // The mock's clock starts before the bridge's; the last setpoint the mock received is where
     // the stream ended in its own time.
-    let last_setpoint_s = m.path.iter().rev().find(|s| s.mode == "OFFBOARD").map(|s| s.t_s);
-    let ended = stream_ended_s.or(last_setpoint_s);
+    let ended = m.path.iter().rev().find(|s| s.mode == "OFFBOARD").map(|s| s.t_s);
     MockView {
         offboard_setpoint_rate_hz: m.setpoints.offboard_rate_hz,
         offboard_largest_gap_ms: m.setpoints.offboard_largest_gap_ms,
@@ -171,7 +170,7 @@ pub(crate) fn vehicle_stats(bridge_path: &Path, mock: Option<&Path>, scn: &Scena
         Err(e) => {
             return VehicleStats {
                 bridge_report_error: Some(e.to_string()),
-                mock: mock.as_ref().map(|m| mock_view(m, scn, origin, None)),
+                mock: mock.as_ref().map(|m| mock_view(m, scn, origin)),
                 ..Default::default()
             }
         }
@@ -205,7 +204,7 @@ pub(crate) fn vehicle_stats(bridge_path: &Path, mock: Option<&Path>, scn: &Scena
         states_refused_stale: b.states_refused_stale,
         command_to_setpoint_p50_us: b.command_to_setpoint_latency.p50,
         command_to_setpoint_p99_us: b.command_to_setpoint_latency.p99,
-        mock: mock.as_ref().map(|m| mock_view(m, scn, origin, None)),
+        mock: mock.as_ref().map(|m| mock_view(m, scn, origin)),
     }
 }
 
