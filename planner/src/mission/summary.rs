@@ -381,8 +381,43 @@ pub(crate) fn visited_on(cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<bool
     visited
 }
 
+/// The running count of credited cuboids after each position of `path`, by the same rule as the
+/// summary's `cuboids_visited` (so the trajectory CSV's last row and the summary agree): with
+/// [`Credit::Footprint`] the cells the camera has imaged so far along the whole path, sampled as
+/// the camera coverage samples it; with [`Credit::Cuboid`] the cuboids a search position entered.
+pub(crate) fn visited_per_step(credit: super::credit::Credit, scn: &Scenario, cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<usize> {
+    let mut seen = vec![false; cuboids.len()];
+    let mut counts = Vec::with_capacity(path.positions.len());
+    match credit {
+        super::credit::Credit::Cuboid => {
+            for (p, search) in path.positions.iter().zip(&path.search) {
+                if *search {
+                    for (c, v) in cuboids.iter().zip(seen.iter_mut()) {
+                        *v |= c.bounds.contains(p, 1e-9);
+                    }
+                }
+                counts.push(seen.iter().filter(|v| **v).count());
+            }
+        }
+        super::credit::Credit::Footprint => {
+            let mut imaging = world::imaging::Imaging::new(scn, &CoverageSettings::default());
+            imaging.image(&path.start, 0.0);
+            let mut prev = path.start;
+            for p in &path.positions {
+                imaging.image_segment(&prev, p, path.dt, 0.0);
+                prev = *p;
+                for (c, v) in cuboids.iter().zip(seen.iter_mut()) {
+                    *v = *v || imaging.cell_imaged(c.face, &c.cell);
+                }
+                counts.push(seen.iter().filter(|v| **v).count());
+            }
+        }
+    }
+    counts
+}
+
 /// The ground truth's boxes with their names.
-fn labelled_boxes(scn: &Scenario) -> Vec<(Aabb, String)> {
+pub(crate) fn labelled_boxes(scn: &Scenario) -> Vec<(Aabb, String)> {
     scn.obstacles
         .iter()
         .enumerate()
@@ -423,6 +458,24 @@ pub(crate) fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) 
         prev = *p;
     }
     (best, contact)
+}
+
+/// A contact on the path the vehicle really flew (`what` says whose record: a mock's truth, ten
+/// samples a second) is a collision whatever the recorded states (its estimate, once a tick) say:
+/// the status says so and the reason names the box, with the earlier verdict kept behind it.
+pub(crate) fn contact_on_vehicle_path(s: &mut Summary, c: &Contact, what: &str) {
+    if s.status == MissionStatus::Collision {
+        return;
+    }
+    let was = match &s.reason {
+        Some(r) => format!("{}: {r}", s.status.as_str()),
+        None => s.status.as_str().to_string(),
+    };
+    s.status = MissionStatus::Collision;
+    s.reason = Some(format!(
+        "the vehicle's flown path ({what}) touched {} at t = {:.1} s of its clock, {:.2} m deep, at [{:.1}, {:.1}, {:.1}]; on the recorded states the run was {was}",
+        c.keep_out, c.time_s, c.depth_m, c.position[0], c.position[1], c.position[2]
+    ));
 }
 
 /// The first point of the segment `a -> b` inside `bx` (to 1 cm).
@@ -471,6 +524,41 @@ mod tests {
             summarize(&scn, &super::super::PlannerOptions::default(), &[], &path, &PlannerFacts::default(), Some("planner exited early"));
         assert_eq!(s.status, MissionStatus::Collision);
         assert!(s.reason.unwrap().contains("also aborted"));
+    }
+
+    #[test]
+    fn a_contact_on_the_vehicles_own_path_turns_a_complete_run_into_a_collision() {
+        let scn = scenario();
+        let path = FlownPath { dt: 1.0, start: [0.0, 0.0, 10.0], positions: vec![[0.0, 10.0, 10.0]], search: vec![true] };
+        let mut s = summarize(&scn, &super::super::PlannerOptions::default(), &[], &path, &PlannerFacts::default(), None);
+        assert_eq!(s.status, MissionStatus::Complete);
+        let c = Contact { time_s: 12.5, step: 125, position: [20.5, 0.0, 10.0], keep_out: "obstacle[0]".into(), depth_m: 0.5 };
+        contact_on_vehicle_path(&mut s, &c, "truth");
+        assert_eq!(s.status, MissionStatus::Collision);
+        let why = s.reason.clone().unwrap();
+        assert!(why.contains("obstacle[0]") && why.contains("(truth)") && why.ends_with("the run was complete"), "{why}");
+        // A collision already found keeps its own reason.
+        contact_on_vehicle_path(&mut s, &Contact { keep_out: "other".into(), ..c }, "truth");
+        assert_eq!(s.reason.unwrap(), why);
+    }
+
+    /// The trajectory CSV's running count ends where the summary's count is, under both credits.
+    #[test]
+    fn the_running_count_ends_at_the_summarys_count() {
+        use super::super::credit::Credit;
+        let scn = Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).unwrap();
+        let cuboids = crate::model::cuboids::scenario_cuboids(&scn, crate::scenario::CuboidMode::Guaranteed);
+        // A sweep along the -x face's lower row at depth 28: both lower cells imaged, no cuboid entered.
+        let positions: Vec<Vec3> = (1..6).map(|i| [197.0, 245.0 - 15.0 * i as f64, 15.0]).collect();
+        let path = FlownPath { dt: 1.0, start: [197.0, 245.0, 15.0], search: vec![true; positions.len()], positions };
+        for (credit, expected) in [(Credit::Footprint, 2), (Credit::Cuboid, 0)] {
+            let options = super::super::PlannerOptions { credit, ..Default::default() };
+            let s = summarize(&scn, &options, &cuboids, &path, &PlannerFacts::default(), None);
+            let counts = visited_per_step(credit, &scn, &cuboids, &path);
+            assert_eq!(counts.len(), path.positions.len());
+            assert!(counts.windows(2).all(|w| w[0] <= w[1]), "{counts:?}");
+            assert_eq!((*counts.last().unwrap(), s.cuboids_visited), (expected, expected), "{credit:?}: {counts:?}");
+        }
     }
 
     #[test]

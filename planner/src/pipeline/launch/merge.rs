@@ -8,7 +8,9 @@ use serde::Serialize;
 
 use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
-use crate::mission::summary::{summarize, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
+use crate::mission::summary::{
+    summarize, visited_per_step, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid,
+};
 use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
 use crate::model::geometry::Aabb;
 use crate::pipeline::run_report::{ControllerReport, EstimatorReport, PlannerReport};
@@ -223,15 +225,9 @@ pub(super) fn merge(
             nodes: pt.map_or(0, |t| t.nodes as i64),
         });
     }
-    // The CSV's running count of visited cuboids, on the ground truth.
-    let mut seen = vec![false; cuboids.len()];
-    for (t, search) in ticks.iter_mut().zip(&path.search) {
-        if *search {
-            for (c, v) in cuboids.iter().zip(seen.iter_mut()) {
-                *v |= c.bounds.contains(&t.position, 1e-9);
-            }
-        }
-        t.visited = seen.iter().filter(|v| **v).count();
+    // The CSV's running count of visited cuboids, on the judged path, by the summary's own rule.
+    for (t, n) in ticks.iter_mut().zip(visited_per_step(opt.planner.credit, scn, &cuboids, &path)) {
+        t.visited = n;
     }
     facts.tick_ms = planner.solves.iter().map(|s| s.tick_ms).collect();
     facts.binaries = planner.solves.iter().map(|s| s.binaries).collect();

@@ -519,6 +519,9 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     }
     let mut merged = merge::merge(scn, opt, &planner, &controller, &estimator, &recorder, abort_reason, wall_s, leftovers.len());
     merged.summary.pipeline.restarts = restarts;
+    if let Some(c) = vehicle.as_ref().and_then(|v| v.mock.as_ref()).and_then(|m| m.flown_first_contact.as_ref()) {
+        crate::mission::summary::contact_on_vehicle_path(&mut merged.summary.base, c, "the mock's own position, 10 Hz");
+    }
     merged.summary.vehicle = vehicle;
     merge::write_outputs(opt, &merged)?;
     let s = &merged.summary;

@@ -12,7 +12,7 @@ use serde::Serialize;
 
 pub use runtime::run_report::bridge::Gap as SetpointGap;
 
-use crate::mission::summary::{flown_camera_coverage, FlownPath};
+use crate::mission::summary::{clearance_and_contact, flown_camera_coverage, labelled_boxes, Contact, FlownPath};
 use crate::scenario::Scenario;
 
 /// One mode change or failsafe, as the bridge or the mock logged it.
@@ -103,6 +103,12 @@ pub struct MockView {
     pub flown_imageable_coverage: f64,
     /// Samples of that path.
     pub flown_samples: usize,
+    /// Smallest signed distance of that path to the scenario's boxes [m] (negative: inside one).
+    /// The recorded states are the vehicle's estimate once per tick; this is where it really flew,
+    /// ten times a second, so a corner cut between two ticks shows here.
+    pub flown_min_clearance_m: f64,
+    /// Its first contact with a box, if any (the summary's status is then `collision`).
+    pub flown_first_contact: Option<Contact>,
 }
 
 fn bridge_events(v: &[bridge::Event]) -> Vec<VehicleEvent> {
@@ -125,13 +131,14 @@ fn mock_view(m: &MockPx4Report, scn: &Scenario, origin: [f64; 3]) -> MockView {
         [a, b, ..] => (b.t_s - a.t_s).max(1e-3),
         _ => 0.1,
     };
-    let (coverage, imageable) = match positions.split_first() {
+    let (coverage, imageable, clearance, contact) = match positions.split_first() {
         Some((start, rest)) => {
             let path = FlownPath { dt, start: *start, positions: rest.to_vec(), search: vec![true; rest.len()] };
             let c = flown_camera_coverage(scn, &path);
-            (c.fraction, c.imageable_fraction)
+            let (clearance, contact) = clearance_and_contact(&path, &labelled_boxes(scn));
+            (c.fraction, c.imageable_fraction, clearance, contact)
         }
-        None => (0.0, 0.0),
+        None => (0.0, 0.0, f64::INFINITY, None),
     };
     // The mock's clock starts before the bridge's; the last setpoint the mock received is where
     // the stream ended in its own time.
@@ -158,6 +165,8 @@ fn mock_view(m: &MockPx4Report, scn: &Scenario, origin: [f64; 3]) -> MockView {
         flown_coverage: coverage,
         flown_imageable_coverage: imageable,
         flown_samples: m.path.len(),
+        flown_min_clearance_m: clearance,
+        flown_first_contact: contact,
     }
 }
 
@@ -235,6 +244,40 @@ mod tests {
         let v = vehicle_stats(&path, None, &scn, [0.0; 3]);
         assert!(!v.bridge_report && v.bridge_report_error.is_some(), "a malformed report is said, not read as zeros");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The mock's own path is checked against the boxes: a path whose 1 Hz states stay clear but
+    /// whose 10 Hz truth crosses the cube's corner is a contact here.
+    #[test]
+    fn a_corner_cut_on_the_flown_path_is_a_contact() {
+        use runtime::run_report::mock_px4::PathSample;
+        let scn = Scenario::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).unwrap();
+        // Origin at the scenario's start on the ground; the cube is [225, 285] x [180, 240] x [0, 60].
+        let origin = [60.0, 230.0, 0.0];
+        let at = |x: f64, y: f64, z: f64| [y - origin[1], x - origin[0], -(z - origin[2])];
+        let line = |a: [f64; 3], b: [f64; 3], n: usize| -> Vec<[f64; 3]> {
+            (0..n).map(|i| std::array::from_fn(|k| a[k] + (b[k] - a[k]) * i as f64 / n as f64)).collect()
+        };
+        let mut flown = line([215.0, 170.0, 20.0], [230.0, 185.0, 20.0], 20);
+        flown.extend(line([230.0, 185.0, 20.0], [215.0, 200.0, 20.0], 20));
+        let path = |pts: &[[f64; 3]]| -> Vec<PathSample> {
+            pts.iter()
+                .enumerate()
+                .map(|(i, p)| PathSample {
+                    t_s: 0.1 * i as f64,
+                    position_ned: at(p[0], p[1], p[2]),
+                    mode: "OFFBOARD".into(),
+                    ..Default::default()
+                })
+                .collect()
+        };
+        let m = MockPx4Report { path: path(&flown), ..Default::default() };
+        let v = mock_view(&m, &scn, origin);
+        let c = v.flown_first_contact.expect("the path enters the cube");
+        assert!(c.keep_out.starts_with("object[0]") && v.flown_min_clearance_m < -4.0, "{c:?} {}", v.flown_min_clearance_m);
+        let clear = line([200.0, 170.0, 20.0], [200.0, 250.0, 20.0], 40);
+        let v = mock_view(&MockPx4Report { path: path(&clear), ..Default::default() }, &scn, origin);
+        assert!(v.flown_first_contact.is_none() && (v.flown_min_clearance_m - 25.0).abs() < 1e-6, "{}", v.flown_min_clearance_m);
     }
 
     #[test]
