@@ -114,6 +114,14 @@ pub struct PlanFlags {
     /// After each P2 MILP, fix its binaries and solve the exact squared objective (a QP).
     #[arg(long)]
     pub qp_polish: bool,
+    /// Start each P2 solve from the previous plan's own state for this tick while the measured
+    /// position is within this many metres of it on every axis (else from the measured state, as
+    /// the paper); for a vehicle whose own controller tracks the plan (PX4). The keep-out boxes
+    /// grow by it and the MPC's targets shrink by it (docs/formulation.md, "Re-planning from the
+    /// reference"). 0: from the measured state. Default: 3 with a PX4 vehicle (`launch --vehicle
+    /// mock-px4|mavlink`), else the measured state.
+    #[arg(long, value_name = "METRES")]
+    pub replan_from_reference: Option<f64>,
 }
 
 fn parse_highs_option(s: &str) -> Result<String, String> {
@@ -174,6 +182,11 @@ impl PlanFlags {
             None => {}
         }
         o.qp_polish |= self.qp_polish;
+        match self.replan_from_reference {
+            Some(0.0) => o.replan_from = crate::mission::options::ReplanFrom::Measured,
+            Some(tolerance_m) => o.replan_from = crate::mission::options::ReplanFrom::Reference { tolerance_m },
+            None => {}
+        }
         o.validate()?;
         Ok(o)
     }

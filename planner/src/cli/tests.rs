@@ -25,6 +25,7 @@ fn every_plan_flag() -> PlanFlags {
         visit_order: Some("tour".into()),
         tick_budget_ms: Some(35.0),
         qp_polish: true,
+        replan_from_reference: Some(2.5),
     }
 }
 

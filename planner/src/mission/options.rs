@@ -63,6 +63,35 @@ pub struct PlannerOptions {
     /// Fly the tighter of the scenario's and the vehicle's limits once a vehicle limits sample
     /// arrives (the planner node); off in the paper's mode, which flies the scenario's alone.
     pub vehicle_limits: bool,
+    /// Where each P2 solve starts: the measured state (the paper's MPC) or the previous plan's own
+    /// next state while the vehicle keeps near it (docs/formulation.md, "Re-planning from the
+    /// reference").
+    pub replan_from: ReplanFrom,
+}
+
+/// The state a P2 solve starts from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ReplanFrom {
+    /// The measured (filtered) state, every tick, as the paper.
+    Measured,
+    /// The state the previous tick's solved plan predicted for this tick, as long as the measured
+    /// position lies within `tolerance_m` of it on every axis (else the measured state). For a
+    /// vehicle whose own controller tracks the plan (PX4): the plan stays one continuous reference
+    /// instead of restarting from a vehicle that lags it. The keep-out boxes grow by the
+    /// tolerance, and the MPC's targets shrink by it (to their centres, for a guaranteed cuboid),
+    /// so that a vehicle off the reference by up to the tolerance is still clear and still images.
+    Reference { tolerance_m: f64 },
+}
+
+impl ReplanFrom {
+    /// How far the vehicle may be from the state planned on [m]: the keep-out boxes grow by it and
+    /// the MPC's targets shrink by it.
+    pub fn tracking_allowance_m(&self) -> f64 {
+        match self {
+            ReplanFrom::Measured => 0.0,
+            ReplanFrom::Reference { tolerance_m } => *tolerance_m,
+        }
+    }
 }
 
 /// Length of sweep guidance's lead-in, in steps of full-speed travel (`v_max dT`); tuned on fig5,
@@ -97,6 +126,7 @@ impl Default for PlannerOptions {
             tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
             qp_polish: false,
             vehicle_limits: true,
+            replan_from: ReplanFrom::Measured,
         }
     }
 }
@@ -116,6 +146,8 @@ pub enum OptionsError {
     TickBudget(f64),
     #[error("max steps: expected >= 1, got 0")]
     MaxSteps,
+    #[error("re-planning tolerance: expected a finite tolerance > 0 m, got {0}")]
+    ReplanTolerance(f64),
     #[error("HiGHS option {name}={value:?}: {why}")]
     HighsOption { name: String, value: String, why: String },
 }
@@ -170,6 +202,11 @@ impl PlannerOptions {
         }
         if self.max_steps == Some(0) {
             return Err(OptionsError::MaxSteps);
+        }
+        if let ReplanFrom::Reference { tolerance_m } = self.replan_from {
+            if !(tolerance_m.is_finite() && tolerance_m > 0.0) {
+                return Err(OptionsError::ReplanTolerance(tolerance_m));
+            }
         }
         for (name, value) in &self.highs_options {
             crate::milp::check_option(name, value).map_err(|why| OptionsError::HighsOption {

@@ -144,6 +144,12 @@ pub struct PlannerReport {
     /// Commands that braked because the plan in hand was unsafe on the newest map (cause `plan_unsafe`).
     #[serde(default)]
     pub unsafe_brakes: usize,
+    /// With re-planning from the reference: solves started from the previous plan's state, and
+    /// states too far from it that restarted from the measured state.
+    #[serde(default)]
+    pub reference_starts: usize,
+    #[serde(default)]
+    pub reference_resyncs: usize,
     /// Why the latest search solve gave no usable plan.
     #[serde(default)]
     pub no_solution_reason: Option<String>,

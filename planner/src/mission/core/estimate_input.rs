@@ -15,6 +15,9 @@ impl MissionCore {
         let current = self.margins.sigma_m;
         if stepped > current + 1e-9 || stepped < current - 2.0 * SIGMA_STEP_M + 1e-9 {
             self.margins = EstimateMargins::for_sigma(stepped, &self.options.estimate);
+            let allowance = self.options.replan_from.tracking_allowance_m();
+            self.margins.keep_out_extra_m += allowance;
+            self.margins.target_shrink_m += allowance;
             let m = &self.margins;
             eprintln!(
                 "[mission] position sigma {:.2} m: filtered {:.3} m, credit {:.2} m, keep-out +{:.2} m, targets shrunk {:.2} m",

@@ -16,7 +16,7 @@ use super::credit::{CameraCredit, Credit};
 use super::estimate::{EstimateMargins, PositionFilter, SIGMA_STEP_M};
 use super::fallback::{Fallback, HeldPlan, Trajectory};
 use super::jobs::{Job, Outcome, StepJob};
-use super::options::PlannerOptions;
+use super::options::{PlannerOptions, ReplanFrom};
 use super::safety::is_safe;
 use super::visits::Visits;
 use crate::assessment::AssessmentPlan;
@@ -113,6 +113,10 @@ pub struct MissionRecord {
     /// the latest reason (the map before them stays in force).
     pub maps_refused: usize,
     pub map_refused_reason: Option<String>,
+    /// With re-planning from the reference: P2 solves started from the previous plan's state, and
+    /// states too far from it that started one from the measured state again.
+    pub reference_starts: usize,
+    pub reference_resyncs: usize,
 }
 
 struct Flight {
@@ -181,6 +185,9 @@ pub struct MissionCore {
     limits: LimitsInForce,
     /// The worker has not been told of [`Self::limits`] yet.
     limits_dirty: bool,
+    /// The state the last solved plan predicted for the next sequence (re-planning from the
+    /// reference; consumed by that sequence's state).
+    reference_next: Option<(u64, AgentState)>,
 }
 
 /// Why [`MissionCore::set_limits`] refused new limits.
@@ -234,9 +241,14 @@ impl MissionCore {
             record: MissionRecord::default(),
             filter: PositionFilter::default(),
             estimate_sigma_m: 0.0,
-            margins: EstimateMargins::default(),
+            margins: EstimateMargins {
+                keep_out_extra_m: options.replan_from.tracking_allowance_m(),
+                target_shrink_m: options.replan_from.tracking_allowance_m(),
+                ..EstimateMargins::default()
+            },
             limits: LimitsInForce::of_scenario(&scenario.agent),
             limits_dirty: false,
+            reference_next: None,
             scenario,
             options,
         }
@@ -402,6 +414,7 @@ impl MissionCore {
     pub fn on_measured_state(&mut self, sequence: u64, measured: AgentState, position_sigma_m: f64) -> Option<Command> {
         let state = self.estimate(sequence, &measured, position_sigma_m);
         self.latest_state = Some((sequence, state));
+        let planning = self.planning_state(sequence, &state);
         if let Some(c) = &mut self.camera {
             // The footprint credit keeps the same margin against the estimate's error as the
             // cuboid credit: k filtered sigmas (`mission::estimate`).
@@ -432,7 +445,7 @@ impl MissionCore {
                 }
             }
             MissionPhase::FlyingAssessment => Some(self.assessment_command(sequence, &state)),
-            MissionPhase::Searching => self.search_state(sequence, state),
+            MissionPhase::Searching => self.search_state(sequence, state, planning),
             MissionPhase::Done => Some(self.hold(sequence, &state, FallbackCause::MissionDone)),
         }
     }
@@ -552,7 +565,7 @@ impl MissionCore {
         let (sequence, state) = self.awaiting.take()?;
         match self.phase {
             MissionPhase::FlyingAssessment => Some(self.assessment_command(sequence, &state)),
-            MissionPhase::Searching => self.search_state(sequence, state),
+            MissionPhase::Searching => self.search_state(sequence, state, state),
             _ => Some(self.hold(sequence, &state, FallbackCause::Preparing)),
         }
     }

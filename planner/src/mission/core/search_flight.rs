@@ -4,7 +4,30 @@
 use super::*;
 
 impl MissionCore {
-    pub(super) fn search_state(&mut self, sequence: u64, state: AgentState) -> Option<Command> {
+    /// The state a P2 solve for `sequence` starts from: the measured `state`, or with re-planning
+    /// from the reference the state the previous solved plan put here, while the measured position
+    /// is within the tolerance of it on every axis.
+    pub(super) fn planning_state(&mut self, sequence: u64, state: &AgentState) -> AgentState {
+        let next = self.reference_next.take();
+        let ReplanFrom::Reference { tolerance_m } = self.options.replan_from else { return *state };
+        match next {
+            Some((s, r)) if s == sequence && self.phase == MissionPhase::Searching => {
+                let off = (0..3).map(|k| (r.position[k] - state.position[k]).abs()).fold(0.0, f64::max);
+                if off <= tolerance_m {
+                    self.record.reference_starts += 1;
+                    r
+                } else {
+                    self.record.reference_resyncs += 1;
+                    *state
+                }
+            }
+            _ => *state,
+        }
+    }
+
+    /// `state` is the measured (filtered) state, which credits and ends the search; `planning` the
+    /// state the solve starts from ([`Self::planning_state`]).
+    pub(super) fn search_state(&mut self, sequence: u64, state: AgentState, planning: AgentState) -> Option<Command> {
         let model_ready = self.model_version > 0;
         // Only a model of the newest map can say the search is over (a newer map may add objects).
         let model_current = model_ready && !self.map_dirty && self.model_version == self.map_version();
@@ -34,7 +57,7 @@ impl MissionCore {
             // No model yet, or nothing left to search on the old one while the newest is built.
             return Some(self.preparing(sequence, &state));
         }
-        self.awaiting = Some((sequence, state));
+        self.awaiting = Some((sequence, planning));
         None
     }
 
@@ -105,9 +128,12 @@ impl MissionCore {
         t.controls[..t.len].copy_from_slice(&plan.controls[..t.len]);
         t.states[..t.len].copy_from_slice(&plan.states[..t.len]);
         // The model may be a map older than the newest: check on the newest before flying.
-        let safe =
-            is_safe(&state.position, &t.states[..t.len], &self.fallback.keep_out, &self.scenario.bounds, self.options.segment_avoidance)
-                && self.commits_safely(&state, &t.states[0]);
+        // Planned from the reference, the first segment is flown from the measured position.
+        let measured = self.latest_state.filter(|(q, _)| *q == s).map_or(state, |(_, x)| x);
+        let clear = |from: &AgentState| {
+            is_safe(&from.position, &t.states[..t.len], &self.fallback.keep_out, &self.scenario.bounds, self.options.segment_avoidance)
+        };
+        let safe = clear(&state) && (measured == state || clear(&measured)) && self.commits_safely(&state, &t.states[0]);
         if !safe {
             self.record.unsafe_brakes += 1;
             let mut c = self.fallback(s, &state, FallbackCause::PlanUnsafe);
@@ -115,6 +141,85 @@ impl MissionCore {
             return Some(c);
         }
         let status = if plan.source == PlanSource::Optimal { PlannerStatus::Optimal } else { PlannerStatus::TimeLimited };
+        if t.len > 0 {
+            self.reference_next = Some((s + 1, t.states[0]));
+        }
         Some(Command { sequence: s, phase: Phase::Search, status, cause: FallbackCause::None, trajectory: t, solve: Some(info) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::{Worker, WorkerHooks};
+    use interfaces::{WireBox, WireObject};
+
+    /// Runs the core's jobs in-process until it answers; returns the answer and the last step
+    /// job's starting state.
+    fn answer(core: &mut MissionCore, worker: &mut Worker, limit: Option<f64>) -> (Option<Command>, Option<AgentState>) {
+        let (mut c, mut started) = (None, None);
+        while let Some(job) = core.next_job(limit) {
+            if let Job::Step(s) = &job {
+                started = Some(s.state);
+            }
+            let Some(outcome) = worker.run(job) else { break };
+            if let Some(a) = core.on_outcome(outcome) {
+                c = Some(a);
+            }
+        }
+        (c, started)
+    }
+
+    /// From the reference: a vehicle within the tolerance of where the last plan put it is planned
+    /// from that state; one beyond it, from its measured state again.
+    #[test]
+    fn a_solve_starts_from_the_plans_own_state_while_the_vehicle_keeps_near_it() {
+        let scn = Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).unwrap();
+        let options =
+            PlannerOptions { replan_from: ReplanFrom::Reference { tolerance_m: 2.0 }, tick_budget_ms: None, ..Default::default() };
+        let mut core = MissionCore::new(scn.clone(), options.clone());
+        let mut worker = Worker::new(scn.clone(), options.clone(), WorkerHooks::default());
+        let mut map = MapSample { version: 1, object_count: 1, monotonic_ns: 1, ..Default::default() };
+        let o = &scn.objects[0];
+        map.objects[0] = WireObject {
+            bounds: WireBox { min: o.bounds.min, max: o.bounds.max },
+            search_distance: o.distance,
+            face_mask: 0b1111,
+            searched_mask: 0,
+        };
+        core.on_map(&map);
+        let _ = answer(&mut core, &mut worker, None);
+        let limit = Some(scn.search.time_limit_s);
+        let x0 = AgentState { position: scn.agent.start, velocity: [0.0; 3] };
+        let now = core.on_state(0, x0);
+        let (solved, started) = answer(&mut core, &mut worker, limit);
+        let c = now.or(solved).expect("an answer to state 0");
+        assert_eq!(started, Some(x0), "the first solve starts from the measured state");
+        let predicted = c.trajectory.states[0];
+        // 1.5 m off on one axis: within 2 m, planned from the prediction.
+        let mut near = predicted;
+        near.position[1] += 1.5;
+        let now = core.on_state(1, near);
+        let (solved, started) = answer(&mut core, &mut worker, limit);
+        let c = now.or(solved).expect("an answer to state 1");
+        assert_eq!(started, Some(predicted));
+        assert_eq!((core.record.reference_starts, core.record.reference_resyncs), (1, 0));
+        // 2.5 m off: planned from the measured state.
+        let mut far = c.trajectory.states[0];
+        far.position[2] -= 2.5;
+        let _ = core.on_state(2, far);
+        let (_, started) = answer(&mut core, &mut worker, limit);
+        assert_eq!(started, Some(far));
+        assert_eq!((core.record.reference_starts, core.record.reference_resyncs), (1, 1));
+        // The paper's start ignores the prediction.
+        let mut core = MissionCore::new(scn.clone(), PlannerOptions { tick_budget_ms: None, ..Default::default() });
+        let mut worker = Worker::new(scn.clone(), PlannerOptions::default(), WorkerHooks::default());
+        core.on_map(&map);
+        let _ = answer(&mut core, &mut worker, None);
+        let _ = core.on_state(0, x0);
+        let _ = answer(&mut core, &mut worker, limit);
+        let _ = core.on_state(1, near);
+        let (_, started) = answer(&mut core, &mut worker, limit);
+        assert_eq!(started, Some(near));
     }
 }

@@ -314,6 +314,8 @@ pub(super) fn merge(
         holds,
         fallback_causes: causes,
         unsafe_brakes: planner.unsafe_brakes,
+        reference_starts: planner.reference_starts,
+        reference_resyncs: planner.reference_resyncs,
         solves_started: planner.solves_started,
         solves_late: planner.solves_late,
         solves_failed: planner.solves_failed,

@@ -24,6 +24,10 @@ use serde::Serialize;
 
 use super::run_report::{read_report_or_log, ControllerReport, EstimatorReport, PlannerReport, Rejections};
 use crate::cli::{LaunchArgs, PlanFlags, Restart, Vehicle};
+
+/// The re-planning tolerance with a PX4 vehicle [m]: above the position lag its controller keeps
+/// behind the plan at the limits flown (2.6-2.8 m measured against the mock at 7.65 m/s).
+const PX4_REPLAN_TOLERANCE_M: f64 = 3.0;
 use crate::mission::summary::{MissionStatus, Percentiles, Summary};
 use crate::mission::PlannerOptions;
 use crate::scenario::Scenario;
@@ -60,6 +64,10 @@ pub struct PipelineStats {
     pub fallback_causes: BTreeMap<String, u64>,
     /// Commands that braked because the plan in hand was unsafe on the newest map.
     pub unsafe_brakes: usize,
+    /// With re-planning from the reference: solves started from the previous plan's state, and
+    /// states too far from it that restarted from the measured state.
+    pub reference_starts: usize,
+    pub reference_resyncs: usize,
     pub solves_started: u64,
     /// Solves that came back after their deadline (their state got a fallback).
     pub solves_late: u64,
@@ -195,6 +203,11 @@ impl Options {
         // The stand-in maps gradually only for a mission with an assessment; the planner then must
         // not commit beyond the same range. A map whole from the start has nothing to keep within.
         plan_flags.sensing_range = if scn.assessment.is_some() { Some(a.plan.sensing_range.unwrap_or(100.0)) } else { None };
+        // A PX4 vehicle tracks the plan with its own controller, behind it: the planner keeps its
+        // plan as the reference (docs/formulation.md, "Re-planning from the reference").
+        if a.vehicle != Vehicle::Stub && plan_flags.replan_from_reference.is_none() {
+            plan_flags.replan_from_reference = Some(PX4_REPLAN_TOLERANCE_M);
+        }
         let planner = plan_flags.options()?;
         Ok(Options {
             scenario_path: a.scenario,

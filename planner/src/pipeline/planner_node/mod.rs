@@ -556,6 +556,8 @@ impl PlannerNode {
             });
         }
         self.report.unsafe_brakes = r.unsafe_brakes;
+        self.report.reference_starts = r.reference_starts;
+        self.report.reference_resyncs = r.reference_resyncs;
         self.report.limits_in_force = serde_json::to_value(self.mission.limits()).ok();
         for (reason, n) in self.limits_rejects.nonzero() {
             // Set, not added: finish may run more than once.
