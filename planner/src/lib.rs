@@ -5,15 +5,10 @@
 //! (P2 formulations, guidance, warm start, the MPC), `simulate` (closed loop), `report` (CSV, SVG, summary).
 
 pub mod assessment;
-pub mod bench;
-pub mod cli;
-pub mod commands;
 pub mod milp;
 pub mod mission;
-pub mod pipeline;
 pub mod report;
 pub mod search;
 pub mod simulate;
-pub mod world_gen;
 
 pub use world::{model, scenario};

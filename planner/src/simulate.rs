@@ -207,11 +207,7 @@ pub(crate) fn assessment_summary(core: &MissionCore) -> Option<AssessmentSummary
 
 /// The unreachable cuboids of a model's map, numbered as the ground truth's (matched box by box:
 /// both are built by `search_cuboids` from the same objects).
-pub(crate) fn unreachable_on<R: std::fmt::Display>(
-    truth: &[SearchCuboid],
-    model: &[SearchCuboid],
-    list: &[(usize, R)],
-) -> Vec<UnreachableCuboid> {
+pub fn unreachable_on<R: std::fmt::Display>(truth: &[SearchCuboid], model: &[SearchCuboid], list: &[(usize, R)]) -> Vec<UnreachableCuboid> {
     list.iter()
         .filter_map(|(i, reason)| {
             let c = model.get(*i)?;

@@ -2,7 +2,7 @@
 //! `paper-fig5` to completion, and a run whose P2 solves are all late (`--solve-delay-ms`), which
 //! must not thin the setpoint stream. The map stand-in is a MapSample publisher in the test (the
 //! scenario's object). Ignored by default: it needs the planner's binary
-//! (`cargo build --release -p planner --bin planner`) and takes minutes:
+//! (`cargo build --release -p app --bin planner`) and takes minutes:
 //! `cargo test --release -p px4_bridge --test end_to_end_planner -- --ignored --nocapture`.
 
 mod common;
@@ -25,7 +25,7 @@ const BOUNDS: &str = "0,0,0,600,400,120";
 
 fn planner_bin() -> std::path::PathBuf {
     let p = bridge_bin().with_file_name("planner");
-    assert!(p.exists(), "{} is missing: cargo build --release -p planner --bin planner", p.display());
+    assert!(p.exists(), "{} is missing: cargo build --release -p app --bin planner", p.display());
     p
 }
 

@@ -7,12 +7,12 @@ use std::os::unix::process::CommandExt;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use planner::cli::{parse, Command as Cli};
+use app::cli::{parse, Command as Cli};
 use serde_json::Value;
 use tests::{bin_dir, repo_root, under_watchdog};
 
 /// `planner launch` of `scenario` with the stub's noise, built from the typed `LaunchArgs`
-/// (`planner::cli::LaunchArgs::to_argv`); returns the summary.
+/// (`app::cli::LaunchArgs::to_argv`); returns the summary.
 fn launch_with_noise(name: &str, scenario: &str, measurement: f64, process: f64, seed: u64, limit: Duration) -> Value {
     let out = std::env::temp_dir().join(format!("sar-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);

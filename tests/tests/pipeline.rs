@@ -11,8 +11,8 @@ use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+use app::cli::NodeArgs;
 use interfaces::{services, StateSample};
-use planner::cli::NodeArgs;
 use serde_json::Value;
 use tests::{bin_dir, repo_root, under_watchdog, valid_state};
 

@@ -9,8 +9,8 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use app::cli::{LaunchArgs, Vehicle};
 use interfaces::{monotonic_ns, services, StateSample, LAYOUT_VERSION};
-use planner::cli::{LaunchArgs, Vehicle};
 use serde_json::Value;
 use tests::{bin_dir, repo_root, under_watchdog};
 
@@ -22,8 +22,8 @@ const STREAM_LARGEST_GAP_MS: f64 = 250.0;
 const STREAM_GAPS_OVER_100MS: f64 = 2.0;
 
 fn launch_args(scenario: &str, prefix: &str, out: &Path) -> LaunchArgs {
-    let mut a = match planner::cli::parse(&["launch".into(), scenario.into()]).expect("defaults parse").command {
-        planner::cli::Command::Launch(a) => a,
+    let mut a = match app::cli::parse(&["launch".into(), scenario.into()]).expect("defaults parse").command {
+        app::cli::Command::Launch(a) => a,
         _ => unreachable!(),
     };
     a.scenario = repo_root().join(scenario);

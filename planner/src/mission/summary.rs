@@ -223,7 +223,7 @@ pub struct FlownPath {
 
 /// What the planner side knows, for the summary.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct PlannerFacts {
+pub struct PlannerFacts {
     pub assessment_steps: usize,
     pub search_steps: usize,
     pub tick_ms: Vec<f64>,
@@ -245,7 +245,7 @@ pub(crate) struct PlannerFacts {
 }
 
 /// The summary of a mission flown on `scn` (the ground truth) with `cuboids` (its search cuboids).
-pub(crate) fn summarize(
+pub fn summarize(
     scn: &Scenario,
     options: &super::PlannerOptions,
     cuboids: &[SearchCuboid],

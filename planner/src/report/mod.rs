@@ -1,9 +1,5 @@
 //! What a run leaves behind: the per-tick trajectory CSV, SVG pictures and the summary JSON.
 
-pub mod csv;
-pub mod face_coverage;
-pub mod svg;
-
 use interfaces::Phase;
 use serde::Serialize;
 

@@ -5,8 +5,8 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::Duration;
 
+use app::cli::{Command as Command_, LaunchArgs, Restart};
 use interfaces::services;
-use planner::cli::{Command as Command_, LaunchArgs, Restart};
 use serde_json::Value;
 use tests::{bin_dir, repo_root};
 
@@ -15,7 +15,7 @@ use crate::support::*;
 /// Starts `planner launch` of fig5 for `run` at 150 ms ticks with `extra` flags, its summary going
 /// to the run's `summary.json`; the watchdog covers its process group.
 fn spawn_launch(run: &Run, edit: impl FnOnce(&mut LaunchArgs)) -> Child {
-    let Command_::Launch(mut a) = planner::cli::parse(&["launch".into(), SCENARIO.into()]).expect("defaults").command else {
+    let Command_::Launch(mut a) = app::cli::parse(&["launch".into(), SCENARIO.into()]).expect("defaults").command else {
         unreachable!("a launch command line")
     };
     (a.prefix, a.quiet, a.tick_ms, a.rt_priority) = (run.prefix.clone(), true, Some(150.0), 0);

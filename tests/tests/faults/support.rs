@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use app::cli::NodeArgs;
 use interfaces::services;
-use planner::cli::NodeArgs;
 use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
 use serde_json::Value;
 use tests::{bin_dir, repo_root};

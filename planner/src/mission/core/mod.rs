@@ -270,7 +270,7 @@ impl MissionCore {
 
     /// P1 re-plans in real time: the solve gets `time_limit_s` and the plan takes over
     /// `lookahead` states after the one it was started at (the vehicle flies on meanwhile).
-    pub(crate) fn set_replan_timing(&mut self, lookahead: u64, time_limit_s: f64) {
+    pub fn set_replan_timing(&mut self, lookahead: u64, time_limit_s: f64) {
         self.assessment.lookahead = lookahead.max(1);
         self.assessment.replan_time_limit_s = time_limit_s;
     }

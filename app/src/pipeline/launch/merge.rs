@@ -8,14 +8,14 @@ use serde::Serialize;
 
 use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
-use crate::mission::summary::{summarize, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
-use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
-use crate::model::geometry::Aabb;
 use crate::pipeline::run_report::{ControllerReport, EstimatorReport, PlannerReport};
 use crate::report::csv::write_trajectory_csv;
 use crate::report::svg::write_plots;
-use crate::report::{FlightLog, TickRecord};
-use crate::scenario::Scenario;
+use planner::mission::summary::{summarize, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
+use planner::report::{FlightLog, TickRecord};
+use world::model::cuboids::{scenario_cuboids, SearchCuboid};
+use world::model::geometry::Aabb;
+use world::scenario::Scenario;
 
 /// The summary's verdict on the judged path beside the planner's own, cuboid by cuboid.
 ///
@@ -257,7 +257,7 @@ pub(super) fn merge(
         .filter_map(|(min, max, _)| cuboids.iter().find(|c| c.bounds.min == *min && c.bounds.max == *max).cloned())
         .collect();
     facts.unreachable = if model.len() == planner.cuboids.len() {
-        crate::simulate::unreachable_on(&cuboids, &model, &planner.unreachable)
+        planner::simulate::unreachable_on(&cuboids, &model, &planner.unreachable)
     } else {
         Vec::<UnreachableCuboid>::new()
     };
@@ -278,7 +278,7 @@ pub(super) fn merge(
     }
     if let Some(why) = &planner.map_refused_reason {
         let n = planner.rejected.get("map").and_then(|r| r.get("too_many_search_cuboids")).copied().unwrap_or(0);
-        facts.notes.push(crate::mission::summary::refused_maps_note(n, why));
+        facts.notes.push(planner::mission::summary::refused_maps_note(n, why));
     }
     // A process that stopped on an error wrote why into its report.
     let abort = abort.map(|r| match planner.end.strip_prefix("error: ") {

@@ -2,10 +2,10 @@
 //!
 //! Commands: `simulate` (closed loop in one process), `launch` (the three-process pipeline),
 //! `node` (the planner process), `bench` (benchmarks), `gen-world` (random scenarios). Each is a
-//! function of the library (`planner::commands`).
+//! function of the application library (`app::commands`).
 
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
-    planner::commands::main(planner::cli::PlannerCli::parse())
+    app::commands::main(app::cli::PlannerCli::parse())
 }

@@ -13,7 +13,7 @@ use runtime::process::ProcessSpec;
 
 use super::Options;
 use crate::cli::{NodeArgs, Vehicle};
-use crate::scenario::Scenario;
+use world::scenario::Scenario;
 
 /// Where each process writes its report (its flight log beside it).
 pub(crate) struct RunFiles {

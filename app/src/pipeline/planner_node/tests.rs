@@ -2,9 +2,9 @@ use super::*;
 use crossbeam::channel::Receiver;
 use interfaces::{PlannerStatus, LAYOUT_VERSION};
 
-use crate::mission::StepJob;
-use crate::model::cuboids::SearchCuboid;
-use crate::scenario::Face;
+use planner::mission::StepJob;
+use world::model::cuboids::SearchCuboid;
+use world::scenario::Face;
 
 const MS: u64 = 1_000_000;
 const T0: u64 = 1_000 * MS;
@@ -132,8 +132,8 @@ fn stale_states_are_held_failed_solves_fall_back_and_progress_is_checkpointed() 
 /// refused and counted, and the next good map is taken: the planner never tries to make them.
 #[test]
 fn a_map_needing_too_many_search_cuboids_is_refused_counted_and_reported_once() {
-    use crate::mission::map_sample;
-    use crate::scenario::ObjectOfInterest;
+    use planner::mission::map_sample;
+    use world::scenario::ObjectOfInterest;
     let (mut node, jobs) = node_without_map();
     let faces = vec![Face::PlusX, Face::MinusX];
     let object =
@@ -156,13 +156,13 @@ fn a_map_needing_too_many_search_cuboids_is_refused_counted_and_reported_once() 
 
 /// fig5 as shipped (no multicopter limits in the file), its node holding for the vehicle's limits,
 /// and an in-process worker that runs the node's jobs with real HiGHS solves.
-fn awaiting_fig5(options: PlannerOptions) -> (PlannerNode, Receiver<Job>, crate::mission::Worker, Scenario) {
+fn awaiting_fig5(options: PlannerOptions) -> (PlannerNode, Receiver<Job>, planner::mission::Worker, Scenario) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-fig5.toml");
     let scn = Scenario::load(&path).expect("fig5");
     let (tx, rx) = unbounded();
     let mut settings = NodeSettings::new(Timing { tick_ms: 100.0, deadline_fraction: 0.8 }, &scn);
     settings.await_vehicle_limits = true;
-    let worker = crate::mission::Worker::new(scn.clone(), options.clone(), crate::mission::WorkerHooks::default());
+    let worker = planner::mission::Worker::new(scn.clone(), options.clone(), planner::mission::WorkerHooks::default());
     (PlannerNode::new(settings, scn.clone(), options, tx), rx, worker, scn)
 }
 
@@ -188,7 +188,7 @@ fn vehicle_limits(t: u64) -> VehicleLimitsSample {
 
 /// Runs every job the node asks for on the worker (a P2 solve with a generous time limit, so the
 /// plan is HiGHS' and not a fallback) and hands the outcomes back at `now`.
-fn run_jobs(node: &mut PlannerNode, jobs: &Receiver<Job>, worker: &mut crate::mission::Worker, now: u64) -> Vec<&'static str> {
+fn run_jobs(node: &mut PlannerNode, jobs: &Receiver<Job>, worker: &mut planner::mission::Worker, now: u64) -> Vec<&'static str> {
     let mut ran = Vec::new();
     while let Ok(job) = jobs.try_recv() {
         ran.push(match &job {
@@ -214,10 +214,10 @@ fn run_jobs(node: &mut PlannerNode, jobs: &Receiver<Job>, worker: &mut crate::mi
 
 #[test]
 fn the_node_holds_until_the_vehicle_limits_arrive_then_plans_within_the_tighter_limits() {
-    use crate::mission::map_sample;
+    use planner::mission::map_sample;
     use world::limits::LimitSource;
     let (mut node, jobs, mut worker, scn) = awaiting_fig5(PlannerOptions::default());
-    let objects: Vec<&crate::scenario::ObjectOfInterest> = scn.objects.iter().collect();
+    let objects: Vec<&world::scenario::ObjectOfInterest> = scn.objects.iter().collect();
     node.on_map(&map_sample(&objects, &[], 1), T0);
     assert!(jobs.try_recv().is_err(), "no model is built before the limits are known");
     // Every state is held, as while P1 is prepared, and nothing is solved.
@@ -266,7 +266,7 @@ fn the_node_holds_until_the_vehicle_limits_arrive_then_plans_within_the_tighter_
     assert!(fastest > 6.0, "the plan flies near its limit, well under the scenario's 15 m/s per axis: {fastest}");
     assert!(v.iter().all(|w| w[2] <= 1.7 + 1e-6 && w[2] >= -0.85 - 1e-6), "{v:?}");
     let force = cmd.force[0].hypot(cmd.force[1]);
-    assert!(force <= scn.agent.mass * 0.85 * crate::model::dynamics::GRAVITY * 30f64.to_radians().tan() + 1e-6, "{force}");
+    assert!(force <= scn.agent.mass * 0.85 * world::model::dynamics::GRAVITY * 30f64.to_radians().tan() + 1e-6, "{force}");
 
     // A different sample once the mission has started is refused and counted; the limits stay.
     let mut later = vehicle_limits(T0 + 400 * MS);

@@ -10,8 +10,8 @@ use std::path::{Path, PathBuf};
 
 use runtime::write_atomic;
 
-use super::FlightLog;
-use crate::model::geometry::{Aabb, Vec3};
+use planner::report::FlightLog;
+use world::model::geometry::{Aabb, Vec3};
 
 mod engine;
 mod plots2d;

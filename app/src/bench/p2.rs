@@ -3,11 +3,11 @@
 use serde::Serialize;
 
 use super::Quantiles;
-use crate::milp::SolverProfile;
-use crate::mission::PlannerOptions;
-use crate::scenario::Scenario;
-use crate::search::Formulation;
-use crate::simulate::simulate;
+use planner::milp::SolverProfile;
+use planner::mission::PlannerOptions;
+use planner::search::Formulation;
+use planner::simulate::simulate;
+use world::scenario::Scenario;
 
 /// The four configurations, from the paper as written to the default.
 pub(crate) const CONFIGURATIONS: [&str; 4] = ["paper", "compact", "compact+prune", "compact+prune+warm"];

@@ -1,6 +1,6 @@
 //! The planner process: a thin IPC loop ([`run`]) around [`PlannerNode`], which adds the
 //! real-time side (deadlines, the solver thread's time limits, publication) to the mission core
-//! ([`crate::mission::MissionCore`]) that decides everything else, as it does in `planner simulate`.
+//! ([`planner::mission::MissionCore`]) that decides everything else, as it does in `planner simulate`.
 //! The clock is passed in, so the node is tested without sleeping or shared memory.
 //!
 //! Per state sample: the command answering it is published before `deadline = state time +
@@ -29,10 +29,10 @@ use super::run_report::{
 use super::wake::wake_pair;
 use super::Timing;
 use crate::cli::NodeArgs;
-use crate::mission::{Command, Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
-use crate::model::dynamics::AgentState;
-use crate::model::geometry::Aabb;
-use crate::scenario::Scenario;
+use planner::mission::{Command, Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
+use world::model::dynamics::AgentState;
+use world::model::geometry::Aabb;
+use world::scenario::Scenario;
 
 /// Settings of the planner node.
 #[derive(Clone, Debug)]

@@ -5,12 +5,12 @@
 
 use std::path::Path;
 
+use app::world_gen::generate;
 use planner::mission::summary::MissionStatus;
 use planner::mission::{box_label, PlannerOptions};
-use planner::model::geometry::{Aabb, Vec3};
-use planner::scenario::Scenario;
 use planner::simulate::simulate;
-use planner::world_gen::generate;
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 /// Clearance tolerance [m]. The keep-out rows hold every sample and every segment between samples
 /// (`segment_avoidance`) at the grown box plus `strict_margin` (1e-3 m), and `simulate` flies the

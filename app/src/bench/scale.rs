@@ -6,12 +6,12 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::mission::summary::Percentiles;
-use crate::mission::PlannerOptions;
-use crate::model::cuboids::scenario_cuboids;
-use crate::scenario::Scenario;
-use crate::search::VisitOrder;
-use crate::simulate::simulate;
+use planner::mission::summary::Percentiles;
+use planner::mission::PlannerOptions;
+use planner::search::VisitOrder;
+use planner::simulate::simulate;
+use world::model::cuboids::scenario_cuboids;
+use world::scenario::Scenario;
 
 /// Side of the square area of the worlds [m].
 pub(crate) const AREA_SIDE_M: f64 = 900.0;
@@ -127,7 +127,7 @@ pub fn run(cfg: &ScaleConfig, worlds_out: Option<&Path>, progress: bool) -> std:
                 let build: f64 = r.tick_stats.iter().map(|t| t.guidance_ms + t.build_ms).sum();
                 let total: f64 = ticks.iter().sum();
                 let solved: Vec<_> = r.tick_stats.iter().filter(|t| t.exact_objective.is_finite()).collect();
-                let mean = |f: &dyn Fn(&crate::simulate::TickStats) -> f64| {
+                let mean = |f: &dyn Fn(&planner::simulate::TickStats) -> f64| {
                     if solved.is_empty() {
                         f64::NAN
                     } else {

@@ -7,8 +7,8 @@ use std::process::ExitCode;
 
 use crate::cli::{Command, PlannerCli, SimulateArgs};
 use crate::report::{csv::write_trajectory_csv, face_coverage::with_face_coverage, svg::write_plots};
-use crate::scenario::{Scenario, ScenarioError};
-use crate::simulate::simulate;
+use planner::simulate::simulate;
+use world::scenario::{Scenario, ScenarioError};
 
 /// Runs the parsed command line.
 pub fn main(cli: PlannerCli) -> ExitCode {
@@ -39,7 +39,7 @@ fn exit<E: std::fmt::Display>(what: &str, result: Result<(), E>, code: impl Fn(&
 pub(crate) enum SimulateError {
     /// Exit status 2.
     #[error(transparent)]
-    Options(#[from] crate::mission::OptionsError),
+    Options(#[from] planner::mission::OptionsError),
     /// Exit status 2.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),

@@ -9,7 +9,7 @@ use std::path::Path;
 
 use runtime::write_atomic;
 
-use super::TickRecord;
+use planner::report::TickRecord;
 
 /// Column names, in the order [`write_trajectory_csv`] writes the fields.
 pub(crate) const HEADER: &str = "step,phase,px,py,pz,vx,vy,vz,ux,uy,uz,visited,tick_ms,binaries,status,warm_start_accepted,nodes";

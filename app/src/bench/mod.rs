@@ -16,11 +16,11 @@ pub use runtime::Quantiles;
 /// The default before footprint credit, sweep guidance and the tick budget, to compare against: `V(n)` by a position inside the cuboid, `x*`
 /// the centroid of the nearest, no tick budget (`--credit cuboid --no-sweep --visit-order nearest
 /// --tick-budget-ms 0`).
-pub(crate) fn old_default() -> crate::mission::PlannerOptions {
-    crate::mission::PlannerOptions {
-        credit: crate::mission::credit::Credit::Cuboid,
+pub(crate) fn old_default() -> planner::mission::PlannerOptions {
+    planner::mission::PlannerOptions {
+        credit: planner::mission::credit::Credit::Cuboid,
         sweep: false,
-        visit_order: crate::search::VisitOrder::Nearest,
+        visit_order: planner::search::VisitOrder::Nearest,
         tick_budget_ms: None,
         ..Default::default()
     }
@@ -58,7 +58,7 @@ pub enum BenchError {
     Usage(String),
     /// A scenario that cannot be used (exit status 2).
     #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
+    Scenario(#[from] world::scenario::ScenarioError),
     #[error("{path}: cannot write: {source}")]
     Write {
         path: std::path::PathBuf,

@@ -7,7 +7,7 @@ use interfaces::services::Receiver;
 use interfaces::validate::{validate_state, RejectCounters};
 use interfaces::{monotonic_ns, StateSample};
 
-use crate::model::geometry::Vec3;
+use world::model::geometry::Vec3;
 
 /// One published state.
 #[derive(Clone, Copy, Debug, PartialEq)]

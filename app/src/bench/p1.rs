@@ -6,10 +6,10 @@ use std::fmt::Write;
 use serde::Serialize;
 
 use super::SplitMix64;
-use crate::assessment::plan_assessment;
-use crate::milp::SolverSettings;
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::Aabb;
+use planner::assessment::plan_assessment;
+use planner::milp::SolverSettings;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::Aabb;
 
 #[derive(Clone, Debug)]
 pub struct P1BenchConfig {
@@ -86,7 +86,7 @@ pub fn run(cfg: &P1BenchConfig, progress: bool) -> P1Bench {
             times.push((plan.build_ms + plan.solve_ms) / 1e3);
             nodes.push(plan.nodes);
             objs.push(plan.objective);
-            limited += (plan.status != crate::milp::SolveStatus::Optimal) as usize;
+            limited += (plan.status != planner::milp::SolveStatus::Optimal) as usize;
             bins = plan.binaries;
             if progress {
                 eprintln!(
@@ -208,7 +208,7 @@ pub fn svg(b: &P1Bench) -> String {
 }
 
 /// The paper-fig4 problem (7 waypoints, T = 55) solved to a proven 1 % relative gap.
-pub fn fig4(scn: &crate::scenario::Scenario, time_limit_s: f64) -> (serde_json::Value, String) {
+pub fn fig4(scn: &world::scenario::Scenario, time_limit_s: f64) -> (serde_json::Value, String) {
     let agent = scn.agent_model();
     let x0 = AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity };
     let horizon = scn.assessment.as_ref().map_or(55, |a| a.horizon);

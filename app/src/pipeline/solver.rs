@@ -7,7 +7,7 @@ use std::thread::JoinHandle;
 use crossbeam::channel::{Receiver, Sender};
 
 use super::wake::WakeSender;
-use crate::mission::{Job, Outcome, Worker};
+use planner::mission::{Job, Outcome, Worker};
 
 pub fn spawn(
     mut worker: Worker,

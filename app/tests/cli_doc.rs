@@ -1,6 +1,6 @@
 //! `docs/cli.md` is generated from the command lines' clap definitions, so the flag reference is
 //! never a second hand-kept copy: this test renders every command's `--help` and fails when the
-//! file differs. `SAR_BLESS=1 cargo test --release -p planner --test cli_doc` writes it anew.
+//! file differs. `SAR_BLESS=1 cargo test --release -p app --test cli_doc` writes it anew.
 
 use clap::CommandFactory;
 
@@ -12,11 +12,11 @@ fn section(out: &mut String, title: &str, mut cmd: clap::Command) {
 fn rendered() -> String {
     let mut out = String::from(
         "# Command lines\n\n\
-         Generated from the clap definitions (`planner/src/cli.rs`, `planner/src/bench/cli.rs`,\n\
-         `runtime/src/cli/`) by `planner/tests/cli_doc.rs`; regenerate with\n\
-         `SAR_BLESS=1 cargo test --release -p planner --test cli_doc`. Each binary prints the same with `--help`.\n\n",
+         Generated from the clap definitions (`app/src/cli.rs`, `app/src/bench/cli.rs`,\n\
+         `runtime/src/cli/`) by `app/tests/cli_doc.rs`; regenerate with\n\
+         `SAR_BLESS=1 cargo test --release -p app --test cli_doc`. Each binary prints the same with `--help`.\n\n",
     );
-    let planner = planner::cli::PlannerCli::command();
+    let planner = app::cli::PlannerCli::command();
     for name in ["simulate", "launch", "gen-world", "node"] {
         let sub = planner.find_subcommand(name).unwrap_or_else(|| panic!("planner {name}")).clone();
         section(&mut out, &format!("planner {name}"), sub);
@@ -45,7 +45,7 @@ fn docs_cli_md_is_the_command_lines_help() {
         let first = have.lines().zip(want.lines()).position(|(a, b)| a != b).unwrap_or(have.lines().count().min(want.lines().count()));
         panic!(
             "docs/cli.md is not the command lines' help (first difference at line {}: {:?} vs {:?}); \
-             regenerate it with `SAR_BLESS=1 cargo test --release -p planner --test cli_doc`",
+             regenerate it with `SAR_BLESS=1 cargo test --release -p app --test cli_doc`",
             first + 1,
             have.lines().nth(first).unwrap_or(""),
             want.lines().nth(first).unwrap_or("")

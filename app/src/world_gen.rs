@@ -3,8 +3,8 @@
 //! those cuboids as unreachable with a reason instead of failing.
 
 use crate::bench::SplitMix64;
-use crate::model::geometry::{Aabb, Vec3};
-use crate::scenario::{
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::{
     AgentConfig, AssessmentConfig, BoundsConfig, CameraConfig, CuboidMode, Face, ObjectConfig, ObstacleConfig, ScenarioFile, SearchConfig,
 };
 
@@ -93,7 +93,7 @@ pub(crate) fn generate_world_in(seed: u64, objects: usize, obstacles: usize, ass
             let crossings = |p: &[f64; 3]| obs.iter().filter(|o| o.segment_intersects(&start, p)).count();
             let best = candidates.iter().filter(|p| free(p)).max_by_key(|p| crossings(p));
             if let Some(p) = best {
-                tour += crate::model::geometry::dist(&from, p);
+                tour += world::model::geometry::dist(&from, p);
                 from = *p;
                 waypoints.push(*p);
             }
@@ -175,10 +175,10 @@ pub struct GenWorldArgs {
     #[arg(long)]
     pub seed: u64,
     /// Objects of interest.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(0..=crate::scenario::MAX_OBJECTS as u64))]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(0..=world::scenario::MAX_OBJECTS as u64))]
     pub objects: u64,
     /// Obstacles.
-    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=crate::scenario::MAX_OBSTACLES as u64))]
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=world::scenario::MAX_OBSTACLES as u64))]
     pub obstacles: u64,
     /// Adds an assessment (P1) through waypoints near the objects, on a map that starts empty.
     #[arg(long)]
@@ -228,7 +228,7 @@ mod tests {
     use std::path::Path;
 
     use super::*;
-    use crate::scenario::Scenario;
+    use world::scenario::Scenario;
 
     macro_rules! fixture {
         ($file:literal, $seed:expr, $objects:expr, $obstacles:expr, $assessment:expr) => {

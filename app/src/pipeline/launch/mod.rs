@@ -24,13 +24,13 @@ use serde::Serialize;
 
 use super::run_report::{read_report_or_log, ControllerReport, EstimatorReport, PlannerReport, Rejections};
 use crate::cli::{LaunchArgs, PlanFlags, Restart, Vehicle};
-use crate::mission::summary::{MissionStatus, Percentiles, Summary};
-use crate::mission::PlannerOptions;
-use crate::scenario::Scenario;
+use planner::mission::summary::{MissionStatus, Percentiles, Summary};
+use planner::mission::PlannerOptions;
 use processes::RunFiles;
 use recorder::StateRecorder;
 use runtime::process::{ProcessEvent, ProcessSet, RestartPolicy};
 use vehicle::VehicleStats;
+use world::scenario::Scenario;
 
 /// The bridge's `--handback-timeout-s` (its default, which the launcher passes).
 const BRIDGE_HANDBACK_TIMEOUT_S: f64 = 5.0;
@@ -246,10 +246,10 @@ impl Options {
 pub enum LaunchError {
     /// The scenario (exit status 2).
     #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
+    Scenario(#[from] world::scenario::ScenarioError),
     /// The planner's settings (exit status 2).
     #[error(transparent)]
-    Options(#[from] crate::mission::OptionsError),
+    Options(#[from] planner::mission::OptionsError),
     /// `--layout` (exit status 2).
     #[error(transparent)]
     Layout(#[from] super::realtime::RealtimeError),

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use super::BenchError;
 
-use crate::scenario::Scenario;
+use world::scenario::Scenario;
 
 /// `planner bench NAME`.
 #[derive(clap::Args, Debug)]
@@ -200,7 +200,7 @@ fn scale(a: &ScaleArgs) -> Result<(), BenchError> {
     }
     if let Some(r) = &a.objects {
         match r.split_once("..").and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?))) {
-            Some((a, b)) if a >= 1 && a <= b && b <= crate::scenario::MAX_OBJECTS => cfg.objects = a..=b,
+            Some((a, b)) if a >= 1 && a <= b && b <= world::scenario::MAX_OBJECTS => cfg.objects = a..=b,
             _ => return usage("--objects: expected A..B with 1 <= A <= B, e.g. 1..8"),
         }
     }

@@ -7,9 +7,9 @@ use super::*;
 #[derive(Debug, thiserror::Error)]
 pub enum NodeError {
     #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
+    Scenario(#[from] world::scenario::ScenarioError),
     #[error(transparent)]
-    Options(#[from] crate::mission::OptionsError),
+    Options(#[from] planner::mission::OptionsError),
     #[error(transparent)]
     Timing(#[from] runtime::TimingError),
     #[error(transparent)]

@@ -8,12 +8,12 @@ use runtime::cli::{parse_xyz, WakeArgs};
 use runtime::realtime::IPC_PRIORITY;
 use serde::{Deserialize, Serialize};
 
-use crate::milp::{OptionValue, SolverProfile};
-use crate::mission::credit::Credit;
-use crate::mission::options::OptionsError;
-use crate::mission::PlannerOptions;
-use crate::scenario::CuboidMode;
-use crate::search::{Formulation, VisitOrder};
+use planner::milp::{OptionValue, SolverProfile};
+use planner::mission::credit::Credit;
+use planner::mission::options::OptionsError;
+use planner::mission::PlannerOptions;
+use planner::search::{Formulation, VisitOrder};
+use world::scenario::CuboidMode;
 
 /// The search planner: the paper's P1 (assessment) and P2 (rolling-horizon search) for a UAV.
 #[derive(Parser, Debug)]

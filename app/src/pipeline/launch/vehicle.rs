@@ -12,8 +12,8 @@ use serde::Serialize;
 
 pub use runtime::run_report::bridge::Gap as SetpointGap;
 
-use crate::mission::summary::{flown_camera_coverage, FlownPath};
-use crate::scenario::Scenario;
+use planner::mission::summary::{flown_camera_coverage, FlownPath};
+use world::scenario::Scenario;
 
 /// One mode change or failsafe, as the bridge or the mock logged it.
 #[derive(Clone, Debug, Serialize, PartialEq)]
