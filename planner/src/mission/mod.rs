@@ -20,7 +20,7 @@ pub mod estimate;
 pub mod fallback;
 pub mod jobs;
 pub mod options;
-pub mod safety;
+pub use crate::safety;
 pub mod summary;
 pub mod visits;
 

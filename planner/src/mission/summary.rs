@@ -223,7 +223,7 @@ pub struct FlownPath {
 
 /// What the planner side knows, for the summary.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct PlannerFacts {
+pub struct PlannerFacts {
     pub assessment_steps: usize,
     pub search_steps: usize,
     pub tick_ms: Vec<f64>,
@@ -245,7 +245,7 @@ pub(crate) struct PlannerFacts {
 }
 
 /// The summary of a mission flown on `scn` (the ground truth) with `cuboids` (its search cuboids).
-pub(crate) fn summarize(
+pub fn summarize(
     scn: &Scenario,
     options: &super::PlannerOptions,
     cuboids: &[SearchCuboid],
@@ -385,7 +385,7 @@ pub(crate) fn visited_on(cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<bool
 /// summary's `cuboids_visited` (so the trajectory CSV's last row and the summary agree): with
 /// [`Credit::Footprint`] the cells the camera has imaged so far along the whole path, sampled as
 /// the camera coverage samples it; with [`Credit::Cuboid`] the cuboids a search position entered.
-pub(crate) fn visited_per_step(credit: super::credit::Credit, scn: &Scenario, cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<usize> {
+pub fn visited_per_step(credit: super::credit::Credit, scn: &Scenario, cuboids: &[SearchCuboid], path: &FlownPath) -> Vec<usize> {
     let mut seen = vec![false; cuboids.len()];
     let mut counts = Vec::with_capacity(path.positions.len());
     match credit {
@@ -417,7 +417,7 @@ pub(crate) fn visited_per_step(credit: super::credit::Credit, scn: &Scenario, cu
 }
 
 /// The ground truth's boxes with their names.
-pub(crate) fn labelled_boxes(scn: &Scenario) -> Vec<(Aabb, String)> {
+pub fn labelled_boxes(scn: &Scenario) -> Vec<(Aabb, String)> {
     scn.obstacles
         .iter()
         .enumerate()
@@ -427,7 +427,7 @@ pub(crate) fn labelled_boxes(scn: &Scenario) -> Vec<(Aabb, String)> {
 }
 
 /// Minimum signed distance of the flown polyline to the boxes [m], and its first contact.
-pub(crate) fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) -> (f64, Option<Contact>) {
+pub fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) -> (f64, Option<Contact>) {
     let mut best = f64::INFINITY;
     let mut contact: Option<Contact> = None;
     for (b, _) in boxes {
@@ -463,7 +463,7 @@ pub(crate) fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) 
 /// A contact on the path the vehicle really flew (`what` says whose record: a mock's truth, ten
 /// samples a second) is a collision whatever the recorded states (its estimate, once a tick) say:
 /// the status says so and the reason names the box, with the earlier verdict kept behind it.
-pub(crate) fn contact_on_vehicle_path(s: &mut Summary, c: &Contact, what: &str) {
+pub fn contact_on_vehicle_path(s: &mut Summary, c: &Contact, what: &str) {
     if s.status == MissionStatus::Collision {
         return;
     }

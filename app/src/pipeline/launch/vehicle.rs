@@ -12,8 +12,8 @@ use serde::Serialize;
 
 pub use runtime::run_report::bridge::Gap as SetpointGap;
 
-use crate::mission::summary::{clearance_and_contact, flown_camera_coverage, labelled_boxes, Contact, FlownPath};
-use crate::scenario::Scenario;
+use planner::mission::summary::{clearance_and_contact, flown_camera_coverage, labelled_boxes, Contact, FlownPath};
+use world::scenario::Scenario;
 
 /// One mode change or failsafe, as the bridge or the mock logged it.
 #[derive(Clone, Debug, Serialize, PartialEq)]

@@ -24,17 +24,17 @@ use serde::Serialize;
 
 use super::run_report::{read_report_or_log, ControllerReport, EstimatorReport, PlannerReport, Rejections};
 use crate::cli::{LaunchArgs, PlanFlags, Restart, Vehicle};
-
-/// The re-planning tolerance with a PX4 vehicle [m]: above the position lag its controller keeps
-/// behind the plan at the limits flown (2.6-2.8 m measured against the mock at 7.65 m/s).
-const PX4_REPLAN_TOLERANCE_M: f64 = 3.0;
-use crate::mission::summary::{MissionStatus, Percentiles, Summary};
-use crate::mission::PlannerOptions;
-use crate::scenario::Scenario;
+use planner::mission::summary::{MissionStatus, Percentiles, Summary};
+use planner::mission::PlannerOptions;
 use processes::RunFiles;
 use recorder::StateRecorder;
 use runtime::process::{ProcessEvent, ProcessSet, RestartPolicy};
 use vehicle::VehicleStats;
+use world::scenario::Scenario;
+
+/// The re-planning tolerance with a PX4 vehicle [m]: above the position lag its controller keeps
+/// behind the plan at the limits flown (2.6-2.8 m measured against the mock at 7.65 m/s).
+const PX4_REPLAN_TOLERANCE_M: f64 = 3.0;
 
 /// The bridge's `--handback-timeout-s` (its default, which the launcher passes).
 const BRIDGE_HANDBACK_TIMEOUT_S: f64 = 5.0;
@@ -259,10 +259,10 @@ impl Options {
 pub enum LaunchError {
     /// The scenario (exit status 2).
     #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
+    Scenario(#[from] world::scenario::ScenarioError),
     /// The planner's settings (exit status 2).
     #[error(transparent)]
-    Options(#[from] crate::mission::OptionsError),
+    Options(#[from] planner::mission::OptionsError),
     /// `--layout` (exit status 2).
     #[error(transparent)]
     Layout(#[from] super::realtime::RealtimeError),
@@ -533,7 +533,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     let mut merged = merge::merge(scn, opt, &planner, &controller, &estimator, &recorder, abort_reason, wall_s, leftovers.len());
     merged.summary.pipeline.restarts = restarts;
     if let Some(c) = vehicle.as_ref().and_then(|v| v.mock.as_ref()).and_then(|m| m.flown_first_contact.as_ref()) {
-        crate::mission::summary::contact_on_vehicle_path(&mut merged.summary.base, c, "the mock's own position, 10 Hz");
+        planner::mission::summary::contact_on_vehicle_path(&mut merged.summary.base, c, "the mock's own position, 10 Hz");
     }
     merged.summary.vehicle = vehicle;
     merge::write_outputs(opt, &merged)?;
