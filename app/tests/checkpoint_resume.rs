@@ -12,10 +12,11 @@ use std::path::Path;
 
 use app::pipeline::checkpoint::{Checkpoint, CHECKPOINT_FORMAT};
 use app::pipeline::planner_node::{NodeSettings, PlannerNode};
-use app::pipeline::Timing;
 use crossbeam::channel::{unbounded, Receiver};
 use interfaces::{MapSample, StateSample, LAYOUT_VERSION};
-use planner::mission::{map_sample, Job, MissionEnd, PlannerOptions, Worker, WorkerHooks};
+use planner::mission::{Job, MissionEnd, PlannerOptions, Worker, WorkerHooks};
+use runtime::Timing;
+use world::map::map_sample;
 use world::scenario::Scenario;
 
 const MS: u64 = 1_000_000;

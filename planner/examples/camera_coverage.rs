@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use planner::mission::summary::{flown_camera_coverage, FlownPath};
-use planner::scenario::Scenario;
+use world::scenario::Scenario;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -48,7 +48,7 @@ fn main() -> ExitCode {
     let c = flown_camera_coverage(&scn, &path);
     let coverage_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t0 = std::time::Instant::now();
-    let (cuboids, adjusted) = planner::model::cuboids::visible_cuboids(&scn, scn.search.cuboid_mode);
+    let (cuboids, adjusted) = world::model::cuboids::visible_cuboids(&scn, scn.search.cuboid_mode);
     let cuboids_ms = t0.elapsed().as_secs_f64() * 1e3;
     eprintln!(
         "camera coverage {coverage_ms:.0} ms ({} samples); visible_cuboids {cuboids_ms:.0} ms ({} cuboids, {} adjusted)",

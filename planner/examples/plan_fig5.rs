@@ -7,8 +7,8 @@ use std::path::Path;
 use std::process::ExitCode;
 
 use planner::mission::PlannerOptions;
-use planner::scenario::Scenario;
 use planner::simulate::simulate;
+use world::scenario::Scenario;
 
 fn main() -> ExitCode {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-fig5.toml");

@@ -1,8 +1,9 @@
 //! The one safety check of a planned trajectory, used by the MPC on its solutions, by the fallback
-//! on a shifted plan and by the mission on every command it hands out.
+//! on a shifted plan and by the mission on every command it hands out; below both, so that the
+//! search does not reach up into the mission for it.
 
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{dist, Aabb, Vec3};
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{dist, Aabb, Vec3};
 
 /// Samples (and by default the segments between them) clear of every keep-out box, already grown
 /// by the safety margin, and inside the surveillance bounds. A hair of slack (0.1 mm) keeps a plan

@@ -8,14 +8,14 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::assessment::AssessmentPlan;
-use crate::mission::reveal::MapReveal;
 use crate::mission::summary::{summarize, AssessmentSummary, FlownPath, PlannerFacts, Summary, UnreachableCuboid};
 use crate::mission::{Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
-use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
-use crate::model::dynamics::AgentState;
 use crate::report::{FlightLog, TickRecord};
-use crate::scenario::Scenario;
 use interfaces::{FallbackCause, Phase};
+use world::model::cuboids::{scenario_cuboids, SearchCuboid};
+use world::model::dynamics::AgentState;
+use world::reveal::MapReveal;
+use world::scenario::Scenario;
 
 /// Everything a run produced.
 pub struct SimResult {

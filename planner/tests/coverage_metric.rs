@@ -6,10 +6,10 @@
 //! `r(d) = 2 d tan(30 deg) = 30 m` (d = 25.98 m). A camera at a cell's centre, at distance `d`,
 //! then images exactly that cell: a quarter of the face.
 
-use planner::model::camera::{distance_for_footprint, footprint_side};
-use planner::model::cuboids::{coverage, search_cuboids, SearchCuboid};
-use planner::model::geometry::{Aabb, Vec3};
-use planner::scenario::{CuboidMode, Face, ObjectOfInterest};
+use world::model::camera::{distance_for_footprint, footprint_side};
+use world::model::cuboids::{coverage, search_cuboids, SearchCuboid};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::{CuboidMode, Face, ObjectOfInterest};
 
 const FOV: f64 = 60.0;
 /// Cuboid depth along the normal: camera distances `[d - 1, d + 1]` (paper mode).

@@ -1,12 +1,12 @@
 //! (P2) model structure: the paper's binary count and the soundness of reachability pruning.
 
-use planner::model::cuboids::search_cuboids;
-use planner::model::dynamics::{AgentModel, AgentState};
-use planner::model::geometry::{Aabb, Vec3};
-use planner::scenario::Scenario;
 use planner::search::formulation::paper_binary_count;
 use planner::search::{Formulation, P2Model, P2Options, P2Problem};
 use proptest::prelude::*;
+use world::model::cuboids::search_cuboids;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 fn fig5() -> Scenario {
     Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).unwrap()

@@ -13,11 +13,11 @@
 //! Each solve takes well under a second at the scenarios' own horizons (T = 10 and 12).
 
 use planner::milp::{solve, MilpSolution, SolveStatus, SolverSettings};
-use planner::model::cuboids::search_cuboids;
-use planner::model::dynamics::AgentState;
-use planner::model::geometry::{Aabb, Vec3};
-use planner::scenario::Scenario;
 use planner::search::{Formulation, P2Model, P2Options, P2Problem};
+use world::model::cuboids::search_cuboids;
+use world::model::dynamics::AgentState;
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 fn load(name: &str) -> Scenario {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name);

@@ -9,8 +9,8 @@
 //! costs 2 m straight and `2 sqrt(2)` m diagonally: the grid distance of a move of `(dx, dy)`
 //! cells (`dx <= dy`) is `2 (sqrt(2) dx + (dy - dx))` m.
 
-use planner::model::geometry::{dist, Aabb, Vec3};
 use planner::search::guidance::Guidance;
+use world::model::geometry::{dist, Aabb, Vec3};
 
 const CELL: f64 = 2.0;
 

@@ -6,10 +6,10 @@ use std::path::Path;
 
 use planner::mission::summary::MissionStatus;
 use planner::mission::PlannerOptions;
-use planner::model::dynamics::AgentState;
-use planner::scenario::Scenario;
 use planner::search::{Mpc, PlanSource};
 use planner::simulate::simulate;
+use world::model::dynamics::AgentState;
+use world::scenario::Scenario;
 
 const BASE: &str = r#"
 name = "hard"
@@ -168,7 +168,7 @@ fn an_enclosed_object_has_no_free_path() {
 #[test]
 fn a_state_inside_a_grown_obstacle_plans_its_way_out() {
     let scn = Scenario::parse(BASE, Path::new("hard.toml")).unwrap();
-    let cuboids = planner::model::cuboids::search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth);
+    let cuboids = world::model::cuboids::search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth);
     let keep_out = planner::mission::grown_keep_out(&scn);
     let mut mpc = Mpc::new(
         scn.agent_model(),
@@ -229,7 +229,7 @@ max = [459.67, 289.73, 71.72]
 fn a_cuboid_whose_centre_is_in_an_obstacle_is_searched_from_a_point_that_sees_its_whole_cell() {
     let scn = Scenario::parse(HIDDEN_QUARTER, Path::new("hidden-quarter.toml")).unwrap();
     let grown = planner::mission::grown_keep_out(&scn);
-    let cuboids = planner::model::cuboids::scenario_cuboids(&scn, scn.search.cuboid_mode);
+    let cuboids = world::model::cuboids::scenario_cuboids(&scn, scn.search.cuboid_mode);
     // The three quarters x 413.7..425.7: centres (x 419.7) in the grown obstacle, each with a
     // vantage in the cuboid and out of the grown boxes. From the nearest free grid points (x 414.9)
     // no quarter is seen whole; from the cuboids' far end (x 405.4) each is.
@@ -237,13 +237,13 @@ fn a_cuboid_whose_centre_is_in_an_obstacle_is_searched_from_a_point_that_sees_it
     assert_eq!(blocked.len(), 3, "{cuboids:?}");
     let mut farther = 0;
     for &n in &blocked {
-        let v = planner::model::cuboids::vantage(&scn, &cuboids[n]).expect("a point that sees the whole cell");
+        let v = world::model::cuboids::vantage(&scn, &cuboids[n]).expect("a point that sees the whole cell");
         assert!(cuboids[n].bounds.contains(&v, 0.0) && !grown.iter().any(|b| b.contains(&v, 0.0)), "{v:?}");
         farther += usize::from(v[0] < 414.0);
     }
     assert_eq!(farther, 3);
     for c in cuboids.iter().filter(|c| !grown.iter().any(|b| b.contains(&c.bounds.centre(), 0.0))) {
-        assert_eq!(planner::model::cuboids::vantage(&scn, c), None, "a free centre is its own aim");
+        assert_eq!(world::model::cuboids::vantage(&scn, c), None, "a free centre is its own aim");
     }
     // The mission aims there, images every imageable point of the face and ends complete. Before,
     // it held still at the nearest free points, 136 steps, 3 of 5 (imageable 0.9865).
@@ -264,7 +264,7 @@ fn a_cuboid_not_imaged_from_its_search_point_is_given_up_after_ten_ticks_at_rest
     // (the stall rule alone held the UAV still for 60).
     let scn = Scenario::parse(HIDDEN_QUARTER, Path::new("hidden-quarter.toml")).unwrap();
     let grown = planner::mission::grown_keep_out(&scn);
-    let cuboids = planner::model::cuboids::scenario_cuboids(&scn, scn.search.cuboid_mode);
+    let cuboids = world::model::cuboids::scenario_cuboids(&scn, scn.search.cuboid_mode);
     let mut mpc = Mpc::new(
         scn.agent_model(),
         PlannerOptions::default().mpc_settings(&scn),

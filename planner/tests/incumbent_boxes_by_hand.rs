@@ -14,9 +14,9 @@
 //! only by the documented slack: 1e-6 relative in the budget plus 1e-6 m on each face, here
 //! below 1e-5 m.
 
-use planner::model::dynamics::{AgentModel, AgentState};
-use planner::model::geometry::{Aabb, Vec3};
 use planner::search::{P2Model, P2Options, P2Problem};
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
 
 const TARGET: Vec3 = [30.0, -40.0, 500.0];
 const SLACK: f64 = 1e-5;

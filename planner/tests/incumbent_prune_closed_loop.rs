@@ -12,11 +12,11 @@ use std::path::Path;
 
 use planner::milp::{solve, SolveStatus, SolverSettings};
 use planner::mission::{guidance_area, PlannerOptions};
-use planner::model::cuboids::search_cuboids;
-use planner::model::dynamics::{AgentModel, AgentState};
-use planner::model::geometry::{Aabb, Vec3};
-use planner::scenario::Scenario;
 use planner::search::{Mpc, P2Model, P2Problem};
+use world::model::cuboids::search_cuboids;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 /// To optimality: no time limit, gap 0 (HiGHS' defaults otherwise: one thread, fixed seed).
 fn exact() -> SolverSettings {

@@ -5,11 +5,11 @@
 use planner::assessment::plan_assessment;
 use planner::milp::{solve, SolveStatus, SolverSettings};
 use planner::mission::PlannerOptions;
-use planner::model::cuboids::search_cuboids;
-use planner::model::dynamics::{AgentModel, AgentState};
-use planner::model::geometry::{Aabb, Vec3};
-use planner::scenario::Scenario;
 use planner::search::{P2Model, P2Options, P2Problem};
+use world::model::cuboids::search_cuboids;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 fn load(name: &str) -> Scenario {
     Scenario::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name)).expect("scenario")

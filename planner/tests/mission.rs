@@ -6,14 +6,14 @@ use std::path::Path;
 
 use interfaces::{FallbackCause, Phase, PlannerStatus};
 use planner::assessment::plan_assessment_avoiding;
-use planner::mission::map::map_sample;
 use planner::mission::summary::MissionStatus;
 use planner::mission::{Job, MissionCore, MissionPhase, PlannerOptions, Worker, WorkerHooks};
-use planner::model::dynamics::AgentState;
-use planner::model::geometry::Aabb;
-use planner::scenario::Scenario;
 use planner::search::{Mpc, PlanSource};
 use planner::simulate::simulate;
+use world::map::map_sample;
+use world::model::dynamics::AgentState;
+use world::model::geometry::Aabb;
+use world::scenario::Scenario;
 
 /// The bundled integrated mission started at the paper's 10 m, with both waypoints at 30 m on
 /// either side of the 63 m wall: a straight P1 flies through the wall.
@@ -126,7 +126,7 @@ fn p1_with_a_separation_that_cannot_hold_says_why_instead_of_returning_a_collidi
 #[test]
 fn a_p2_model_that_cannot_keep_out_of_a_box_is_not_solved_and_says_so() {
     let scn = low_integrated();
-    let cuboids = planner::model::cuboids::search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth);
+    let cuboids = world::model::cuboids::search_cuboids(&scn.objects, 60.0, scn.search.cuboid_mode, scn.search.cuboid_depth);
     let x0 = AgentState { position: [300.0, 200.0, 30.0], velocity: [15.0, 0.0, 0.0] };
     let wall = Aabb::new([321.0, -1e3, -1e3], [400.0, 1e3, 1e3]);
     let mut mpc = Mpc::new(

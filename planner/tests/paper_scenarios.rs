@@ -4,8 +4,8 @@ use std::path::Path;
 
 use planner::mission::summary::MissionStatus;
 use planner::mission::PlannerOptions;
-use planner::scenario::Scenario;
 use planner::simulate::simulate;
+use world::scenario::Scenario;
 
 fn load(name: &str) -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name)).unwrap()

@@ -117,13 +117,13 @@ pub struct IpcArgs {
     #[arg(long, default_value = "0,0.5")]
     pub loads: String,
     /// Spin window of spin-then-block [us].
-    #[arg(long, default_value_t = crate::pipeline::wait::DEFAULT_SPIN_US)]
+    #[arg(long, default_value_t = runtime::wait::DEFAULT_SPIN_US)]
     pub spin_us: u64,
     /// Process placement: ipc-core, split, planner-alone or float.
     #[arg(long, default_value = "ipc-core")]
     pub pinning: String,
     /// SCHED_FIFO priority of the IPC threads (0: none).
-    #[arg(long, default_value_t = crate::pipeline::realtime::IPC_PRIORITY)]
+    #[arg(long, default_value_t = runtime::realtime::IPC_PRIORITY)]
     pub rt_priority: i32,
     /// The scenario the processes load (default scenarios/paper-fig5.toml).
     #[arg(long)]
@@ -157,7 +157,7 @@ pub struct SoakArgs {
     #[arg(long, default_value_t = 100)]
     pub rss_from_tick: u64,
     /// SCHED_FIFO priority of the IPC threads (0: none).
-    #[arg(long, default_value_t = crate::pipeline::realtime::IPC_PRIORITY)]
+    #[arg(long, default_value_t = runtime::realtime::IPC_PRIORITY)]
     pub rt_priority: i32,
     /// Writes the result as JSON here.
     #[arg(long)]

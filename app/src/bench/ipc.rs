@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
-use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
+use runtime::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 
 /// Per-hop p99 the pipeline should meet under load with event wake-ups [us].
 pub(crate) const TARGET_HOP_P99_US: f64 = 100.0;
@@ -58,9 +58,9 @@ impl Default for IpcSettings {
             warmup: 200,
             wakes: vec!["event".into(), "spin-then-block".into()],
             loads: vec![0.0, 0.5],
-            spin_us: crate::pipeline::wait::DEFAULT_SPIN_US,
+            spin_us: runtime::wait::DEFAULT_SPIN_US,
             pinning: "ipc-core".into(),
-            rt_priority: crate::pipeline::realtime::IPC_PRIORITY,
+            rt_priority: runtime::realtime::IPC_PRIORITY,
             work_dir: std::env::temp_dir().join(format!("sar-bench-ipc-{}", std::process::id())),
         }
     }
@@ -138,7 +138,7 @@ pub struct Placement {
 }
 
 pub fn placement(pinning: &str) -> Result<Placement, String> {
-    use crate::pipeline::realtime::Layout;
+    use runtime::realtime::Layout;
     let n = procs::cpu_count();
     let fixed = |processes: [Vec<usize>; 3]| Ok(Placement { processes, solver: vec![] });
     match pinning {
@@ -164,7 +164,7 @@ fn load_name(load: f64) -> String {
 pub fn run(s: &IpcSettings, progress: bool) -> Result<IpcResult, super::BenchError> {
     let place = placement(&s.pinning)?;
     // The harness (command monitor, /proc sampling) stays off the IPC core, beside the solver.
-    let _ = crate::pipeline::realtime::pin_current_thread(&place.solver);
+    let _ = runtime::realtime::pin_current_thread(&place.solver);
     std::fs::create_dir_all(&s.work_dir).map_err(|e| format!("{}: {e}", s.work_dir.display()))?;
     let mut result = IpcResult {
         tick_ms: s.tick_ms,
@@ -233,7 +233,7 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
     let planner_args = NodeArgs {
         answer_immediately: true,
         report: Some(report("planner")),
-        solver_cpus: crate::pipeline::realtime::cpu_list_arg(&place.solver),
+        solver_cpus: runtime::realtime::cpu_list_arg(&place.solver),
         rt_priority: s.rt_priority,
         wake: wake_args.clone(),
         ..NodeArgs::new(s.scenario.clone(), &prefix, s.tick_ms)

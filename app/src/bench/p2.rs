@@ -98,7 +98,7 @@ pub struct RunSettings {
 /// Runs every configuration in `names` on `scn`.
 pub fn run(scn: &Scenario, names: &[&str], settings: &RunSettings, progress: bool) -> P2Bench {
     // Not migrated between cores mid-run; unpinned (and said so) when the OS refuses.
-    let pinned = crate::pipeline::realtime::pin_current_thread(&[0]).is_ok().then_some(0);
+    let pinned = runtime::realtime::pin_current_thread(&[0]).is_ok().then_some(0);
     let mut configurations = Vec::new();
     for name in names {
         if progress {

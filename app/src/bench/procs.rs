@@ -22,7 +22,7 @@ pub fn bin_dir() -> Result<PathBuf, String> {
     Ok(dir)
 }
 
-pub use crate::pipeline::realtime::cpu_count;
+pub use runtime::realtime::cpu_count;
 
 /// Starts `program args`, pinned to `cpus` (empty: unpinned) before it runs a single instruction of
 /// its own, so every thread it creates inherits the mask; stderr goes to `log`.
@@ -31,7 +31,7 @@ pub fn spawn(program: &Path, args: &[String], cpus: &[usize], log: &Path) -> Res
     let mut cmd = Command::new(program);
     cmd.args(args).stdout(Stdio::null()).stderr(log_file);
     if !cpus.is_empty() {
-        let set = crate::pipeline::realtime::cpu_set(cpus).map_err(|e| e.to_string())?;
+        let set = runtime::realtime::cpu_set(cpus).map_err(|e| e.to_string())?;
         // SAFETY: the closure only calls sched_setaffinity (async-signal-safe) in the child.
         unsafe {
             cmd.pre_exec(move || {

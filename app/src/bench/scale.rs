@@ -105,7 +105,7 @@ pub struct ScaleBench {
 /// Runs every (config, seed, objects) world; with `worlds_out`, also writes each world's TOML
 /// there (`seed{S}-o{K}.toml`) so that another build can fly the same worlds.
 pub fn run(cfg: &ScaleConfig, worlds_out: Option<&Path>, progress: bool) -> std::io::Result<ScaleBench> {
-    let pinned = crate::pipeline::realtime::pin_current_thread(&[0]).is_ok().then_some(0);
+    let pinned = runtime::realtime::pin_current_thread(&[0]).is_ok().then_some(0);
     let mut rows = Vec::new();
     for &seed in &cfg.seeds {
         for k in cfg.objects.clone() {

@@ -16,7 +16,7 @@ use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
 
 use super::Quantiles;
 use crate::cli::NodeArgs;
-use crate::pipeline::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
+use runtime::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
 
 /// Planner RSS growth allowed after the first ticks [KiB].
 pub(crate) const TARGET_RSS_GROWTH_KIB: u64 = 1024;
@@ -32,7 +32,7 @@ pub struct SoakSettings {
     /// The first RSS sample is taken once this state is answered (at most half of `ticks`).
     pub rss_from_tick: u64,
     /// Where the processes and the solver run (as `planner launch --layout`).
-    pub layout: crate::pipeline::realtime::Layout,
+    pub layout: runtime::realtime::Layout,
     pub rt_priority: i32,
     pub work_dir: PathBuf,
 }
@@ -45,8 +45,8 @@ impl Default for SoakSettings {
             ticks: 3000,
             load: 0.5,
             rss_from_tick: 100,
-            layout: crate::pipeline::realtime::Layout::for_this_machine(),
-            rt_priority: crate::pipeline::realtime::IPC_PRIORITY,
+            layout: runtime::realtime::Layout::for_this_machine(),
+            rt_priority: runtime::realtime::IPC_PRIORITY,
             work_dir: std::env::temp_dir().join(format!("sar-bench-soak-{}", std::process::id())),
         }
     }
@@ -121,12 +121,12 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, super::BenchE
     let prefix = format!("sarbench_soak_{}_", std::process::id());
     let report = |name: &str| s.work_dir.join(format!("{name}_report.json"));
     // The harness (command monitor, /proc sampling) stays off the IPC core, beside the solver.
-    let _ = crate::pipeline::realtime::pin_current_thread(&s.layout.solver_cpus());
+    let _ = runtime::realtime::pin_current_thread(&s.layout.solver_cpus());
     let mut monitor = Monitor::new(&prefix)?;
     let planner_args = NodeArgs {
         loop_mission: true,
         report: Some(report("planner")),
-        solver_cpus: crate::pipeline::realtime::cpu_list_arg(&s.layout.solver_cpus()),
+        solver_cpus: runtime::realtime::cpu_list_arg(&s.layout.solver_cpus()),
         rt_priority: s.rt_priority,
         plan: crate::cli::PlanFlags { max_steps: Some(1_000_000_000), ..Default::default() },
         ..NodeArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
@@ -258,10 +258,10 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, super::BenchE
             *result.fallback_causes.entry(t.cause.as_str().to_string()).or_default() += 1;
         }
     }
-    let by_state: BTreeMap<u64, &crate::pipeline::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
+    let by_state: BTreeMap<u64, &runtime::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
     for m in &controller.misses {
         let t = by_state.get(&m.state_sequence);
-        let field = |f: fn(&crate::pipeline::run_report::PlannerTick) -> &'static str| t.map_or("-".to_string(), |t| f(t).to_string());
+        let field = |f: fn(&runtime::run_report::PlannerTick) -> &'static str| t.map_or("-".to_string(), |t| f(t).to_string());
         result.misses.push(SoakMiss {
             state_sequence: m.state_sequence,
             kind: m.kind.clone(),
@@ -354,7 +354,7 @@ pub fn cli(a: &super::cli::SoakArgs) -> Result<(), super::BenchError> {
             rss_from_tick: a.rss_from_tick,
             layout: match &a.layout {
                 None => d.layout,
-                Some(v) => crate::pipeline::realtime::Layout::parse(v).map_err(|e| e.to_string())?,
+                Some(v) => runtime::realtime::Layout::parse(v).map_err(|e| e.to_string())?,
             },
             rt_priority: a.rt_priority,
             work_dir: a.work_dir.clone().unwrap_or(d.work_dir.clone()),

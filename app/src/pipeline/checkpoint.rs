@@ -111,7 +111,7 @@ impl CheckpointWriter {
     pub fn spawn(path: PathBuf) -> std::io::Result<Self> {
         let (tx, rx) = unbounded::<Checkpoint>();
         let thread = std::thread::Builder::new().name("checkpoint".into()).spawn(move || {
-            super::realtime::normal_current_thread();
+            runtime::realtime::normal_current_thread();
             while let Ok(mut cp) = rx.recv() {
                 while let Ok(newer) = rx.try_recv() {
                     cp = newer;

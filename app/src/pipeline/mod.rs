@@ -13,7 +13,6 @@
 
 pub mod checkpoint;
 
-pub use runtime::{liveness, realtime, run_report, wait, wake, Timing};
 pub mod launch;
 pub mod planner_node;
 pub mod solver;

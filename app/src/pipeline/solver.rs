@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 
 use crossbeam::channel::{Receiver, Sender};
 
-use super::wake::WakeSender;
 use planner::mission::{Job, Outcome, Worker};
+use runtime::wake::WakeSender;
 
 pub fn spawn(
     mut worker: Worker,
@@ -18,8 +18,8 @@ pub fn spawn(
 ) -> std::io::Result<JoinHandle<()>> {
     std::thread::Builder::new().name("solver".into()).spawn(move || {
         block_termination_signals();
-        super::realtime::normal_current_thread();
-        if let Err(e) = super::realtime::pin_current_thread(&cpus) {
+        runtime::realtime::normal_current_thread();
+        if let Err(e) = runtime::realtime::pin_current_thread(&cpus) {
             eprintln!("[planner] note: solver thread not moved to CPUs {cpus:?} ({e}); it shares the IPC thread's");
         }
         while let Ok(job) = jobs.recv() {

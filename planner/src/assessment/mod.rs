@@ -4,9 +4,9 @@ use serde::Serialize;
 
 use crate::milp::trajectory::{add_trajectory, clipped_reach, TrajectoryVars};
 use crate::milp::{solve, Milp, SolveStatus, SolverSettings, Var};
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{Aabb, Vec3};
-use crate::search::formulation::{add_separation, AvoidancePair, Separation};
+use crate::search::separation::{add_separation, AvoidancePair, Separation};
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
 
 /// The solved assessment plan.
 #[derive(Clone, Debug, Serialize)]
@@ -51,7 +51,7 @@ impl AssessmentPlan {
 }
 
 /// HiGHS settings of the one-off P1 solve of a scenario's `[assessment]`.
-pub fn solver_settings(asm: &crate::scenario::AssessmentConfig) -> SolverSettings {
+pub fn solver_settings(asm: &world::scenario::AssessmentConfig) -> SolverSettings {
     SolverSettings {
         time_limit_s: asm.time_limit_s,
         mip_rel_gap: asm.mip_rel_gap,

@@ -1,8 +1,8 @@
 //! The trajectory part shared by (P1) and (P2): controls, states, the dynamics as equalities.
 
 use super::model::{Milp, Var};
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::Aabb;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::Aabb;
 
 /// Columns of `u_{tau}`, `p_{tau+1}`, `v_{tau+1}` for `tau < T`.
 #[derive(Clone, Debug)]

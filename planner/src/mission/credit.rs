@@ -10,11 +10,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::cuboids::SearchCuboid;
-use crate::model::geometry::Vec3;
-use crate::scenario::Scenario;
 use world::coverage::{CoverageSettings, FaceGrid};
 use world::imaging::{cell_done, Imaging};
+use world::model::cuboids::SearchCuboid;
+use world::model::geometry::Vec3;
+use world::scenario::Scenario;
 
 /// What earns a cuboid its `V(n) = 1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -79,8 +79,8 @@ pub(crate) fn credited_on(credit: Credit, cuboids: &[SearchCuboid], grids: &[Fac
 mod tests {
     use super::*;
     use crate::mission::visits::Visits;
-    use crate::model::cuboids::scenario_cuboids;
-    use crate::scenario::CuboidMode;
+    use world::model::cuboids::scenario_cuboids;
+    use world::scenario::CuboidMode;
 
     fn fig5() -> Scenario {
         Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).expect("fig5")
@@ -114,7 +114,7 @@ mod tests {
             .sum();
         assert_eq!(credited, 2);
         for (c, v) in cuboids.iter().zip(visits.flags()) {
-            assert_eq!(*v, c.face == crate::scenario::Face::MinusX && c.cell.max[2] <= 30.0, "{:?}", c.cell);
+            assert_eq!(*v, c.face == world::scenario::Face::MinusX && c.cell.max[2] <= 30.0, "{:?}", c.cell);
         }
         // The same sweep 1.5 m too low leaves the top strip of both cells unimaged: none credited.
         let mut camera = CameraCredit::new(&scn);

@@ -10,8 +10,8 @@
 //! measurement and every margin is 0: the mission decides exactly as without this module.
 //! docs/formulation.md ("Margins against the state estimate's error") gives the reasons.
 
-use crate::model::dynamics::AgentState;
-use crate::model::geometry::Aabb;
+use world::model::dynamics::AgentState;
+use world::model::geometry::Aabb;
 
 /// An innovation beyond this many sigmas on any axis resets the filter to the measurement (the
 /// vehicle did not move as the model says: a resumed estimator, a braking failsafe, a bad model).
@@ -224,8 +224,8 @@ mod tests {
     #[test]
     fn credit_with_margin_refuses_a_sample_near_the_edge() {
         use crate::mission::visits::Visits;
-        use crate::model::cuboids::SearchCuboid;
-        use crate::scenario::Face;
+        use world::model::cuboids::SearchCuboid;
+        use world::scenario::Face;
         let cuboid = |b: Aabb| SearchCuboid { object: 0, face: Face::ALL[0], cell: b, bounds: b, depth_range: [26.0, 28.0] };
         let b = Aabb::new([0.0; 3], [1.18; 3]);
         let near_edge = [0.2, 0.59, 0.59];
@@ -245,11 +245,12 @@ mod tests {
     /// from an obstacle is clear of the 1 m safety margin with an exact state, not at sigma 0.5 m.
     #[test]
     fn the_safety_margin_grows_with_the_states_sigma() {
-        use crate::mission::safety::is_safe;
-        use crate::mission::{grown_keep_out_with, scenario_on_map, Job, MissionCore, PlannerOptions};
+        use crate::mission::{grown_keep_out_with, Job, MissionCore, PlannerOptions};
+        use crate::safety::is_safe;
         use interfaces::{MapSample, WireBox};
+        use world::map::scenario_on_map;
         let text = "name = \"t\"\n[agent]\ndt = 1.0\nmass = 3.35\ndrag = 0.2\nu_max = 20.0\nv_max = 15.0\nstart = [50.0, 50.0, 10.0]\nsafety_margin = 1.0\n[camera]\nfov_deg = 60.0\n[search]\nhorizon = 5\nweights = [0.3, 0.001, 0.001]\nmax_steps = 10\n";
-        let scn = crate::scenario::Scenario::parse(text, std::path::Path::new("t.toml")).expect("scenario");
+        let scn = world::scenario::Scenario::parse(text, std::path::Path::new("t.toml")).expect("scenario");
         let mut map = MapSample { version: 1, obstacle_count: 1, monotonic_ns: 1, ..Default::default() };
         map.obstacles[0] = WireBox { min: [100.0, 40.0, 0.0], max: [110.0, 60.0, 30.0] };
         let probe = AgentState { position: [98.8, 50.0, 10.0], velocity: [0.0; 3] };

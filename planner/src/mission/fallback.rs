@@ -3,12 +3,12 @@
 //!
 //! From the latest plan held, which may be several ticks old: the plan's controls from this state's
 //! step on, completed with braking, rolled out from the *measured* state with every control
-//! clipped to the limits, and checked by [`super::safety::is_safe`]. If that is not safe, brake.
+//! clipped to the limits, and checked by [`crate::safety::is_safe`]. If that is not safe, brake.
 
 use interfaces::{PlannerStatus, MAX_HORIZON};
 
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{Aabb, Vec3};
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
 
 /// A plan kept for shifting: its controls and the state sequence its first control was meant for.
 #[derive(Clone, Copy, Debug)]
@@ -82,9 +82,9 @@ impl Fallback {
         t
     }
 
-    /// [`super::safety::is_safe`] on this fallback's boxes.
+    /// [`crate::safety::is_safe`] on this fallback's boxes.
     pub(crate) fn is_safe(&self, x: &AgentState, t: &Trajectory) -> bool {
-        super::safety::is_safe(&x.position, &t.states[..t.len], &self.keep_out, &self.bounds, self.segment_avoidance)
+        crate::safety::is_safe(&x.position, &t.states[..t.len], &self.keep_out, &self.bounds, self.segment_avoidance)
     }
 }
 

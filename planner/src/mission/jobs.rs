@@ -9,12 +9,12 @@ use interfaces::MapSample;
 use super::estimate::{shrunk, EstimateMargins};
 use super::options::PlannerOptions;
 use crate::assessment::{plan_assessment, plan_assessment_avoiding, AssessmentPlan};
-use crate::model::cuboids::{scenario_cuboids, SearchCuboid};
-use crate::model::dynamics::AgentState;
-use crate::model::geometry::{Aabb, Vec3};
-use crate::scenario::Scenario;
 use crate::search::{Formulation, Mpc, Plan, Unreachable};
 use world::limits::LimitsInForce;
+use world::model::cuboids::{scenario_cuboids, SearchCuboid};
+use world::model::dynamics::AgentState;
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 /// (P1) from `state` past `waypoints`, keeping out of `keep_out` (the map in hand, grown).
 #[derive(Clone, Debug)]
@@ -156,17 +156,17 @@ impl Worker {
         // guidance fields (MBs) landed above the old ones in the malloc arena, which then could
         // not shrink below them (the soak's planner RSS jumped with the mission loops).
         self.mpc = None;
-        let scn = super::scenario_on_map(&self.scenario, map);
+        let scn = world::map::scenario_on_map(&self.scenario, map);
         let cuboids = scenario_cuboids(&scn, self.options.cuboid_mode(&scn));
         // Faces the map marks as searched: their cuboids start visited.
         let preset_visited: Vec<bool> = cuboids
             .iter()
             .map(|c| {
-                let bit = crate::scenario::Face::ALL.iter().position(|f| *f == c.face).unwrap_or(0);
+                let bit = world::scenario::Face::ALL.iter().position(|f| *f == c.face).unwrap_or(0);
                 map.objects[c.object].searched_mask & (1 << bit) != 0
             })
             .collect();
-        let vantages: Vec<Option<_>> = cuboids.iter().map(|c| crate::model::cuboids::vantage(&scn, c)).collect();
+        let vantages: Vec<Option<_>> = cuboids.iter().map(|c| world::model::cuboids::vantage(&scn, c)).collect();
         let mut mpc = Mpc::with_vantages(
             scn.agent_model(),
             self.options.mpc_settings(&scn),

@@ -7,12 +7,10 @@
 //! - [`core`]: [`MissionCore`], the phases (hold, assessment P1 with re-plans, search P2, done),
 //!   visit bookkeeping and every command handed out.
 //! - [`jobs`]: the planning work as data ([`Job`] -> [`Outcome`]) and the [`Worker`] that runs it.
-//! - [`safety`] and [`fallback`]: the one safety check and the one fallback.
+//! - [`fallback`]: the one fallback (checked by the one safety check, `crate::safety`).
 //! - [`visits`]: `V(n)`, owned by the core; [`credit`]: what earns it (a position in the cuboid, or its cell imaged).
 //! - [`estimate`]: the filtered position and the margins against its error.
 //! - [`summary`]: the mission summary (coverage, clearance and first contact, status, reasons).
-//! - [`reveal`]: the mapping stand-in that reveals the ground truth within sensing range.
-//! - [`map`]: wire maps to and from the scenario's boxes.
 
 pub mod core;
 pub mod credit;
@@ -20,20 +18,16 @@ pub mod estimate;
 pub mod fallback;
 pub mod jobs;
 pub mod options;
-pub mod safety;
 pub mod summary;
 pub mod visits;
 
-pub use world::{map, reveal};
-
 pub use self::core::{Command, LimitsAfterStart, MissionCore, MissionEnd, MissionPhase, SolveInfo};
 pub use jobs::{AssessJob, Job, Outcome, StepJob, Worker, WorkerHooks};
-pub use map::{map_sample, scenario_on_map};
 pub use options::{OptionsError, PlannerOptions};
 
-use crate::model::cuboids::SearchCuboid;
-use crate::model::geometry::Aabb;
-use crate::scenario::Scenario;
+use world::model::cuboids::SearchCuboid;
+use world::model::geometry::Aabb;
+use world::scenario::Scenario;
 
 /// Boxes the agent must keep out of, grown by the safety margin.
 pub fn grown_keep_out(scn: &Scenario) -> Vec<Aabb> {

@@ -6,8 +6,8 @@ use thiserror::Error;
 use super::credit::Credit;
 use super::estimate::EstimateSettings;
 use crate::milp::{OptionValue, SolverProfile, SolverSettings};
-use crate::scenario::{CuboidMode, Scenario};
 use crate::search::{Formulation, MpcSettings, P2Options, VisitOrder};
+use world::scenario::{CuboidMode, Scenario};
 
 /// How the planner plans. `Default` is the product's configuration.
 #[derive(Clone, Debug, PartialEq)]

@@ -10,12 +10,12 @@ use serde::Serialize;
 
 use super::box_label;
 use super::credit::credited_on;
-use crate::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchCuboid};
-use crate::model::geometry::{Aabb, Vec3};
-use crate::scenario::Scenario;
 use crate::search::Formulation;
 use world::coverage::{camera_coverage, sample_path, CameraCoverage, CoverageSettings, FaceCoverage, FaceGrid};
 use world::limits::LimitsInForce;
+use world::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchCuboid};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -121,7 +121,7 @@ pub struct Summary {
     pub status: MissionStatus,
     pub reason: Option<String>,
     pub formulation: Formulation,
-    pub cuboid_mode: crate::scenario::CuboidMode,
+    pub cuboid_mode: world::scenario::CuboidMode,
     pub prune: bool,
     pub warm_start: bool,
     pub assessment_steps: usize,
@@ -428,17 +428,17 @@ pub(crate) fn clearance_and_contact(path: &FlownPath, boxes: &[(Aabb, String)]) 
 /// The first point of the segment `a -> b` inside `bx` (to 1 cm).
 fn first_point_inside(bx: &Aabb, a: &Vec3, b: &Vec3) -> Vec3 {
     let at = |f: f64| [0, 1, 2].map(|k| a[k] + f * (b[k] - a[k]));
-    let len = crate::model::geometry::dist(a, b);
+    let len = world::model::geometry::dist(a, b);
     let n = ((len / 0.01).ceil() as usize).clamp(1, 100_000);
     (0..=n).map(|i| at(i as f64 / n as f64)).find(|p| bx.signed_distance(p) < 0.0).unwrap_or(*b)
 }
 
 fn entry_fraction(a: &Vec3, b: &Vec3, p: &Vec3) -> f64 {
-    let len = crate::model::geometry::dist(a, b);
+    let len = world::model::geometry::dist(a, b);
     if len <= 0.0 {
         0.0
     } else {
-        crate::model::geometry::dist(a, p) / len
+        world::model::geometry::dist(a, p) / len
     }
 }
 

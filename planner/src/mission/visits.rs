@@ -1,8 +1,8 @@
 //! `V(n)` (Sec. VI-B): which search cuboids of the current map the vehicle has passed through.
 //! The mission owns the one record; the MPC is handed it each tick.
 
-use crate::model::cuboids::SearchCuboid;
-use crate::model::geometry::{Aabb, Vec3};
+use world::model::cuboids::SearchCuboid;
+use world::model::geometry::{Aabb, Vec3};
 
 #[derive(Clone, Debug, Default)]
 pub struct Visits {

@@ -1,9 +1,10 @@
-//! What a run leaves behind: the per-tick trajectory CSV, SVG pictures and the summary JSON.
+//! What a run leaves behind, as records: the trajectory's rows and what the pictures are drawn from
+//! (the CSV and the SVG files themselves are written by the application, `app::report`).
 
 use interfaces::Phase;
 use serde::Serialize;
 
-use crate::model::geometry::{Aabb, Vec3};
+use world::model::geometry::{Aabb, Vec3};
 
 /// One executed step of the closed loop (one row of the trajectory CSV).
 #[derive(Clone, Debug, Serialize)]

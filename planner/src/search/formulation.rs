@@ -5,38 +5,15 @@
 //! "the agent is inside cuboid n at step tau" and "the agent is outside obstacle psi" are encoded.
 //! `docs/formulation.md` argues why the compact encoding is equivalent.
 
+use super::box_faces::{hull, sample_outside, support};
 use super::epigraph::{epigraph_value, max_error, tangent_points};
 use super::incumbent::incumbent_boxes;
+use super::p2_options::{Formulation, P2Options};
+use super::problem::P2Problem;
+use super::separation::{add_separation, AvoidancePair, Separation};
 use crate::milp::trajectory::{add_trajectory, clipped_reach, TrajectoryVars};
 use crate::milp::{Milp, Var};
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{Aabb, Vec3};
-
-pub use super::p2_options::{Formulation, P2Options, P2OptionsError};
-pub use super::separation::{add_separation, AvoidancePair, Separation};
-
-/// Everything one P2 solve depends on.
-#[derive(Clone, Debug)]
-pub struct P2Problem<'a> {
-    pub model: &'a AgentModel,
-    /// `x_{t|t}` (P2_8): the measured state.
-    pub x0: AgentState,
-    pub horizon: usize,
-    /// Search cuboids `C_n`.
-    pub cuboids: &'a [Aabb],
-    /// `V(n)`.
-    pub visited: &'a [bool],
-    /// Boxes to avoid, already grown by the safety margin.
-    pub keep_out: &'a [Aabb],
-    /// Surveillance bounds (ground `z >= 0` at least; other sides may be infinite).
-    pub bounds: Aabb,
-    /// The distance target `x*` of (mission_objective).
-    pub target: Vec3,
-    /// `(a, b, c)`.
-    pub weights: [f64; 3],
-    /// Objective of a plan known to be feasible (the warm start), if any.
-    pub incumbent: Option<f64>,
-}
+use world::model::geometry::{Aabb, Vec3};
 
 /// Where every variable of the built model lives, for warm starts and decoding.
 #[derive(Clone, Debug)]
@@ -68,11 +45,6 @@ pub struct P2Model {
     pub objective_error_bound: f64,
     /// Per-step reachable boxes used for pruning and big-M.
     pub reach: Vec<Aabb>,
-}
-
-/// Sign convention for the obstacle binaries of the two formulations.
-pub(super) fn sample_outside(face_sign: f64, axis: usize, offset: f64, p: &Vec3, eps: f64) -> bool {
-    face_sign * p[axis] >= offset + eps - 1e-9
 }
 
 impl P2Model {
@@ -411,19 +383,6 @@ impl P2Model {
     pub fn num_binaries(&self) -> usize {
         self.milp.num_binaries()
     }
-}
-
-/// `max_{p in r} sign * p[axis]`.
-pub(super) fn support(r: &Aabb, axis: usize, sign: f64) -> f64 {
-    if sign > 0.0 {
-        r.max[axis]
-    } else {
-        -r.min[axis]
-    }
-}
-
-pub(super) fn hull(a: &Aabb, b: &Aabb) -> Aabb {
-    Aabb::new([0, 1, 2].map(|k| a.min[k].min(b.min[k])), [0, 1, 2].map(|k| a.max[k].max(b.max[k])))
 }
 
 /// The paper's binary count `2 N |J| + T [N |J| (L + 1) + |Psi| L]` (Sec. VII-B).

@@ -8,7 +8,7 @@
 
 use std::collections::BinaryHeap;
 
-use crate::model::geometry::{Aabb, Vec3};
+use world::model::geometry::{Aabb, Vec3};
 
 /// Grid distance fields towards each cuboid centroid.
 #[derive(Clone, Debug)]
@@ -86,7 +86,7 @@ impl Guidance {
                         }
                         let idx = self.index(q.map(|v| v as usize));
                         if self.free[idx] {
-                            let d = crate::model::geometry::dist(&self.centre(idx), p);
+                            let d = world::model::geometry::dist(&self.centre(idx), p);
                             if best.is_none_or(|(bd, _)| d < bd) {
                                 best = Some((d, idx));
                             }
@@ -131,7 +131,7 @@ impl Guidance {
             }
         }
         let mut heap = BinaryHeap::new();
-        let d0 = crate::model::geometry::dist(&self.centre(start), target) as f32;
+        let d0 = world::model::geometry::dist(&self.centre(start), target) as f32;
         dist[start] = d0;
         heap.push(Item(d0, start));
         while let Some(Item(d, idx)) = heap.pop() {
@@ -155,10 +155,10 @@ impl Guidance {
     /// Collision-free path length from `p` to target `n` (INFINITY when cut off).
     pub fn path_length(&self, n: usize, p: &Vec3) -> f64 {
         if self.line_of_sight(p, &self.targets[n]) {
-            return crate::model::geometry::dist(p, &self.targets[n]);
+            return world::model::geometry::dist(p, &self.targets[n]);
         }
         match self.free_cell_near(p) {
-            Some(idx) => self.fields[n][idx] as f64 + crate::model::geometry::dist(&self.centre(idx), p),
+            Some(idx) => self.fields[n][idx] as f64 + world::model::geometry::dist(&self.centre(idx), p),
             None => f64::INFINITY,
         }
     }

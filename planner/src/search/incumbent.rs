@@ -2,8 +2,9 @@
 //! where a plan can beat the warm start's objective, before the model is built.
 
 use super::epigraph::{epigraph_value, tangent_points};
-use super::formulation::{P2Options, P2Problem};
-use crate::model::geometry::Aabb;
+use super::p2_options::P2Options;
+use super::problem::P2Problem;
+use world::model::geometry::Aabb;
 
 /// Objective-based bound tightening with a known incumbent objective `j0` (the reduction HiGHS'
 /// MIP presolve makes from its cutoff row, done before the model is built so the model is

@@ -106,9 +106,9 @@ impl Default for P2Options {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::dynamics::{AgentModel, AgentState};
-    use crate::model::geometry::Aabb;
-    use crate::search::formulation::{P2Model, P2Problem};
+    use crate::search::{P2Model, P2Problem};
+    use world::model::dynamics::{AgentModel, AgentState};
+    use world::model::geometry::Aabb;
 
     #[test]
     fn options_that_would_never_finish_a_model_are_refused_naming_the_field() {

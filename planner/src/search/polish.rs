@@ -2,7 +2,7 @@
 //! with its binaries fixed, the paper's exact quadratic objective is a convex QP over the
 //! continuous variables, solved here by HiGHS' QP solver.
 
-use super::formulation::{P2Model, P2Problem};
+use super::{P2Model, P2Problem};
 use crate::milp::{solve_qp, SolveStatus, SolverSettings};
 
 /// A polished solution.
@@ -107,9 +107,9 @@ pub(crate) fn polish(model: &P2Model, pb: &P2Problem, x: &[f64], settings: &Solv
 mod tests {
     use super::*;
     use crate::milp::solve;
-    use crate::model::dynamics::{AgentModel, AgentState};
-    use crate::model::geometry::Aabb;
     use crate::search::P2Options;
+    use world::model::dynamics::{AgentModel, AgentState};
+    use world::model::geometry::Aabb;
 
     #[test]
     fn the_polish_lowers_the_exact_objective_and_keeps_the_milps_visits() {

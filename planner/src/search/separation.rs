@@ -1,9 +1,9 @@
 //! (P2_5)-(P2_6), obstacle avoidance, for one (step, obstacle) pair in the compact encoding;
 //! shared by P2 and the obstacle-aware P1.
 
-use super::formulation::{hull, sample_outside, support};
+use super::box_faces::{hull, sample_outside, support};
 use crate::milp::{Milp, Var};
-use crate::model::geometry::{Aabb, Vec3};
+use world::model::geometry::{Aabb, Vec3};
 
 /// One (step, obstacle) pair of the avoidance constraints.
 pub struct AvoidancePair<'a> {

@@ -10,7 +10,7 @@
 //! polyline goes on nearly straight and in line of sight; at a turn it stops past the cuboid, along
 //! the face, so the UAV crosses the cell at speed and then turns.
 
-use crate::model::geometry::{dist, Vec3};
+use world::model::geometry::{dist, Vec3};
 
 /// Weight of a height change in the visiting order [m of path per m of height].
 pub(crate) const ROW_WEIGHT: f64 = 1.5;

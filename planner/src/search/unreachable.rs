@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use crate::model::geometry::{dist, Aabb, Vec3};
+use world::model::geometry::{dist, Aabb, Vec3};
 
 /// Why the search gave up on a cuboid. Kept typed through the mission; turned into text only in
 /// reports (the process report, the summary JSON, printed notes) by [`fmt::Display`].

@@ -8,11 +8,11 @@ use serde::Serialize;
 
 use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
-use crate::pipeline::run_report::{ControllerReport, EstimatorReport, PlannerReport};
 use crate::report::csv::write_trajectory_csv;
 use crate::report::svg::write_plots;
 use planner::mission::summary::{summarize, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
 use planner::report::{FlightLog, TickRecord};
+use runtime::run_report::{ControllerReport, EstimatorReport, PlannerReport};
 use world::model::cuboids::{scenario_cuboids, SearchCuboid};
 use world::model::geometry::Aabb;
 use world::scenario::Scenario;
@@ -137,10 +137,10 @@ pub(super) fn merge(
     wall_s: f64,
     leftovers: usize,
 ) -> Merged {
-    let by_state: BTreeMap<u64, &crate::pipeline::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
+    let by_state: BTreeMap<u64, &runtime::run_report::PlannerTick> = planner.ticks.iter().map(|t| (t.state_sequence, t)).collect();
     // The flown path is the recorded states; where the simulation knows the truth (the estimator
     // stub's plant, also under measurement noise) each position is the truth of that state.
-    let truth: BTreeMap<u64, &crate::pipeline::run_report::EstimatorTick> = est.ticks.iter().map(|t| (t.sequence, t)).collect();
+    let truth: BTreeMap<u64, &runtime::run_report::EstimatorTick> = est.ticks.iter().map(|t| (t.sequence, t)).collect();
     struct Flown {
         sequence: u64,
         position: [f64; 3],
@@ -301,7 +301,7 @@ pub(super) fn merge(
             *rejected.entry(topic.clone()).or_default().entry(r.clone()).or_default() += n;
         }
     }
-    crate::pipeline::run_report::add_rejections(&mut rejected, "state (launcher)", &recorder.rejects);
+    runtime::run_report::add_rejections(&mut rejected, "state (launcher)", &recorder.rejects);
     let pipeline = PipelineStats {
         prefix: opt.prefix.clone(),
         tick_ms_setting: opt.tick_ms,

@@ -22,13 +22,13 @@ use interfaces::validate::{validate_command, RejectCounters};
 use interfaces::{monotonic_ns, services, Phase, PlannerStatus};
 use serde::Serialize;
 
-use super::run_report::{read_report_or_log, ControllerReport, EstimatorReport, PlannerReport, Rejections};
 use crate::cli::{LaunchArgs, PlanFlags, Restart, Vehicle};
 use planner::mission::summary::{MissionStatus, Percentiles, Summary};
 use planner::mission::PlannerOptions;
 use processes::RunFiles;
 use recorder::StateRecorder;
 use runtime::process::{ProcessEvent, ProcessSet, RestartPolicy};
+use runtime::run_report::{read_report_or_log, ControllerReport, EstimatorReport, PlannerReport, Rejections};
 use vehicle::VehicleStats;
 use world::scenario::Scenario;
 
@@ -122,7 +122,7 @@ pub(crate) struct Options {
     pub summary_json: Option<PathBuf>,
     pub load: f64,
     pub prefix: String,
-    pub layout: super::realtime::Layout,
+    pub layout: runtime::realtime::Layout,
     pub timeout: Option<Duration>,
     pub quiet: bool,
     pub seed: Option<u64>,
@@ -188,8 +188,8 @@ impl Options {
             return Err(LaunchError::Input(format!("--start-tolerance-m must be > 0, got {}", a.start_tolerance_m)));
         }
         let layout = match &a.layout {
-            None => super::realtime::Layout::for_this_machine(),
-            Some(name) => super::realtime::Layout::parse(name)?,
+            None => runtime::realtime::Layout::for_this_machine(),
+            Some(name) => runtime::realtime::Layout::parse(name)?,
         };
         let mut plan_flags = a.plan.clone();
         // The stand-in maps gradually only for a mission with an assessment; the planner then must
@@ -252,7 +252,7 @@ pub enum LaunchError {
     Options(#[from] planner::mission::OptionsError),
     /// `--layout` (exit status 2).
     #[error(transparent)]
-    Layout(#[from] super::realtime::RealtimeError),
+    Layout(#[from] runtime::realtime::RealtimeError),
     /// Another flag (exit status 2).
     #[error("{0}")]
     Input(String),
@@ -297,8 +297,8 @@ struct Progress {
 fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     // The launcher (and every child, by inheritance) on the IPC core; the planner moves its solver
     // thread to the others (`--solver-cpus`).
-    super::realtime::pin_current_thread(&opt.layout.process_cpus()).map_err(|e| format!("--layout {}: {e}", opt.layout.as_str()))?;
-    let solver_cpus = super::realtime::cpu_list_arg(&opt.layout.solver_cpus());
+    runtime::realtime::pin_current_thread(&opt.layout.process_cpus()).map_err(|e| format!("--layout {}: {e}", opt.layout.as_str()))?;
+    let solver_cpus = runtime::realtime::cpu_list_arg(&opt.layout.solver_cpus());
     let run_dir = match &opt.out {
         Some(d) => d.clone(),
         None => std::env::temp_dir().join(format!("sar-launch-{}", opt.prefix.trim_end_matches('_'))),
@@ -308,7 +308,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     // A launch is a new mission: no progress of an earlier one is taken over.
     for r in files.all() {
         let _ = std::fs::remove_file(r);
-        let _ = std::fs::remove_file(super::run_report::flight_log_path(r));
+        let _ = std::fs::remove_file(runtime::run_report::flight_log_path(r));
         let _ = std::fs::remove_file(runtime::resume_point::resume_point_path(r));
     }
 
@@ -333,7 +333,7 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
     // The children have inherited the IPC core; the launcher's own monitoring (a SCHED_OTHER wake-up
     // per command, progress lines) moves off it, beside the solver.
     if started.is_ok() {
-        let _ = super::realtime::pin_current_thread(&opt.layout.solver_cpus());
+        let _ = runtime::realtime::pin_current_thread(&opt.layout.solver_cpus());
     }
     let (mut children, mut abort_reason) = match started {
         Ok(set) => (Some(set), None),

@@ -21,15 +21,15 @@ use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample
 use world::limits::LimitsInForce;
 
 use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
-use super::liveness::InputWatch;
-use super::run_report::{
+use crate::cli::NodeArgs;
+use planner::mission::{Command, Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
+use runtime::liveness::InputWatch;
+use runtime::run_report::{
     add_rejections, close_flight_log, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick,
     ResumeReport, SolveRecord,
 };
-use super::wake::wake_pair;
-use super::Timing;
-use crate::cli::NodeArgs;
-use planner::mission::{Command, Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
+use runtime::wake::wake_pair;
+use runtime::Timing;
 use world::model::dynamics::AgentState;
 use world::model::geometry::Aabb;
 use world::scenario::Scenario;

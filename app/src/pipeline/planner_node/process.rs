@@ -13,9 +13,9 @@ pub enum NodeError {
     #[error(transparent)]
     Timing(#[from] runtime::TimingError),
     #[error(transparent)]
-    Realtime(#[from] crate::pipeline::realtime::RealtimeError),
+    Realtime(#[from] runtime::realtime::RealtimeError),
     #[error(transparent)]
-    Wait(#[from] crate::pipeline::wait::WaitError),
+    Wait(#[from] runtime::wait::WaitError),
     #[error(transparent)]
     Service(#[from] interfaces::services::ServiceError),
     #[error(transparent)]
@@ -50,7 +50,7 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     settings.vehicle_limit_fraction = a.vehicle_limit_fraction;
     let options = a.plan.options()?;
     let (solve_delay_ms, inject_failure, inject_panic) = (a.solve_delay_ms, a.inject_solver_failure, a.inject_solver_panic);
-    let solver_cpus = crate::pipeline::realtime::parse_cpu_list("--solver-cpus", &a.solver_cpus)?;
+    let solver_cpus = runtime::realtime::parse_cpu_list("--solver-cpus", &a.solver_cpus)?;
     let checkpoint_path = a.checkpoint.clone();
     let resume_from = match &checkpoint_path {
         None => None,
@@ -83,7 +83,7 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     };
     let mut planner = PlannerNode::new(settings, scenario, options, job_tx.clone());
     if let Some(path) = &report_path {
-        let log = crate::pipeline::run_report::flight_log_path(path);
+        let log = runtime::run_report::flight_log_path(path);
         // Resumed from a checkpoint: go on after the crashed run's records.
         planner.log = Some(FlightLog::open(&log, resume_from.is_some()).map_err(io(log.display().to_string()))?);
     }
@@ -104,14 +104,14 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     }
     let mut state_watch = InputWatch::new("planner", "state", 2 * timing.tick_ns());
     // After spawning the solver thread: it must not inherit the real-time policy.
-    crate::pipeline::realtime::apply(crate::pipeline::realtime::Role::Planner, a.rt_priority);
+    runtime::realtime::apply(runtime::realtime::Role::Planner, a.rt_priority);
 
     let waitset = services::waitset()?;
     let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
     let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
     let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
     let _g5 = waitset.attach_notification(limits_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
-    let waiter = crate::pipeline::wait::Waiter::new(a.wake.mode())?;
+    let waiter = runtime::wait::Waiter::new(a.wake.mode())?;
     let _g4 = waiter.attach(&waitset)?;
     let answer_immediately = a.answer_immediately;
     planner.set_loop_mission(a.loop_mission);

@@ -132,7 +132,7 @@ fn stale_states_are_held_failed_solves_fall_back_and_progress_is_checkpointed() 
 /// refused and counted, and the next good map is taken: the planner never tries to make them.
 #[test]
 fn a_map_needing_too_many_search_cuboids_is_refused_counted_and_reported_once() {
-    use planner::mission::map_sample;
+    use world::map::map_sample;
     use world::scenario::ObjectOfInterest;
     let (mut node, jobs) = node_without_map();
     let faces = vec![Face::PlusX, Face::MinusX];
@@ -214,8 +214,8 @@ fn run_jobs(node: &mut PlannerNode, jobs: &Receiver<Job>, worker: &mut planner::
 
 #[test]
 fn the_node_holds_until_the_vehicle_limits_arrive_then_plans_within_the_tighter_limits() {
-    use planner::mission::map_sample;
     use world::limits::LimitSource;
+    use world::map::map_sample;
     let (mut node, jobs, mut worker, scn) = awaiting_fig5(PlannerOptions::default());
     let objects: Vec<&world::scenario::ObjectOfInterest> = scn.objects.iter().collect();
     node.on_map(&map_sample(&objects, &[], 1), T0);

@@ -5,12 +5,12 @@ use interfaces::{FallbackCause, Phase, PlannerStatus};
 
 use super::super::fallback::Trajectory;
 use super::super::jobs::{AssessJob, Job};
-use super::super::safety::{commits_within, is_safe, stopping_path};
 use super::{Command, Flight, MissionCore, MissionPhase, SolveInfo, MAX_P1_REPLANS, WAYPOINT_REACHED_M};
 use crate::assessment::AssessmentPlan;
 use crate::milp::SolveStatus;
-use crate::model::dynamics::AgentState;
-use crate::model::geometry::Vec3;
+use crate::safety::{commits_within, is_safe, stopping_path};
+use world::model::dynamics::AgentState;
+use world::model::geometry::Vec3;
 
 impl MissionCore {
     /// Marks the waypoints the flight has passed; ends the assessment after the last.

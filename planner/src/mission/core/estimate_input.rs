@@ -25,7 +25,7 @@ impl MissionCore {
                 m.target_shrink_m
             );
             if let Some(map) = &self.latest_map {
-                let scn = super::super::scenario_on_map(&self.scenario, map);
+                let scn = world::map::scenario_on_map(&self.scenario, map);
                 self.fallback.keep_out = super::super::grown_keep_out_with(&scn, m.keep_out_extra_m);
                 self.map_dirty = true;
             }

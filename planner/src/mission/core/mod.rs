@@ -17,14 +17,14 @@ use super::estimate::{EstimateMargins, PositionFilter, SIGMA_STEP_M};
 use super::fallback::{Fallback, HeldPlan, Trajectory};
 use super::jobs::{Job, Outcome, StepJob};
 use super::options::PlannerOptions;
-use super::safety::is_safe;
 use super::visits::Visits;
 use crate::assessment::AssessmentPlan;
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{Aabb, Vec3};
-use crate::scenario::{check_search_cuboids, Scenario};
+use crate::safety::is_safe;
 use crate::search::{Plan, PlanSource, Unreachable};
 use world::limits::LimitsInForce;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::{check_search_cuboids, Scenario};
 
 mod assessment_flight;
 mod estimate_input;
@@ -364,7 +364,7 @@ impl MissionCore {
         if map.version <= self.map_version() {
             return false;
         }
-        let scn = super::scenario_on_map(&self.scenario, map);
+        let scn = world::map::scenario_on_map(&self.scenario, map);
         if let Err(e) = check_search_cuboids(&scn.objects, scn.camera.fov_deg) {
             self.record.maps_refused += 1;
             self.record.map_refused_reason = Some(format!("map version {} refused: object[{}].distance: {e}", map.version, e.object));

@@ -50,7 +50,7 @@ impl MissionCore {
         eprintln!("[mission] every cuboid visited: searching again (--loop-mission)");
         self.visits.clear();
         if let (Some(c), Some(map)) = (&mut self.camera, &self.latest_map) {
-            *c = CameraCredit::new(&super::super::scenario_on_map(&self.scenario, map));
+            *c = CameraCredit::new(&world::map::scenario_on_map(&self.scenario, map));
         }
         self.model_version = 0;
         self.unreachable.clear();

@@ -4,15 +4,15 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::formulation::{P2Model, P2Options, P2Problem};
 use super::guidance::Guidance;
 use super::polish::{exact_objective, polish};
 use super::tour::{open_tour, VisitOrder};
 use super::unreachable::{search_point, Unreachable};
+use super::{P2Model, P2Options, P2Problem};
 use crate::milp::{solve, SolveStatus, SolverSettings};
-use crate::mission::safety::is_safe;
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{dist, Aabb, Vec3};
+use crate::safety::is_safe;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{dist, Aabb, Vec3};
 
 mod starts;
 mod target;
@@ -256,11 +256,63 @@ impl Mpc {
     }
 
     /// One tick from the measured state `x`, with `visited` the mission's `V(n)` of this model's
-    /// cuboids: solve (P2) and return the plan whose first control is to be applied.
+    /// cuboids: solve (P2) and return the plan whose first control is to be applied. Three parts:
+    /// the target ([`Self::choose_target`]), the model with its warm start ([`Self::prepare`]),
+    /// the solve and its decoding ([`Self::solve_and_decode`]).
     pub fn step(&mut self, x: &AgentState, visited: &[bool]) -> Plan {
         assert_eq!(visited.len(), self.cuboids.len(), "V(n) for each cuboid of the model");
-        let t_len = self.settings.horizon;
         let g0 = Instant::now();
+        let target_cuboid = self.choose_target(x, visited);
+        let target = match target_cuboid {
+            Some(n) => self.sweep_target(n, x, visited),
+            None => x.position,
+        };
+        let guidance_ms = g0.elapsed().as_secs_f64() * 1e3;
+        let aim = Aim { target_cuboid, target, guidance_ms };
+        if target_cuboid.is_none() {
+            let u = self.agent.braking_control(x);
+            let controls = vec![u; self.settings.horizon];
+            let states = self.rollout_clipped(x, &controls).1;
+            self.previous = None;
+            return Plan { controls, states, ..aim.plan(PlanSource::Done) };
+        }
+        let b0 = Instant::now();
+        let keep_out = self.tick_keep_out(x);
+        let pb = P2Problem {
+            model: &self.agent,
+            x0: *x,
+            horizon: self.settings.horizon,
+            cuboids: &self.cuboids,
+            visited,
+            keep_out: &keep_out,
+            bounds: self.bounds,
+            target,
+            weights: self.settings.weights,
+            incumbent: None,
+        };
+        let shifted = self.shifted_controls(x);
+        let plan = match self.prepare(&pb, x, &keep_out, &shifted) {
+            Ok(prepared) => self.solve_and_decode(&pb, x, &keep_out, prepared, &aim, b0.elapsed().as_secs_f64() * 1e3),
+            // Some step cannot be kept out of some box within the reachable boxes: no solve can
+            // give a plan, so none is started (the mission's fallback brakes or shifts).
+            Err(model) => Plan {
+                solve_status: Some(SolveStatus::Infeasible),
+                binaries: model.num_binaries(),
+                build_ms: b0.elapsed().as_secs_f64() * 1e3,
+                objective_error_bound: model.objective_error_bound,
+                no_solution: Some("infeasible as built: a step cannot be kept out of a keep-out box within its reachable box".into()),
+                ..aim.plan(PlanSource::NoSolution)
+            },
+        };
+        // The next tick's shifted start: this plan, or the one the fallback shifts.
+        self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
+        plan
+    }
+
+    /// The cuboid the distance term pulls towards this tick: the committed one while it can be
+    /// searched, else the next of the visit order. A target given up on (at rest at an off-centre
+    /// search point for too long, or stalled) is declared unreachable and the next one is tried.
+    fn choose_target(&mut self, x: &AgentState, visited: &[bool]) -> Option<usize> {
         // Nearest unvisited cuboid along collision-free paths (see guidance.rs), kept until
         // visited; cuboids without any collision-free path are declared unreachable.
         for n in 0..self.cuboids.len() {
@@ -268,14 +320,15 @@ impl Mpc {
                 self.unreachable[n] = Some(Unreachable::NoPath);
             }
         }
-        let keep = self.committed.filter(|&n| self.searchable(n, visited));
-        let target_cuboid = keep.or_else(|| self.next_target(x, visited));
-        if target_cuboid != self.committed {
-            self.progress = (f64::INFINITY, 0);
-            self.at_search_point = 0;
-        }
-        self.committed = target_cuboid;
-        if let Some(n) = target_cuboid {
+        loop {
+            let keep = self.committed.filter(|&n| self.searchable(n, visited));
+            let target_cuboid = keep.or_else(|| self.next_target(x, visited));
+            if target_cuboid != self.committed {
+                self.progress = (f64::INFINITY, 0);
+                self.at_search_point = 0;
+            }
+            self.committed = target_cuboid;
+            let n = target_cuboid?;
             // A search point off the centre (the centre is in a keep-out box) may not see all of
             // the cell: at rest there the path length cannot shrink, and waiting out the stall
             // rule held the UAV still for `stall_ticks`.
@@ -291,7 +344,7 @@ impl Mpc {
                 self.committed = None;
                 self.progress = (f64::INFINITY, 0);
                 self.at_search_point = 0;
-                return self.step(x, visited);
+                continue;
             }
             // Stall detection: no metre of progress along the path for `stall_ticks` ticks.
             let d = self.guidance.path_length(n, &x.position);
@@ -303,46 +356,18 @@ impl Mpc {
                     self.unreachable[n] = Some(Unreachable::Stalled { ticks: self.settings.stall_ticks });
                     self.committed = None;
                     self.progress = (f64::INFINITY, 0);
-                    return self.step(x, visited);
+                    continue;
                 }
             }
+            return Some(n);
         }
-        let target = match target_cuboid {
-            Some(n) => self.sweep_target(n, x, visited),
-            None => x.position,
-        };
-        let guidance_ms = g0.elapsed().as_secs_f64() * 1e3;
-        if target_cuboid.is_none() {
-            let u = self.agent.braking_control(x);
-            let controls = vec![u; t_len];
-            let states = self.rollout_clipped(x, &controls).1;
-            self.previous = None;
-            return Plan {
-                controls,
-                states,
-                source: PlanSource::Done,
-                solve_status: None,
-                binaries: 0,
-                nodes: 0,
-                build_ms: 0.0,
-                solve_ms: 0.0,
-                guidance_ms,
-                warm_start_offered: false,
-                warm_start_accepted: false,
-                target_cuboid,
-                target,
-                objective_error_bound: 0.0,
-                no_solution: None,
-                exact_objective_milp: f64::NAN,
-                exact_objective: f64::NAN,
-                polish_ms: 0.0,
-            };
-        }
-        let b0 = Instant::now();
-        // A measured position inside a grown box (a gust, noise) would make every plan infeasible;
-        // for this tick that box is shrunk to just exclude the position, so the plan moves out.
-        let keep_out: Vec<Aabb> = self
-            .keep_out
+    }
+
+    /// The keep-out boxes of this tick. A measured position inside a grown box (a gust, noise)
+    /// would make every plan infeasible; for this tick that box is shrunk to just exclude the
+    /// position, so the plan moves out.
+    fn tick_keep_out(&self, x: &AgentState) -> Vec<Aabb> {
+        self.keep_out
             .iter()
             .map(|o| {
                 // p_{t+1} = p_t + dT v_t is fixed already (P2_1), so it counts as well.
@@ -354,48 +379,17 @@ impl Mpc {
                     *o
                 }
             })
-            .collect();
-        let pb = P2Problem {
-            model: &self.agent,
-            x0: *x,
-            horizon: t_len,
-            cuboids: &self.cuboids,
-            visited,
-            keep_out: &keep_out,
-            bounds: self.bounds,
-            target,
-            weights: self.settings.weights,
-            incumbent: None,
-        };
-        let mut model = P2Model::build(&pb, &self.settings.p2);
-        let shifted = self.shifted_controls(x);
+            .collect()
+    }
+
+    /// The model of this tick and the start offered to HiGHS; the model alone (`Err`) when it is
+    /// infeasible as built. Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll
+    /// out from the measured state, clip to the limits, derive the binaries.
+    fn prepare(&self, pb: &P2Problem, x: &AgentState, keep_out: &[Aabb], shifted: &Option<Vec<Vec3>>) -> Result<Prepared, P2Model> {
+        let mut model = P2Model::build(pb, &self.settings.p2);
         if model.trivially_infeasible {
-            // Some step cannot be kept out of some box within the reachable boxes: no solve can
-            // give a plan, so none is started (the mission's fallback brakes or shifts).
-            self.previous = shifted;
-            return Plan {
-                controls: Vec::new(),
-                states: Vec::new(),
-                source: PlanSource::NoSolution,
-                solve_status: Some(SolveStatus::Infeasible),
-                binaries: model.num_binaries(),
-                nodes: 0,
-                build_ms: b0.elapsed().as_secs_f64() * 1e3,
-                solve_ms: 0.0,
-                guidance_ms,
-                warm_start_offered: false,
-                warm_start_accepted: false,
-                target_cuboid,
-                target,
-                objective_error_bound: model.objective_error_bound,
-                no_solution: Some("infeasible as built: a step cannot be kept out of a keep-out box within its reachable box".into()),
-                exact_objective_milp: f64::NAN,
-                exact_objective: f64::NAN,
-                polish_ms: 0.0,
-            };
+            return Err(model);
         }
-        // Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll out
-        // from the measured state, clip to the limits, derive the binaries.
         let mut start = None;
         let mut accepted = false;
         if self.settings.warm_start {
@@ -405,13 +399,13 @@ impl Mpc {
             // an obstacle's edge, the same pursuit re-aimed every step past the corner
             // (`corner_aim`), so each segment keeps a face. The feasible one with the lower
             // objective is offered.
-            let pursuit = self.settings.pursuit_start.then(|| self.pursuit_controls(x, &target, &[]));
+            let pursuit = self.settings.pursuit_start.then(|| self.pursuit_controls(x, &pb.target, &[]));
             let around = (self.settings.pursuit_start && !keep_out.is_empty())
-                .then(|| self.pursuit_controls(x, &target, &keep_out))
+                .then(|| self.pursuit_controls(x, &pb.target, keep_out))
                 .filter(|c| Some(c) != pursuit.as_ref());
             let mut best: Option<(f64, Vec<f64>, &Vec<Vec3>)> = None;
             for controls in shifted.iter().chain(pursuit.iter()).chain(around.iter()) {
-                let s = model.start_vector(&pb, &self.settings.p2, controls);
+                let s = model.start_vector(pb, &self.settings.p2, controls);
                 if model.milp.max_violation(&s) <= 1e-7 {
                     let obj = model.milp.objective(&s);
                     if best.as_ref().is_none_or(|(b, _, _)| obj < *b) {
@@ -435,7 +429,14 @@ impl Mpc {
                 }
             }
         }
-        let build_ms = b0.elapsed().as_secs_f64() * 1e3;
+        Ok(Prepared { model, start, accepted })
+    }
+
+    /// Solves the prepared model within what is left of the tick's budget, polishes the solution
+    /// when asked, and decodes it into a plan if its rollout is safe.
+    fn solve_and_decode(&self, pb: &P2Problem, x: &AgentState, keep_out: &[Aabb], prepared: Prepared, aim: &Aim, build_ms: f64) -> Plan {
+        let Prepared { model, start, accepted } = prepared;
+        let guidance_ms = aim.guidance_ms;
         // What is left of the tick's budget after `spent_ms`; the clone is small next to the
         // backend's model copy.
         let limited = |spent_ms: f64| match self.settings.tick_budget_s {
@@ -449,11 +450,11 @@ impl Mpc {
         let mut solve_ms = sol.solve_s * 1e3;
         let (mut exact_milp, mut exact, mut polish_ms) = (f64::NAN, f64::NAN, 0.0);
         if sol.status.has_solution() {
-            exact_milp = exact_objective(&model, &pb, &sol.x);
+            exact_milp = exact_objective(&model, pb, &sol.x);
             exact = exact_milp;
             if self.settings.qp_polish {
                 let q0 = Instant::now();
-                if let Some(p) = polish(&model, &pb, &sol.x, &limited(guidance_ms + build_ms + solve_ms)) {
+                if let Some(p) = polish(&model, pb, &sol.x, &limited(guidance_ms + build_ms + solve_ms)) {
                     exact = p.objective_after;
                     sol.x = p.x;
                 }
@@ -462,28 +463,22 @@ impl Mpc {
             }
         }
         let mut plan = Plan {
-            controls: Vec::new(),
-            states: Vec::new(),
-            source: PlanSource::Optimal,
             solve_status: Some(sol.status),
             binaries: model.num_binaries(),
             nodes: sol.nodes,
             build_ms,
             solve_ms,
-            guidance_ms,
             warm_start_offered: start.is_some(),
             warm_start_accepted: accepted,
-            target_cuboid,
-            target,
             objective_error_bound: model.objective_error_bound,
-            no_solution: None,
             exact_objective_milp: exact_milp,
             exact_objective: exact,
             polish_ms,
+            ..aim.plan(PlanSource::Optimal)
         };
         if sol.status.has_solution() {
             let (controls, states) = self.rollout_clipped(x, &model.controls(&sol.x));
-            if is_safe(&x.position, &states, &keep_out, &self.bounds, self.settings.p2.segment_avoidance) {
+            if is_safe(&x.position, &states, keep_out, &self.bounds, self.settings.p2.segment_avoidance) {
                 plan.source = if sol.status == SolveStatus::Optimal { PlanSource::Optimal } else { PlanSource::TimeLimited };
                 plan.controls = controls;
                 plan.states = states;
@@ -495,9 +490,48 @@ impl Mpc {
             plan.source = PlanSource::NoSolution;
             plan.no_solution = Some(format!("HiGHS: {}", sol.status));
         }
-        // The next tick's shifted start: this plan, or the one the fallback shifts.
-        self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
         plan
+    }
+}
+
+/// The tick's model, ready to solve, and the start offered with it.
+struct Prepared {
+    model: P2Model,
+    start: Option<Vec<f64>>,
+    accepted: bool,
+}
+
+/// What the target choice decided, carried into every plan of the tick.
+struct Aim {
+    target_cuboid: Option<usize>,
+    target: Vec3,
+    guidance_ms: f64,
+}
+
+impl Aim {
+    /// A plan of `source` with no trajectory, no solve and no model: the other parts fill in
+    /// what they did.
+    fn plan(&self, source: PlanSource) -> Plan {
+        Plan {
+            controls: Vec::new(),
+            states: Vec::new(),
+            source,
+            solve_status: None,
+            binaries: 0,
+            nodes: 0,
+            build_ms: 0.0,
+            solve_ms: 0.0,
+            guidance_ms: self.guidance_ms,
+            warm_start_offered: false,
+            warm_start_accepted: false,
+            target_cuboid: self.target_cuboid,
+            target: self.target,
+            objective_error_bound: 0.0,
+            no_solution: None,
+            exact_objective_milp: f64::NAN,
+            exact_objective: f64::NAN,
+            polish_ms: 0.0,
+        }
     }
 }
 
