@@ -291,18 +291,20 @@ impl Mpc {
             incumbent: None,
         };
         let shifted = self.shifted_controls(x);
-        let plan = match self.prepare(&pb, x, &keep_out, &shifted) {
-            Ok(prepared) => self.solve_and_decode(&pb, x, &keep_out, prepared, &aim, b0.elapsed().as_secs_f64() * 1e3),
+        let prepared = self.prepare(&pb, x, &keep_out, &shifted);
+        let plan = if prepared.model.trivially_infeasible {
             // Some step cannot be kept out of some box within the reachable boxes: no solve can
             // give a plan, so none is started (the mission's fallback brakes or shifts).
-            Err(model) => Plan {
+            Plan {
                 solve_status: Some(SolveStatus::Infeasible),
-                binaries: model.num_binaries(),
+                binaries: prepared.model.num_binaries(),
                 build_ms: b0.elapsed().as_secs_f64() * 1e3,
-                objective_error_bound: model.objective_error_bound,
+                objective_error_bound: prepared.model.objective_error_bound,
                 no_solution: Some("infeasible as built: a step cannot be kept out of a keep-out box within its reachable box".into()),
                 ..aim.plan(PlanSource::NoSolution)
-            },
+            }
+        } else {
+            self.solve_and_decode(&pb, x, &keep_out, prepared, &aim, b0.elapsed().as_secs_f64() * 1e3)
         };
         // The next tick's shifted start: this plan, or the one the fallback shifts.
         self.previous = if plan.source.has_plan() { Some(plan.controls.clone()) } else { shifted };
@@ -382,13 +384,13 @@ impl Mpc {
             .collect()
     }
 
-    /// The model of this tick and the start offered to HiGHS; the model alone (`Err`) when it is
-    /// infeasible as built. Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll
-    /// out from the measured state, clip to the limits, derive the binaries.
-    fn prepare(&self, pb: &P2Problem, x: &AgentState, keep_out: &[Aabb], shifted: &Option<Vec<Vec3>>) -> Result<Prepared, P2Model> {
+    /// The model of this tick and the start offered to HiGHS (none when the model is infeasible as
+    /// built). Warm start (Sec. VI-B rolling horizon): shift, append a terminal control, roll out
+    /// from the measured state, clip to the limits, derive the binaries.
+    fn prepare(&self, pb: &P2Problem, x: &AgentState, keep_out: &[Aabb], shifted: &Option<Vec<Vec3>>) -> Prepared {
         let mut model = P2Model::build(pb, &self.settings.p2);
         if model.trivially_infeasible {
-            return Err(model);
+            return Prepared { model, start: None, accepted: false };
         }
         let mut start = None;
         let mut accepted = false;
@@ -429,7 +431,7 @@ impl Mpc {
                 }
             }
         }
-        Ok(Prepared { model, start, accepted })
+        Prepared { model, start, accepted }
     }
 
     /// Solves the prepared model within what is left of the tick's budget, polishes the solution
