@@ -10,12 +10,12 @@ use serde::Serialize;
 
 use super::box_label;
 use super::credit::credited_on;
-use crate::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchCuboid};
-use crate::model::geometry::{Aabb, Vec3};
-use crate::scenario::Scenario;
 use crate::search::Formulation;
 use world::coverage::{camera_coverage, sample_path, CameraCoverage, CoverageSettings, FaceCoverage, FaceGrid};
 use world::limits::LimitsInForce;
+use world::model::cuboids::{coverage, visible_cuboids, CuboidAdjustment, SearchCuboid};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::Scenario;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -121,7 +121,7 @@ pub struct Summary {
     pub status: MissionStatus,
     pub reason: Option<String>,
     pub formulation: Formulation,
-    pub cuboid_mode: crate::scenario::CuboidMode,
+    pub cuboid_mode: world::scenario::CuboidMode,
     pub prune: bool,
     pub warm_start: bool,
     pub assessment_steps: usize,
@@ -481,17 +481,17 @@ pub fn contact_on_vehicle_path(s: &mut Summary, c: &Contact, what: &str) {
 /// The first point of the segment `a -> b` inside `bx` (to 1 cm).
 fn first_point_inside(bx: &Aabb, a: &Vec3, b: &Vec3) -> Vec3 {
     let at = |f: f64| [0, 1, 2].map(|k| a[k] + f * (b[k] - a[k]));
-    let len = crate::model::geometry::dist(a, b);
+    let len = world::model::geometry::dist(a, b);
     let n = ((len / 0.01).ceil() as usize).clamp(1, 100_000);
     (0..=n).map(|i| at(i as f64 / n as f64)).find(|p| bx.signed_distance(p) < 0.0).unwrap_or(*b)
 }
 
 fn entry_fraction(a: &Vec3, b: &Vec3, p: &Vec3) -> f64 {
-    let len = crate::model::geometry::dist(a, b);
+    let len = world::model::geometry::dist(a, b);
     if len <= 0.0 {
         0.0
     } else {
-        crate::model::geometry::dist(a, p) / len
+        world::model::geometry::dist(a, p) / len
     }
 }
 
@@ -547,7 +547,7 @@ mod tests {
     fn the_running_count_ends_at_the_summarys_count() {
         use super::super::credit::Credit;
         let scn = Scenario::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml"))).unwrap();
-        let cuboids = crate::model::cuboids::scenario_cuboids(&scn, crate::scenario::CuboidMode::Guaranteed);
+        let cuboids = world::model::cuboids::scenario_cuboids(&scn, world::scenario::CuboidMode::Guaranteed);
         // A sweep along the -x face's lower row at depth 28: both lower cells imaged, no cuboid entered.
         let positions: Vec<Vec3> = (1..6).map(|i| [197.0, 245.0 - 15.0 * i as f64, 15.0]).collect();
         let path = FlownPath { dt: 1.0, start: [197.0, 245.0, 15.0], search: vec![true; positions.len()], positions };
