@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use planner::milp::{OptionValue, SolverProfile};
 use planner::mission::credit::Credit;
+use planner::mission::estimate::Prediction;
 use planner::mission::options::OptionsError;
 use planner::mission::PlannerOptions;
 use planner::search::{Formulation, VisitOrder};
@@ -103,6 +104,11 @@ pub struct PlanFlags {
     /// Per-step error of the position filter's prediction [m] (default 0.02).
     #[arg(long)]
     pub estimate_process_sigma: Option<f64>,
+    /// The position filter's prediction: `step-velocity`, the paper's `p + dT v` (default; what the
+    /// stubs fly), or `mean-velocity`, `p + dT (v_prev + v) / 2` for a vehicle whose own controller
+    /// changes the velocity within a step. Default: `mean-velocity` with a PX4 vehicle.
+    #[arg(long, value_parser = ["step-velocity", "mean-velocity"])]
+    pub filter_prediction: Option<String>,
     /// How the next P2 distance target is chosen: the nearest (default; with the sweep guidance
     /// also weighing climb and turn) or the first of a tour through all searchable cuboids.
     #[arg(long, value_parser = ["tour", "nearest"])]
@@ -170,6 +176,11 @@ impl PlanFlags {
         }
         if let Some(q) = self.estimate_process_sigma {
             o.estimate.process_sigma_m = q;
+        }
+        match self.filter_prediction.as_deref() {
+            Some("mean-velocity") => o.estimate.prediction = Prediction::MeanVelocity,
+            Some(_) => o.estimate.prediction = Prediction::StepVelocity,
+            None => {}
         }
         match self.visit_order.as_deref() {
             Some("nearest") => o.visit_order = VisitOrder::Nearest,

@@ -22,6 +22,20 @@ pub(crate) const SIGMA_STEP_M: f64 = 0.05;
 /// Smallest width a shrunk cuboid keeps on each axis [m] (the MPC still has a target).
 pub(crate) const MIN_TARGET_WIDTH_M: f64 = 0.01;
 
+/// How the filter predicts the next position from the last filtered one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Prediction {
+    /// `p_t = p_{t-1} + dT v_{t-1}`, the position row of (agent_dynamics): what the stubs' plant
+    /// (and `simulate`) flies, whose velocity jumps at the step.
+    #[default]
+    StepVelocity,
+    /// `p_t = p_{t-1} + dT (v_{t-1} + v_t) / 2` with the two measured velocities: a vehicle whose own
+    /// controller changes the velocity smoothly within the step (PX4's position controller). On a
+    /// PX4 run's recorded states its innovation is p50 0.07 m and p99 0.24 m, where the paper's
+    /// row gives p50 0.61 m and p99 2.0 m and resets at the gate 71 times in 264 steps.
+    MeanVelocity,
+}
+
 /// How the estimate is filtered and how wide its margins are.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EstimateSettings {
@@ -33,11 +47,13 @@ pub struct EstimateSettings {
     /// the plant's, its dynamics are the model's); 0.02 m keeps the filter from trusting the model
     /// forever (its steady state stays responsive within ~25 steps at sigma 0.5 m).
     pub process_sigma_m: f64,
+    /// The position prediction the filter updates.
+    pub prediction: Prediction,
 }
 
 impl Default for EstimateSettings {
     fn default() -> Self {
-        Self { credit_sigmas: 3.0, process_sigma_m: 0.02 }
+        Self { credit_sigmas: 3.0, process_sigma_m: 0.02, prediction: Prediction::StepVelocity }
     }
 }
 
@@ -100,7 +116,8 @@ pub fn shrunk(b: &Aabb, m: f64) -> Aabb {
     out
 }
 
-/// The scalar Kalman filter per axis over the position row of (agent_dynamics).
+/// The scalar Kalman filter per axis over the position row of (agent_dynamics) (or the mean
+/// velocity's, [`Prediction::MeanVelocity`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct PositionFilter {
     /// The last state's sequence, its filtered state (measured velocity) and the position variance.
@@ -113,10 +130,11 @@ impl PositionFilter {
     /// The filtered state for the measured `state` with position error `sigma_m`, and its sigma.
     ///
     /// Predict `p- = p_{t-1} + dT v_{t-1}` (agent_dynamics, position row: the control does not
-    /// enter it), `P- = P + q^2`; update with `K = P- / (P- + sigma^2)`. A state that does not
-    /// follow the last one (a lost sample, a restart) or whose innovation is beyond
-    /// [`RESET_GATE_SIGMAS`] starts the filter again at the measurement.
-    pub fn update(&mut self, dt: f64, sequence: u64, state: &AgentState, sigma_m: f64, q_m: f64) -> (AgentState, f64) {
+    /// enter it; with [`Prediction::MeanVelocity`] `dT (v_{t-1} + v_t) / 2`), `P- = P + q^2`;
+    /// update with `K = P- / (P- + sigma^2)`. A state that does not follow the last one (a lost
+    /// sample, a restart) or whose innovation is beyond [`RESET_GATE_SIGMAS`] starts the filter
+    /// again at the measurement.
+    pub fn update(&mut self, dt: f64, sequence: u64, state: &AgentState, sigma_m: f64, q_m: f64, prediction: Prediction) -> (AgentState, f64) {
         let r = sigma_m * sigma_m;
         if sigma_m <= 0.0 {
             self.last = Some((sequence, *state, 0.0));
@@ -126,7 +144,11 @@ impl PositionFilter {
         let mut variance = r;
         if let Some((_, prev, p)) = self.last.filter(|(s, _, _)| sequence == s + 1) {
             let prior_var = p + q_m * q_m;
-            let prior: [f64; 3] = std::array::from_fn(|k| prev.position[k] + dt * prev.velocity[k]);
+            let velocity: [f64; 3] = match prediction {
+                Prediction::StepVelocity => prev.velocity,
+                Prediction::MeanVelocity => std::array::from_fn(|k| 0.5 * (prev.velocity[k] + state.velocity[k])),
+            };
+            let prior: [f64; 3] = std::array::from_fn(|k| prev.position[k] + dt * velocity[k]); // (agent_dynamics)
             let gate = RESET_GATE_SIGMAS * (prior_var + r).sqrt();
             if (0..3).all(|k| (state.position[k] - prior[k]).abs() <= gate) {
                 let gain = prior_var / (prior_var + r);
@@ -155,8 +177,8 @@ mod tests {
     fn sigma_zero_is_the_measurement_and_no_margin() {
         let mut f = PositionFilter::default();
         let x = AgentState { position: [1.0, 2.0, 3.0], velocity: [4.0, 0.0, 0.0] };
-        assert_eq!(f.update(1.0, 0, &x, 0.0, 0.02), (x, 0.0));
-        assert_eq!(f.update(1.0, 1, &x, 0.0, 0.02), (x, 0.0));
+        assert_eq!(f.update(1.0, 0, &x, 0.0, 0.02, Prediction::StepVelocity), (x, 0.0));
+        assert_eq!(f.update(1.0, 1, &x, 0.0, 0.02, Prediction::StepVelocity), (x, 0.0));
         assert_eq!(EstimateMargins::for_sigma(0.0, &EstimateSettings::default()), EstimateMargins::default());
         let b = Aabb::new([0.0; 3], [1.18; 3]);
         assert_eq!(shrunk(&b, 0.0), b);
@@ -183,7 +205,7 @@ mod tests {
         for t in 0..400u64 {
             let truth = [3.0 * t as f64, -(t as f64), 10.0];
             let measured = AgentState { position: truth.map(|v| v + sigma * gauss()), velocity: [3.0, -1.0, 0.0] };
-            let (est, s) = f.update(dt, t, &measured, sigma, q);
+            let (est, s) = f.update(dt, t, &measured, sigma, q, Prediction::StepVelocity);
             if t >= 100 {
                 sq += (0..3).map(|k| (est.position[k] - truth[k]).powi(2)).sum::<f64>() / 3.0;
                 n += 1;
@@ -197,8 +219,32 @@ mod tests {
         assert_eq!(f.gate_resets, 0);
         // A jump the model cannot explain restarts the filter at the measurement.
         let jump = AgentState { position: [0.0; 3], velocity: [0.0; 3] };
-        assert_eq!(f.update(dt, 400, &jump, sigma, q), (jump, sigma));
+        assert_eq!(f.update(dt, 400, &jump, sigma, q, Prediction::StepVelocity), (jump, sigma));
         assert_eq!(f.gate_resets, 1);
+    }
+
+    /// A vehicle accelerating smoothly at 4 m/s^2 (as PX4's controller flies a new setpoint): the
+    /// paper's row mispredicts by `a dT^2 / 2` = 2 m and resets at the gate every step; the mean
+    /// velocity predicts it exactly and the filter settles.
+    #[test]
+    fn the_mean_velocity_follows_a_smoothly_accelerating_vehicle() {
+        let (sigma, q, dt, a) = (0.25, 0.02, 1.0, 4.0);
+        let truth = |t: u64| {
+            let t = t as f64;
+            AgentState { position: [0.5 * a * t * t, 0.0, 10.0], velocity: [a * t, 0.0, 0.0] }
+        };
+        let mut step = PositionFilter::default();
+        let mut mean = PositionFilter::default();
+        let mut last = (0.0, 0.0);
+        for t in 0..10u64 {
+            let s = step.update(dt, t, &truth(t), sigma, q, Prediction::StepVelocity).1;
+            let m = mean.update(dt, t, &truth(t), sigma, q, Prediction::MeanVelocity).1;
+            last = (s, m);
+        }
+        assert_eq!(step.gate_resets, 9);
+        assert_eq!(mean.gate_resets, 0);
+        assert_eq!(last.0, sigma, "a reset is back at the wire's sigma");
+        assert!(last.1 < 0.5 * sigma, "filtered sigma {}", last.1);
     }
 
     #[test]

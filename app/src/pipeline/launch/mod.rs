@@ -208,6 +208,11 @@ impl Options {
         if a.vehicle != Vehicle::Stub && plan_flags.replan_from_reference.is_none() {
             plan_flags.replan_from_reference = Some(PX4_REPLAN_TOLERANCE_M);
         }
+        // ... and changes its velocity within a step, which the paper's `p + dT v` does not predict
+        // (docs/formulation.md, "Margins against the state estimate's error").
+        if a.vehicle != Vehicle::Stub && plan_flags.filter_prediction.is_none() {
+            plan_flags.filter_prediction = Some("mean-velocity".to_string());
+        }
         let planner = plan_flags.options()?;
         Ok(Options {
             scenario_path: a.scenario,

@@ -9,7 +9,7 @@ impl MissionCore {
     /// keep-out boxes when they change.
     pub(super) fn estimate(&mut self, sequence: u64, measured: &AgentState, sigma_m: f64) -> AgentState {
         let q = self.options.estimate.process_sigma_m;
-        let (state, sigma) = self.filter.update(self.agent.dt, sequence, measured, sigma_m, q);
+        let (state, sigma) = self.filter.update(self.agent.dt, sequence, measured, sigma_m, q, self.options.estimate.prediction);
         self.estimate_sigma_m = sigma;
         let stepped = (sigma_m / SIGMA_STEP_M).ceil() * SIGMA_STEP_M;
         let current = self.margins.sigma_m;
