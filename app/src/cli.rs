@@ -63,6 +63,10 @@ pub struct PlanFlags {
     /// (default: join its row by a lead-in, arriving already moving along the row).
     #[arg(long)]
     pub no_lead_in: bool,
+    /// The lead-in's length in steps of full-speed travel (default 1; 2 with a PX4 vehicle, which
+    /// tracks behind the plan and needs the room to settle on the row's plane before the cell).
+    #[arg(long, value_name = "STEPS")]
+    pub lead_in_steps: Option<f64>,
     /// Every setting as the paper has it (no pruning, no warm start, HiGHS defaults, cell-sized
     /// cuboids, avoidance at the samples); the other flags still apply on top.
     #[arg(long)]
@@ -152,6 +156,9 @@ impl PlanFlags {
         }
         o.sweep &= !self.no_sweep;
         o.lead_in &= !self.no_lead_in;
+        if let Some(n) = self.lead_in_steps {
+            o.lead_in_steps = n;
+        }
         o.sensing_range = self.sensing_range;
         o.prune &= !self.no_prune;
         o.warm_start &= !self.no_warm_start;

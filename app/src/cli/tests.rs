@@ -23,6 +23,7 @@ fn every_plan_flag() -> PlanFlags {
         credit_sigmas: Some(2.0),
         estimate_process_sigma: Some(0.05),
         filter_prediction: Some("mean-velocity".into()),
+        lead_in_steps: Some(1.5),
         visit_order: Some("tour".into()),
         tick_budget_ms: Some(35.0),
         qp_polish: true,

@@ -134,7 +134,15 @@ impl PositionFilter {
     /// update with `K = P- / (P- + sigma^2)`. A state that does not follow the last one (a lost
     /// sample, a restart) or whose innovation is beyond [`RESET_GATE_SIGMAS`] starts the filter
     /// again at the measurement.
-    pub fn update(&mut self, dt: f64, sequence: u64, state: &AgentState, sigma_m: f64, q_m: f64, prediction: Prediction) -> (AgentState, f64) {
+    pub fn update(
+        &mut self,
+        dt: f64,
+        sequence: u64,
+        state: &AgentState,
+        sigma_m: f64,
+        q_m: f64,
+        prediction: Prediction,
+    ) -> (AgentState, f64) {
         let r = sigma_m * sigma_m;
         if sigma_m <= 0.0 {
             self.last = Some((sequence, *state, 0.0));

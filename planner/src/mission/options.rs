@@ -52,6 +52,10 @@ pub struct PlannerOptions {
     /// back along the row first, so the UAV reaches the cell already moving along the row
     /// instead of braking to rest in it (`search/sweep.rs`).
     pub lead_in: bool,
+    /// The lead-in's length in steps of full-speed travel (default [`LEAD_IN_STEPS`]); a vehicle
+    /// that tracks the plan behind it (PX4) needs a longer one to settle on the row's plane before
+    /// the cell (docs/formulation.md, "Sweep guidance").
+    pub lead_in_steps: f64,
     /// How the next distance target is chosen (P2): the nearest (default; with `sweep`, by the
     /// sweep's order cost) or the first of a tour through all searchable cuboids.
     pub visit_order: VisitOrder,
@@ -122,6 +126,7 @@ impl Default for PlannerOptions {
             credit: Credit::Footprint,
             sweep: true,
             lead_in: true,
+            lead_in_steps: LEAD_IN_STEPS,
             visit_order: VisitOrder::Nearest,
             tick_budget_ms: Some(DEFAULT_TICK_BUDGET_MS),
             qp_polish: false,
@@ -148,6 +153,8 @@ pub enum OptionsError {
     MaxSteps,
     #[error("re-planning tolerance: expected a finite tolerance > 0 m, got {0}")]
     ReplanTolerance(f64),
+    #[error("lead-in: expected a finite length > 0 steps, got {0}")]
+    LeadInSteps(f64),
     #[error("HiGHS option {name}={value:?}: {why}")]
     HighsOption { name: String, value: String, why: String },
 }
@@ -168,6 +175,7 @@ impl PlannerOptions {
             credit: Credit::Cuboid,
             sweep: false,
             lead_in: false,
+            lead_in_steps: LEAD_IN_STEPS,
             visit_order: VisitOrder::Nearest,
             tick_budget_ms: None,
             // The paper's model knows only the per-axis box: the vehicle's limits are not added
@@ -202,6 +210,9 @@ impl PlannerOptions {
         }
         if self.max_steps == Some(0) {
             return Err(OptionsError::MaxSteps);
+        }
+        if !(self.lead_in_steps.is_finite() && self.lead_in_steps > 0.0) {
+            return Err(OptionsError::LeadInSteps(self.lead_in_steps));
         }
         if let ReplanFrom::Reference { tolerance_m } = self.replan_from {
             if !(tolerance_m.is_finite() && tolerance_m > 0.0) {
@@ -257,7 +268,7 @@ impl PlannerOptions {
             // Steps of full-speed travel along an axis: `v_max dT`, or the horizontal limit's when
             // it is tighter (`AgentModel::axis_speed`; the same numbers without it).
             sweep_lead_m: if self.sweep { 3.0 * travel } else { 0.0 },
-            sweep_lead_in_m: if self.sweep && self.lead_in { LEAD_IN_STEPS * travel } else { 0.0 },
+            sweep_lead_in_m: if self.sweep && self.lead_in { self.lead_in_steps * travel } else { 0.0 },
             visit_order: self.visit_order,
             tick_budget_s: self.tick_budget_ms.map(|ms| 1e-3 * ms),
             qp_polish: self.qp_polish,
@@ -295,6 +306,10 @@ mod tests {
         assert!(matches!(o.validate(), Err(OptionsError::CreditSigmas(_))));
         let o = PlannerOptions { estimate: EstimateSettings { process_sigma_m: -0.1, ..Default::default() }, ..Default::default() };
         assert_eq!(o.validate(), Err(OptionsError::ProcessSigma(-0.1)));
+        for bad in [0.0, -1.0, f64::INFINITY] {
+            let o = PlannerOptions { lead_in_steps: bad, ..Default::default() };
+            assert!(matches!(o.validate(), Err(OptionsError::LeadInSteps(_))), "{bad}");
+        }
         let o = PlannerOptions { highs_options: vec![("mip_rel_gapp".into(), OptionValue::Float(0.1))], ..Default::default() };
         let e = o.validate().expect_err("a mistyped HiGHS option name");
         assert!(e.to_string().contains("mip_rel_gapp"), "{e}");

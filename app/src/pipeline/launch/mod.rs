@@ -35,6 +35,8 @@ use world::scenario::Scenario;
 /// The re-planning tolerance with a PX4 vehicle [m]: above the position lag its controller keeps
 /// behind the plan at the limits flown (2.6-2.8 m measured against the mock at 7.65 m/s).
 const PX4_REPLAN_TOLERANCE_M: f64 = 3.0;
+/// The sweep's lead-in with a PX4 vehicle, in steps of full-speed travel (the planner's default is 1).
+const PX4_LEAD_IN_STEPS: f64 = 2.0;
 
 /// The bridge's `--handback-timeout-s` (its default, which the launcher passes).
 const BRIDGE_HANDBACK_TIMEOUT_S: f64 = 5.0;
@@ -212,6 +214,11 @@ impl Options {
         // (docs/formulation.md, "Margins against the state estimate's error").
         if a.vehicle != Vehicle::Stub && plan_flags.filter_prediction.is_none() {
             plan_flags.filter_prediction = Some("mean-velocity".to_string());
+        }
+        // Behind the plan, it cuts a turn onto a row inside it: the longer lead-in lets it settle on
+        // the row's plane (the camera's distance band) before the first cell.
+        if a.vehicle != Vehicle::Stub && plan_flags.lead_in_steps.is_none() {
+            plan_flags.lead_in_steps = Some(PX4_LEAD_IN_STEPS);
         }
         let planner = plan_flags.options()?;
         Ok(Options {
@@ -551,4 +558,49 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
         s.state_to_command_us.p99
     );
     Ok(merged.summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner::mission::estimate::Prediction;
+    use planner::mission::options::ReplanFrom;
+
+    fn options(argv: &[&str]) -> PlannerOptions {
+        let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper-fig5.toml");
+        let argv: Vec<String> = ["launch", scenario].iter().chain(argv).map(|s| s.to_string()).collect();
+        let crate::cli::Command::Launch(a) = crate::cli::parse(&argv).expect("parses").command else { panic!("not launch") };
+        let scn = Scenario::load(&a.scenario).expect("fig5");
+        Options::new(a, &scn).expect("valid").planner
+    }
+
+    /// A PX4 vehicle gets the settings for a vehicle that tracks behind the plan; the stubs keep
+    /// the paper's; a flag given on the command line wins over either.
+    #[test]
+    fn a_px4_vehicle_gets_the_reference_start_the_mean_velocity_and_the_longer_lead_in() {
+        let px4 = options(&["--vehicle", "mock-px4"]);
+        assert_eq!(px4.replan_from, ReplanFrom::Reference { tolerance_m: PX4_REPLAN_TOLERANCE_M });
+        assert_eq!(px4.estimate.prediction, Prediction::MeanVelocity);
+        assert_eq!(px4.lead_in_steps, PX4_LEAD_IN_STEPS);
+        let stub = options(&[]);
+        let paper = PlannerOptions::default();
+        assert_eq!(
+            (stub.replan_from, stub.estimate.prediction, stub.lead_in_steps),
+            (paper.replan_from, paper.estimate.prediction, paper.lead_in_steps)
+        );
+        let given = options(&[
+            "--vehicle",
+            "mock-px4",
+            "--replan-from-reference",
+            "0",
+            "--filter-prediction",
+            "step-velocity",
+            "--lead-in-steps",
+            "1",
+        ]);
+        assert_eq!(
+            (given.replan_from, given.estimate.prediction, given.lead_in_steps),
+            (ReplanFrom::Measured, Prediction::StepVelocity, 1.0)
+        );
+    }
 }
