@@ -14,7 +14,7 @@ use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, Comma
 use runtime::cli::ControllerArgs;
 use runtime::run_report::{
     add_rejections, close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog,
-    Histogram, MissRecord,
+    Histogram, MissKind, MissRecord,
 };
 use runtime::Timing;
 use world::model::dynamics::AgentState;
@@ -97,11 +97,7 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
         };
         let sent = actuation_tx.send(&act).map_err(|e| e.to_string());
         // After the send: the record does not delay the actuation.
-        let tick = ControllerTick {
-            state_sequence: cur.sequence,
-            source: if source == ActuationSource::Hold { "hold" } else { "command" }.into(),
-            force,
-        };
+        let tick = ControllerTick { state_sequence: cur.sequence, source: source.into(), force };
         record(log, &ControllerRecord::Tick(tick));
         sent
     };
@@ -195,7 +191,7 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
                         report.late_commands += 1;
                         let miss = MissRecord {
                             state_sequence: cur.sequence,
-                            kind: "late_command".into(),
+                            kind: MissKind::LateCommand,
                             after_deadline_us: (received - cur.deadline_ns) as f64 * 1e-3,
                         };
                         record(log, &ControllerRecord::Miss(miss));
@@ -215,7 +211,7 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
                     report.deadline_misses += 1;
                     let miss = MissRecord {
                         state_sequence: cur.sequence,
-                        kind: "next_state".into(),
+                        kind: MissKind::NextState,
                         after_deadline_us: monotonic_ns().saturating_sub(cur.deadline_ns) as f64 * 1e-3,
                     };
                     record(&mut log, &ControllerRecord::Miss(miss));
@@ -239,7 +235,7 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
                 send(cur, u, ActuationSource::Hold, 0, phase, &mut log)?;
                 let miss = MissRecord {
                     state_sequence: cur.sequence,
-                    kind: "deadline".into(),
+                    kind: MissKind::Deadline,
                     after_deadline_us: (now - cur.deadline_ns) as f64 * 1e-3,
                 };
                 record(&mut log, &ControllerRecord::Miss(miss));

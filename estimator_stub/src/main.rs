@@ -22,8 +22,8 @@ use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, State
 use runtime::cli::EstimatorArgs;
 use runtime::resume_point::{resume_point_path, ResumePoint, WORDS as RESUME_WORDS};
 use runtime::run_report::{
-    add_rejections, close_flight_log, flight_log_path, record, write_json, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog,
-    Histogram,
+    add_rejections, close_flight_log, flight_log_path, record, write_json, AppliedSource, EstimatorRecord, EstimatorReport, EstimatorTick,
+    FlightLog, Histogram,
 };
 use world::model::dynamics::{AgentModel, AgentState};
 use world::scenario::Scenario;
@@ -208,7 +208,7 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
                              sequence: u64,
                              report: &mut EstimatorReport,
                              log: &mut Option<FlightLog>,
-                             applied: ([f64; 3], &str)|
+                             applied: ([f64; 3], AppliedSource)|
      -> Result<(), String> {
         let m = plant.measured();
         let s = StateSample {
@@ -230,7 +230,7 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
             position: plant.x.position,
             velocity: plant.x.velocity,
             applied_force: applied.0,
-            applied_source: applied.1.into(),
+            applied_source: applied.1,
         };
         if let Some(r) = resume_point.as_mut() {
             r.store(&encode_resume(&tick, plant.noise.state));
@@ -261,7 +261,7 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     eprintln!("[estimator] running (prefix {prefix}, tick {tick_ms} ms, dT {} s, load {load})", plant.agent.dt);
     let start = plant.x.position;
     reveal(&start, &mut report)?;
-    publish_state(&mut plant, sequence, &mut report, &mut log, ([0.0; 3], "none"))?;
+    publish_state(&mut plant, sequence, &mut report, &mut log, ([0.0; 3], AppliedSource::None))?;
     // The actuation answering a state is expected right after it (spin-then-block waits for it).
     let mut published_ns = monotonic_ns();
     let tick_ns = u64::try_from(tick.as_nanos()).unwrap_or(u64::MAX);
@@ -319,13 +319,13 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
         }
         let applied = match latest.take() {
             Some(act) if act.state_sequence == sequence => {
-                let source = if act.source == ActuationSource::Hold as u32 { "hold" } else { "command" };
+                let source = if act.source == ActuationSource::Hold as u32 { AppliedSource::Hold } else { AppliedSource::Command };
                 (act.force, source)
             }
             _ => {
                 // No actuation for this step: the vehicle's own failsafe brakes to hover.
                 report.missing_actuations += 1;
-                (plant.agent.braking_control(&plant.x), "missing")
+                (plant.agent.braking_control(&plant.x), AppliedSource::Missing)
             }
         };
         plant.advance(&applied.0);
@@ -370,11 +370,11 @@ fn encode_resume(t: &EstimatorTick, noise_state: u64) -> [u64; RESUME_WORDS] {
         w[5 + k] = t.velocity[k].to_bits();
         w[8 + k] = t.applied_force[k].to_bits();
     }
-    w[11] = match t.applied_source.as_str() {
-        "command" => 1,
-        "hold" => 2,
-        "missing" => 3,
-        _ => 0,
+    w[11] = match t.applied_source {
+        AppliedSource::None => 0,
+        AppliedSource::Command => 1,
+        AppliedSource::Hold => 2,
+        AppliedSource::Missing => 3,
     };
     w[12] = noise_state;
     w
@@ -383,10 +383,10 @@ fn encode_resume(t: &EstimatorTick, noise_state: u64) -> [u64; RESUME_WORDS] {
 fn decode_resume(w: [u64; RESUME_WORDS]) -> (EstimatorTick, Option<u64>) {
     let v = |i: usize| [f64::from_bits(w[i]), f64::from_bits(w[i + 1]), f64::from_bits(w[i + 2])];
     let source = match w[11] {
-        1 => "command",
-        2 => "hold",
-        3 => "missing",
-        _ => "none",
+        1 => AppliedSource::Command,
+        2 => AppliedSource::Hold,
+        3 => AppliedSource::Missing,
+        _ => AppliedSource::None,
     };
     let tick = EstimatorTick {
         sequence: w[0],
@@ -394,7 +394,7 @@ fn decode_resume(w: [u64; RESUME_WORDS]) -> (EstimatorTick, Option<u64>) {
         position: v(2),
         velocity: v(5),
         applied_force: v(8),
-        applied_source: source.into(),
+        applied_source: source,
     };
     (tick, Some(w[12]))
 }

@@ -16,7 +16,7 @@ use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
 
 use super::Quantiles;
 use crate::cli::NodeArgs;
-use runtime::run_report::{read_report, ControllerReport, EstimatorReport, PlannerReport};
+use runtime::run_report::{read_report, ControllerReport, EstimatorReport, MissKind, PlannerReport};
 
 /// Planner RSS growth allowed after the first ticks [KiB].
 pub(crate) const TARGET_RSS_GROWTH_KIB: u64 = 1024;
@@ -100,11 +100,10 @@ pub struct SoakResult {
     pub misses: Vec<SoakMiss>,
 }
 
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct SoakMiss {
     pub state_sequence: u64,
-    /// As the controller's `MissRecord::kind`.
-    pub kind: String,
+    pub kind: MissKind,
     pub after_deadline_us: f64,
     /// The planner's command for that state ("-" when it published none).
     pub planner_phase: String,
@@ -264,7 +263,7 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, super::BenchE
         let field = |f: fn(&runtime::run_report::PlannerTick) -> &'static str| t.map_or("-".to_string(), |t| f(t).to_string());
         result.misses.push(SoakMiss {
             state_sequence: m.state_sequence,
-            kind: m.kind.clone(),
+            kind: m.kind,
             after_deadline_us: m.after_deadline_us,
             planner_phase: field(|t| t.phase.as_str()),
             planner_status: field(|t| t.status.as_str()),

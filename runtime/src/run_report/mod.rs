@@ -54,8 +54,36 @@ pub struct PlannerTick {
     pub objective_error_bound: f64,
 }
 
+/// Where a solve's plan came from: the planner's `PlanSource`, mirrored here because that enum
+/// lives above this crate (the planner converts with `From`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveSource {
+    Optimal,
+    TimeLimited,
+    NoSolution,
+    Done,
+}
+
+impl SolveSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolveSource::Optimal => "optimal",
+            SolveSource::TimeLimited => "time_limited",
+            SolveSource::NoSolution => "no_solution",
+            SolveSource::Done => "done",
+        }
+    }
+}
+
+impl std::fmt::Display for SolveSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// One completed P2 solve (published or not).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SolveRecord {
     pub state_sequence: u64,
     /// Guidance + build + solve wall time [ms].
@@ -63,9 +91,8 @@ pub struct SolveRecord {
     pub binaries: usize,
     pub warm_start_accepted: bool,
     pub objective_error_bound: f64,
-    /// Where the plan came from, as the planner's `PlanSource` names it ("optimal", "time_limited",
-    /// "no_solution", "done"); text because that enum lives above this crate.
-    pub source: String,
+    /// Where the plan came from.
+    pub source: SolveSource,
     /// HiGHS time limit it was given [ms].
     pub time_limit_ms: f64,
     /// Back before the deadline and published.
@@ -211,11 +238,52 @@ pub struct ResumeReport {
     pub map_version: u32,
 }
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+/// Where the force applied to the plant came from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AppliedSource {
+    /// Nothing applied yet (the estimator's first state).
+    #[default]
+    None,
+    /// The command answering the state.
+    Command,
+    /// The controller held (no fresh command by the deadline).
+    Hold,
+    /// No actuation reached the plant: it braked on its own.
+    Missing,
+}
+
+impl AppliedSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AppliedSource::None => "none",
+            AppliedSource::Command => "command",
+            AppliedSource::Hold => "hold",
+            AppliedSource::Missing => "missing",
+        }
+    }
+}
+
+impl std::fmt::Display for AppliedSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl From<interfaces::ActuationSource> for AppliedSource {
+    fn from(s: interfaces::ActuationSource) -> Self {
+        match s {
+            interfaces::ActuationSource::Command => AppliedSource::Command,
+            interfaces::ActuationSource::Hold => AppliedSource::Hold,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ControllerTick {
     pub state_sequence: u64,
-    /// "command" or "hold".
-    pub source: String,
+    /// `command` or `hold` (an actuation sample's source).
+    pub source: AppliedSource,
     pub force: Vec3,
 }
 
@@ -285,13 +353,39 @@ pub enum ControllerRecord {
     Miss(MissRecord),
 }
 
+/// How the controller saw a state go unanswered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissKind {
+    /// No command by the deadline: held.
+    Deadline,
+    /// The next state came first, no command.
+    NextState,
+    /// A command for it after the deadline; the miss was counted.
+    LateCommand,
+}
+
+impl MissKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MissKind::Deadline => "deadline",
+            MissKind::NextState => "next_state",
+            MissKind::LateCommand => "late_command",
+        }
+    }
+}
+
+impl std::fmt::Display for MissKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A state the controller had no command for by its deadline, or a command that came after it.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MissRecord {
     pub state_sequence: u64,
-    /// "deadline" (no command by the deadline: held), "next_state" (the next state came first,
-    /// no command), "late_command" (a command for it after the deadline; the miss was counted).
-    pub kind: String,
+    pub kind: MissKind,
     /// When the controller saw it, after the deadline [us]: its own wake-up lateness for
     /// "deadline", the command's lateness for "late_command".
     pub after_deadline_us: f64,
@@ -304,10 +398,9 @@ pub struct EstimatorTick {
     /// True (plant) state at this sequence.
     pub position: Vec3,
     pub velocity: Vec3,
-    /// Force applied from the previous state to this one [N] ("none" source for sequence 0).
+    /// Force applied from the previous state to this one [N] (source `none` for sequence 0).
     pub applied_force: Vec3,
-    /// "command", "hold" (controller held) or "missing" (no actuation: the plant braked).
-    pub applied_source: String,
+    pub applied_source: AppliedSource,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]

@@ -14,7 +14,7 @@ use planner::mission::summary::{
     summarize, visited_per_step, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid,
 };
 use planner::report::{FlightLog, TickRecord};
-use runtime::run_report::{ControllerReport, EstimatorReport, PlannerReport};
+use runtime::run_report::{AppliedSource, ControllerReport, EstimatorReport, PlannerReport};
 use world::model::cuboids::{scenario_cuboids, SearchCuboid};
 use world::model::geometry::Aabb;
 use world::scenario::Scenario;
@@ -148,7 +148,7 @@ pub(super) fn merge(
         position: [f64; 3],
         velocity: [f64; 3],
         applied_force: [f64; 3],
-        applied_source: String,
+        applied_source: AppliedSource,
     }
     let recorded = recorder.states();
     let flown: Vec<Flown> = recorded
@@ -159,14 +159,14 @@ pub(super) fn merge(
                 position: t.position,
                 velocity: t.velocity,
                 applied_force: t.applied_force,
-                applied_source: t.applied_source.clone(),
+                applied_source: t.applied_source,
             },
             None => Flown {
                 sequence: r.sequence,
                 position: r.position,
                 velocity: r.velocity,
                 applied_force: [0.0; 3],
-                applied_source: "command".into(),
+                applied_source: AppliedSource::Command,
             },
         })
         .collect();
@@ -217,8 +217,8 @@ pub(super) fn merge(
             visited: 0,
             tick_ms: pt.map_or(0.0, |t| t.tick_ms),
             binaries: pt.map_or(0, |t| t.binaries as usize),
-            status: match to.applied_source.as_str() {
-                "command" => pt.map_or("unknown".to_string(), |t| t.status.as_str().to_string()),
+            status: match to.applied_source {
+                AppliedSource::Command => pt.map_or("unknown".to_string(), |t| t.status.as_str().to_string()),
                 other => format!("controller_{other}"),
             },
             warm_start_accepted: pt.is_some_and(|t| t.warm_start_accepted),

@@ -369,7 +369,7 @@ impl PlannerNode {
                 // Slowly forgetting maximum: a spike is remembered for a few ticks.
                 self.build_estimate_ms = guidance_build.max(0.9 * self.build_estimate_ms + 0.1 * guidance_build).max(2.0);
                 self.report.last_plan = plan.states.iter().map(|s| s.position).collect();
-                Some((*sequence, plan.tick_ms(), plan.binaries, plan.warm_start_accepted, plan.objective_error_bound, plan.source.as_str()))
+                Some((*sequence, plan.tick_ms(), plan.binaries, plan.warm_start_accepted, plan.objective_error_bound, plan.source))
             }
             Outcome::Failed { .. } => {
                 self.report.solves_failed += 1;

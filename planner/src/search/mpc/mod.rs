@@ -87,6 +87,18 @@ impl PlanSource {
     }
 }
 
+impl From<PlanSource> for runtime::run_report::SolveSource {
+    fn from(s: PlanSource) -> Self {
+        use runtime::run_report::SolveSource;
+        match s {
+            PlanSource::Optimal => SolveSource::Optimal,
+            PlanSource::TimeLimited => SolveSource::TimeLimited,
+            PlanSource::NoSolution => SolveSource::NoSolution,
+            PlanSource::Done => SolveSource::Done,
+        }
+    }
+}
+
 /// The outcome of one tick.
 #[derive(Clone, Debug)]
 pub struct Plan {
