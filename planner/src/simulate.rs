@@ -8,7 +8,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::assessment::AssessmentPlan;
-use crate::mission::summary::{summarize, AssessmentSummary, FlownPath, PlannerFacts, Summary, UnreachableCuboid};
+use crate::mission::summary::{p1_summary, summarize, FlownPath, PlannerFacts, Summary, UnreachableCuboid};
 use crate::mission::{Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
 use crate::report::{FlightLog, TickRecord};
 use interfaces::{FallbackCause, Phase};
@@ -161,7 +161,7 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
     let cuboids = scenario_cuboids(scn, opt.cuboid_mode(scn));
     facts.end = core.end().map_or("stopped", |e| e.as_str()).to_string();
     facts.unreachable = unreachable_on(&cuboids, core.visits().cuboids(), core.unreachable());
-    facts.assessment = assessment_summary(&core);
+    facts.assessment = p1_summary(&core);
     facts.map_cuboids = Some(core.visits().len());
     facts.limits = Some(core.limits().clone());
     if let Some(why) = &core.record.p2_no_solution_reason {
@@ -185,24 +185,6 @@ pub fn simulate(scn: &Scenario, opt: &PlannerOptions, progress: bool) -> SimResu
         last_plan,
     };
     SimResult { summary, ticks, cuboids, visited, assessment: core.record.p1_first.clone(), log, tick_stats }
-}
-
-/// The P1 section of the summary from the mission's record.
-pub(crate) fn assessment_summary(core: &MissionCore) -> Option<AssessmentSummary> {
-    let a = core.record.p1_first.as_ref()?;
-    Some(AssessmentSummary {
-        status: a.status.as_str().into(),
-        visit_times: a.visit_times.clone(),
-        visit_l1_m: a.visit_l1.clone(),
-        objective: a.objective,
-        mip_gap: a.mip_gap,
-        solve_ms: a.solve_ms,
-        nodes: a.nodes,
-        binaries: a.binaries,
-        solves: core.record.p1_solves,
-        replans: core.record.p1_replans,
-        rejected: core.record.p1_rejected.clone(),
-    })
 }
 
 /// The unreachable cuboids of a model's map, numbered as the ground truth's (matched box by box:

@@ -190,6 +190,19 @@ fn model_status_name(status: HighsModelStatus) -> &'static str {
     }
 }
 
+impl From<SolveStatus> for runtime::run_report::P1Status {
+    fn from(s: SolveStatus) -> Self {
+        use runtime::run_report::P1Status;
+        match s {
+            SolveStatus::Optimal => P1Status::Optimal,
+            SolveStatus::TimeLimited => P1Status::TimeLimited,
+            SolveStatus::TimeLimitNoSolution => P1Status::TimeLimitNoSolution,
+            SolveStatus::Infeasible => P1Status::Infeasible,
+            SolveStatus::SolverError(_) => P1Status::SolverError,
+        }
+    }
+}
+
 impl SolveStatus {
     pub fn has_solution(self) -> bool {
         matches!(self, SolveStatus::Optimal | SolveStatus::TimeLimited)

@@ -6,6 +6,7 @@
 //! the face whose zone holds the UAV, occlusion checked. `cuboid_coverage` keeps the older measure
 //! (footprints of flown steps inside cuboids, no occlusion) so the two can be compared.
 
+use runtime::run_report::P1Summary;
 use serde::Serialize;
 
 use super::box_label;
@@ -83,21 +84,22 @@ pub struct UnreachableCuboid {
     pub reason: String,
 }
 
-#[derive(Clone, Debug, Serialize)]
-pub struct AssessmentSummary {
-    pub status: String,
-    pub visit_times: Vec<usize>,
-    pub visit_l1_m: Vec<f64>,
-    pub objective: f64,
-    pub mip_gap: f64,
-    pub solve_ms: f64,
-    pub nodes: i64,
-    pub binaries: usize,
-    /// P1 solves: the first plan and the re-plans after the map gained a box.
-    pub solves: usize,
-    pub replans: usize,
-    /// Why a P1 plan was not flown (the latest), if one was not.
-    pub rejected: Option<String>,
+/// The P1 section of the summary from the mission's record (`None` before a first P1 plan).
+pub fn p1_summary(core: &super::MissionCore) -> Option<P1Summary> {
+    let a = core.record.p1_first.as_ref()?;
+    Some(P1Summary {
+        status: a.status.into(),
+        visit_times: a.visit_times.clone(),
+        visit_l1_m: a.visit_l1.clone(),
+        objective: a.objective,
+        mip_gap: a.mip_gap,
+        solve_ms: a.solve_ms,
+        nodes: a.nodes,
+        binaries: a.binaries,
+        solves: core.record.p1_solves,
+        replans: core.record.p1_replans,
+        rejected: core.record.p1_rejected.clone(),
+    })
 }
 
 /// Where the flown path first touched a box.
@@ -169,7 +171,7 @@ pub struct Summary {
     pub warm_start_accepted: usize,
     /// Largest bound on the objective error of the linearised squares over all ticks.
     pub objective_error_bound: f64,
-    pub assessment: Option<AssessmentSummary>,
+    pub assessment: Option<P1Summary>,
     /// Cuboids that could not be searched, each with the reason.
     pub unreachable: Vec<UnreachableCuboid>,
     /// The motion limits the planner flew, each with its source (`scenario`, `vehicle`,
@@ -231,7 +233,7 @@ pub struct PlannerFacts {
     pub fallbacks: usize,
     pub warm_start_accepted: usize,
     pub objective_error_bound: f64,
-    pub assessment: Option<AssessmentSummary>,
+    pub assessment: Option<P1Summary>,
     /// On the scenario's cuboids.
     pub unreachable: Vec<UnreachableCuboid>,
     /// How the planner ended ("complete", "max_steps", "unreachable", "error: ...", ...).

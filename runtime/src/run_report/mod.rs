@@ -99,9 +99,41 @@ pub struct SolveRecord {
     pub on_time: bool,
 }
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct P1Report {
-    pub status: String,
+/// How the P1 solve ended: the planner's `SolveStatus`, mirrored here because that enum lives
+/// above this crate (the planner converts with `From`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum P1Status {
+    Optimal,
+    TimeLimited,
+    TimeLimitNoSolution,
+    Infeasible,
+    SolverError,
+}
+
+impl P1Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            P1Status::Optimal => "optimal",
+            P1Status::TimeLimited => "time_limited",
+            P1Status::TimeLimitNoSolution => "time_limit_no_solution",
+            P1Status::Infeasible => "infeasible",
+            P1Status::SolverError => "solver_error",
+        }
+    }
+}
+
+impl std::fmt::Display for P1Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The first P1 plan and the P1 solves after it: what the planner reports and the mission summary
+/// shows (`assessment`), one type so that the two cannot drift apart.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct P1Summary {
+    pub status: P1Status,
     pub visit_times: Vec<usize>,
     pub visit_l1_m: Vec<f64>,
     #[serde(deserialize_with = "f64_or_nan")]
@@ -112,9 +144,7 @@ pub struct P1Report {
     pub solve_ms: f64,
     pub nodes: i64,
     pub binaries: usize,
-    /// State sequence whose command carried the plan's first control.
-    pub first_sequence: u64,
-    /// P1 solves: the first and the re-plans.
+    /// P1 solves: the first plan and the re-plans after the map gained a box.
     #[serde(default)]
     pub solves: usize,
     /// Re-plans after the map gained a box.
@@ -123,6 +153,15 @@ pub struct P1Report {
     /// Why a P1 plan was not flown (the latest), if one was not.
     #[serde(default)]
     pub rejected: Option<String>,
+}
+
+/// The planner report's P1 section: the summary's fields at its top level, as before.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct P1Report {
+    #[serde(flatten)]
+    pub summary: P1Summary,
+    /// State sequence whose command carried the plan's first control.
+    pub first_sequence: u64,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]

@@ -54,3 +54,51 @@ fn typed_fields_write_their_names() {
     let names: Vec<&str> = [MissKind::Deadline, MissKind::NextState, MissKind::LateCommand].map(MissKind::as_str).into();
     assert_eq!(names, ["deadline", "next_state", "late_command"]);
 }
+
+/// The P1 section keeps its fields at the top level, and a missing gap comes back as NaN.
+#[test]
+fn p1_report_round_trips_with_its_flat_fields() {
+    let p1 = P1Report {
+        summary: P1Summary {
+            status: P1Status::TimeLimited,
+            visit_times: vec![3, 9],
+            visit_l1_m: vec![0.5, 0.25],
+            objective: 12.0,
+            mip_gap: f64::NAN,
+            solve_ms: 40.0,
+            nodes: 7,
+            binaries: 20,
+            solves: 2,
+            replans: 1,
+            rejected: Some("unsafe".into()),
+        },
+        first_sequence: 0,
+    };
+    let json = serde_json::to_value(&p1).unwrap();
+    let mut keys: Vec<&str> = json.as_object().unwrap().keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    let mut want = [
+        "status",
+        "visit_times",
+        "visit_l1_m",
+        "objective",
+        "mip_gap",
+        "solve_ms",
+        "nodes",
+        "binaries",
+        "first_sequence",
+        "solves",
+        "replans",
+        "rejected",
+    ];
+    want.sort_unstable();
+    assert_eq!(keys, want);
+    assert_eq!((json["status"].as_str(), json["mip_gap"].is_null()), (Some("time_limited"), true));
+    let back: P1Report = serde_json::from_value(json).unwrap();
+    assert_eq!((back.summary.status, back.summary.visit_times, back.summary.replans), (P1Status::TimeLimited, vec![3, 9], 1));
+    assert!(back.summary.mip_gap.is_nan());
+    // Reports written before the re-plan counters still read.
+    let old = r#"{"status":"optimal","visit_times":[],"visit_l1_m":[],"objective":1.0,"mip_gap":0.0,"solve_ms":2.0,"nodes":0,"binaries":4,"first_sequence":0}"#;
+    let back: P1Report = serde_json::from_str(old).unwrap();
+    assert_eq!((back.summary.status, back.summary.solves, back.summary.rejected), (P1Status::Optimal, 0, None));
+}

@@ -10,9 +10,7 @@ use super::recorder::StateRecorder;
 use super::{LaunchSummary, Options, PipelineStats};
 use crate::report::csv::write_trajectory_csv;
 use crate::report::svg::write_plots;
-use planner::mission::summary::{
-    summarize, visited_per_step, AssessmentSummary, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid,
-};
+use planner::mission::summary::{summarize, visited_per_step, FlownPath, Percentiles, PlannerFacts, Summary, UnreachableCuboid};
 use planner::report::{FlightLog, TickRecord};
 use runtime::run_report::{AppliedSource, ControllerReport, EstimatorReport, PlannerReport};
 use world::model::cuboids::{scenario_cuboids, SearchCuboid};
@@ -233,19 +231,7 @@ pub(super) fn merge(
     facts.binaries = planner.solves.iter().map(|s| s.binaries).collect();
     facts.warm_start_accepted = planner.solves.iter().filter(|s| s.warm_start_accepted).count();
     facts.objective_error_bound = planner.solves.iter().map(|s| s.objective_error_bound).fold(0.0, f64::max);
-    facts.assessment = planner.p1.as_ref().map(|p| AssessmentSummary {
-        status: p.status.clone(),
-        visit_times: p.visit_times.clone(),
-        visit_l1_m: p.visit_l1_m.clone(),
-        objective: p.objective,
-        mip_gap: p.mip_gap,
-        solve_ms: p.solve_ms,
-        nodes: p.nodes,
-        binaries: p.binaries,
-        solves: p.solves,
-        replans: p.replans,
-        rejected: p.rejected.clone(),
-    });
+    facts.assessment = planner.p1.as_ref().map(|p| p.summary.clone());
     // The planner numbers the cuboids of its map; the summary numbers the scenario's.
     let model: Vec<SearchCuboid> = planner
         .cuboids

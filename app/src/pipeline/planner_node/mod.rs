@@ -538,23 +538,10 @@ impl PlannerNode {
         let visits = self.mission.visits();
         self.report.cuboids = visits.cuboids().iter().zip(visits.flags()).map(|(c, v)| (c.bounds.min, c.bounds.max, *v)).collect();
         self.report.unreachable = self.mission.unreachable().iter().map(|(n, why)| (*n, why.to_string())).collect();
-        let r = &self.mission.record;
-        if let Some(plan) = &r.p1_first {
-            self.report.p1 = Some(P1Report {
-                status: plan.status.as_str().into(),
-                visit_times: plan.visit_times.clone(),
-                visit_l1_m: plan.visit_l1.clone(),
-                objective: plan.objective,
-                mip_gap: plan.mip_gap,
-                solve_ms: plan.solve_ms,
-                nodes: plan.nodes,
-                binaries: plan.binaries,
-                first_sequence: 0,
-                solves: r.p1_solves,
-                replans: r.p1_replans,
-                rejected: r.p1_rejected.clone(),
-            });
+        if let Some(summary) = planner::mission::summary::p1_summary(&self.mission) {
+            self.report.p1 = Some(P1Report { summary, first_sequence: 0 });
         }
+        let r = &self.mission.record;
         self.report.unsafe_brakes = r.unsafe_brakes;
         self.report.reference_starts = r.reference_starts;
         self.report.reference_resyncs = r.reference_resyncs;
