@@ -15,11 +15,20 @@ pub use runtime::run_report::bridge::Gap as SetpointGap;
 use planner::mission::summary::{clearance_and_contact, flown_camera_coverage, labelled_boxes, Contact, FlownPath};
 use world::scenario::Scenario;
 
+/// What a [`VehicleEvent`] is: the kind its writer gave it, written as that kind's own name.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq, Eq)]
+#[serde(untagged)]
+pub enum VehicleEventKind {
+    Bridge(bridge::EventKind),
+    BridgeFailsafe(bridge::FailsafeKind),
+    MockFailsafe(FailsafeKind),
+}
+
 /// One mode change or failsafe, as the bridge or the mock logged it.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct VehicleEvent {
     pub t_s: f64,
-    pub kind: String,
+    pub kind: VehicleEventKind,
     pub detail: String,
 }
 
@@ -112,12 +121,7 @@ pub struct MockView {
 }
 
 fn bridge_events(v: &[bridge::Event]) -> Vec<VehicleEvent> {
-    v.iter().map(|e| VehicleEvent { t_s: e.t_s, kind: enum_name(&e.kind), detail: e.detail.clone() }).collect()
-}
-
-/// A serde enum's snake_case name.
-fn enum_name<T: Serialize>(v: &T) -> String {
-    serde_json::to_value(v).ok().and_then(|j| j.as_str().map(str::to_string)).unwrap_or_default()
+    v.iter().map(|e| VehicleEvent { t_s: e.t_s, kind: VehicleEventKind::Bridge(e.kind), detail: e.detail.clone() }).collect()
 }
 
 /// ENU scenario coordinates of a local NED position (the bridge's conversion).
@@ -146,7 +150,11 @@ fn mock_view(m: &MockPx4Report, scn: &Scenario, origin: [f64; 3]) -> MockView {
     MockView {
         offboard_setpoint_rate_hz: m.setpoints.offboard_rate_hz,
         offboard_largest_gap_ms: m.setpoints.offboard_largest_gap_ms,
-        failsafes: m.failsafes.iter().map(|f| VehicleEvent { t_s: f.t_s, kind: enum_name(&f.kind), detail: f.detail.clone() }).collect(),
+        failsafes: m
+            .failsafes
+            .iter()
+            .map(|f| VehicleEvent { t_s: f.t_s, kind: VehicleEventKind::MockFailsafe(f.kind), detail: f.detail.clone() })
+            .collect(),
         failsafes_after_the_end: m
             .failsafes
             .iter()
@@ -207,7 +215,11 @@ pub(crate) fn vehicle_stats(bridge_path: &Path, mock: Option<&Path>, scn: &Scena
         tracking_error_holds: b.tracking_error_holds,
         ekf_resets: b.ekf_resets,
         mode_changes: bridge_events(&b.mode_changes),
-        failsafes: b.failsafes.iter().map(|f| VehicleEvent { t_s: f.t_s, kind: enum_name(&f.kind), detail: f.detail.clone() }).collect(),
+        failsafes: b
+            .failsafes
+            .iter()
+            .map(|f| VehicleEvent { t_s: f.t_s, kind: VehicleEventKind::BridgeFailsafe(f.kind), detail: f.detail.clone() })
+            .collect(),
         deadline_holds: b.deadline_holds,
         commands_flown: b.commands_flown,
         states_refused_stale: b.states_refused_stale,
@@ -220,6 +232,15 @@ pub(crate) fn vehicle_stats(bridge_path: &Path, mock: Option<&Path>, scn: &Scena
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An event's kind is written as its writer's enum names it.
+    #[test]
+    fn event_kinds_keep_their_names() {
+        let name = |k: VehicleEventKind| serde_json::to_value(k).unwrap();
+        assert_eq!(name(VehicleEventKind::Bridge(bridge::EventKind::LandedState)), "landed_state");
+        assert_eq!(name(VehicleEventKind::BridgeFailsafe(bridge::FailsafeKind::PlannerLoss)), "planner_loss");
+        assert_eq!(name(VehicleEventKind::MockFailsafe(FailsafeKind::OffboardLoss)), "offboard_loss");
+    }
 
     /// The report the bridge writes is the one the launcher reads: a field renamed on one side
     /// fails here, not as a silent 0 in the summary.
