@@ -54,8 +54,36 @@ pub struct PlannerTick {
     pub objective_error_bound: f64,
 }
 
+/// Where a solve's plan came from: the planner's `PlanSource`, mirrored here because that enum
+/// lives above this crate (the planner converts with `From`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolveSource {
+    Optimal,
+    TimeLimited,
+    NoSolution,
+    Done,
+}
+
+impl SolveSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolveSource::Optimal => "optimal",
+            SolveSource::TimeLimited => "time_limited",
+            SolveSource::NoSolution => "no_solution",
+            SolveSource::Done => "done",
+        }
+    }
+}
+
+impl std::fmt::Display for SolveSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// One completed P2 solve (published or not).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SolveRecord {
     pub state_sequence: u64,
     /// Guidance + build + solve wall time [ms].
@@ -63,18 +91,49 @@ pub struct SolveRecord {
     pub binaries: usize,
     pub warm_start_accepted: bool,
     pub objective_error_bound: f64,
-    /// Where the plan came from, as the planner's `PlanSource` names it ("optimal", "time_limited",
-    /// "no_solution", "done"); text because that enum lives above this crate.
-    pub source: String,
+    /// Where the plan came from.
+    pub source: SolveSource,
     /// HiGHS time limit it was given [ms].
     pub time_limit_ms: f64,
     /// Back before the deadline and published.
     pub on_time: bool,
 }
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct P1Report {
-    pub status: String,
+/// How the P1 solve ended: the planner's `SolveStatus`, mirrored here because that enum lives
+/// above this crate (the planner converts with `From`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum P1Status {
+    Optimal,
+    TimeLimited,
+    TimeLimitNoSolution,
+    Infeasible,
+    SolverError,
+}
+
+impl P1Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            P1Status::Optimal => "optimal",
+            P1Status::TimeLimited => "time_limited",
+            P1Status::TimeLimitNoSolution => "time_limit_no_solution",
+            P1Status::Infeasible => "infeasible",
+            P1Status::SolverError => "solver_error",
+        }
+    }
+}
+
+impl std::fmt::Display for P1Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The first P1 plan and the P1 solves after it: what the planner reports and the mission summary
+/// shows (`assessment`), one type so that the two cannot drift apart.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct P1Summary {
+    pub status: P1Status,
     pub visit_times: Vec<usize>,
     pub visit_l1_m: Vec<f64>,
     #[serde(deserialize_with = "f64_or_nan")]
@@ -85,9 +144,7 @@ pub struct P1Report {
     pub solve_ms: f64,
     pub nodes: i64,
     pub binaries: usize,
-    /// State sequence whose command carried the plan's first control.
-    pub first_sequence: u64,
-    /// P1 solves: the first and the re-plans.
+    /// P1 solves: the first plan and the re-plans after the map gained a box.
     #[serde(default)]
     pub solves: usize,
     /// Re-plans after the map gained a box.
@@ -96,6 +153,15 @@ pub struct P1Report {
     /// Why a P1 plan was not flown (the latest), if one was not.
     #[serde(default)]
     pub rejected: Option<String>,
+}
+
+/// The planner report's P1 section: the summary's fields at its top level, as before.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct P1Report {
+    #[serde(flatten)]
+    pub summary: P1Summary,
+    /// State sequence whose command carried the plan's first control.
+    pub first_sequence: u64,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -211,11 +277,52 @@ pub struct ResumeReport {
     pub map_version: u32,
 }
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+/// Where the force applied to the plant came from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AppliedSource {
+    /// Nothing applied yet (the estimator's first state).
+    #[default]
+    None,
+    /// The command answering the state.
+    Command,
+    /// The controller held (no fresh command by the deadline).
+    Hold,
+    /// No actuation reached the plant: it braked on its own.
+    Missing,
+}
+
+impl AppliedSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AppliedSource::None => "none",
+            AppliedSource::Command => "command",
+            AppliedSource::Hold => "hold",
+            AppliedSource::Missing => "missing",
+        }
+    }
+}
+
+impl std::fmt::Display for AppliedSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl From<interfaces::ActuationSource> for AppliedSource {
+    fn from(s: interfaces::ActuationSource) -> Self {
+        match s {
+            interfaces::ActuationSource::Command => AppliedSource::Command,
+            interfaces::ActuationSource::Hold => AppliedSource::Hold,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ControllerTick {
     pub state_sequence: u64,
-    /// "command" or "hold".
-    pub source: String,
+    /// `command` or `hold` (an actuation sample's source).
+    pub source: AppliedSource,
     pub force: Vec3,
 }
 
@@ -285,13 +392,39 @@ pub enum ControllerRecord {
     Miss(MissRecord),
 }
 
+/// How the controller saw a state go unanswered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissKind {
+    /// No command by the deadline: held.
+    Deadline,
+    /// The next state came first, no command.
+    NextState,
+    /// A command for it after the deadline; the miss was counted.
+    LateCommand,
+}
+
+impl MissKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MissKind::Deadline => "deadline",
+            MissKind::NextState => "next_state",
+            MissKind::LateCommand => "late_command",
+        }
+    }
+}
+
+impl std::fmt::Display for MissKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A state the controller had no command for by its deadline, or a command that came after it.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MissRecord {
     pub state_sequence: u64,
-    /// "deadline" (no command by the deadline: held), "next_state" (the next state came first,
-    /// no command), "late_command" (a command for it after the deadline; the miss was counted).
-    pub kind: String,
+    pub kind: MissKind,
     /// When the controller saw it, after the deadline [us]: its own wake-up lateness for
     /// "deadline", the command's lateness for "late_command".
     pub after_deadline_us: f64,
@@ -304,10 +437,9 @@ pub struct EstimatorTick {
     /// True (plant) state at this sequence.
     pub position: Vec3,
     pub velocity: Vec3,
-    /// Force applied from the previous state to this one [N] ("none" source for sequence 0).
+    /// Force applied from the previous state to this one [N] (source `none` for sequence 0).
     pub applied_force: Vec3,
-    /// "command", "hold" (controller held) or "missing" (no actuation: the plant braked).
-    pub applied_source: String,
+    pub applied_source: AppliedSource,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
