@@ -45,16 +45,16 @@ pub enum Command {
 #[derive(clap::Args, Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
 pub struct PlanFlags {
     /// (P1) and (P2) as the paper writes them, or the compact obstacle-aware models (default).
-    #[arg(long, value_parser = ["paper", "compact"])]
-    pub formulation: Option<String>,
+    #[arg(long, value_enum)]
+    pub formulation: Option<Formulation>,
     /// Cuboid sizing: the paper's cell-sized cuboids, or ones that guarantee the cell is imaged
     /// (default: the scenario's `search.cuboid_mode`).
-    #[arg(long, value_parser = ["paper", "guaranteed"])]
-    pub cuboids: Option<String>,
+    #[arg(long, value_enum)]
+    pub cuboids: Option<CuboidMode>,
     /// What earns a cuboid its visit: its cell imaged by the camera along the measured path
     /// (default), or a measured position inside it (the paper's `V(n)`).
-    #[arg(long, value_parser = ["footprint", "cuboid"])]
-    pub credit: Option<String>,
+    #[arg(long, value_enum)]
+    pub credit: Option<Credit>,
     /// Aim the distance target at the nearest cuboid's centroid, as the paper (default: sweep
     /// guidance, a target running ahead along a visiting order of the cuboids).
     #[arg(long)]
@@ -90,8 +90,8 @@ pub struct PlanFlags {
     #[arg(long)]
     pub incumbent_passes: Option<usize>,
     /// Base HiGHS settings of the P2 solves (default real-time).
-    #[arg(long, value_parser = ["defaults", "real-time"])]
-    pub highs_profile: Option<String>,
+    #[arg(long, value_enum)]
+    pub highs_profile: Option<SolverProfile>,
     /// Keep only the samples out of obstacles, as the paper does (default: the segments too).
     #[arg(long)]
     pub sample_avoidance: bool,
@@ -111,12 +111,12 @@ pub struct PlanFlags {
     /// The position filter's prediction: `step-velocity`, the paper's `p + dT v` (default; what the
     /// stubs fly), or `mean-velocity`, `p + dT (v_prev + v) / 2` for a vehicle whose own controller
     /// changes the velocity within a step. Default: `mean-velocity` with a PX4 vehicle.
-    #[arg(long, value_parser = ["step-velocity", "mean-velocity"])]
-    pub filter_prediction: Option<String>,
+    #[arg(long, value_enum)]
+    pub filter_prediction: Option<Prediction>,
     /// How the next P2 distance target is chosen: the nearest (default; with the sweep guidance
     /// also weighing climb and turn) or the first of a tour through all searchable cuboids.
-    #[arg(long, value_parser = ["tour", "nearest"])]
-    pub visit_order: Option<String>,
+    #[arg(long, value_enum)]
+    pub visit_order: Option<VisitOrder>,
     /// P2 tick budget [ms]: HiGHS stops with its incumbent once the tick has taken it (default
     /// 40; 0: no budget, only the scenario's time limit, as the paper solves).
     #[arg(long)]
@@ -145,14 +145,14 @@ impl PlanFlags {
     /// The validated options (HiGHS checks the `--highs` options here).
     pub fn options(&self) -> Result<PlannerOptions, OptionsError> {
         let mut o = if self.paper { PlannerOptions::paper() } else { PlannerOptions::default() };
-        if let Some(f) = &self.formulation {
-            o.formulation = if f == "paper" { Formulation::Paper } else { Formulation::Compact };
+        if let Some(f) = self.formulation {
+            o.formulation = f;
         }
-        if let Some(c) = &self.cuboids {
-            o.cuboids = Some(if c == "paper" { CuboidMode::Paper } else { CuboidMode::Guaranteed });
+        if let Some(c) = self.cuboids {
+            o.cuboids = Some(c);
         }
-        if let Some(c) = &self.credit {
-            o.credit = if c == "cuboid" { Credit::Cuboid } else { Credit::Footprint };
+        if let Some(c) = self.credit {
+            o.credit = c;
         }
         o.sweep &= !self.no_sweep;
         o.lead_in &= !self.no_lead_in;
@@ -168,10 +168,8 @@ impl PlanFlags {
         if let Some(n) = self.incumbent_passes {
             o.incumbent_passes = n;
         }
-        match self.highs_profile.as_deref() {
-            Some("defaults") => o.solver_profile = SolverProfile::HighsDefaults,
-            Some(_) => o.solver_profile = SolverProfile::RealTime,
-            None => {}
+        if let Some(p) = self.highs_profile {
+            o.solver_profile = p;
         }
         for kv in &self.highs {
             let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
@@ -184,15 +182,11 @@ impl PlanFlags {
         if let Some(q) = self.estimate_process_sigma {
             o.estimate.process_sigma_m = q;
         }
-        match self.filter_prediction.as_deref() {
-            Some("mean-velocity") => o.estimate.prediction = Prediction::MeanVelocity,
-            Some(_) => o.estimate.prediction = Prediction::StepVelocity,
-            None => {}
+        if let Some(p) = self.filter_prediction {
+            o.estimate.prediction = p;
         }
-        match self.visit_order.as_deref() {
-            Some("nearest") => o.visit_order = VisitOrder::Nearest,
-            Some(_) => o.visit_order = VisitOrder::Tour,
-            None => {}
+        if let Some(v) = self.visit_order {
+            o.visit_order = v;
         }
         match self.tick_budget_ms {
             Some(0.0) => o.tick_budget_ms = None,

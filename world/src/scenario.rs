@@ -63,6 +63,7 @@ impl Face {
 
 /// How search cuboids are sized (see `docs/formulation.md`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum CuboidMode {
     /// Cuboid spans its cell laterally, as drawn in the paper's Fig. "tiles".

@@ -4,9 +4,9 @@ use super::*;
 
 fn every_plan_flag() -> PlanFlags {
     PlanFlags {
-        formulation: Some("paper".into()),
-        cuboids: Some("guaranteed".into()),
-        credit: Some("footprint".into()),
+        formulation: Some(Formulation::Paper),
+        cuboids: Some(CuboidMode::Guaranteed),
+        credit: Some(Credit::Footprint),
         no_sweep: true,
         no_lead_in: true,
         paper: true,
@@ -16,15 +16,15 @@ fn every_plan_flag() -> PlanFlags {
         no_pursuit_start: true,
         no_incumbent_prune: true,
         incumbent_passes: Some(3),
-        highs_profile: Some("defaults".into()),
+        highs_profile: Some(SolverProfile::HighsDefaults),
         sample_avoidance: true,
         highs: vec!["mip_rel_gap=0.01".into(), "threads=1".into()],
         max_steps: Some(40),
         credit_sigmas: Some(2.0),
         estimate_process_sigma: Some(0.05),
-        filter_prediction: Some("mean-velocity".into()),
+        filter_prediction: Some(Prediction::MeanVelocity),
         lead_in_steps: Some(1.5),
-        visit_order: Some("tour".into()),
+        visit_order: Some(VisitOrder::Tour),
         tick_budget_ms: Some(35.0),
         qp_polish: true,
         replan_from_reference: Some(2.5),
@@ -106,7 +106,7 @@ fn plan_flags_build_the_options_and_refuse_bad_values() {
     assert_eq!(o, PlannerOptions::default());
     let paper = PlanFlags { paper: true, max_steps: Some(10), ..Default::default() }.options().unwrap();
     assert_eq!(paper, PlannerOptions { max_steps: Some(10), ..PlannerOptions::paper() });
-    let no_prune = PlanFlags { no_prune: true, cuboids: Some("paper".into()), ..Default::default() }.options().unwrap();
+    let no_prune = PlanFlags { no_prune: true, cuboids: Some(CuboidMode::Paper), ..Default::default() }.options().unwrap();
     assert!(!no_prune.prune && no_prune.warm_start && no_prune.cuboids == Some(CuboidMode::Paper));
     assert!(PlanFlags { incumbent_passes: Some(0), ..Default::default() }.options().is_err());
     assert!(PlanFlags { credit_sigmas: Some(-1.0), ..Default::default() }.options().is_err());

@@ -83,12 +83,16 @@ impl SolverSettings {
 }
 
 /// Which HiGHS settings a P2 solve uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverProfile {
     /// HiGHS' defaults (deterministic: one thread, fixed seed): the model solved off the shelf.
+    // `--highs-profile defaults` on the command line; the reports' name is accepted too.
+    #[cfg_attr(feature = "clap", value(name = "defaults", alias = "highs-defaults"))]
     HighsDefaults,
-    /// [`SolverSettings::real_time`].
+    /// Tuned for the per-tick P2 solves: no heuristics or restarts that re-find a warm start
+    /// (`SolverSettings::real_time`).
     RealTime,
 }
 

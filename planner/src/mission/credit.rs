@@ -18,6 +18,7 @@ use world::scenario::Scenario;
 
 /// What earns a cuboid its `V(n) = 1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Credit {
     /// A measured position inside the cuboid (the paper's `V(n)`).

@@ -23,16 +23,18 @@ pub(crate) const SIGMA_STEP_M: f64 = 0.05;
 pub(crate) const MIN_TARGET_WIDTH_M: f64 = 0.01;
 
 /// How the filter predicts the next position from the last filtered one.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
 pub enum Prediction {
     /// `p_t = p_{t-1} + dT v_{t-1}`, the position row of (agent_dynamics): what the stubs' plant
     /// (and `simulate`) flies, whose velocity jumps at the step.
     #[default]
     StepVelocity,
     /// `p_t = p_{t-1} + dT (v_{t-1} + v_t) / 2` with the two measured velocities: a vehicle whose own
-    /// controller changes the velocity smoothly within the step (PX4's position controller). On a
-    /// PX4 run's recorded states its innovation is p50 0.07 m and p99 0.24 m, where the paper's
-    /// row gives p50 0.61 m and p99 2.0 m and resets at the gate 71 times in 264 steps.
+    /// controller changes the velocity smoothly within the step (PX4's position controller).
+    // On a PX4 run's recorded states its innovation is p50 0.07 m and p99 0.24 m, where the paper's
+    // row gives p50 0.61 m and p99 2.0 m and resets at the gate 71 times in 264 steps.
     MeanVelocity,
 }
 

@@ -1,9 +1,10 @@
 //! The settings of the (P2) model builder, with their defaults and their validation.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Which encoding of (P2) to build.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Formulation {
     /// (P2) as written: `b_{tau,n,l}`, `b~_{tau,n}`, `b^_n`, `y_n`, `z_{tau,psi,l}`, one blind big-M.

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 /// How the next distance target is chosen among the searchable cuboids.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum VisitOrder {
     /// The nearest along collision-free paths (the paper's nearest centroid, obstacle-aware).

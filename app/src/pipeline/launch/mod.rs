@@ -213,7 +213,7 @@ impl Options {
         // ... and changes its velocity within a step, which the paper's `p + dT v` does not predict
         // (docs/formulation.md, "Margins against the state estimate's error").
         if a.vehicle != Vehicle::Stub && plan_flags.filter_prediction.is_none() {
-            plan_flags.filter_prediction = Some("mean-velocity".to_string());
+            plan_flags.filter_prediction = Some(planner::mission::estimate::Prediction::MeanVelocity);
         }
         // Behind the plan, it cuts a turn onto a row inside it: the longer lead-in lets it settle on
         // the row's plane (the camera's distance band) before the first cell.
