@@ -54,6 +54,21 @@ pub struct PlannerTick {
     pub objective_error_bound: f64,
 }
 
+/// `Display` as the enum's serde name (its name in the reports), for the report enums below.
+macro_rules! display_as_serde_name {
+    ($($t:ty),*) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                match serde_json::to_value(self) {
+                    Ok(serde_json::Value::String(name)) => f.write_str(&name),
+                    _ => write!(f, "{self:?}"),
+                }
+            }
+        }
+    )*};
+}
+display_as_serde_name!(SolveSource, P1Status, AppliedSource, MissKind);
+
 /// Where a solve's plan came from: the planner's `PlanSource`, mirrored here because that enum
 /// lives above this crate (the planner converts with `From`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -63,23 +78,6 @@ pub enum SolveSource {
     TimeLimited,
     NoSolution,
     Done,
-}
-
-impl SolveSource {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            SolveSource::Optimal => "optimal",
-            SolveSource::TimeLimited => "time_limited",
-            SolveSource::NoSolution => "no_solution",
-            SolveSource::Done => "done",
-        }
-    }
-}
-
-impl std::fmt::Display for SolveSource {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
 }
 
 /// One completed P2 solve (published or not).
@@ -109,24 +107,6 @@ pub enum P1Status {
     TimeLimitNoSolution,
     Infeasible,
     SolverError,
-}
-
-impl P1Status {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            P1Status::Optimal => "optimal",
-            P1Status::TimeLimited => "time_limited",
-            P1Status::TimeLimitNoSolution => "time_limit_no_solution",
-            P1Status::Infeasible => "infeasible",
-            P1Status::SolverError => "solver_error",
-        }
-    }
-}
-
-impl std::fmt::Display for P1Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
 }
 
 /// The first P1 plan and the P1 solves after it: what the planner reports and the mission summary
@@ -292,23 +272,6 @@ pub enum AppliedSource {
     Missing,
 }
 
-impl AppliedSource {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            AppliedSource::None => "none",
-            AppliedSource::Command => "command",
-            AppliedSource::Hold => "hold",
-            AppliedSource::Missing => "missing",
-        }
-    }
-}
-
-impl std::fmt::Display for AppliedSource {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
 impl From<interfaces::ActuationSource> for AppliedSource {
     fn from(s: interfaces::ActuationSource) -> Self {
         match s {
@@ -402,22 +365,6 @@ pub enum MissKind {
     NextState,
     /// A command for it after the deadline; the miss was counted.
     LateCommand,
-}
-
-impl MissKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            MissKind::Deadline => "deadline",
-            MissKind::NextState => "next_state",
-            MissKind::LateCommand => "late_command",
-        }
-    }
-}
-
-impl std::fmt::Display for MissKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
 }
 
 /// A state the controller had no command for by its deadline, or a command that came after it.

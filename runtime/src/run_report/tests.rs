@@ -32,27 +32,28 @@ fn records_come_back_from_the_flight_log() {
 /// The typed fields write the names the files and docs have always carried.
 #[test]
 fn typed_fields_write_their_names() {
-    let name = |v: serde_json::Value| v.as_str().unwrap().to_string();
-    for s in [SolveSource::Optimal, SolveSource::TimeLimited, SolveSource::NoSolution, SolveSource::Done] {
-        assert_eq!(name(serde_json::to_value(s).unwrap()), s.as_str());
-        assert_eq!(serde_json::from_value::<SolveSource>(s.as_str().into()).unwrap(), s);
+    // Each value's JSON name is the one the reports always had, it reads back, and the messages
+    // print the same name.
+    fn check<T: Serialize + serde::de::DeserializeOwned + std::fmt::Display + PartialEq + std::fmt::Debug + Copy>(cases: &[(T, &str)]) {
+        for &(v, expected) in cases {
+            assert_eq!(serde_json::to_value(v).unwrap(), serde_json::Value::from(expected));
+            assert_eq!(serde_json::from_value::<T>(expected.into()).unwrap(), v);
+            assert_eq!(v.to_string(), expected);
+        }
     }
-    for s in [AppliedSource::None, AppliedSource::Command, AppliedSource::Hold, AppliedSource::Missing] {
-        assert_eq!(name(serde_json::to_value(s).unwrap()), s.as_str());
-        assert_eq!(serde_json::from_value::<AppliedSource>(s.as_str().into()).unwrap(), s);
-    }
-    for k in [MissKind::Deadline, MissKind::NextState, MissKind::LateCommand] {
-        assert_eq!(name(serde_json::to_value(k).unwrap()), k.as_str());
-        assert_eq!(serde_json::from_value::<MissKind>(k.as_str().into()).unwrap(), k);
-    }
-    let names: Vec<&str> =
-        [SolveSource::Optimal, SolveSource::TimeLimited, SolveSource::NoSolution, SolveSource::Done].map(SolveSource::as_str).into();
-    assert_eq!(names, ["optimal", "time_limited", "no_solution", "done"]);
-    let names: Vec<&str> =
-        [AppliedSource::None, AppliedSource::Command, AppliedSource::Hold, AppliedSource::Missing].map(AppliedSource::as_str).into();
-    assert_eq!(names, ["none", "command", "hold", "missing"]);
-    let names: Vec<&str> = [MissKind::Deadline, MissKind::NextState, MissKind::LateCommand].map(MissKind::as_str).into();
-    assert_eq!(names, ["deadline", "next_state", "late_command"]);
+    check(&[
+        (SolveSource::Optimal, "optimal"),
+        (SolveSource::TimeLimited, "time_limited"),
+        (SolveSource::NoSolution, "no_solution"),
+        (SolveSource::Done, "done"),
+    ]);
+    check(&[
+        (AppliedSource::None, "none"),
+        (AppliedSource::Command, "command"),
+        (AppliedSource::Hold, "hold"),
+        (AppliedSource::Missing, "missing"),
+    ]);
+    check(&[(MissKind::Deadline, "deadline"), (MissKind::NextState, "next_state"), (MissKind::LateCommand, "late_command")]);
 }
 
 /// The P1 section keeps its fields at the top level, and a missing gap comes back as NaN.
