@@ -136,15 +136,8 @@ impl PositionFilter {
     /// update with `K = P- / (P- + sigma^2)`. A state that does not follow the last one (a lost
     /// sample, a restart) or whose innovation is beyond [`RESET_GATE_SIGMAS`] starts the filter
     /// again at the measurement.
-    pub fn update(
-        &mut self,
-        dt: f64,
-        sequence: u64,
-        state: &AgentState,
-        sigma_m: f64,
-        q_m: f64,
-        prediction: Prediction,
-    ) -> (AgentState, f64) {
+    pub fn update(&mut self, dt: f64, sequence: u64, state: &AgentState, sigma_m: f64, s: &EstimateSettings) -> (AgentState, f64) {
+        let q_m = s.process_sigma_m;
         let r = sigma_m * sigma_m;
         if sigma_m <= 0.0 {
             self.last = Some((sequence, *state, 0.0));
@@ -154,7 +147,7 @@ impl PositionFilter {
         let mut variance = r;
         if let Some((_, prev, p)) = self.last.filter(|(s, _, _)| sequence == s + 1) {
             let prior_var = p + q_m * q_m;
-            let velocity: [f64; 3] = match prediction {
+            let velocity: [f64; 3] = match s.prediction {
                 Prediction::StepVelocity => prev.velocity,
                 Prediction::MeanVelocity => std::array::from_fn(|k| 0.5 * (prev.velocity[k] + state.velocity[k])),
             };
@@ -183,12 +176,16 @@ impl PositionFilter {
 mod tests {
     use super::*;
 
+    fn settings(process_sigma_m: f64, prediction: Prediction) -> EstimateSettings {
+        EstimateSettings { process_sigma_m, prediction, ..Default::default() }
+    }
+
     #[test]
     fn sigma_zero_is_the_measurement_and_no_margin() {
         let mut f = PositionFilter::default();
         let x = AgentState { position: [1.0, 2.0, 3.0], velocity: [4.0, 0.0, 0.0] };
-        assert_eq!(f.update(1.0, 0, &x, 0.0, 0.02, Prediction::StepVelocity), (x, 0.0));
-        assert_eq!(f.update(1.0, 1, &x, 0.0, 0.02, Prediction::StepVelocity), (x, 0.0));
+        assert_eq!(f.update(1.0, 0, &x, 0.0, &settings(0.02, Prediction::StepVelocity)), (x, 0.0));
+        assert_eq!(f.update(1.0, 1, &x, 0.0, &settings(0.02, Prediction::StepVelocity)), (x, 0.0));
         assert_eq!(EstimateMargins::for_sigma(0.0, &EstimateSettings::default()), EstimateMargins::default());
         let b = Aabb::new([0.0; 3], [1.18; 3]);
         assert_eq!(shrunk(&b, 0.0), b);
@@ -215,7 +212,7 @@ mod tests {
         for t in 0..400u64 {
             let truth = [3.0 * t as f64, -(t as f64), 10.0];
             let measured = AgentState { position: truth.map(|v| v + sigma * gauss()), velocity: [3.0, -1.0, 0.0] };
-            let (est, s) = f.update(dt, t, &measured, sigma, q, Prediction::StepVelocity);
+            let (est, s) = f.update(dt, t, &measured, sigma, &settings(q, Prediction::StepVelocity));
             if t >= 100 {
                 sq += (0..3).map(|k| (est.position[k] - truth[k]).powi(2)).sum::<f64>() / 3.0;
                 n += 1;
@@ -229,7 +226,7 @@ mod tests {
         assert_eq!(f.gate_resets, 0);
         // A jump the model cannot explain restarts the filter at the measurement.
         let jump = AgentState { position: [0.0; 3], velocity: [0.0; 3] };
-        assert_eq!(f.update(dt, 400, &jump, sigma, q, Prediction::StepVelocity), (jump, sigma));
+        assert_eq!(f.update(dt, 400, &jump, sigma, &settings(q, Prediction::StepVelocity)), (jump, sigma));
         assert_eq!(f.gate_resets, 1);
     }
 
@@ -247,8 +244,8 @@ mod tests {
         let mut mean = PositionFilter::default();
         let mut last = (0.0, 0.0);
         for t in 0..10u64 {
-            let s = step.update(dt, t, &truth(t), sigma, q, Prediction::StepVelocity).1;
-            let m = mean.update(dt, t, &truth(t), sigma, q, Prediction::MeanVelocity).1;
+            let s = step.update(dt, t, &truth(t), sigma, &settings(q, Prediction::StepVelocity)).1;
+            let m = mean.update(dt, t, &truth(t), sigma, &settings(q, Prediction::MeanVelocity)).1;
             last = (s, m);
         }
         assert_eq!(step.gate_resets, 9);

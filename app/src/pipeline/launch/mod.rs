@@ -205,20 +205,17 @@ impl Options {
         // The stand-in maps gradually only for a mission with an assessment; the planner then must
         // not commit beyond the same range. A map whole from the start has nothing to keep within.
         plan_flags.sensing_range = if scn.assessment.is_some() { Some(a.plan.sensing_range.unwrap_or(100.0)) } else { None };
-        // A PX4 vehicle tracks the plan with its own controller, behind it: the planner keeps its
-        // plan as the reference (docs/formulation.md, "Re-planning from the reference").
-        if a.vehicle != Vehicle::Stub && plan_flags.replan_from_reference.is_none() {
-            plan_flags.replan_from_reference = Some(PX4_REPLAN_TOLERANCE_M);
-        }
-        // ... and changes its velocity within a step, which the paper's `p + dT v` does not predict
-        // (docs/formulation.md, "Margins against the state estimate's error").
-        if a.vehicle != Vehicle::Stub && plan_flags.filter_prediction.is_none() {
-            plan_flags.filter_prediction = Some(planner::mission::estimate::Prediction::MeanVelocity);
-        }
-        // Behind the plan, it cuts a turn onto a row inside it: the longer lead-in lets it settle on
-        // the row's plane (the camera's distance band) before the first cell.
-        if a.vehicle != Vehicle::Stub && plan_flags.lead_in_steps.is_none() {
-            plan_flags.lead_in_steps = Some(PX4_LEAD_IN_STEPS);
+        // A PX4 vehicle tracks the plan with its own controller, behind it, unless a flag says otherwise:
+        // - the planner keeps its plan as the reference (docs/formulation.md, "Re-planning from the
+        //   reference");
+        // - its velocity changes within a step, which the paper's `p + dT v` does not predict
+        //   (docs/formulation.md, "Margins against the state estimate's error");
+        // - it cuts a turn onto a row inside it: the longer lead-in lets it settle on the row's plane
+        //   (the camera's distance band) before the first cell.
+        if a.vehicle != Vehicle::Stub {
+            plan_flags.replan_from_reference.get_or_insert(PX4_REPLAN_TOLERANCE_M);
+            plan_flags.filter_prediction.get_or_insert(planner::mission::estimate::Prediction::MeanVelocity);
+            plan_flags.lead_in_steps.get_or_insert(PX4_LEAD_IN_STEPS);
         }
         let planner = plan_flags.options()?;
         Ok(Options {

@@ -8,8 +8,7 @@ impl MissionCore {
     /// [`SIGMA_STEP_M`], lowered only after it fell by two steps), rebuilding the model and the
     /// keep-out boxes when they change.
     pub(super) fn estimate(&mut self, sequence: u64, measured: &AgentState, sigma_m: f64) -> AgentState {
-        let q = self.options.estimate.process_sigma_m;
-        let (state, sigma) = self.filter.update(self.agent.dt, sequence, measured, sigma_m, q, self.options.estimate.prediction);
+        let (state, sigma) = self.filter.update(self.agent.dt, sequence, measured, sigma_m, &self.options.estimate);
         self.estimate_sigma_m = sigma;
         let stepped = (sigma_m / SIGMA_STEP_M).ceil() * SIGMA_STEP_M;
         let current = self.margins.sigma_m;
