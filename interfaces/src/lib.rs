@@ -24,7 +24,7 @@ pub mod validate;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the layout of any sample changes; receivers reject other versions.
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 /// Objects of interest a [`MapSample`] can carry.
 pub const MAX_OBJECTS: usize = 32;
 /// Obstacles a [`MapSample`] can carry.
@@ -223,6 +223,13 @@ pub struct CommandSample {
     pub monotonic_ns: u64,
     /// Force to apply over the next step `u_{t|t}` [N, ENU], `|u_i| <= u_max` per axis.
     pub force: [f64; 3],
+    /// The state the plan is rolled out from [m, ENU]: the answered state as the planner estimated
+    /// it, or, when it re-plans from its reference, where its previous plan put the vehicle now.
+    /// A controller that flies the planned positions starts the first step here, so that its
+    /// setpoints run along the plan rather than restart from the vehicle at every command.
+    pub start_position: [f64; 3],
+    /// The velocity of that state [m/s, ENU].
+    pub start_velocity: [f64; 3],
     /// `p_{t+k+1|t}` for `k < horizon` [m, ENU]: entry 0 is where the vehicle should be one `dT`
     /// after the answered state.
     pub planned_positions: [[f64; 3]; MAX_HORIZON],
@@ -260,6 +267,8 @@ impl Default for CommandSample {
             deadline_ns: 0,
             monotonic_ns: 0,
             force: [0.0; 3],
+            start_position: [0.0; 3],
+            start_velocity: [0.0; 3],
             planned_positions: [[0.0; 3]; MAX_HORIZON],
             planned_velocities: [[0.0; 3]; MAX_HORIZON],
             solve_us: 0,
@@ -390,7 +399,7 @@ const _: () = assert!(core::mem::size_of::<WireBox>() == 48);
 const _: () = assert!(core::mem::size_of::<StateSample>() == 88);
 const _: () = assert!(core::mem::size_of::<WireObject>() == 64);
 const _: () = assert!(core::mem::size_of::<MapSample>() == 24 + 64 * MAX_OBJECTS + 48 * MAX_OBSTACLES);
-const _: () = assert!(core::mem::size_of::<CommandSample>() == 16 + 40 + 24 + 2 * 24 * MAX_HORIZON + 16 + 24);
+const _: () = assert!(core::mem::size_of::<CommandSample>() == 16 + 40 + 24 + 48 + 2 * 24 * MAX_HORIZON + 16 + 24);
 const _: () = assert!(core::mem::size_of::<ActuationSample>() == 8 + 32 + 24 + 8);
 const _: () = assert!(core::mem::size_of::<VehicleLimitsSample>() == 24 + 40);
 const _: () = assert!(MAX_OBJECTS >= 32 && MAX_OBSTACLES >= 64);

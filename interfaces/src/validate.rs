@@ -230,12 +230,16 @@ pub fn validate_command(c: &CommandSample, now_ns: u64) -> Result<(), RejectReas
     check_time(c.monotonic_ns, now_ns)?;
     check_time(c.state_monotonic_ns, now_ns)?;
     finite(&c.force)?;
+    finite(&c.start_position)?;
+    finite(&c.start_velocity)?;
     let n = c.horizon as usize;
     for k in 0..n {
         finite(&c.planned_positions[k])?;
         finite(&c.planned_velocities[k])?;
     }
     in_range(&c.force, MAX_ABS_FORCE_N)?;
+    in_range(&c.start_position, MAX_ABS_POSITION_M)?;
+    in_range(&c.start_velocity, MAX_ABS_VELOCITY_MPS)?;
     for k in 0..n {
         in_range(&c.planned_positions[k], MAX_ABS_POSITION_M)?;
         in_range(&c.planned_velocities[k], MAX_ABS_VELOCITY_MPS)?;

@@ -86,6 +86,8 @@ fn command_ok(c: &CommandSample) -> bool {
         && time_ok(c.monotonic_ns)
         && time_ok(c.state_monotonic_ns)
         && fin(&c.force, MAX_ABS_FORCE_N)
+        && fin(&c.start_position, MAX_ABS_POSITION_M)
+        && fin(&c.start_velocity, MAX_ABS_VELOCITY_MPS)
         && (0..n).all(|k| fin(&c.planned_positions[k], MAX_ABS_POSITION_M) && fin(&c.planned_velocities[k], MAX_ABS_VELOCITY_MPS))
 }
 

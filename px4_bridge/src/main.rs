@@ -220,6 +220,7 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
         largest_tracking_error_m: stream.largest_tracking_error_m,
         setpoints_clamped: stream.setpoints_clamped,
         feed_forward_clamped: stream.feed_forward_clamped,
+        plan_starts_replaced: stream.plan_starts_replaced,
         mode_changes: m.mode_changes.clone(),
         failsafes: m.failsafes.clone(),
         events: m.events.clone(),

@@ -56,6 +56,7 @@ pub struct StreamResult {
     pub deadline_holds: u64,
     pub setpoints_clamped: u64,
     pub feed_forward_clamped: u64,
+    pub plan_starts_replaced: u64,
     pub largest_tracking_error_m: f64,
 }
 
@@ -124,6 +125,8 @@ pub struct Streamer {
     /// latency says nothing about the bridge).
     following_since_ns: Option<u64>,
     last_counted_hold: Option<u64>,
+    /// The command whose plan start was last replaced (each counted once).
+    last_replaced_start: Option<u64>,
     next_heartbeat_ns: u64,
     interval_requests_left: u32,
     next_interval_ns: u64,
@@ -146,6 +149,7 @@ impl Streamer {
             last_flown: None,
             following_since_ns: None,
             last_counted_hold: None,
+            last_replaced_start: None,
             next_heartbeat_ns: 0,
             interval_requests_left: 3,
             next_interval_ns: 0,
@@ -303,14 +307,12 @@ impl Streamer {
                     if let Some(s) = st.published_state(c.state_sequence).copied() {
                         let n = c.horizon as usize;
                         let tau = now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-9;
-                        let mut k = along_plan(
-                            s.position,
-                            s.velocity,
-                            &c.planned_positions[..n],
-                            &c.planned_velocities[..n],
-                            self.cfg.plan_dt_s,
-                            tau,
-                        );
+                        let (p0, v0) = plan_start(c, &s);
+                        if p0 != c.start_position && self.last_replaced_start != Some(c.sequence) {
+                            self.last_replaced_start = Some(c.sequence);
+                            self.result.plan_starts_replaced += 1;
+                        }
+                        let mut k = along_plan(p0, v0, &c.planned_positions[..n], &c.planned_velocities[..n], self.cfg.plan_dt_s, tau);
                         if limits.is_some_and(|l| l.clamp_feed_forward(&mut k)) {
                             self.result.feed_forward_clamped += 1;
                         }
@@ -381,6 +383,26 @@ impl Streamer {
         })
     }
 }
+
+/// Where the first step of `c`'s plan starts: the plan's own start (the planner's estimate of the
+/// answered state, or its reference), so that consecutive commands give one continuous setpoint
+/// path that PX4's position controller pulls the vehicle back onto; restarting each command at the
+/// vehicle's own position would forgive every tracking error. A start farther than
+/// [`MAX_PLAN_START_OFFSET_M`] from the answered state `s` is not believed (a producer that left
+/// it unset): the plan is flown from `s`.
+pub fn plan_start(c: &CommandSample, s: &StateSample) -> ([f64; 3], [f64; 3]) {
+    let off = (0..3).map(|i| (c.start_position[i] - s.position[i]).powi(2)).sum::<f64>().sqrt();
+    if off <= MAX_PLAN_START_OFFSET_M {
+        (c.start_position, c.start_velocity)
+    } else {
+        (s.position, s.velocity)
+    }
+}
+
+/// The farthest a plan's start may be from the state it answers [m]: the planner re-plans from its
+/// reference only within `--replan-from-reference` metres of its estimate (3 m for a PX4 vehicle),
+/// and its filter moves the estimate by centimetres.
+pub const MAX_PLAN_START_OFFSET_M: f64 = 10.0;
 
 /// Position + velocity + acceleration + yaw; yaw rate ignored (bit 11, 2048).
 pub const SETPOINT_TYPE_MASK: mav::PositionTargetTypemask = mav::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
@@ -483,6 +505,18 @@ mod tests {
         let mut hold = cmd(5);
         hold.status = PlannerStatus::Hold as u32;
         assert_eq!(plan_to_fly(1010, Some(&s), Some(&hold), off).err(), Some(false));
+    }
+
+    #[test]
+    fn a_plan_is_flown_from_its_own_start_unless_that_is_far_from_the_answered_state() {
+        // Re-planned from the reference: the plan starts 1.5 m from where the vehicle is measured,
+        // and the first setpoint is the plan's start, not the vehicle.
+        let s = StateSample { position: [10.0, 0.0, 5.0], velocity: [4.0, 0.0, 0.0], ..state(7, 1) };
+        let c = CommandSample { start_position: [10.0, 1.5, 5.0], start_velocity: [4.0, 0.2, 0.0], ..cmd(7) };
+        assert_eq!(plan_start(&c, &s), ([10.0, 1.5, 5.0], [4.0, 0.2, 0.0]));
+        // A start left at the origin (a producer that did not set it) is not believed.
+        let unset = CommandSample { start_position: [0.0; 3], start_velocity: [0.0; 3], ..cmd(7) };
+        assert_eq!(plan_start(&unset, &s), (s.position, s.velocity));
     }
 
     #[test]

@@ -21,6 +21,8 @@ pub struct HeldPlan {
 /// Controls and predicted states over the horizon (fixed size: no allocation per tick).
 #[derive(Clone, Copy, Debug)]
 pub struct Trajectory {
+    /// The state the rollout starts from (`states[0]` is one step after it).
+    pub start: AgentState,
     pub len: usize,
     pub controls: [Vec3; MAX_HORIZON],
     pub states: [AgentState; MAX_HORIZON],
@@ -28,7 +30,7 @@ pub struct Trajectory {
 
 impl Default for Trajectory {
     fn default() -> Self {
-        Self { len: 0, controls: [[0.0; 3]; MAX_HORIZON], states: [AgentState::default(); MAX_HORIZON] }
+        Self { start: AgentState::default(), len: 0, controls: [[0.0; 3]; MAX_HORIZON], states: [AgentState::default(); MAX_HORIZON] }
     }
 }
 
@@ -43,7 +45,7 @@ pub struct Fallback {
 impl Fallback {
     /// Braking from `x`, held over the horizon.
     pub fn braking(&self, x: &AgentState) -> Trajectory {
-        let mut t = Trajectory { len: self.horizon.min(MAX_HORIZON), ..Default::default() };
+        let mut t = Trajectory { start: *x, len: self.horizon.min(MAX_HORIZON), ..Default::default() };
         let mut s = *x;
         for k in 0..t.len {
             let u = self.agent.braking_control(&s);
@@ -69,7 +71,7 @@ impl Fallback {
     }
 
     fn shifted(&self, x: &AgentState, plan: &HeldPlan, shift: usize) -> Trajectory {
-        let mut t = Trajectory { len: self.horizon.min(MAX_HORIZON), ..Default::default() };
+        let mut t = Trajectory { start: *x, len: self.horizon.min(MAX_HORIZON), ..Default::default() };
         let mut s = *x;
         for k in 0..t.len {
             // Past the end of the held plan: brake (the MPC's terminal control).

@@ -295,6 +295,8 @@ pub fn plan(s: &StateSample, goal: [f64; 3], speed: f64, dt: f64, seq: u64) -> C
         state_sequence: s.sequence,
         state_monotonic_ns: s.monotonic_ns,
         deadline_ns: s.monotonic_ns + (0.8 * dt * 1e9) as u64,
+        start_position: s.position,
+        start_velocity: s.velocity,
         ..Default::default()
     };
     let mut travelled = 0.0;

@@ -355,6 +355,10 @@ pub struct BridgeReport {
     pub setpoints_clamped: u64,
     /// Setpoints whose velocity or acceleration feed-forward was cut to the limits.
     pub feed_forward_clamped: u64,
+    /// Commands whose plan started farther than the bridge allows from the state they answer,
+    /// flown from that state instead.
+    #[serde(default)]
+    pub plan_starts_replaced: u64,
     pub mode_changes: Vec<Event>,
     pub failsafes: Vec<Failsafe>,
     pub events: Vec<Event>,

@@ -52,6 +52,10 @@ pub struct PlannerTick {
     pub slack_us: f64,
     pub map_version: u32,
     pub objective_error_bound: f64,
+    /// Where the published plan puts the vehicle at the next state (its first planned position),
+    /// so that a run's log shows how far the vehicle flew from its plan, step by step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planned_next: Option<[f64; 3]>,
 }
 
 /// `Display` as the enum's serde name (its name in the reports), for the report enums below.

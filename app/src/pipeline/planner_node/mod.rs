@@ -443,6 +443,8 @@ impl PlannerNode {
             state_monotonic_ns: p.state_ns,
             deadline_ns: p.deadline_ns,
             force: if t.len > 0 { t.controls[0] } else { [0.0; 3] },
+            start_position: t.start.position,
+            start_velocity: t.start.velocity,
             cuboids_visited: visits.count() as u32,
             cuboids_total: visits.len() as u32,
             fallback_cause: c.cause as u32,
@@ -461,6 +463,7 @@ impl PlannerNode {
             cuboids_visited: cmd.cuboids_visited,
             cuboids_total: cmd.cuboids_total,
             map_version: cmd.map_version,
+            planned_next: (t.len > 0).then(|| t.states[0].position),
             ..Default::default()
         };
         if let Some(info) = c.solve {

@@ -104,7 +104,7 @@ impl MissionCore {
             })
             .collect();
         let rest_safe = is_safe(&state.position, &states, &self.fallback.keep_out, &self.scenario.bounds, true);
-        let mut t = Trajectory { len: rest.len().min(self.fallback.horizon).max(1), ..Default::default() };
+        let mut t = Trajectory { start: *state, len: rest.len().min(self.fallback.horizon).max(1), ..Default::default() };
         let mut s = *state;
         for k in 0..t.len {
             let want = rest.get(k).copied().unwrap_or_else(|| self.agent.braking_control(&s));

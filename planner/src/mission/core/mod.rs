@@ -86,7 +86,8 @@ pub struct Command {
     pub phase: Phase,
     pub status: PlannerStatus,
     pub cause: FallbackCause,
-    /// Controls from the state on, and the states they lead to (rolled out from the measured state).
+    /// Controls from the state on, and the states they lead to (rolled out from `trajectory.start`:
+    /// the estimated state, or the reference when re-planning from it).
     pub trajectory: Trajectory,
     /// The solve behind it (a P2 tick, or the first step of a P1 plan).
     pub solve: Option<SolveInfo>,

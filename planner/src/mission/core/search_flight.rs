@@ -124,7 +124,7 @@ impl MissionCore {
             c.solve = Some(info);
             return Some(c);
         }
-        let mut t = Trajectory { len: plan.controls.len().min(MAX_HORIZON), ..Default::default() };
+        let mut t = Trajectory { start: state, len: plan.controls.len().min(MAX_HORIZON), ..Default::default() };
         t.controls[..t.len].copy_from_slice(&plan.controls[..t.len]);
         t.states[..t.len].copy_from_slice(&plan.states[..t.len]);
         // The model may be a map older than the newest: check on the newest before flying.
