@@ -4,6 +4,8 @@
 //! - [`wait`]: how an IPC thread waits (`--wake event|spin-then-block`), the tick deadline timer.
 //! - [`wake`]: a worker thread's wake-up of the IPC thread's `WaitSet`.
 //! - [`realtime`]: `SCHED_FIFO` for the IPC threads when permitted, CPU pinning, the CPU layout.
+//! - [`inbox`]: one way to read an input: receive, validate, sequence, count rejects, measure
+//!   latency and watch liveness, per subscription.
 //! - [`liveness`]: notices (and reports) an input that stopped arriving.
 //! - [`run_report`]: each process's report schema, its flight log (JSON lines from a writer
 //!   thread) and the fixed-size latency histograms.
@@ -13,6 +15,7 @@
 
 pub mod atomic_write;
 pub mod cli;
+pub mod inbox;
 pub mod liveness;
 pub mod process;
 pub mod quantile;

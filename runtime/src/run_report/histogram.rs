@@ -117,4 +117,25 @@ mod tests {
         }
         assert_eq!((s.count, s.min, s.max), (10_000, values[0], values[9_999]));
     }
+
+    #[test]
+    fn percentiles_by_nearest_rank_in_the_same_memory_for_any_count() {
+        // 1..=1000 us: the q-quantile by nearest rank is ceil(1000 q) us, within 1 %.
+        let mut h = Histogram::new();
+        let buckets = h.counts.len();
+        for v in 1..=1000 {
+            h.record(v as f64);
+        }
+        h.record(f64::NAN);
+        let s = h.summary();
+        let near = |got: f64, want: f64| (got - want).abs() <= s.relative_error * want;
+        assert!(near(s.p50, 500.0) && near(s.p99, 990.0) && near(s.p999, 999.0), "{s:?}");
+        assert_eq!((s.count, s.min, s.max, s.mean), (1000, 1.0, 1000.0, 500.5), "NaN is not recorded");
+        // A million more (a long mission): the same buckets, no growth.
+        for i in 0..1_000_000u32 {
+            h.record(f64::from(i % 5000));
+        }
+        assert_eq!((h.counts.len(), h.summary().count), (buckets, 1_001_000));
+        assert_eq!(Histogram::new().summary().count, 0);
+    }
 }
