@@ -16,17 +16,16 @@ use std::time::Duration;
 
 use crossbeam::channel::{unbounded, Sender, TryRecvError};
 use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::validate::{validate_limits, validate_map, validate_state, RejectCounters, SequenceCheck};
+use interfaces::validate::{validate_limits, RejectCounters};
 use interfaces::{monotonic_ns, services, CommandSample, FallbackCause, MapSample, Phase, StateSample, VehicleLimitsSample};
 use world::limits::LimitsInForce;
 
 use super::checkpoint::{self, Checkpoint, CheckpointCuboid, CheckpointWriter, CHECKPOINT_FORMAT};
 use crate::cli::NodeArgs;
 use planner::mission::{Command, Job, MissionCore, Outcome, PlannerOptions, Worker, WorkerHooks};
-use runtime::liveness::InputWatch;
+use runtime::inbox::{Inbox, InboxSettings};
 use runtime::run_report::{
-    add_rejections, close_flight_log, record, write_json, FlightLog, Histogram, P1Report, PlannerRecord, PlannerReport, PlannerTick,
-    ResumeReport, SolveRecord,
+    close_flight_log, record, write_json, FlightLog, P1Report, PlannerRecord, PlannerReport, PlannerTick, ResumeReport, SolveRecord,
 };
 use runtime::wake::wake_pair;
 use runtime::Timing;

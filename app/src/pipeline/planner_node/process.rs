@@ -20,6 +20,10 @@ pub enum NodeError {
     Service(#[from] interfaces::services::ServiceError),
     #[error(transparent)]
     Receive(#[from] interfaces::services::ReceiveError),
+    #[error(transparent)]
+    Inbox(#[from] runtime::inbox::InboxOpenError),
+    #[error(transparent)]
+    Attach(#[from] runtime::inbox::InboxAttachError),
     /// iceoryx2's own errors (the WaitSet's), as their Debug text.
     #[error("{0}")]
     Ipc(String),
@@ -61,16 +65,12 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     };
 
     let node = services::create_node("planner", prefix)?;
-    let state_topic = services::state(&node)?;
-    let map_topic = services::map(&node)?;
-    let command_topic = services::command(&node)?;
-    let limits_topic = services::vehicle_limits(&node)?;
-    // The state subscriber last: the estimator starts its clock once it sees it.
-    let map_rx = map_topic.receiver()?;
+    let map_in = Inbox::<MapSample>::open(&node, "planner", InboxSettings::unsequenced())?;
     // History 1: the driver's one sample reaches this subscriber even when published before it.
-    let limits_rx = limits_topic.receiver()?;
-    let command_tx = command_topic.sender()?;
-    let state_rx = state_topic.receiver()?;
+    let limits_in = Inbox::<VehicleLimitsSample>::open(&node, "planner", InboxSettings::unsequenced())?;
+    let command_tx = services::command(&node)?.sender()?;
+    // The state subscriber last: the estimator starts its clock once it sees it.
+    let state_in = Inbox::<StateSample>::open(&node, "planner", InboxSettings::watched(2 * timing.tick_ns()))?;
 
     let (job_tx, job_rx) = unbounded();
     let (outcome_tx, outcome_rx) = unbounded();
@@ -87,7 +87,6 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
         // Resumed from a checkpoint: go on after the crashed run's records.
         planner.log = Some(FlightLog::open(&log, resume_from.is_some()).map_err(io(log.display().to_string()))?);
     }
-    let (mut state_latency, mut map_latency) = (Histogram::new(), Histogram::new());
     planner.report.solver_failure_injected = inject_failure;
     if inject_failure {
         eprintln!("[planner] test hook: every P2 solve fails (--inject-solver-failure)");
@@ -102,23 +101,20 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
             cp.search_steps
         );
     }
-    let mut state_watch = InputWatch::new("planner", "state", 2 * timing.tick_ns());
     // After spawning the solver thread: it must not inherit the real-time policy.
     runtime::realtime::apply(runtime::realtime::Role::Planner, a.rt_priority);
 
     let waitset = services::waitset()?;
-    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
-    let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
+    let _g1 = state_in.attach(&waitset)?;
+    let _g2 = map_in.attach(&waitset)?;
     let _g3 = waitset.attach_notification(&wake_rx).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
-    let _g5 = waitset.attach_notification(limits_rx.listener()).map_err(|e| NodeError::Ipc(format!("{e:?}")))?;
+    let _g5 = limits_in.attach(&waitset)?;
     let waiter = runtime::wait::Waiter::new(a.wake.mode())?;
     let _g4 = waiter.attach(&waitset)?;
     let answer_immediately = a.answer_immediately;
     planner.set_loop_mission(a.loop_mission);
     // The next state is expected one tick after the last (spin-then-block waits for it).
     let mut last_state_ns: Option<u64> = None;
-    let (mut state_rejects, mut map_rejects) = (RejectCounters::default(), RejectCounters::default());
-    let mut state_seq = SequenceCheck::default();
     let mut command_sequence = 0u64;
     eprintln!("[planner] ready (prefix {prefix}, tick {} ms, deadline {:.0} %)", timing.tick_ms, timing.deadline_fraction * 100.0);
     if a.await_vehicle_limits {
@@ -127,9 +123,9 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     let mut fatal: Option<NodeError> = None;
     'run: loop {
         let now = monotonic_ns();
-        let timeout = planner.next_wake(now).min(state_watch.time_to_check(now));
+        let timeout = planner.next_wake(now).min(state_in.time_to_check(now));
         let expected = last_state_ns.map(|t| t + timing.tick_ns());
-        match waiter.wait(&waitset, timeout, expected, || state_rx.has_samples()) {
+        match waiter.wait(&waitset, timeout, expected, || state_in.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
             Err(e) => return Err(NodeError::Ipc(format!("waitset: {e:?}"))),
@@ -156,23 +152,15 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
             break 'run;
         }
         // Before the states: a sample that arrived with a state applies to it.
-        limits_rx.drain(|l| {
+        limits_in.receive(|d| {
             if !answer_immediately {
-                planner.on_vehicle_limits(&l, monotonic_ns());
+                planner.on_vehicle_limits(&d.sample, d.received_ns);
             }
         })?;
-        map_rx.drain(|m| {
-            let now = monotonic_ns();
-            match validate_map(&m, now) {
-                Ok(()) => {
-                    let us = now.saturating_sub(m.monotonic_ns) as f64 * 1e-3;
-                    map_latency.record(us);
-                    record(&mut planner.log, &PlannerRecord::MapLatency { us });
-                    if !answer_immediately {
-                        planner.on_map(&m, now);
-                    }
-                }
-                Err(r) => map_rejects.record("planner", "map", r),
+        map_in.receive(|d| {
+            record(&mut planner.log, &PlannerRecord::MapLatency { us: d.latency_us });
+            if !answer_immediately {
+                planner.on_map(&d.sample, d.received_ns);
             }
         })?;
         let mut publish_error = None;
@@ -187,51 +175,44 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
                 planner.published(&cmd, tick);
             }
         };
-        state_rx.drain(|s| {
-            let now = monotonic_ns();
-            match validate_state(&s, now).and_then(|_| state_seq.accept_stamped(s.sequence, s.monotonic_ns)) {
-                Ok(restarted) => {
-                    if restarted {
-                        eprintln!("[planner] the state publisher restarted (sequence {})", s.sequence);
-                        planner.state_publisher_restarted();
-                    }
-                    state_watch.seen(now);
-                    let us = now.saturating_sub(s.monotonic_ns) as f64 * 1e-3;
-                    state_latency.record(us);
-                    record(&mut planner.log, &PlannerRecord::StateLatency { us });
-                    last_state_ns = Some(s.monotonic_ns);
-                    if answer_immediately {
-                        planner.answer_immediately(&s);
-                    } else {
-                        planner.on_state(&s, now);
-                    }
-                    publish(&mut planner);
-                }
-                Err(r) => state_rejects.record("planner", "state", r),
+        state_in.receive(|d| {
+            if d.restarted {
+                planner.state_publisher_restarted();
             }
+            record(&mut planner.log, &PlannerRecord::StateLatency { us: d.latency_us });
+            last_state_ns = Some(d.sample.monotonic_ns);
+            if answer_immediately {
+                planner.answer_immediately(&d.sample);
+            } else {
+                planner.on_state(&d.sample, d.received_ns);
+            }
+            publish(&mut planner);
         })?;
         publish(&mut planner);
         if let Some(e) = publish_error {
             eprintln!("[planner] {e}");
         }
-        state_watch.check(monotonic_ns());
+        state_in.check_liveness(monotonic_ns());
         if let (Some(w), Some(cp)) = (&checkpoint_writer, planner.checkpoint()) {
             w.write(cp);
         }
     }
     drop(checkpoint_writer);
-    planner.report.state_outages = state_watch.outages;
-    planner.report.longest_state_outage_ms = state_watch.longest_outage_ms;
-    planner.report.publisher_restarts = state_seq.restarts();
+    planner.report.state_outages = state_in.outages();
+    planner.report.longest_state_outage_ms = state_in.longest_outage_ms();
+    planner.report.publisher_restarts = state_in.publisher_restarts();
     if let Some(e) = &fatal {
         planner.report.end = format!("error: {e}");
     }
     planner.finish();
-    planner.report.state_latency = state_latency.summary();
-    planner.report.map_latency = map_latency.summary();
+    planner.report.state_latency = state_in.latency();
+    planner.report.map_latency = map_in.latency();
     planner.report.flight_log = close_flight_log(planner.log.take(), "planner");
-    add_rejections(&mut planner.report.rejected, "state", &state_rejects);
-    add_rejections(&mut planner.report.rejected, "map", &map_rejects);
+    state_in.add_rejections_to(&mut planner.report.rejected);
+    map_in.add_rejections_to(&mut planner.report.rejected);
+    // The node checks a limits sample again (for callers without an inbox): its counts are set by
+    // `finish` above, these add to them.
+    limits_in.add_rejections_to(&mut planner.report.rejected);
     let _ = job_tx.send(Job::Stop);
     if let Some(path) = &report_path {
         write_json(path, &planner.report).map_err(io(path.display().to_string()))?;
