@@ -17,12 +17,12 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::validate::{validate_actuation, RejectCounters, SequenceCheck};
 use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, StateSample, LAYOUT_VERSION};
 use runtime::cli::EstimatorArgs;
+use runtime::inbox::{Inbox, InboxSettings};
 use runtime::resume_point::{resume_point_path, ResumePoint, WORDS as RESUME_WORDS};
 use runtime::run_report::{
-    add_rejections, close_flight_log, flight_log_path, record, write_json, AppliedSource, EstimatorRecord, EstimatorReport, EstimatorTick,
+    close_flight_log, flight_log_path, record, write_json, AppliedSource, EstimatorRecord, EstimatorReport, EstimatorTick,
     FlightLog, Histogram,
 };
 use world::model::dynamics::{AgentModel, AgentState};
@@ -119,16 +119,18 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     let startup_timeout = Duration::from_secs_f64(a.startup_timeout_s);
     let (wait_subscribers, max_ticks) = (a.wait_subscribers, a.max_ticks.unwrap_or(u64::MAX));
     let tick = Duration::from_secs_f64(tick_ms * 1e-3);
+    let tick_ns = u64::try_from(tick.as_nanos()).unwrap_or(u64::MAX);
 
     let node = services::create_node("estimator", prefix).map_err(|e| e.to_string())?;
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
     let map_topic = services::map(&node).map_err(|e| e.to_string())?;
-    let actuation_topic = services::actuation(&node).map_err(|e| e.to_string())?;
     let state_tx = state_topic.sender().map_err(|e| e.to_string())?;
     let map_tx = map_topic.sender().map_err(|e| e.to_string())?;
-    let actuation_rx = actuation_topic.receiver().map_err(|e| e.to_string())?;
+    // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
+    let actuation_in =
+        Inbox::<ActuationSample>::open(&node, "estimator", InboxSettings::watched(tick_ns.saturating_mul(2))).map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
-    let _guard = waitset.attach_notification(actuation_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _guard = actuation_in.attach(&waitset).map_err(|e| e.to_string())?;
     let waiter = runtime::wait::Waiter::new(a.wake.mode()).map_err(|e| e.to_string())?;
     let _timer_guard = waiter.attach(&waitset).map_err(|e| e.to_string())?;
     // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
@@ -145,7 +147,7 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => return Ok(()),
             _ => {}
         }
-        let _ = actuation_rx.drain(|_| {});
+        let _ = actuation_in.discard();
     }
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -196,13 +198,9 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
         ),
         None => None,
     };
-    let (mut tick_jitter, mut actuation_latency) = (Histogram::new(), Histogram::new());
-    let mut rejects = RejectCounters::default();
-    let mut seq_check = SequenceCheck::default();
+    let mut tick_jitter = Histogram::new();
     let mut latest: Option<ActuationSample> = None;
     let mut sequence = resumed.as_ref().map_or(0, |t| t.sequence + 1);
-    // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
-    let mut actuation_watch = runtime::liveness::InputWatch::new("estimator", "actuation", 2 * tick.as_nanos() as u64);
 
     let mut publish_state = |plant: &mut Plant,
                              sequence: u64,
@@ -264,7 +262,6 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     publish_state(&mut plant, sequence, &mut report, &mut log, ([0.0; 3], AppliedSource::None))?;
     // The actuation answering a state is expected right after it (spin-then-block waits for it).
     let mut published_ns = monotonic_ns();
-    let tick_ns = u64::try_from(tick.as_nanos()).unwrap_or(u64::MAX);
     let mut next_tick_ns = monotonic_ns().saturating_add(tick_ns);
     let mut result = Ok(());
     while sequence < max_ticks {
@@ -272,7 +269,7 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
         let expected = latest.is_none().then_some(published_ns);
         tick_timer.arm_at(next_tick_ns);
         // The timer wakes the WaitSet at the tick; its own timeout (1 ms later) is the backstop.
-        let waited = waiter.wait(&waitset, timeout + Duration::from_millis(1), expected, || actuation_rx.has_samples());
+        let waited = waiter.wait(&waitset, timeout + Duration::from_millis(1), expected, || actuation_in.has_samples());
         tick_timer.disarm();
         match waited {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
@@ -282,29 +279,17 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
                 break;
             }
         }
-        let drained = actuation_rx.drain(|act| {
-            let now = monotonic_ns();
-            match validate_actuation(&act, now).and_then(|_| seq_check.accept_stamped(act.sequence, act.monotonic_ns)) {
-                Ok(restarted) => {
-                    if restarted {
-                        eprintln!("[estimator] the actuation publisher restarted (sequence {})", act.sequence);
-                    }
-                    actuation_watch.seen(now);
-                    let us = now.saturating_sub(act.monotonic_ns) as f64 * 1e-3;
-                    actuation_latency.record(us);
-                    record(&mut log, &EstimatorRecord::ActuationLatency { us });
-                    if act.state_sequence == sequence {
-                        latest = Some(act);
-                    }
-                }
-                Err(r) => rejects.record("estimator", "actuation", r),
+        let drained = actuation_in.receive(|d| {
+            record(&mut log, &EstimatorRecord::ActuationLatency { us: d.latency_us });
+            if d.sample.state_sequence == sequence {
+                latest = Some(d.sample);
             }
         });
         if let Err(e) = drained {
             result = Err(e.to_string());
             break;
         }
-        actuation_watch.check(monotonic_ns());
+        actuation_in.check_liveness(monotonic_ns());
         let now = monotonic_ns();
         if now < next_tick_ns {
             continue;
@@ -347,11 +332,11 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     if let Some(t) = load_thread {
         let _ = t.join();
     }
-    add_rejections(&mut report.rejected, "actuation", &rejects);
-    report.actuation_outages = actuation_watch.outages;
-    report.publisher_restarts = seq_check.restarts();
+    actuation_in.add_rejections_to(&mut report.rejected);
+    report.actuation_outages = actuation_in.outages();
+    report.publisher_restarts = actuation_in.publisher_restarts();
     report.tick_jitter = tick_jitter.summary();
-    report.actuation_latency = actuation_latency.summary();
+    report.actuation_latency = actuation_in.latency();
     report.flight_log = close_flight_log(log.take(), "estimator");
     if let Some(path) = &report_path {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;

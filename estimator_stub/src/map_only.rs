@@ -6,10 +6,10 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::validate::{validate_state, RejectCounters};
-use interfaces::{monotonic_ns, services};
+use interfaces::{monotonic_ns, services, StateSample};
 use runtime::cli::EstimatorArgs;
-use runtime::run_report::{add_rejections, write_json, EstimatorReport};
+use runtime::inbox::{Inbox, InboxSettings};
+use runtime::run_report::{write_json, EstimatorReport};
 use world::scenario::Scenario;
 
 pub fn run(a: &EstimatorArgs) -> Result<(), String> {
@@ -17,13 +17,12 @@ pub fn run(a: &EstimatorArgs) -> Result<(), String> {
     let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
     let node = services::create_node("mapper", &a.prefix).map_err(|e| e.to_string())?;
     let map_tx = services::map(&node).map_err(|e| e.to_string())?.sender().map_err(|e| e.to_string())?;
-    let state_rx = services::state(&node).map_err(|e| e.to_string())?.receiver().map_err(|e| e.to_string())?;
+    let state_in = Inbox::<StateSample>::open(&node, "mapper", InboxSettings::unsequenced()).map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
-    let _guard = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _guard = state_in.attach(&waitset).map_err(|e| e.to_string())?;
     // A mission with an assessment maps as it flies; one without knows its map (Figs. 5-6).
     let mut mapping = world::reveal::MapReveal::new(&scn, scn.assessment.is_some().then_some(a.sensing_range));
     let mut report = EstimatorReport::default();
-    let mut rejects = RejectCounters::default();
     let publish = |m: Option<interfaces::MapSample>, report: &mut EstimatorReport, mapping: &world::reveal::MapReveal| {
         let Some(mut m) = m else { return Ok::<(), String>(()) };
         m.monotonic_ns = monotonic_ns();
@@ -54,10 +53,10 @@ pub fn run(a: &EstimatorArgs) -> Result<(), String> {
             }
         }
         let mut newest = None;
-        let drained = state_rx.drain(|s| match validate_state(&s, monotonic_ns()) {
-            Ok(()) if s.valid == 1 => newest = Some(s.position),
-            Ok(()) => {}
-            Err(r) => rejects.record("mapper", "state", r),
+        let drained = state_in.receive(|d| {
+            if d.sample.valid == 1 {
+                newest = Some(d.sample.position);
+            }
         });
         if let Err(e) = drained {
             result = Err(e.to_string());
@@ -73,7 +72,7 @@ pub fn run(a: &EstimatorArgs) -> Result<(), String> {
         // A (re)started planner gets the current map (published only on change) at once.
         map_tx.update_connections();
     }
-    add_rejections(&mut report.rejected, "state", &rejects);
+    state_in.add_rejections_to(&mut report.rejected);
     if let Some(path) = &a.report {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }
