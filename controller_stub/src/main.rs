@@ -9,12 +9,12 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::validate::{validate_command, validate_state, RejectCounters, SequenceCheck};
-use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, LAYOUT_VERSION};
+use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, CommandSample, Phase, StateSample, LAYOUT_VERSION};
 use runtime::cli::ControllerArgs;
+use runtime::inbox::{Inbox, InboxSettings};
 use runtime::run_report::{
-    add_rejections, close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog,
-    Histogram, MissKind, MissRecord,
+    close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog, Histogram,
+    MissKind, MissRecord,
 };
 use runtime::Timing;
 use world::model::dynamics::AgentState;
@@ -39,18 +39,17 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
     let report_path = a.report.clone();
     let agent = scn.agent_model();
 
-    let node = services::create_node("controller", prefix).map_err(|e| e.to_string())?;
-    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
-    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
-    let actuation_topic = services::actuation(&node).map_err(|e| e.to_string())?;
+    let node = services::create_node("controller", prefix)?;
+    // A dead estimator or planner is reported, not waited for silently.
+    let watched = InboxSettings::watched(2 * timing.tick_ns());
     // The state subscriber last: the estimator starts its clock once it sees it, and by then the
     // command listener must exist (a notification sent before a listener exists wakes nobody).
-    let command_rx = command_topic.receiver().map_err(|e| e.to_string())?;
-    let actuation_tx = actuation_topic.sender().map_err(|e| e.to_string())?;
-    let state_rx = state_topic.receiver().map_err(|e| e.to_string())?;
-    let waitset = services::waitset().map_err(|e| e.to_string())?;
-    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let _g2 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let command_in = Inbox::<CommandSample>::open(&node, "controller", watched)?;
+    let actuation_tx = services::actuation(&node)?.sender()?;
+    let state_in = Inbox::<StateSample>::open(&node, "controller", watched)?;
+    let waitset = services::waitset()?;
+    let _g1 = state_in.attach(&waitset)?;
+    let _g2 = command_in.attach(&waitset)?;
     let waiter = runtime::wait::Waiter::new(a.wake.mode())?;
     let _g3 = waiter.attach(&waitset)?;
 
@@ -64,17 +63,13 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         None => None,
     };
-    let (mut state_latency, mut command_latency, mut state_to_command) = (Histogram::new(), Histogram::new(), Histogram::new());
-    let (mut state_rejects, mut command_rejects) = (RejectCounters::default(), RejectCounters::default());
-    let (mut state_seq, mut command_seq) = (SequenceCheck::default(), SequenceCheck::default());
+    // State publication -> command received, beside the inboxes' per-hop latencies.
+    let mut state_to_command = Histogram::new();
     let mut current: Option<Current> = None;
     // The newest command received and when.
     let mut latest_command: Option<(CommandSample, u64)> = None;
     let mut phase = Phase::Hold;
     let mut actuation_sequence = 0u64;
-    // A dead estimator or planner is reported, not waited for silently.
-    let mut state_watch = runtime::liveness::InputWatch::new("controller", "state", 2 * timing.tick_ns());
-    let mut command_watch = runtime::liveness::InputWatch::new("controller", "command", 2 * timing.tick_ns());
 
     let mut send = |cur: &Current,
                     force: [f64; 3],
@@ -112,9 +107,9 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
         };
         // The command watch is only checked while states come (below), so only then may it set
         // the wait; otherwise its overdue deadline would turn this wait into a spin.
-        let mut timeout = timeout.min(state_watch.time_to_check(now));
-        if !state_watch.is_silent() {
-            timeout = timeout.min(command_watch.time_to_check(now));
+        let mut timeout = timeout.min(state_in.time_to_check(now));
+        if !state_in.is_silent() {
+            timeout = timeout.min(command_in.time_to_check(now));
         }
         // Expected next: the command right after the state it answers, else the next state.
         let expected = current.as_ref().map(|c| {
@@ -125,52 +120,24 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
                 state_ns
             }
         });
-        match waiter.wait(&waitset, timeout, expected, || command_rx.has_samples() || state_rx.has_samples()) {
+        match waiter.wait(&waitset, timeout, expected, || command_in.has_samples() || state_in.has_samples()) {
             Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
             Ok(_) => {}
             Err(e) => return Err(format!("waitset: {e:?}").into()),
         }
-        command_rx
-            .drain(|c| {
-                let now = monotonic_ns();
-                match validate_command(&c, now).and_then(|_| command_seq.accept_stamped(c.sequence, c.monotonic_ns)) {
-                    Ok(restarted) => {
-                        if restarted {
-                            eprintln!("[controller] the command publisher restarted (sequence {})", c.sequence);
-                        }
-                        command_watch.seen(now);
-                        report.commands_received += 1;
-                        let latency_us = now.saturating_sub(c.monotonic_ns) as f64 * 1e-3;
-                        let state_to_command_us = now.saturating_sub(c.state_monotonic_ns) as f64 * 1e-3;
-                        command_latency.record(latency_us);
-                        state_to_command.record(state_to_command_us);
-                        record(&mut log, &ControllerRecord::Command { latency_us, state_to_command_us });
-                        latest_command = Some((c, now));
-                    }
-                    Err(r) => command_rejects.record("controller", "command", r),
-                }
-            })
-            .map_err(|e| e.to_string())?;
+        command_in.receive(|d| {
+            report.commands_received += 1;
+            let state_to_command_us = d.received_ns.saturating_sub(d.sample.state_monotonic_ns) as f64 * 1e-3;
+            state_to_command.record(state_to_command_us);
+            record(&mut log, &ControllerRecord::Command { latency_us: d.latency_us, state_to_command_us });
+            latest_command = Some((d.sample, d.received_ns));
+        })?;
         new_states.clear();
-        state_rx
-            .drain(|s| {
-                let now = monotonic_ns();
-                match validate_state(&s, now).and_then(|_| state_seq.accept_stamped(s.sequence, s.monotonic_ns)) {
-                    Ok(restarted) => {
-                        if restarted {
-                            eprintln!("[controller] the state publisher restarted (sequence {})", s.sequence);
-                        }
-                        state_watch.seen(now);
-                        report.states_received += 1;
-                        let us = now.saturating_sub(s.monotonic_ns) as f64 * 1e-3;
-                        state_latency.record(us);
-                        record(&mut log, &ControllerRecord::StateLatency { us });
-                        new_states.push(s);
-                    }
-                    Err(r) => state_rejects.record("controller", "state", r),
-                }
-            })
-            .map_err(|e| e.to_string())?;
+        state_in.receive(|d| {
+            report.states_received += 1;
+            record(&mut log, &ControllerRecord::StateLatency { us: d.latency_us });
+            new_states.push(d.sample);
+        })?;
         // A command for the state being answered is applied first (it may have arrived with the
         // next state in one wake-up).
         let mut apply = |cur: &mut Current,
@@ -243,18 +210,18 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
         let now = monotonic_ns();
         // Commands are missed only while states come (without states nothing is due).
-        if !state_watch.check(now) {
-            command_watch.check(now);
+        if !state_in.check_liveness(now) {
+            command_in.check_liveness(now);
         }
     }
-    report.state_outages = state_watch.outages;
-    report.command_outages = command_watch.outages;
-    report.longest_command_outage_ms = command_watch.longest_outage_ms;
-    report.publisher_restarts = state_seq.restarts() + command_seq.restarts();
-    add_rejections(&mut report.rejected, "state", &state_rejects);
-    add_rejections(&mut report.rejected, "command", &command_rejects);
-    report.state_latency = state_latency.summary();
-    report.command_latency = command_latency.summary();
+    report.state_outages = state_in.outages();
+    report.command_outages = command_in.outages();
+    report.longest_command_outage_ms = command_in.longest_outage_ms();
+    report.publisher_restarts = state_in.publisher_restarts() + command_in.publisher_restarts();
+    state_in.add_rejections_to(&mut report.rejected);
+    command_in.add_rejections_to(&mut report.rejected);
+    report.state_latency = state_in.latency();
+    report.command_latency = command_in.latency();
     report.state_to_command = state_to_command.summary();
     report.flight_log = close_flight_log(log.take(), "controller");
     if let Some(path) = &report_path {
