@@ -9,9 +9,10 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::validate::{validate_command, validate_map, validate_state, RejectCounters, SequenceCheck};
-use interfaces::{monotonic_ns, services, Phase, StateSample, LAYOUT_VERSION};
-use runtime::run_report::Histogram;
+use interfaces::validate::{validate_state, RejectCounters};
+use interfaces::{monotonic_ns, services, CommandSample, MapSample, Phase, StateSample, LAYOUT_VERSION};
+use runtime::inbox::{Inbox, InboxSettings};
+use runtime::run_report::LatencySummary;
 
 use crate::shared::{Shared, PUBLISHED_KEPT};
 
@@ -33,7 +34,7 @@ pub struct IpcResult {
     pub maps_received: u64,
     pub command_rejects: RejectCounters,
     /// Command publication -> its receipt here [us] (the iceoryx2 hop and the planner's send).
-    pub command_receive_latency: Histogram,
+    pub command_receive_latency: LatencySummary,
     /// SIGINT / SIGTERM ended the loop (not the bridge's own stop).
     pub terminated: bool,
 }
@@ -41,21 +42,17 @@ pub struct IpcResult {
 /// Runs until a termination request; `ready` is called once the ports exist.
 pub fn run(cfg: &IpcConfig, shared: &Arc<Shared>, ready: impl FnOnce()) -> Result<IpcResult, String> {
     let node = services::create_node("px4_bridge", &cfg.prefix).map_err(|e| e.to_string())?;
-    let state_topic = services::state(&node).map_err(|e| e.to_string())?;
-    let command_topic = services::command(&node).map_err(|e| e.to_string())?;
-    let map_topic = services::map(&node).map_err(|e| e.to_string())?;
-    let command_rx = command_topic.receiver().map_err(|e| e.to_string())?;
-    let map_rx = map_topic.receiver().map_err(|e| e.to_string())?;
-    let state_tx = state_topic.sender().map_err(|e| e.to_string())?;
+    let command_in = Inbox::<CommandSample>::open(&node, "px4_bridge", InboxSettings::default()).map_err(|e| e.to_string())?;
+    // Each map version is taken once (below); a repeated one is not a fault.
+    let map_in = Inbox::<MapSample>::open(&node, "px4_bridge", InboxSettings::unsequenced()).map_err(|e| e.to_string())?;
+    let state_tx = services::state(&node).map_err(|e| e.to_string())?.sender().map_err(|e| e.to_string())?;
     let limits_tx = services::vehicle_limits(&node).map_err(|e| e.to_string())?.sender().map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
-    let _g1 = waitset.attach_notification(command_rx.listener()).map_err(|e| format!("{e:?}"))?;
-    let _g2 = waitset.attach_notification(map_rx.listener()).map_err(|e| format!("{e:?}"))?;
+    let _g1 = command_in.attach(&waitset).map_err(|e| e.to_string())?;
+    let _g2 = map_in.attach(&waitset).map_err(|e| e.to_string())?;
     ready();
 
     let mut out = IpcResult::default();
-    let mut command_seq = SequenceCheck::default();
-    let mut map_rejects = RejectCounters::default();
     let mut map_version = 0u32;
     let mut sequence = 0u64;
     let mut last_published_rx_ns = 0u64;
@@ -75,48 +72,41 @@ pub fn run(cfg: &IpcConfig, shared: &Arc<Shared>, ready: impl FnOnce()) -> Resul
             Ok(_) => {}
             Err(e) => return Err(format!("waitset: {e:?}")),
         }
-        command_rx
-            .drain(|c| {
-                let now = monotonic_ns();
-                match validate_command(&c, now).and_then(|_| command_seq.accept_stamped(c.sequence, c.monotonic_ns)) {
-                    Ok(_) => {
-                        out.commands_received += 1;
-                        out.command_receive_latency.record(now.saturating_sub(c.monotonic_ns) as f64 * 1e-3);
-                        let mut st = shared.lock();
-                        if c.phase == Phase::Done as u32 {
-                            st.plan_done = true;
-                        }
-                        let newer = st.command.as_ref().is_none_or(|(old, _)| c.state_sequence >= old.state_sequence);
-                        if st.published_state(c.state_sequence).is_some() && newer {
-                            st.command = Some((c, now));
-                            st.command_new = true;
-                            st.last_command_ns = Some(now);
-                            drop(st);
-                            shared.wake.notify_all();
-                        } else {
-                            // Still a sign of life of the planner.
-                            st.last_command_ns = Some(now);
-                            out.commands_stale += 1;
-                        }
-                    }
-                    Err(r) => out.command_rejects.record("px4_bridge", "command", r),
+        command_in
+            .receive(|d| {
+                let (c, now) = (d.sample, d.received_ns);
+                out.commands_received += 1;
+                let mut st = shared.lock();
+                if c.phase == Phase::Done as u32 {
+                    st.plan_done = true;
+                }
+                let newer = st.command.as_ref().is_none_or(|(old, _)| c.state_sequence >= old.state_sequence);
+                if st.published_state(c.state_sequence).is_some() && newer {
+                    st.command = Some((c, now));
+                    st.command_new = true;
+                    st.last_command_ns = Some(now);
+                    drop(st);
+                    shared.wake.notify_all();
+                } else {
+                    // Still a sign of life of the planner.
+                    st.last_command_ns = Some(now);
+                    out.commands_stale += 1;
                 }
             })
             .map_err(|e| e.to_string())?;
-        map_rx
-            .drain(|m| match validate_map(&m, monotonic_ns()) {
-                Ok(()) if m.version > map_version => {
-                    map_version = m.version;
-                    out.maps_received += 1;
-                    let objects: Vec<_> = m.objects[..m.object_count as usize].iter().map(|o| o.bounds).collect();
-                    let keep_out: Vec<_> =
-                        objects.iter().copied().chain(m.obstacles[..m.obstacle_count as usize].iter().copied()).collect();
-                    let mut st = shared.lock();
-                    st.objects = objects;
-                    st.keep_out = keep_out;
+        map_in
+            .receive(|d| {
+                let m = d.sample;
+                if m.version <= map_version {
+                    return;
                 }
-                Ok(()) => {}
-                Err(r) => map_rejects.record("px4_bridge", "map", r),
+                map_version = m.version;
+                out.maps_received += 1;
+                let objects: Vec<_> = m.objects[..m.object_count as usize].iter().map(|o| o.bounds).collect();
+                let keep_out: Vec<_> = objects.iter().copied().chain(m.obstacles[..m.obstacle_count as usize].iter().copied()).collect();
+                let mut st = shared.lock();
+                st.objects = objects;
+                st.keep_out = keep_out;
             })
             .map_err(|e| e.to_string())?;
 
@@ -193,5 +183,7 @@ pub fn run(cfg: &IpcConfig, shared: &Arc<Shared>, ready: impl FnOnce()) -> Resul
         state_tx.send(&sample).map_err(|e| e.to_string())?;
         out.states_published += 1;
     }
+    out.command_rejects = command_in.rejects();
+    out.command_receive_latency = command_in.latency();
     Ok(out)
 }

@@ -235,7 +235,7 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
         deadline_holds: stream.deadline_holds,
         maps_received: ipc.maps_received,
         command_to_setpoint_latency: stream.latency.summary(),
-        command_receive_latency: ipc.command_receive_latency.summary(),
+        command_receive_latency: ipc.command_receive_latency,
         message_interval_acks: st.message_interval_acks,
     };
     drop(st);
