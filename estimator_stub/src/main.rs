@@ -22,8 +22,8 @@ use runtime::cli::EstimatorArgs;
 use runtime::inbox::{Inbox, InboxSettings};
 use runtime::resume_point::{resume_point_path, ResumePoint, WORDS as RESUME_WORDS};
 use runtime::run_report::{
-    close_flight_log, flight_log_path, record, write_json, AppliedSource, EstimatorRecord, EstimatorReport, EstimatorTick,
-    FlightLog, Histogram,
+    close_flight_log, flight_log_path, record, write_json, AppliedSource, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog,
+    Histogram,
 };
 use world::model::dynamics::{AgentModel, AgentState};
 use world::scenario::Scenario;

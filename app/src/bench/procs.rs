@@ -7,8 +7,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use interfaces::services::{self, Receiver};
+use interfaces::services;
 use interfaces::CommandSample;
+use runtime::inbox::{Inbox, InboxSettings};
 
 /// The directory of the running `planner` binary (the stubs are built next to it).
 pub fn bin_dir() -> Result<PathBuf, String> {
@@ -88,12 +89,12 @@ pub fn wait_for(child: &mut Child, limit: Duration) -> bool {
     false
 }
 
-/// The benchmark's own view of a run: a command subscriber, drained by polling (it is not on the
-/// latency path), that tracks the newest state answered.
+/// The benchmark's own view of a run: a command inbox, read by polling (it is not on the latency
+/// path), that tracks the newest state answered.
 pub(crate) struct Monitor {
     pub prefix: String,
     // Field order = drop order: ports before the node.
-    commands: Receiver<CommandSample>,
+    commands: Inbox<CommandSample>,
     _node: Node<ipc::Service>,
     pub newest_state: Option<u64>,
 }
@@ -106,14 +107,15 @@ impl Monitor {
         if topic.publisher_count() > 0 {
             return Err(format!("iceoryx2 prefix {prefix} is in use by a live run"));
         }
-        let commands = topic.receiver().map_err(|e| e.to_string())?;
+        // Sequences unchecked: only the newest state answered is looked at.
+        let commands = Inbox::open(&node, "bench", InboxSettings::unsequenced()).map_err(|e| e.to_string())?;
         Ok(Self { prefix: prefix.into(), commands, _node: node, newest_state: None })
     }
 
     /// Drains the commands published since the last call; returns the newest state answered.
     pub fn poll(&mut self) -> Option<u64> {
         let mut newest = self.newest_state;
-        let _ = self.commands.drain(|c| newest = Some(newest.map_or(c.state_sequence, |n| n.max(c.state_sequence))));
+        let _ = self.commands.receive(|d| newest = Some(newest.map_or(d.sample.state_sequence, |n| n.max(d.sample.state_sequence))));
         self.newest_state = newest;
         newest
     }
