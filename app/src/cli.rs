@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use runtime::cli::{parse_xyz, WakeArgs};
+use runtime::cli::{parse_xyz, ProcessFlags, WakeArgs};
 use runtime::realtime::IPC_PRIORITY;
 use serde::{Deserialize, Serialize};
 
@@ -228,18 +228,10 @@ pub struct NodeArgs {
     /// The scenario (TOML).
     #[arg(long)]
     pub scenario: PathBuf,
-    /// iceoryx2 prefix of the run.
-    #[arg(long)]
-    pub prefix: String,
-    /// Wall time per tick [ms].
-    #[arg(long)]
-    pub tick_ms: f64,
-    /// A state's command is due this fraction of a tick after the state's timestamp.
-    #[arg(long, default_value_t = 0.8)]
-    pub deadline_fraction: f64,
-    /// JSON report written at exit (its flight log beside it, as it goes).
-    #[arg(long)]
-    pub report: Option<PathBuf>,
+    /// The run's prefix and timing, the report, the priority.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub process: ProcessFlags,
     /// Mission progress, written every tick; a restarted planner resumes from it.
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
@@ -249,9 +241,6 @@ pub struct NodeArgs {
     /// Test hook: every P2 solve takes this much longer [ms].
     #[arg(long, default_value_t = 0)]
     pub solve_delay_ms: u64,
-    /// SCHED_FIFO priority of the IPC thread (0: SCHED_OTHER).
-    #[arg(long, default_value_t = IPC_PRIORITY)]
-    pub rt_priority: i32,
     #[command(flatten)]
     #[serde(flatten)]
     pub wake: WakeArgs,
@@ -294,14 +283,10 @@ impl NodeArgs {
     pub fn new(scenario: PathBuf, prefix: &str, tick_ms: f64) -> Self {
         NodeArgs {
             scenario,
-            prefix: prefix.into(),
-            tick_ms,
-            deadline_fraction: 0.8,
-            report: None,
+            process: ProcessFlags::new(prefix, tick_ms),
             checkpoint: None,
             solver_cpus: String::new(),
             solve_delay_ms: 0,
-            rt_priority: IPC_PRIORITY,
             wake: WakeArgs::default(),
             answer_immediately: false,
             loop_mission: false,

@@ -16,7 +16,6 @@ use runtime::run_report::{
     close_flight_log, flight_log_path, record, write_json, ControllerRecord, ControllerReport, ControllerTick, FlightLog, Histogram,
     MissKind, MissRecord,
 };
-use runtime::Timing;
 use world::model::dynamics::AgentState;
 use world::scenario::Scenario;
 
@@ -34,9 +33,9 @@ struct Current {
 
 fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
     let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
-    let prefix = &a.prefix;
-    let timing = Timing::checked(a.tick_ms, a.deadline_fraction)?;
-    let report_path = a.report.clone();
+    let prefix = &a.process.prefix;
+    let timing = a.process.timing()?;
+    let report_path = a.process.report.clone();
     let agent = scn.agent_model();
 
     let node = services::create_node("controller", prefix)?;
@@ -53,7 +52,7 @@ fn run(a: &ControllerArgs) -> Result<(), Box<dyn std::error::Error>> {
     let waiter = runtime::wait::Waiter::new(a.wake.mode())?;
     let _g3 = waiter.attach(&waitset)?;
 
-    runtime::realtime::apply(runtime::realtime::Role::Controller, a.rt_priority);
+    runtime::realtime::apply(runtime::realtime::Role::Controller, a.process.rt_priority);
     let mut report = ControllerReport::default();
     // Per-sample records go to the flight log; only these summaries stay in memory.
     let mut log = match &report_path {

@@ -114,8 +114,8 @@ fn spawn_load(fraction: f64, stop: Arc<AtomicBool>) -> Option<std::thread::JoinH
 fn run(a: &EstimatorArgs) -> Result<(), String> {
     a.validate()?;
     let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
-    let (prefix, tick_ms, load, sensing_range) = (&a.prefix, a.tick_ms, a.load, a.sensing_range);
-    let report_path = a.report.clone();
+    let (prefix, tick_ms, load, sensing_range) = (&a.process.prefix, a.process.tick_ms, a.load, a.sensing_range);
+    let report_path = a.process.report.clone();
     let startup_timeout = Duration::from_secs_f64(a.startup_timeout_s);
     let (wait_subscribers, max_ticks) = (a.wait_subscribers, a.max_ticks.unwrap_or(u64::MAX));
     let tick = Duration::from_secs_f64(tick_ms * 1e-3);
@@ -153,7 +153,7 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
     let stop = Arc::new(AtomicBool::new(false));
     let load_thread = spawn_load(load, stop.clone());
     // After spawning the load thread: it must not inherit the real-time policy.
-    runtime::realtime::apply(runtime::realtime::Role::Estimator, a.rt_priority);
+    runtime::realtime::apply(runtime::realtime::Role::Estimator, a.process.rt_priority);
     // A restarted stub (`--resume`, as the launcher's supervisor starts it) flies on from the last
     // state its predecessor published, with the sequence after it: the vehicle neither teleports
     // nor rewinds. That state is in the resume point (every publication is stored there); the

@@ -15,7 +15,7 @@ use world::scenario::Scenario;
 pub fn run(a: &EstimatorArgs) -> Result<(), String> {
     a.validate()?;
     let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
-    let node = services::create_node("mapper", &a.prefix).map_err(|e| e.to_string())?;
+    let node = services::create_node("mapper", &a.process.prefix).map_err(|e| e.to_string())?;
     let map_tx = services::map(&node).map_err(|e| e.to_string())?.sender().map_err(|e| e.to_string())?;
     let state_in = Inbox::<StateSample>::open(&node, "mapper", InboxSettings::unsequenced()).map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
@@ -41,7 +41,7 @@ pub fn run(a: &EstimatorArgs) -> Result<(), String> {
     // Until the vehicle's first state, the scenario's start is where it is.
     let first = mapping.update(&scn.agent.start);
     publish(first, &mut report, &mapping)?;
-    eprintln!("[mapper] running (prefix {}, sensing range {} m): mapping from the published states", a.prefix, a.sensing_range);
+    eprintln!("[mapper] running (prefix {}, sensing range {} m): mapping from the published states", a.process.prefix, a.sensing_range);
     let mut result = Ok(());
     loop {
         match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(500)) {
@@ -73,7 +73,7 @@ pub fn run(a: &EstimatorArgs) -> Result<(), String> {
         map_tx.update_connections();
     }
     state_in.add_rejections_to(&mut report.rejected);
-    if let Some(path) = &a.report {
+    if let Some(path) = &a.process.report {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     result

@@ -73,7 +73,7 @@ fn check(a: &Args) -> Result<Checked, Usage> {
             "--bounds XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX is required: the scenario's box [m, ENU]; setpoints are clamped into it".into(),
         ));
     };
-    let timing = runtime::Timing::checked(a.tick_ms, a.deadline_fraction).map_err(|e| Usage(e.to_string()))?;
+    let timing = a.process.timing().map_err(|e| Usage(e.to_string()))?;
     if !(a.setpoint_hz > 2.0 && a.setpoint_hz <= 500.0) {
         return Err(Usage(format!("--setpoint-hz {} must be within (2, 500] (PX4 needs more than 2 Hz)", a.setpoint_hz)));
     }
@@ -142,7 +142,7 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     let shared = Arc::new(Shared::new(ModeMachine::new(mode_cfg, now)));
     let stream_cfg = StreamConfig {
         period_ns: secs_ns(1.0 / a.setpoint_hz),
-        plan_dt_s: a.plan_dt_s.unwrap_or(a.tick_ms * 1e-3),
+        plan_dt_s: a.plan_dt_s.unwrap_or(a.process.tick_ms * 1e-3),
         deadline_offset_ns: c.timing.deadline_offset_ns(),
         origin: c.origin,
         geometry: c.geometry,
@@ -153,7 +153,7 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     let link_thread = {
         let (shared, tx) = (shared.clone(), tx.clone());
         let v = VehicleLink::new(c.origin, a.autopilot_sysid);
-        let rt = a.rt_priority;
+        let rt = a.process.rt_priority;
         std::thread::Builder::new()
             .name("mavlink-rx".into())
             .spawn(move || {
@@ -164,7 +164,7 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     };
     let stream_thread = {
         let s = Streamer::new(stream_cfg, tx, shared.clone());
-        let rt = a.rt_priority;
+        let rt = a.process.rt_priority;
         std::thread::Builder::new()
             .name("setpoints".into())
             .spawn(move || {
@@ -173,10 +173,13 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
             })
             .map_err(|e| e.to_string())?
     };
-    px4_bridge::realtime::raise("IPC thread", a.rt_priority);
-    let ipc_cfg = ipc::IpcConfig { prefix: a.prefix.clone(), tick_ns, dt_s: a.tick_ms * 1e-3 };
+    px4_bridge::realtime::raise("IPC thread", a.process.rt_priority);
+    let ipc_cfg = ipc::IpcConfig { prefix: a.process.prefix.clone(), tick_ns, dt_s: a.process.tick_ms * 1e-3 };
     let ipc_result = ipc::run(&ipc_cfg, &shared, || {
-        eprintln!("[px4_bridge] ready (prefix {}, {}, tick {} ms, setpoints {} Hz)", a.prefix, a.mavlink, a.tick_ms, a.setpoint_hz);
+        eprintln!(
+            "[px4_bridge] ready (prefix {}, {}, tick {} ms, setpoints {} Hz)",
+            a.process.prefix, a.mavlink, a.process.tick_ms, a.setpoint_hz
+        );
     });
     // SIGINT / SIGTERM (or an IPC error): the setpoint thread hands the vehicle back and ends the
     // run itself; the stream never stops while the vehicle may still be in OFFBOARD.
@@ -262,7 +265,7 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
         rep.states_refused_stale,
         rep.commands_flown
     );
-    if let Some(path) = &a.report {
+    if let Some(path) = &a.process.report {
         report::write(path, &rep).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     // No takeover: a failure of the run, said in a sentence (the launcher ends the mission on it).

@@ -42,6 +42,23 @@ fn without_an_origin_the_bridge_exits_2_and_says_what_the_origin_is() {
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
+#[test]
+fn a_deadline_at_the_next_state_is_refused_as_by_every_process() {
+    let _g = serial();
+    let dir = scratch("deadline");
+    let port = free_port();
+    // The planner and the controller refuse these (runtime::Timing::checked); so does the bridge,
+    // before it opens the link: a deadline of 1 tick is the next state's time, no deadline at all.
+    for fraction in ["1", "0", "1.2"] {
+        let args = bridge_args(port, &prefix("deadline"), &dir.join("bridge.json"), &["--deadline-fraction", fraction]);
+        let out = Command::new(bridge_bin()).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--deadline-fraction {fraction}: {err}");
+        assert!(err.contains("--deadline-fraction within (0, 1)"), "{err}");
+        assert!(!dir.join("bridge.json").exists(), "nothing flown, nothing reported");
+    }
+}
+
 /// Receives `sar/vehicle_limits` (as the planner would) until a sample comes or the deadline.
 fn limits_sample(prefix: &str, timeout: Duration) -> Option<VehicleLimitsSample> {
     let node = services::create_node("test_limits", prefix).unwrap();

@@ -187,11 +187,8 @@ fn planner_rejects_bad_samples_and_stale_resources_are_cleaned() {
         // A 5 s tick: the good state must reach this SCHED_OTHER planner within one tick or it is
         // (rightly) answered as stale. Beside three other pipeline tests on 2 cores, 200 ms was
         // once not enough; under two CPU burners beside a second test suite, 1 s was not.
-        let node = NodeArgs {
-            rt_priority: 0,
-            report: Some(report.clone()),
-            ..NodeArgs::new("scenarios/paper-fig6.toml".into(), &fx.prefix, 5000.0)
-        };
+        let mut node = NodeArgs::new("scenarios/paper-fig6.toml".into(), &fx.prefix, 5000.0);
+        (node.process.rt_priority, node.process.report) = (0, Some(report.clone()));
         Command::new(bin_dir().join("planner"))
             .current_dir(repo_root())
             .args(node.to_argv())

@@ -8,7 +8,7 @@
 
 use std::path::PathBuf;
 
-use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
+use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs, ProcessFlags};
 
 use crate::cli::NodeArgs;
 use std::time::{Duration, Instant};
@@ -230,18 +230,17 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
         spin_us: s.spin_us,
     };
     // The planner answers at once here, so its solver thread idles; placed as in the pipeline anyway.
+    let run = |name: &str| ProcessFlags { report: Some(report(name)), rt_priority: s.rt_priority, ..ProcessFlags::new(&prefix, s.tick_ms) };
     let planner_args = NodeArgs {
         answer_immediately: true,
-        report: Some(report("planner")),
+        process: run("planner"),
         solver_cpus: runtime::realtime::cpu_list_arg(&place.solver),
-        rt_priority: s.rt_priority,
         wake: wake_args.clone(),
         ..NodeArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
     }
     .to_argv();
     let controller_args = ControllerArgs {
-        report: Some(report("controller")),
-        rt_priority: s.rt_priority,
+        process: run("controller"),
         wake: wake_args.clone(),
         ..ControllerArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
     }
@@ -249,8 +248,7 @@ fn run_one(s: &IpcSettings, wake: &str, load: f64, place: &Placement, index: usi
     let estimator_args = EstimatorArgs {
         load,
         max_ticks: Some((s.warmup + s.samples + 2) as u64),
-        report: Some(report("estimator")),
-        rt_priority: s.rt_priority,
+        process: run("estimator"),
         wake: wake_args,
         ..EstimatorArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
     }

@@ -12,7 +12,7 @@ use interfaces::{FallbackCause, Phase};
 use serde::Serialize;
 
 use super::procs::{self, Monitor, Pipeline};
-use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
+use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs, ProcessFlags};
 
 use super::Quantiles;
 use crate::cli::NodeArgs;
@@ -122,27 +122,22 @@ pub fn run(s: &SoakSettings, progress: bool) -> Result<SoakResult, super::BenchE
     // The harness (command monitor, /proc sampling) stays off the IPC core, beside the solver.
     let _ = runtime::realtime::pin_current_thread(&s.layout.solver_cpus());
     let mut monitor = Monitor::new(&prefix)?;
+    let run = |name: &str| ProcessFlags { report: Some(report(name)), rt_priority: s.rt_priority, ..ProcessFlags::new(&prefix, s.tick_ms) };
     let planner_args = NodeArgs {
         loop_mission: true,
-        report: Some(report("planner")),
+        process: run("planner"),
         solver_cpus: runtime::realtime::cpu_list_arg(&s.layout.solver_cpus()),
-        rt_priority: s.rt_priority,
         plan: crate::cli::PlanFlags { max_steps: Some(1_000_000_000), ..Default::default() },
         ..NodeArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
     }
     .to_argv();
     let cpus = s.layout.process_cpus();
-    let controller_args = ControllerArgs {
-        report: Some(report("controller")),
-        rt_priority: s.rt_priority,
-        ..ControllerArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
-    }
-    .to_argv();
+    let controller_args =
+        ControllerArgs { process: run("controller"), ..ControllerArgs::new(s.scenario.clone(), &prefix, s.tick_ms) }.to_argv();
     let estimator_args = EstimatorArgs {
         load: s.load,
         max_ticks: Some(s.ticks.saturating_sub(1)),
-        report: Some(report("estimator")),
-        rt_priority: s.rt_priority,
+        process: run("estimator"),
         ..EstimatorArgs::new(s.scenario.clone(), &prefix, s.tick_ms)
     }
     .to_argv();

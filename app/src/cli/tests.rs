@@ -36,12 +36,12 @@ fn the_node_command_line_round_trips_with_every_flag_set() {
     let mut a = NodeArgs::new("s.toml".into(), "p_", 250.0);
     let Command::Node(back) = parse(&a.to_argv()).unwrap().command else { panic!("not node") };
     assert_eq!(back, a);
-    a.deadline_fraction = 0.7;
-    a.report = Some("r.json".into());
+    a.process.deadline_fraction = 0.7;
+    a.process.report = Some("r.json".into());
     a.checkpoint = Some("c.json".into());
     a.solver_cpus = "1".into();
     a.solve_delay_ms = 900;
-    a.rt_priority = 0;
+    a.process.rt_priority = 0;
     a.wake = WakeArgs { wake: runtime::cli::WakeKind::SpinThenBlock, spin_us: 120 };
     a.answer_immediately = true;
     a.loop_mission = true;

@@ -13,11 +13,60 @@ mod stubs;
 pub use px4::{parse_assumed_limits, BridgeArgs, MockPx4Args};
 pub use stubs::{ControllerArgs, EstimatorArgs};
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use serde::{Deserialize, Serialize};
 
+use crate::realtime::IPC_PRIORITY;
 use crate::wait::{WakeMode, DEFAULT_SPIN_US};
+use crate::{Timing, TimingError};
+
+/// A state's command is due this fraction of a tick after the state's timestamp, by default.
+pub const DEFAULT_DEADLINE_FRACTION: f64 = 0.8;
+
+/// The flags every pipeline process has (`#[command(flatten)]`, `#[serde(flatten)]`): the run's
+/// iceoryx2 prefix and timing, the report, the IPC thread's priority. The launcher gives every
+/// process the same values; each checks its timing with [`ProcessFlags::timing`].
+#[derive(clap::Args, Clone, Debug, PartialEq, Serialize, Deserialize)]
+// No description of its own: flattened into a command without one (the bridge's), it would be that
+// command's.
+#[command(about = None, long_about = None)]
+pub struct ProcessFlags {
+    /// iceoryx2 prefix of the run (every process of one run has the same).
+    #[arg(long)]
+    pub prefix: String,
+    /// Wall time per tick (one dT of simulated time) [ms].
+    #[arg(long)]
+    pub tick_ms: f64,
+    /// A state's command is due this fraction of a tick after the state's timestamp.
+    #[arg(long, default_value_t = DEFAULT_DEADLINE_FRACTION)]
+    pub deadline_fraction: f64,
+    /// JSON report written at exit (its flight log beside it, as it goes).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// SCHED_FIFO priority of the IPC thread (0: SCHED_OTHER).
+    #[arg(long, default_value_t = IPC_PRIORITY)]
+    pub rt_priority: i32,
+}
+
+impl ProcessFlags {
+    /// The defaults, with the run's prefix and tick.
+    pub fn new(prefix: &str, tick_ms: f64) -> Self {
+        ProcessFlags {
+            prefix: prefix.into(),
+            tick_ms,
+            deadline_fraction: DEFAULT_DEADLINE_FRACTION,
+            report: None,
+            rt_priority: IPC_PRIORITY,
+        }
+    }
+
+    /// `--tick-ms` and `--deadline-fraction`, checked by [`Timing::checked`] (the one rule).
+    pub fn timing(&self) -> Result<Timing, TimingError> {
+        Timing::checked(self.tick_ms, self.deadline_fraction)
+    }
+}
 
 /// A process's arguments: parsed from its command line, and written back into one.
 pub trait ProcessArgs: clap::Parser + Serialize {
@@ -163,6 +212,27 @@ mod tests {
         let back = Demo::try_parse_from(std::iter::once("demo".to_string()).chain(argv.clone())).unwrap();
         assert_eq!(back, d, "{argv:?}");
         assert_eq!(back.wake.mode(), WakeMode::SpinThenBlock { window_ns: 150_000 });
+    }
+
+    #[test]
+    fn every_process_checks_its_timing_by_the_one_rule() {
+        #[derive(Parser, Debug)]
+        struct P {
+            #[command(flatten)]
+            p: ProcessFlags,
+        }
+        let parse = |extra: &[&str]| P::try_parse_from(["p", "--prefix", "x_"].iter().chain(extra)).unwrap().p;
+        let ok = parse(&["--tick-ms", "100"]);
+        assert_eq!(ok.timing(), Ok(Timing { tick_ms: 100.0, deadline_fraction: DEFAULT_DEADLINE_FRACTION }));
+        assert_eq!(ok, ProcessFlags::new("x_", 100.0));
+        assert_eq!(parse(&["--tick-ms", "100", "--deadline-fraction", "0.5"]).timing().map(|t| t.deadline_offset_ns()), Ok(50_000_000));
+        // A deadline at the next state (1), none (0), past it, or no tick: refused, by every process.
+        for f in ["1", "0", "1.5", "-0.2", "NaN"] {
+            let e = parse(&["--tick-ms", "100", &format!("--deadline-fraction={f}")]).timing().unwrap_err();
+            assert!(e.to_string().contains("--deadline-fraction within (0, 1)"), "{f}: {e}");
+        }
+        assert!(parse(&["--tick-ms", "0"]).timing().is_err());
+        assert!(P::try_parse_from(["p", "--tick-ms", "100"]).is_err(), "--prefix is required");
     }
 
     #[test]

@@ -4,27 +4,33 @@
 use clap::Parser;
 use serde::{Deserialize, Serialize};
 
-use super::{parse_xyz, ProcessArgs};
+use super::{parse_xyz, ProcessArgs, ProcessFlags};
 use crate::run_report::mock_px4::{AutopilotKind, OdometryFrame};
 
+// The bridge has every process's flags (`ProcessFlags`), with defaults for a bridge started by hand
+// beside a planner on the default prefix, and its own words for them (a doc comment here would
+// become the command's description).
 #[derive(Parser, Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[command(name = "px4_bridge", version)]
+#[command(mut_arg("prefix", |a| a.required(false).default_value("sar_").help("iceoryx2 prefix of the run (the planner's --prefix)")))]
+#[command(mut_arg("tick_ms", |a| a
+    .required(false)
+    .default_value("1000")
+    .help("Planner tick [ms]: one StateSample per tick (in real time a tick is the scenario's dT)")))]
+#[command(mut_arg("deadline_fraction", |a| a.help("A state's deadline as a fraction of the tick (the planner's --deadline-fraction)")))]
+#[command(mut_arg("report", |a| a.help("JSON report written at exit")))]
+#[command(mut_arg("rt_priority", |a| a.help("SCHED_FIFO base priority of the bridge's threads (they run at base + 1; 0: SCHED_OTHER)")))]
 pub struct BridgeArgs {
     /// MAVLink address: udpin:HOST:PORT, udpout:HOST:PORT, udpbcast:HOST:PORT or serial:DEVICE:BAUD.
     #[arg(long, default_value = "udpin:0.0.0.0:14540")]
     pub mavlink: String,
-    /// iceoryx2 prefix of the run (the planner's --prefix).
-    #[arg(long, default_value = "sar_")]
-    pub prefix: String,
-    /// Planner tick [ms]: one StateSample per tick (in real time a tick is the scenario's dT).
-    #[arg(long, default_value_t = 1000.0)]
-    pub tick_ms: f64,
+    /// The run's prefix and timing, the report, the priority.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub process: ProcessFlags,
     /// Seconds between the plan's entries (default: one tick).
     #[arg(long)]
     pub plan_dt_s: Option<f64>,
-    /// A state's deadline as a fraction of the tick (the planner's --deadline-fraction).
-    #[arg(long, default_value_t = 0.8)]
-    pub deadline_fraction: f64,
     /// Scenario (ENU) coordinates of PX4's local origin (the EKF origin: where the autopilot's
     /// local NED frame has its zero). No default: without it the bridge refuses to start (exit 2),
     /// since a wrong origin flies the whole plan displaced.
@@ -102,16 +108,10 @@ pub struct BridgeArgs {
     /// ODOMETRY / LOCAL_POSITION_NED rate asked for with SET_MESSAGE_INTERVAL [Hz].
     #[arg(long, default_value_t = 30.0)]
     pub state_hz: f64,
-    /// SCHED_FIFO base priority of the bridge's threads (they run at base + 1; 0: SCHED_OTHER).
-    #[arg(long, default_value_t = 20)]
-    pub rt_priority: i32,
     /// Do not lock the bridge's memory in RAM (by default it calls mlockall, so that another
     /// process's appetite for memory cannot page its code out and stall the setpoint stream).
     #[arg(long)]
     pub no_lock_memory: bool,
-    /// JSON report written at exit.
-    #[arg(long)]
-    pub report: Option<std::path::PathBuf>,
 }
 
 impl ProcessArgs for BridgeArgs {}
@@ -296,12 +296,15 @@ mod tests {
     fn every_bridge_flag_survives_the_round_trip() {
         let mut a = BridgeArgs::default();
         assert_eq!(a.mavlink, "udpin:0.0.0.0:14540");
+        // The shared flags with the bridge's defaults.
+        let p = &a.process;
+        assert_eq!((p.prefix.as_str(), p.tick_ms, p.deadline_fraction, p.report.clone(), p.rt_priority), ("sar_", 1000.0, 0.8, None, 20));
         round_trip(&a);
         a.mavlink = "udpin:127.0.0.1:15000".into();
-        a.prefix = "x_".into();
-        a.tick_ms = 250.0;
+        a.process.prefix = "x_".into();
+        a.process.tick_ms = 250.0;
         a.plan_dt_s = Some(1.0);
-        a.deadline_fraction = 0.7;
+        a.process.deadline_fraction = 0.7;
         a.origin = Some([60.0, 230.5, -1.0]);
         a.start = Some([60.0, 230.0, 10.0]);
         round_trip(&a);
@@ -328,9 +331,9 @@ mod tests {
         a.sysid = Some(4);
         a.compid = 190;
         a.state_hz = 40.0;
-        a.rt_priority = 0;
+        a.process.rt_priority = 0;
         a.no_lock_memory = true;
-        a.report = Some("b.json".into());
+        a.process.report = Some("b.json".into());
         round_trip(&a);
     }
 

@@ -5,8 +5,7 @@ use std::path::PathBuf;
 use clap::Parser;
 use serde::{Deserialize, Serialize};
 
-use super::{ProcessArgs, WakeArgs};
-use crate::realtime::IPC_PRIORITY;
+use super::{ProcessArgs, ProcessFlags, WakeArgs};
 
 /// Stands in for the state estimator and the vehicle (the simulated plant), and for the 3D mapping
 /// (reveals the scenario's objects and obstacles as the vehicle comes within sensing range).
@@ -18,12 +17,11 @@ pub struct EstimatorArgs {
     /// The scenario (TOML): the plant's agent, the start, the ground truth to reveal.
     #[arg(long)]
     pub scenario: PathBuf,
-    /// iceoryx2 prefix of the run (every process of one run has the same).
-    #[arg(long)]
-    pub prefix: String,
-    /// Wall time per tick (one dT of simulated time) [ms].
-    #[arg(long)]
-    pub tick_ms: f64,
+    /// The run's prefix and timing (the estimator keeps no deadline: it checks the fraction only),
+    /// the report, the priority.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub process: ProcessFlags,
     /// Fraction of one core burnt on a second thread, standing in for a real estimator's CPU use.
     #[arg(long, default_value_t = 0.0)]
     pub load: f64,
@@ -39,9 +37,6 @@ pub struct EstimatorArgs {
     /// The mapping stand-in's sensing range [m] (a mission without an assessment is mapped whole).
     #[arg(long, default_value_t = 100.0)]
     pub sensing_range: f64,
-    /// JSON report written at exit (its flight log beside it, as it goes).
-    #[arg(long)]
-    pub report: Option<PathBuf>,
     /// State subscribers to wait for before the clock starts (no state is lost).
     #[arg(long, default_value_t = 2)]
     pub wait_subscribers: usize,
@@ -51,9 +46,6 @@ pub struct EstimatorArgs {
     /// Stop after this many states.
     #[arg(long)]
     pub max_ticks: Option<u64>,
-    /// SCHED_FIFO priority of the IPC thread (0: SCHED_OTHER).
-    #[arg(long, default_value_t = IPC_PRIORITY)]
-    pub rt_priority: i32,
     #[command(flatten)]
     #[serde(flatten)]
     pub wake: WakeArgs,
@@ -71,18 +63,15 @@ impl EstimatorArgs {
     pub fn new(scenario: PathBuf, prefix: &str, tick_ms: f64) -> Self {
         EstimatorArgs {
             scenario,
-            prefix: prefix.into(),
-            tick_ms,
+            process: ProcessFlags::new(prefix, tick_ms),
             load: 0.0,
             seed: 1,
             process_noise: 0.0,
             measurement_noise: 0.0,
             sensing_range: 100.0,
-            report: None,
             wait_subscribers: 2,
             startup_timeout_s: 30.0,
             max_ticks: None,
-            rt_priority: IPC_PRIORITY,
             wake: WakeArgs::default(),
             resume: false,
             map_only: false,
@@ -90,8 +79,9 @@ impl EstimatorArgs {
     }
 
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.tick_ms > 0.0) || !(self.sensing_range > 0.0) || !(0.0..=1.0).contains(&self.load) {
-            return Err("--tick-ms and --sensing-range must be > 0, --load within [0, 1]".into());
+        self.process.timing().map_err(|e| e.to_string())?;
+        if !(self.sensing_range > 0.0) || !(0.0..=1.0).contains(&self.load) {
+            return Err("--sensing-range must be > 0, --load within [0, 1]".into());
         }
         if !(self.process_noise >= 0.0) || !(self.measurement_noise >= 0.0) || !(self.startup_timeout_s > 0.0) {
             return Err("--process-noise and --measurement-noise must be >= 0, --startup-timeout-s > 0".into());
@@ -108,21 +98,10 @@ pub struct ControllerArgs {
     /// The scenario (TOML): the agent's model for the hold.
     #[arg(long)]
     pub scenario: PathBuf,
-    /// iceoryx2 prefix of the run.
-    #[arg(long)]
-    pub prefix: String,
-    /// Wall time per tick [ms].
-    #[arg(long)]
-    pub tick_ms: f64,
-    /// A state's command is due this fraction of a tick after the state's timestamp.
-    #[arg(long, default_value_t = 0.8)]
-    pub deadline_fraction: f64,
-    /// JSON report written at exit (its flight log beside it, as it goes).
-    #[arg(long)]
-    pub report: Option<PathBuf>,
-    /// SCHED_FIFO priority of the IPC thread (0: SCHED_OTHER).
-    #[arg(long, default_value_t = IPC_PRIORITY)]
-    pub rt_priority: i32,
+    /// The run's prefix and timing, the report, the priority.
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub process: ProcessFlags,
     #[command(flatten)]
     #[serde(flatten)]
     pub wake: WakeArgs,
@@ -135,16 +114,7 @@ impl ProcessArgs for ControllerArgs {}
 
 impl ControllerArgs {
     pub fn new(scenario: PathBuf, prefix: &str, tick_ms: f64) -> Self {
-        ControllerArgs {
-            scenario,
-            prefix: prefix.into(),
-            tick_ms,
-            deadline_fraction: 0.8,
-            report: None,
-            rt_priority: IPC_PRIORITY,
-            wake: WakeArgs::default(),
-            resume: false,
-        }
+        ControllerArgs { scenario, process: ProcessFlags::new(prefix, tick_ms), wake: WakeArgs::default(), resume: false }
     }
 }
 
@@ -163,11 +133,12 @@ mod tests {
         a.process_noise = 0.2;
         a.measurement_noise = 0.5;
         a.sensing_range = 60.0;
-        a.report = Some("r.json".into());
+        a.process.report = Some("r.json".into());
+        a.process.deadline_fraction = 0.5;
         a.wait_subscribers = 3;
         a.startup_timeout_s = 5.0;
         a.max_ticks = Some(40);
-        a.rt_priority = 0;
+        a.process.rt_priority = 0;
         a.wake = WakeArgs { wake: WakeKind::SpinThenBlock, spin_us: 90 };
         a.resume = true;
         a.map_only = true;
@@ -178,9 +149,9 @@ mod tests {
     fn every_controller_flag_survives_the_round_trip() {
         let mut a = ControllerArgs::new("s.toml".into(), "p_", 100.0);
         round_trip(&a);
-        a.deadline_fraction = 0.6;
-        a.report = Some("c.json".into());
-        a.rt_priority = 5;
+        a.process.deadline_fraction = 0.6;
+        a.process.report = Some("c.json".into());
+        a.process.rt_priority = 5;
         a.wake = WakeArgs { wake: WakeKind::SpinThenBlock, spin_us: 300 };
         a.resume = true;
         round_trip(&a);

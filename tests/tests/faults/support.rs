@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use app::cli::NodeArgs;
 use interfaces::services;
-use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs};
+use runtime::cli::{ControllerArgs, EstimatorArgs, ProcessArgs, ProcessFlags};
 use serde_json::Value;
 use tests::{bin_dir, repo_root};
 
@@ -62,19 +62,15 @@ impl Run {
     /// its report file name, `extra` more flags.
     pub(crate) fn start(&mut self, what: &str, report: &str, extra: &[&str]) {
         // The command line from the process's typed arguments, as the launcher writes it.
-        let (scenario, tick, report) = (PathBuf::from(SCENARIO), self.tick_ms as f64, Some(self.path(report)));
+        let scenario = PathBuf::from(SCENARIO);
+        let process =
+            ProcessFlags { rt_priority: 0, report: Some(self.path(report)), ..ProcessFlags::new(&self.prefix, self.tick_ms as f64) };
         let (program, argv) = match what {
-            "planner" => {
-                (bin_dir().join("planner"), NodeArgs { rt_priority: 0, report, ..NodeArgs::new(scenario, &self.prefix, tick) }.to_argv())
+            "planner" => (bin_dir().join("planner"), NodeArgs { process, ..NodeArgs::new(scenario, "", 0.0) }.to_argv()),
+            "controller" => {
+                (bin_dir().join("controller_stub"), ControllerArgs { process, ..ControllerArgs::new(scenario, "", 0.0) }.to_argv())
             }
-            "controller" => (
-                bin_dir().join("controller_stub"),
-                ControllerArgs { rt_priority: 0, report, ..ControllerArgs::new(scenario, &self.prefix, tick) }.to_argv(),
-            ),
-            "estimator" => (
-                bin_dir().join("estimator_stub"),
-                EstimatorArgs { rt_priority: 0, report, ..EstimatorArgs::new(scenario, &self.prefix, tick) }.to_argv(),
-            ),
+            "estimator" => (bin_dir().join("estimator_stub"), EstimatorArgs { process, ..EstimatorArgs::new(scenario, "", 0.0) }.to_argv()),
             other => panic!("unknown process {other}"),
         };
         let log = std::fs::OpenOptions::new().create(true).append(true).open(self.path("processes.log")).expect("log file");

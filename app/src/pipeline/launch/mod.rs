@@ -177,9 +177,12 @@ impl Options {
                 )))
             }
         };
-        let (deadline_fraction, load) = (a.deadline_fraction, a.load);
-        if !(tick_ms >= 1.0 && deadline_fraction > 0.0 && deadline_fraction < 1.0 && (0.0..=1.0).contains(&load)) {
-            return Err(LaunchError::Input("--tick-ms must be >= 1, --deadline-fraction within (0, 1), --load within [0, 1]".into()));
+        // The processes' rule (each of them checks it again), and the launcher's own floor of 1 ms.
+        let deadline_fraction =
+            runtime::Timing::checked(tick_ms, a.deadline_fraction).map_err(|e| LaunchError::Input(e.to_string()))?.deadline_fraction;
+        let load = a.load;
+        if !(tick_ms >= 1.0 && (0.0..=1.0).contains(&load)) {
+            return Err(LaunchError::Input("--tick-ms must be >= 1, --load within [0, 1]".into()));
         }
         if !(0.0..=1.0).contains(&a.mock_loss) || !(a.mock_delay_ms >= 0.0) || !(a.mock_jitter_ms >= 0.0) || !(a.planner_loss_s > 0.0) {
             return Err(LaunchError::Input(

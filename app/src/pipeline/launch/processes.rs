@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use runtime::cli::{BridgeArgs, ControllerArgs, EstimatorArgs, MockPx4Args};
+use runtime::cli::{BridgeArgs, ControllerArgs, EstimatorArgs, MockPx4Args, ProcessFlags};
 use runtime::process::ProcessSpec;
 
 use super::Options;
@@ -70,13 +70,18 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
     let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
     let bin_dir = exe.parent().ok_or("no binary directory")?.to_path_buf();
     let scenario = opt.scenario_path.clone();
-    let node = NodeArgs {
+    // Every process gets the run's flags; only the report differs.
+    let run = ProcessFlags {
         deadline_fraction: opt.deadline_fraction,
-        report: Some(files.planner.clone()),
+        rt_priority: opt.rt_priority,
+        ..ProcessFlags::new(&opt.prefix, opt.tick_ms)
+    };
+    let reporting = |report: &std::path::Path| ProcessFlags { report: Some(report.to_path_buf()), ..run.clone() };
+    let node = NodeArgs {
+        process: reporting(&files.planner),
         checkpoint: Some(files.checkpoint.clone()),
         solver_cpus,
         solve_delay_ms: opt.solve_delay_ms,
-        rt_priority: opt.rt_priority,
         inject_solver_failure: opt.inject_solver_failure,
         inject_solver_panic: opt.inject_solver_panic,
         plan: opt.plan_flags.clone(),
@@ -98,17 +103,14 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
     match opt.vehicle {
         Vehicle::Stub => {
             let controller = ControllerArgs {
-                deadline_fraction: opt.deadline_fraction,
-                report: Some(files.controller.clone()),
-                rt_priority: opt.rt_priority,
+                process: reporting(&files.controller),
                 resume: true,
                 ..ControllerArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
             };
             let mut estimator = EstimatorArgs {
                 load: opt.load,
                 sensing_range,
-                report: Some(files.estimator.clone()),
-                rt_priority: opt.rt_priority,
+                process: reporting(&files.estimator),
                 resume: true,
                 // The planner, the controller and the launcher's recorder: no state is lost.
                 wait_subscribers: 3,
@@ -126,8 +128,7 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
             let mapper = EstimatorArgs {
                 map_only: true,
                 sensing_range,
-                report: Some(files.mapper.clone()),
-                rt_priority: 0,
+                process: ProcessFlags { rt_priority: 0, ..reporting(&files.mapper) },
                 ..EstimatorArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
             };
             specs.push(ProcessSpec::new("mapper", bin_dir.join("estimator_stub"), &mapper));
@@ -136,9 +137,7 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
             let b = &scn.bounds;
             let mut bridge = BridgeArgs {
                 mavlink: port.map_or(opt.mavlink.clone(), |p| format!("udpin:127.0.0.1:{p}")),
-                prefix: opt.prefix.clone(),
-                tick_ms: opt.tick_ms,
-                deadline_fraction: opt.deadline_fraction,
+                process: reporting(&files.bridge),
                 origin: Some(origin),
                 start: Some(scn.agent.start),
                 start_tolerance_m: opt.start_tolerance_m,
@@ -148,8 +147,6 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 handback_timeout_s: super::BRIDGE_HANDBACK_TIMEOUT_S,
                 planner_loss_s: opt.planner_loss_s,
                 arm: opt.arm,
-                rt_priority: opt.rt_priority,
-                report: Some(files.bridge.clone()),
                 ..BridgeArgs::default()
             };
             if !opt.takeover_from.is_empty() {

@@ -46,9 +46,9 @@ fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> NodeError {
 /// `planner node ...`: the planner process, until SIGTERM or the end of its input.
 pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     let scenario = Scenario::load(&a.scenario)?;
-    let prefix = &a.prefix;
-    let timing = Timing::checked(a.tick_ms, a.deadline_fraction)?;
-    let report_path = a.report.clone();
+    let prefix = &a.process.prefix;
+    let timing = a.process.timing()?;
+    let report_path = a.process.report.clone();
     let mut settings = NodeSettings::new(timing, &scenario);
     settings.await_vehicle_limits = a.await_vehicle_limits;
     settings.vehicle_limit_fraction = a.vehicle_limit_fraction;
@@ -102,7 +102,7 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
         );
     }
     // After spawning the solver thread: it must not inherit the real-time policy.
-    runtime::realtime::apply(runtime::realtime::Role::Planner, a.rt_priority);
+    runtime::realtime::apply(runtime::realtime::Role::Planner, a.process.rt_priority);
 
     let waitset = services::waitset()?;
     let _g1 = state_in.attach(&waitset)?;
