@@ -24,7 +24,7 @@ pub mod validate;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Bumped whenever the layout of any sample changes; receivers reject other versions.
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 /// Objects of interest a [`MapSample`] can carry.
 pub const MAX_OBJECTS: usize = 32;
 /// Obstacles a [`MapSample`] can carry.
@@ -385,6 +385,66 @@ pub struct VehicleLimitsSample {
     pub horizontal_accel_max_mps2: f64,
 }
 
+/// One face of one object: how far the planner's search of it has come.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+pub struct FaceCoverage {
+    /// The smallest box holding every search cuboid of this face [m, ENU]; all zero when the face
+    /// has none (`total == 0`).
+    pub cuboids: WireBox,
+    /// Search cuboids of this face visited so far (the planner's `V(n)`), `<= total`.
+    pub visited: u32,
+    /// Search cuboids of this face on the planner's map.
+    pub total: u32,
+}
+
+/// The planner's search progress per face of every object, published by the planner node when it
+/// changes (a cuboid visited, a new map) and at least once a second. It is what an operator's
+/// ground station shows as coverage; nothing on board reads it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+pub struct CoverageSample {
+    /// Must equal [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// Entries of `faces` in use (the map's objects), `<= MAX_OBJECTS`.
+    pub object_count: u32,
+    /// Strictly increasing per planner run.
+    pub sequence: u64,
+    /// `CLOCK_MONOTONIC` time at publication [ns].
+    pub monotonic_ns: u64,
+    /// `version` of the [`MapSample`] the cuboids come from (0: none yet).
+    pub map_version: u32,
+    /// Cuboids visited over all faces (the sum of `visited`).
+    pub cuboids_visited: u32,
+    /// Cuboids on the map (the sum of `total`).
+    pub cuboids_total: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+    /// The camera's field of view `varphi` [deg], within (0, 180): the footprint on a surface at
+    /// distance `d` is a square of side `2 d tan(varphi / 2)`.
+    pub camera_fov_deg: f64,
+    /// Per object (index as in the map) and face (wire order, [`FACE_NAMES`]); entries past
+    /// `object_count` are ignored.
+    pub faces: [[FaceCoverage; 6]; MAX_OBJECTS],
+}
+
+impl Default for CoverageSample {
+    fn default() -> Self {
+        Self {
+            layout_version: LAYOUT_VERSION,
+            object_count: 0,
+            sequence: 0,
+            monotonic_ns: 0,
+            map_version: 0,
+            cuboids_visited: 0,
+            cuboids_total: 0,
+            reserved: 0,
+            camera_fov_deg: 60.0,
+            faces: [[FaceCoverage::default(); 6]; MAX_OBJECTS],
+        }
+    }
+}
+
 // Compile-time size checks: a layout change must bump LAYOUT_VERSION and these numbers together.
 const _: () = assert!(core::mem::size_of::<WireBox>() == 48);
 const _: () = assert!(core::mem::size_of::<StateSample>() == 88);
@@ -393,6 +453,8 @@ const _: () = assert!(core::mem::size_of::<MapSample>() == 24 + 64 * MAX_OBJECTS
 const _: () = assert!(core::mem::size_of::<CommandSample>() == 16 + 40 + 24 + 2 * 24 * MAX_HORIZON + 16 + 24);
 const _: () = assert!(core::mem::size_of::<ActuationSample>() == 8 + 32 + 24 + 8);
 const _: () = assert!(core::mem::size_of::<VehicleLimitsSample>() == 24 + 40);
+const _: () = assert!(core::mem::size_of::<FaceCoverage>() == 48 + 8);
+const _: () = assert!(core::mem::size_of::<CoverageSample>() == 48 + 56 * 6 * MAX_OBJECTS);
 const _: () = assert!(MAX_OBJECTS >= 32 && MAX_OBSTACLES >= 64);
 
 impl Phase {

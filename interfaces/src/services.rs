@@ -12,6 +12,7 @@
 //! | `sar/command` | [`CommandSample`] | planner | controller, launcher (monitor) |
 //! | `sar/actuation` | [`ActuationSample`] | controller | estimator |
 //! | `sar/vehicle_limits` | [`VehicleLimitsSample`] | PX4 bridge (once, before takeover) | planner |
+//! | `sar/coverage` | [`CoverageSample`] | planner | the off-board link (`sar_link`) |
 //!
 //! Every file iceoryx2 creates for a run starts with that run's prefix ([`config`]): runs (and
 //! tests) with different prefixes never see each other, and [`leftover_files`] finds what a run
@@ -28,13 +29,14 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
-use crate::{ActuationSample, CommandSample, MapSample, StateSample, VehicleLimitsSample};
+use crate::{ActuationSample, CommandSample, CoverageSample, MapSample, StateSample, VehicleLimitsSample};
 
 pub const STATE: &str = "sar/state";
 pub const MAP: &str = "sar/map";
 pub const COMMAND: &str = "sar/command";
 pub const ACTUATION: &str = "sar/actuation";
 pub const VEHICLE_LIMITS: &str = "sar/vehicle_limits";
+pub const COVERAGE: &str = "sar/coverage";
 
 /// The one set of QoS settings every service is built with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,7 +57,9 @@ pub const QOS: Qos = Qos {
     history_size: 1,
     subscriber_max_buffer_size: 16,
     max_publishers: 2,
-    max_subscribers: 4,
+    // sar/state has up to four readers (planner, controller or map stand-in, launcher, off-board
+    // link); a restarted reader holds a second port until its dead node is cleaned up.
+    max_subscribers: 6,
     max_nodes: 8,
     max_notifiers: 4,
     max_listeners: 4,
@@ -163,6 +167,9 @@ pub fn actuation(node: &Node<ipc::Service>) -> Result<Topic<ActuationSample>, Se
 }
 pub fn vehicle_limits(node: &Node<ipc::Service>) -> Result<Topic<VehicleLimitsSample>, ServiceError> {
     open(node, VEHICLE_LIMITS)
+}
+pub fn coverage(node: &Node<ipc::Service>) -> Result<Topic<CoverageSample>, ServiceError> {
+    open(node, COVERAGE)
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Topic<T> {

@@ -6,8 +6,8 @@
 //! [`RejectCounters`] and log them (rate-limited by [`RejectCounters::record`]).
 
 use crate::{
-    ActuationSample, ActuationSource, CommandSample, FallbackCause, LimitsSource, MapSample, Phase, PlannerStatus, StateSample,
-    VehicleLimitsSample, WireBox, LAYOUT_VERSION, MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
+    ActuationSample, ActuationSource, CommandSample, CoverageSample, FallbackCause, LimitsSource, MapSample, Phase, PlannerStatus,
+    StateSample, VehicleLimitsSample, WireBox, LAYOUT_VERSION, MAX_HORIZON, MAX_OBJECTS, MAX_OBSTACLES,
 };
 
 /// Why a sample was rejected.
@@ -284,6 +284,40 @@ pub fn validate_limits(l: &VehicleLimitsSample, now_ns: u64) -> Result<(), Rejec
     Ok(())
 }
 
+/// Counts within capacity, `visited <= total` per face and the sums matching the totals, a valid box
+/// for every face with cuboids (all zero for one without), a field of view within (0, 180) deg.
+pub fn validate_coverage(c: &CoverageSample, now_ns: u64) -> Result<(), RejectReason> {
+    check_version(c.layout_version)?;
+    if c.object_count as usize > MAX_OBJECTS {
+        return Err(RejectReason::Capacity);
+    }
+    if c.reserved != 0 {
+        return Err(RejectReason::UnknownEnum);
+    }
+    check_time(c.monotonic_ns, now_ns)?;
+    finite(&[c.camera_fov_deg])?;
+    if !(c.camera_fov_deg > 0.0 && c.camera_fov_deg < 180.0) {
+        return Err(RejectReason::OutOfRange);
+    }
+    let (mut visited, mut total) = (0u64, 0u64);
+    for face in c.faces[..c.object_count as usize].iter().flatten() {
+        if face.visited > face.total {
+            return Err(RejectReason::OutOfRange);
+        }
+        if face.total > 0 {
+            validate_box(&face.cuboids)?;
+        } else if face.cuboids != WireBox::default() || face.visited != 0 {
+            return Err(RejectReason::OutOfRange);
+        }
+        visited += u64::from(face.visited);
+        total += u64::from(face.total);
+    }
+    if visited != u64::from(c.cuboids_visited) || total != u64::from(c.cuboids_total) {
+        return Err(RejectReason::OutOfRange);
+    }
+    Ok(())
+}
+
 /// Rejects a `sequence` that does not increase (a duplicated or replayed sample).
 ///
 /// [`SequenceCheck::accept_stamped`] also recognises a *restarted* publisher (a process killed and
@@ -451,5 +485,46 @@ mod tests {
         assert_eq!(counters.count(RejectReason::NonFinite), 2);
         assert_eq!(counters.total(), 3);
         assert_eq!(counters.nonzero().count(), 2);
+    }
+
+    fn coverage() -> CoverageSample {
+        let mut c = CoverageSample { object_count: 1, sequence: 1, monotonic_ns: NOW, map_version: 1, ..Default::default() };
+        c.faces[0][1] = crate::FaceCoverage { cuboids: WireBox { min: [1.0; 3], max: [2.0; 3] }, visited: 2, total: 5 };
+        c.faces[0][3] = crate::FaceCoverage { cuboids: WireBox { min: [3.0; 3], max: [4.0; 3] }, visited: 0, total: 4 };
+        (c.cuboids_visited, c.cuboids_total) = (2, 9);
+        c
+    }
+
+    #[test]
+    fn coverage_counts_boxes_and_the_field_of_view_are_checked() {
+        assert_eq!(validate_coverage(&coverage(), NOW), Ok(()));
+        let mut c = coverage();
+        c.faces[0][1].visited = 6;
+        c.cuboids_visited = 6;
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::OutOfRange), "visited above total");
+        let mut c = coverage();
+        c.cuboids_total = 10;
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::OutOfRange), "sum differs");
+        let mut c = coverage();
+        c.faces[0][3].cuboids.max[2] = f64::NAN;
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::NonFinite));
+        let mut c = coverage();
+        c.faces[0][3].cuboids.max[2] = 0.0;
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::EmptyBox));
+        let mut c = coverage();
+        c.faces[0][0].cuboids.max = [1.0; 3];
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::OutOfRange), "a box on a face without cuboids");
+        let mut c = coverage();
+        c.object_count = MAX_OBJECTS as u32 + 1;
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::Capacity));
+        let mut c = coverage();
+        c.camera_fov_deg = 180.0;
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::OutOfRange));
+        // Past object_count nothing is read.
+        let mut c = coverage();
+        c.faces[5][0].visited = 99;
+        assert_eq!(validate_coverage(&c, NOW), Ok(()));
+        let c = CoverageSample { layout_version: 4, ..coverage() };
+        assert_eq!(validate_coverage(&c, NOW), Err(RejectReason::LayoutVersion));
     }
 }

@@ -34,6 +34,9 @@ pub enum Command {
     Launch(LaunchArgs),
     /// The planner process of the pipeline (started by `launch`).
     Node(NodeArgs),
+    /// The ground station (`sar_station`): the live 3D view of every vehicle's link in the
+    /// browser; every argument is passed on (`planner station --help` shows them).
+    Station(StationArgs),
     /// Benchmarks: p2, p1, ipc, soak.
     Bench(crate::bench::cli::BenchArgs),
     /// A random scenario (objects, obstacles, optionally an assessment) as TOML.
@@ -177,6 +180,14 @@ impl PlanFlags {
         o.validate()?;
         Ok(o)
     }
+}
+
+/// `planner station ...`: the arguments of `sar_station`.
+#[derive(clap::Args, Clone, Debug, PartialEq)]
+#[command(disable_help_flag = true)]
+pub struct StationArgs {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    pub args: Vec<String>,
 }
 
 /// `planner simulate SCENARIO.toml`.
@@ -380,6 +391,14 @@ pub struct LaunchArgs {
     /// What the supervisor does when a child fails.
     #[arg(long, value_enum, default_value_t = Restart::OnFailure)]
     pub restart: Restart,
+    /// The off-board link: `zenoh` (built-in loopback configuration) or `zenoh:CONFIG` (a Zenoh
+    /// JSON5 file, e.g. config/zenoh/vehicle.json5). `sar_link` then runs beside the vehicle's
+    /// processes under the same supervisor and publishes to a ground station (docs/station.md).
+    #[arg(long, value_name = "zenoh[:CONFIG]")]
+    pub link: Option<String>,
+    /// The vehicle's id on the link: its keys are `sar/<id>/...`.
+    #[arg(long, default_value = "uav1")]
+    pub link_vehicle: String,
     /// `--vehicle mavlink`: the autopilot's MAVLink address (udpin:HOST:PORT, serial:DEVICE:BAUD, ...).
     #[arg(long, default_value = "udpin:0.0.0.0:14540")]
     pub mavlink: String,

@@ -21,7 +21,18 @@ pub fn main(cli: PlannerCli) -> ExitCode {
         }),
         Command::Launch(a) => exit("launch", crate::pipeline::launch::run(a).map(|_| ()), crate::pipeline::launch::LaunchError::exit_code),
         Command::Node(a) => exit("planner", crate::pipeline::planner_node::run(&a), |_| ExitCode::FAILURE),
+        Command::Station(a) => exit("station", exec_station(&a.args), |_| ExitCode::FAILURE),
     }
+}
+
+/// Replaces this process with `sar_station` from the planner's own directory (the planner links
+/// neither Zenoh nor the viewer).
+fn exec_station(args: &[String]) -> Result<(), String> {
+    use std::os::unix::process::CommandExt as _;
+    let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
+    let station = exe.with_file_name("sar_station");
+    let e = std::process::Command::new(&station).args(args).exec();
+    Err(format!("cannot start {}: {e} (cargo build --release -p station)", station.display()))
 }
 
 fn exit<E: std::fmt::Display>(what: &str, result: Result<(), E>, code: impl Fn(&E) -> ExitCode) -> ExitCode {

@@ -138,3 +138,34 @@ fn an_added_edge_that_the_picture_does_not_allow_is_refused() {
     assert!(found.iter().any(|f| f == "px4_bridge depends on planner, which docs/architecture.md does not allow"), "{found:?}");
     assert!(found.iter().any(|f| f == "px4_bridge reaches highs-sys (marked `no HiGHS`)"), "{found:?}");
 }
+
+/// The crates a member reaches through its normal dependencies, by name.
+fn reached(graph: &Graph, name: &str) -> BTreeSet<String> {
+    let start = graph.iter().find(|(_, (n, _))| n == name).map(|(id, _)| id.clone()).unwrap_or_else(|| panic!("{name} not in the graph"));
+    let (mut stack, mut seen) = (vec![start], BTreeSet::new());
+    while let Some(id) = stack.pop() {
+        if seen.insert(id.clone()) {
+            stack.extend(graph[&id].1.iter().cloned());
+        }
+    }
+    seen.iter().map(|id| graph[id].0.clone()).collect()
+}
+
+/// The vehicle's own processes link neither the network engine nor the viewer: only the link
+/// (Zenoh) and the station (Zenoh and rerun) do, so a vehicle built without `--link` carries
+/// neither, and a viewer's dependency can never phone home from the vehicle.
+#[test]
+fn only_the_link_and_the_station_link_zenoh_and_only_the_station_links_rerun() {
+    let (graph, _) = metadata();
+    for on_board in ["interfaces", "world", "runtime", "planner", "estimator_stub", "controller_stub", "px4_bridge", "mock_px4"] {
+        let r = reached(&graph, on_board);
+        assert!(!r.contains("zenoh") && !r.contains("rerun"), "{on_board} reaches zenoh or rerun");
+    }
+    let link = reached(&graph, "link");
+    assert!(link.contains("zenoh") && !link.contains("rerun"), "the link: zenoh, and no viewer");
+    assert!(reached(&graph, "station").contains("rerun"));
+    // No dependency carries rerun's analytics (it phones home), whatever the features.
+    for name in ["link", "station"] {
+        assert!(!reached(&graph, name).contains("re_analytics"), "{name} reaches re_analytics");
+    }
+}

@@ -10,6 +10,7 @@
 //! - [`safety`] and [`fallback`]: the one safety check and the one fallback.
 //! - [`visits`]: `V(n)`, owned by the core; [`credit`]: what earns it (a position in the cuboid, or its cell imaged).
 //! - [`estimate`]: the filtered position and the margins against its error.
+//! - [`progress`]: the search progress per face, for the ground station.
 //! - [`summary`]: the mission summary (coverage, clearance and first contact, status, reasons).
 //! - [`reveal`]: the mapping stand-in that reveals the ground truth within sensing range.
 //! - [`map`]: wire maps to and from the scenario's boxes.
@@ -20,6 +21,7 @@ pub mod estimate;
 pub mod fallback;
 pub mod jobs;
 pub mod options;
+pub mod progress;
 pub mod safety;
 pub mod summary;
 pub mod visits;

@@ -7,9 +7,11 @@
 //! comma-separated value (`--origin 1,2,3`), a list of strings is the flag repeated. Each struct's
 //! round trip (`parse(to_argv(x)) == x`) is tested with every field away from its default.
 
+mod link;
 mod px4;
 mod stubs;
 
+pub use link::{valid_vehicle_id, LinkArgs};
 pub use px4::{parse_assumed_limits, BridgeArgs, MockPx4Args};
 pub use stubs::{ControllerArgs, EstimatorArgs};
 

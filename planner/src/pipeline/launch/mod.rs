@@ -152,6 +152,22 @@ pub(crate) struct Options {
     pub plan_flags: PlanFlags,
     pub planner: PlannerOptions,
     pub restart: RestartPolicy,
+    /// `--link`: the off-board link's Zenoh configuration (`None` inside: the built-in one).
+    pub link: Option<Option<PathBuf>>,
+    pub link_vehicle: String,
+}
+
+/// `--link zenoh` or `--link zenoh:CONFIG` (an existing file).
+fn parse_link(flag: Option<&str>) -> Result<Option<Option<PathBuf>>, LaunchError> {
+    match flag {
+        None => Ok(None),
+        Some("zenoh") => Ok(Some(None)),
+        Some(s) => match s.strip_prefix("zenoh:") {
+            Some(p) if std::path::Path::new(p).is_file() => Ok(Some(Some(PathBuf::from(p)))),
+            Some(p) => Err(LaunchError::Input(format!("--link {s}: {p:?} is not a file (a Zenoh JSON5 configuration)"))),
+            None => Err(LaunchError::Input(format!("--link {s}: expected zenoh or zenoh:CONFIG"))),
+        },
+    }
 }
 
 impl Options {
@@ -196,6 +212,13 @@ impl Options {
         // not commit beyond the same range. A map whole from the start has nothing to keep within.
         plan_flags.sensing_range = if scn.assessment.is_some() { Some(a.plan.sensing_range.unwrap_or(100.0)) } else { None };
         let planner = plan_flags.options()?;
+        let link = parse_link(a.link.as_deref())?;
+        if !runtime::cli::valid_vehicle_id(&a.link_vehicle) {
+            return Err(LaunchError::Input(format!(
+                "--link-vehicle {:?}: expected 1 to 32 ASCII letters, digits, '_' or '-'",
+                a.link_vehicle
+            )));
+        }
         Ok(Options {
             scenario_path: a.scenario,
             vehicle: a.vehicle,
@@ -237,6 +260,8 @@ impl Options {
                 Restart::OnFailure => RestartPolicy::on_failure(),
                 Restart::Never => RestartPolicy::Never,
             },
+            link,
+            link_vehicle: a.link_vehicle,
         })
     }
 }
@@ -407,6 +432,11 @@ fn launch(opt: &Options, scn: &Scenario) -> Result<LaunchSummary, String> {
             match event {
                 ProcessEvent::Restarting { name, status } => eprintln!("[launch] {name} failed ({status}): restarting it"),
                 ProcessEvent::Restarted { name } => eprintln!("[launch] {name} restarted"),
+                // The vehicle flies without its off-board link: losing it for good is reported, not
+                // an end of the mission.
+                ProcessEvent::Exited { name, status } if name == "link" => {
+                    eprintln!("[launch] the off-board link exited ({status}) and is not restarted: flying on without it")
+                }
                 ProcessEvent::Exited { name, status } => abort_reason = Some(format!("{name} exited early ({status})")),
             }
         }

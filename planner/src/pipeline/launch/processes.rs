@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use runtime::cli::{BridgeArgs, ControllerArgs, EstimatorArgs, MockPx4Args};
+use runtime::cli::{BridgeArgs, ControllerArgs, EstimatorArgs, LinkArgs, MockPx4Args};
 use runtime::process::ProcessSpec;
 
 use super::Options;
@@ -70,6 +70,14 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
     let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
     let bin_dir = exe.parent().ok_or("no binary directory")?.to_path_buf();
     let scenario = opt.scenario_path.clone();
+    // The off-board link runs off the IPC core, beside the solver, at normal priority.
+    let link = opt.link.as_ref().map(|config| LinkArgs {
+        vehicle: opt.link_vehicle.clone(),
+        zenoh_config: config.clone(),
+        cpus: Some(solver_cpus.clone()).filter(|c| !c.is_empty()),
+        report: Some(files.planner.with_file_name("link_report.json")),
+        ..LinkArgs::new(&opt.prefix)
+    });
     let node = NodeArgs {
         deadline_fraction: opt.deadline_fraction,
         report: Some(files.planner.clone()),
@@ -110,8 +118,9 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 report: Some(files.estimator.clone()),
                 rt_priority: opt.rt_priority,
                 resume: true,
-                // The planner, the controller and the launcher's recorder: no state is lost.
-                wait_subscribers: 3,
+                // The planner, the controller and the launcher's recorder (and the link): no state
+                // is lost.
+                wait_subscribers: 3 + usize::from(link.is_some()),
                 ..EstimatorArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
             };
             if let Some(s) = opt.seed {
@@ -191,6 +200,9 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 });
             }
         }
+    }
+    if let Some(link) = &link {
+        specs.push(ProcessSpec::new("link", bin_dir.join("sar_link"), link));
     }
     Ok(specs)
 }

@@ -34,6 +34,38 @@ pub enum NodeError {
     Solver(String),
 }
 
+/// Publishes the search progress when it changes, and once a second so that a reader that joins
+/// late (the off-board link, restarted) has it without waiting for the next visit.
+struct CoveragePublisher {
+    fov_deg: f64,
+    sequence: u64,
+    last: Option<(u32, usize, u64)>,
+}
+
+impl CoveragePublisher {
+    const PERIOD_NS: u64 = 1_000_000_000;
+
+    fn new(fov_deg: f64) -> Self {
+        CoveragePublisher { fov_deg, sequence: 0, last: None }
+    }
+
+    fn maybe_send(&mut self, tx: &services::Sender<interfaces::CoverageSample>, mission: &crate::mission::MissionCore, now: u64) {
+        let key = (mission.map_version(), mission.visits().count());
+        if let Some((version, count, at)) = self.last {
+            if (version, count) == key && now < at + Self::PERIOD_NS {
+                return;
+            }
+        }
+        self.sequence += 1;
+        let mut c = crate::mission::progress::coverage_sample(mission.visits(), key.0, self.fov_deg);
+        (c.sequence, c.monotonic_ns) = (self.sequence, now);
+        tx.update_connections();
+        // Nothing on board reads it: a failed send is not worth stopping the planner for.
+        let _ = tx.send(&c);
+        self.last = Some((key.0, key.1, now));
+    }
+}
+
 fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> NodeError {
     let what = what.into();
     |source| NodeError::Io { what, source }
@@ -70,6 +102,8 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
     // History 1: the driver's one sample reaches this subscriber even when published before it.
     let limits_rx = limits_topic.receiver()?;
     let command_tx = command_topic.sender()?;
+    let coverage_tx = services::coverage(&node)?.sender()?;
+    let mut coverage = CoveragePublisher::new(scenario.camera.fov_deg);
     let state_rx = state_topic.receiver()?;
 
     let (job_tx, job_rx) = unbounded();
@@ -211,6 +245,7 @@ pub fn run(a: &NodeArgs) -> Result<(), NodeError> {
             }
         })?;
         publish(&mut planner);
+        coverage.maybe_send(&coverage_tx, planner.mission(), monotonic_ns());
         if let Some(e) = publish_error {
             eprintln!("[planner] {e}");
         }
