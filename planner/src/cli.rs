@@ -399,6 +399,9 @@ pub struct LaunchArgs {
     /// The vehicle's id on the link: its keys are `sar/<id>/...`.
     #[arg(long, default_value = "uav1")]
     pub link_vehicle: String,
+    /// The station's endpoint for the link, replacing its configuration's (tcp/HOST:PORT).
+    #[arg(long)]
+    pub link_connect: Option<String>,
     /// `--vehicle mavlink`: the autopilot's MAVLink address (udpin:HOST:PORT, serial:DEVICE:BAUD, ...).
     #[arg(long, default_value = "udpin:0.0.0.0:14540")]
     pub mavlink: String,

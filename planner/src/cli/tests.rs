@@ -76,6 +76,7 @@ fn the_launch_command_line_round_trips_with_every_flag_set() {
         restart: Restart::Never,
         link: Some("zenoh:config/zenoh/vehicle.json5".into()),
         link_vehicle: "uav2".into(),
+        link_connect: Some("tcp/127.0.0.1:7001".into()),
         mavlink: "udpin:127.0.0.1:14999".into(),
         origin: Some([-60.0, 230.0, 0.0]),
         arm: true,

@@ -155,6 +155,7 @@ pub(crate) struct Options {
     /// `--link`: the off-board link's Zenoh configuration (`None` inside: the built-in one).
     pub link: Option<Option<PathBuf>>,
     pub link_vehicle: String,
+    pub link_connect: Option<String>,
 }
 
 /// `--link zenoh` or `--link zenoh:CONFIG` (an existing file).
@@ -262,6 +263,7 @@ impl Options {
             },
             link,
             link_vehicle: a.link_vehicle,
+            link_connect: a.link_connect,
         })
     }
 }

@@ -74,6 +74,7 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
     let link = opt.link.as_ref().map(|config| LinkArgs {
         vehicle: opt.link_vehicle.clone(),
         zenoh_config: config.clone(),
+        connect: opt.link_connect.clone(),
         cpus: Some(solver_cpus.clone()).filter(|c| !c.is_empty()),
         report: Some(files.planner.with_file_name("link_report.json")),
         ..LinkArgs::new(&opt.prefix)
