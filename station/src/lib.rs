@@ -9,9 +9,11 @@
 //! - [`settings`]: the command line and the checked settings.
 //! - [`footprint`]: the camera footprint on the face being imaged (the paper's camera model).
 //! - [`view`]: what is drawn for each vehicle.
+//! - [`viewer_assets`]: the web viewer's files with a page that reaches only the station.
 //! - [`process`]: the `sar_station` process.
 
 pub mod footprint;
 pub mod process;
 pub mod settings;
 pub mod view;
+pub mod viewer_assets;

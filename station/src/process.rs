@@ -161,14 +161,21 @@ pub fn run(args: StationArgs) -> Result<(), StationError> {
         sinks.push(Box::new(file));
     }
     let rec = rerun::RecordingStreamBuilder::new("sar_station").set_sinks(sinks).map_err(|e| StationError::Viewer(e.to_string()))?;
-    let _web = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
+    let archive = std::env::temp_dir().join(format!("sar-station-viewer-{}.zip", std::process::id()));
+    crate::viewer_assets::write_archive(&archive, &format!("http://{}:{}", a.bind, a.grpc_port))
+        .map_err(|e| StationError::Viewer(e.to_string()))?;
+    let web = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
         bind_ip: a.bind.clone(),
-        web_port: rerun::web_viewer::WebViewerServerPort(a.web_port),
+        web_port: a.web_port.into(),
         connect_to: vec![format!("rerun+http://{}:{}/proxy", a.bind, a.grpc_port)],
         open_browser: false,
+        assets_archive_path: Some(archive.clone()),
         ..Default::default()
     })
-    .map_err(|e| StationError::Viewer(e.to_string()))?;
+    .map_err(|e| StationError::Viewer(e.to_string()));
+    // The server has read the archive.
+    let _ = std::fs::remove_file(&archive);
+    let _web = web?;
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(|e| StationError::Viewer(e.to_string()))?;
 
     let config = zenoh_config::load(Role::Station, a.zenoh_config.as_deref(), a.listen.as_deref())?;

@@ -18,13 +18,23 @@ const browser = await chromium.launchPersistentContext(profile, {
     "--disable-component-update", "--disable-sync", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
   ],
 });
-const offLoopback = [];
+// Every request the page tried towards a host off the loopback, and what became of it: the
+// browser's refusal (the content policy) or anything else (it left the machine, or tried to).
+const offLoopback = new Map();
+const offHost = (url) => {
+  const u = new URL(url);
+  return !["127.0.0.1", "localhost", "[::1]"].includes(u.hostname) && !["data:", "blob:", "about:"].includes(u.protocol);
+};
 const page = browser.pages()[0] ?? (await browser.newPage());
-page.on("request", (r) => {
-  const u = new URL(r.url());
-  const local = ["127.0.0.1", "localhost", "[::1]"].includes(u.hostname);
-  if (!local && !["data:", "blob:", "about:", "chrome-extension:"].includes(u.protocol)) offLoopback.push(r.url());
+page.on("console", (m) => {
+  if (/Content Security Policy/i.test(m.text())) {
+    const url = (m.text().match(/'(https?:[^']+)'/) || [])[1];
+    if (url && offHost(url)) offLoopback.set(url, "refused by the content policy");
+  }
 });
+page.on("request", (r) => offHost(r.url()) && !offLoopback.has(r.url()) && offLoopback.set(r.url(), "sent"));
+page.on("requestfailed", (r) => offHost(r.url()) && offLoopback.set(r.url(), "failed: " + (r.failure()?.errorText ?? "")));
+page.on("response", (r) => offHost(r.url()) && offLoopback.set(r.url(), "answered"));
 await page.goto(url, { waitUntil: "load", timeout: 60000 });
 await page.waitForTimeout(Number(waitMs));
 const png = await page.screenshot({ path: screenshot });
@@ -48,5 +58,6 @@ const counts = await page.evaluate(async (b64) => {
   }
   return n;
 }, png.toString("base64"));
-console.log(JSON.stringify({ ...counts, off_loopback_requests: offLoopback }));
+const requests = [...offLoopback].map(([url, outcome]) => ({ url, outcome }));
+console.log(JSON.stringify({ ...counts, off_loopback_requests: requests }));
 await browser.close();

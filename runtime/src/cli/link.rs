@@ -36,8 +36,9 @@ pub struct LinkArgs {
     /// Publish the latest map again every this many ms (a station that joins late gets it).
     #[arg(long, default_value_t = 2000)]
     pub map_period_ms: u64,
-    /// Publish at most one coverage sample per this many ms (0: every one).
-    #[arg(long, default_value_t = 0)]
+    /// Publish at most one coverage sample per this many ms (0: every one; the planner sends one
+    /// per visit, and a sample is 10.8 kB).
+    #[arg(long, default_value_t = 1000)]
     pub coverage_period_ms: u64,
     /// CPUs the link's threads run on (e.g. "1"; default: as started).
     #[arg(long)]
@@ -65,7 +66,7 @@ impl LinkArgs {
             plan_period_ms: 0,
             state_period_ms: 0,
             map_period_ms: 2000,
-            coverage_period_ms: 0,
+            coverage_period_ms: 1000,
             cpus: None,
             report: None,
         }
