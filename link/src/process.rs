@@ -163,6 +163,98 @@ fn subscribe<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
     topic?.receiver()
 }
 
+/// The on-board subscribers (the state's once the first command is in).
+struct Inputs {
+    state: Option<Receiver<interfaces::StateSample>>,
+    command: Receiver<interfaces::CommandSample>,
+    map: Receiver<MapSample>,
+    coverage: Receiver<interfaces::CoverageSample>,
+}
+
+#[derive(Default)]
+struct Rejects {
+    state: RejectCounters,
+    command: RejectCounters,
+    map: RejectCounters,
+    coverage: RejectCounters,
+}
+
+/// What the loop keeps between wake-ups.
+#[derive(Default)]
+struct LoopState {
+    latest_map: Option<(MapSample, Instant)>,
+    rejects: Rejects,
+    commands: u64,
+}
+
+/// Waits and forwards until a stop (`Some(why)`), or, when `with_state` is false, until the first
+/// command has been forwarded (`None`).
+fn run_loop(
+    rx: &Inputs,
+    outbound: &mut BTreeMap<Topic, Outbound>,
+    st: &mut LoopState,
+    map_period: Duration,
+    with_state: bool,
+) -> Result<Option<String>, LinkError> {
+    let waitset = services::waitset()?;
+    let ipc = |e: &dyn std::fmt::Debug| LinkError::Ipc(format!("{e:?}"));
+    let _g1 = waitset.attach_notification(rx.command.listener()).map_err(|e| ipc(&e))?;
+    let _g2 = waitset.attach_notification(rx.map.listener()).map_err(|e| ipc(&e))?;
+    let _g3 = waitset.attach_notification(rx.coverage.listener()).map_err(|e| ipc(&e))?;
+    let _g4 = waitset.attach_interval(Duration::from_millis(250)).map_err(|e| ipc(&e))?;
+    let _g5 = match (&rx.state, with_state) {
+        (Some(state), true) => Some(waitset.attach_notification(state.listener()).map_err(|e| ipc(&e))?),
+        _ => None,
+    };
+    loop {
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_secs(1)) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
+                return Ok(Some("stopped (SIGINT/SIGTERM)".to_string()))
+            }
+            Ok(_) => {}
+            Err(e) => return Ok(Some(format!("error: waitset: {e:?}"))),
+        }
+        let mut drained = Ok(0);
+        if let (Some(state), true) = (&rx.state, with_state) {
+            drained = drained.and(state.drain(|x| match validate_state(&x, monotonic_ns()) {
+                Ok(()) => outbound.get_mut(&Topic::State).expect("every topic").send(&x, x.monotonic_ns, false),
+                Err(r) => st.rejects.state.record("link", "state", r),
+            }));
+        }
+        drained = drained.and(rx.command.drain(|x| match validate_command(&x, monotonic_ns()) {
+            Ok(()) => {
+                st.commands += 1;
+                outbound.get_mut(&Topic::Plan).expect("every topic").send(&x, x.monotonic_ns, false)
+            }
+            Err(r) => st.rejects.command.record("link", "command", r),
+        }));
+        drained = drained.and(rx.coverage.drain(|x| match validate_coverage(&x, monotonic_ns()) {
+            Ok(()) => outbound.get_mut(&Topic::Coverage).expect("every topic").send(&x, x.monotonic_ns, false),
+            Err(r) => st.rejects.coverage.record("link", "coverage", r),
+        }));
+        drained = drained.and(rx.map.drain(|x| match validate_map(&x, monotonic_ns()) {
+            Ok(()) if st.latest_map.is_none_or(|(m, _)| x.version > m.version) => {
+                outbound.get_mut(&Topic::Map).expect("every topic").send(&x, x.monotonic_ns, true);
+                st.latest_map = Some((x, Instant::now()));
+            }
+            Ok(()) => {}
+            Err(r) => st.rejects.map.record("link", "map", r),
+        }));
+        if let Err(e) = drained {
+            return Ok(Some(format!("error: {e}")));
+        }
+        if let Some((m, at)) = st.latest_map.as_mut() {
+            if at.elapsed() >= map_period {
+                outbound.get_mut(&Topic::Map).expect("every topic").send(&*m, m.monotonic_ns, true);
+                *at = Instant::now();
+            }
+        }
+        if !with_state && st.commands > 0 {
+            return Ok(None);
+        }
+    }
+}
+
 /// `sar_link ...`: until SIGINT / SIGTERM.
 pub fn run(a: &LinkArgs) -> Result<(), LinkError> {
     let s = LinkSettings::from_args(a)?;
@@ -193,17 +285,9 @@ pub fn run(a: &LinkArgs) -> Result<(), LinkError> {
 
     // Subscribers only: the link never publishes on board.
     let node = services::create_node("link", &s.prefix)?;
-    let state_rx = subscribe(services::state(&node))?;
     let command_rx = subscribe(services::command(&node))?;
     let map_rx = subscribe(services::map(&node))?;
     let coverage_rx = subscribe(services::coverage(&node))?;
-    let waitset = services::waitset()?;
-    let ipc = |e: &dyn std::fmt::Debug| LinkError::Ipc(format!("{e:?}"));
-    let _g1 = waitset.attach_notification(state_rx.listener()).map_err(|e| ipc(&e))?;
-    let _g2 = waitset.attach_notification(command_rx.listener()).map_err(|e| ipc(&e))?;
-    let _g3 = waitset.attach_notification(map_rx.listener()).map_err(|e| ipc(&e))?;
-    let _g4 = waitset.attach_notification(coverage_rx.listener()).map_err(|e| ipc(&e))?;
-    let _g5 = waitset.attach_interval(Duration::from_millis(250)).map_err(|e| ipc(&e))?;
     eprintln!(
         "[link] {} publishing sar/{}/{{state,plan,map,coverage}} (prefix {}, {})",
         s.vehicle,
@@ -213,45 +297,17 @@ pub fn run(a: &LinkArgs) -> Result<(), LinkError> {
     );
 
     let t0 = Instant::now();
-    let (mut state_rejects, mut command_rejects, mut map_rejects, mut coverage_rejects) =
-        (RejectCounters::default(), RejectCounters::default(), RejectCounters::default(), RejectCounters::default());
-    let mut latest_map: Option<(MapSample, Instant)> = None;
+    let mut rx = Inputs { state: None, command: command_rx, map: map_rx, coverage: coverage_rx };
+    let mut st = LoopState::default();
     let map_period = Duration::from_millis(s.map_period_ms);
-    let end = loop {
-        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_secs(1)) {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break "stopped (SIGINT/SIGTERM)".to_string(),
-            Ok(_) => {}
-            Err(e) => break format!("error: waitset: {e:?}"),
-        }
-        let mut drained = Ok(0);
-        drained = drained.and(state_rx.drain(|x| match validate_state(&x, monotonic_ns()) {
-            Ok(()) => outbound.get_mut(&Topic::State).expect("every topic").send(&x, x.monotonic_ns, false),
-            Err(r) => state_rejects.record("link", "state", r),
-        }));
-        drained = drained.and(command_rx.drain(|x| match validate_command(&x, monotonic_ns()) {
-            Ok(()) => outbound.get_mut(&Topic::Plan).expect("every topic").send(&x, x.monotonic_ns, false),
-            Err(r) => command_rejects.record("link", "command", r),
-        }));
-        drained = drained.and(coverage_rx.drain(|x| match validate_coverage(&x, monotonic_ns()) {
-            Ok(()) => outbound.get_mut(&Topic::Coverage).expect("every topic").send(&x, x.monotonic_ns, false),
-            Err(r) => coverage_rejects.record("link", "coverage", r),
-        }));
-        drained = drained.and(map_rx.drain(|x| match validate_map(&x, monotonic_ns()) {
-            Ok(()) if latest_map.is_none_or(|(m, _)| x.version > m.version) => {
-                outbound.get_mut(&Topic::Map).expect("every topic").send(&x, x.monotonic_ns, true);
-                latest_map = Some((x, Instant::now()));
-            }
-            Ok(()) => {}
-            Err(r) => map_rejects.record("link", "map", r),
-        }));
-        if let Err(e) = drained {
-            break format!("error: {e}");
-        }
-        if let Some((m, at)) = latest_map.as_mut() {
-            if at.elapsed() >= map_period {
-                outbound.get_mut(&Topic::Map).expect("every topic").send(&*m, m.monotonic_ns, true);
-                *at = Instant::now();
-            }
+    // The state's subscriber comes after the first command: the estimator starts once its vehicle's
+    // own readers have subscribed, and the link must not be counted among them (a link that
+    // cannot start would hold the vehicle). The first state it sees is the one after.
+    let end = match run_loop(&rx, &mut outbound, &mut st, map_period, false)? {
+        Some(end) => end,
+        None => {
+            rx.state = Some(subscribe(services::state(&node))?);
+            run_loop(&rx, &mut outbound, &mut st, map_period, true)?.unwrap_or_default()
         }
     };
     let wall_s = t0.elapsed().as_secs_f64();
@@ -261,9 +317,8 @@ pub fn run(a: &LinkArgs) -> Result<(), LinkError> {
         o.report.to_link_us = o.latency.summary();
         report.topics.insert(topic.as_str().to_string(), o.report);
     }
-    for (name, counters) in
-        [("state", &state_rejects), ("command", &command_rejects), ("map", &map_rejects), ("coverage", &coverage_rejects)]
-    {
+    let r = &st.rejects;
+    for (name, counters) in [("state", &r.state), ("command", &r.command), ("map", &r.map), ("coverage", &r.coverage)] {
         for (reason, n) in counters.nonzero() {
             report.rejected.insert(format!("{name}: {}", reason.as_str()), n);
         }

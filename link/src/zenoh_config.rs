@@ -59,8 +59,7 @@ pub fn load(role: Role, file: Option<&Path>, endpoint: Option<&str>) -> Result<z
             // trying to reach it.
             set(&mut config, "connect/timeout_ms", "0")?;
             set(&mut config, "connect/exit_on_failure", "false")?;
-            set(&mut config, "connect/retry/period_init_ms", "250")?;
-            set(&mut config, "connect/retry/period_max_ms", "1000")?;
+            set(&mut config, "connect/retry", "{ period_init_ms: 250, period_max_ms: 1000, period_increase_factor: 2 }")?;
         }
         Role::Station => {
             set(&mut config, "mode", "\"router\"")?;

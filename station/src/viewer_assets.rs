@@ -28,13 +28,33 @@ pub enum AssetsError {
     Write { path: PathBuf, detail: String },
 }
 
-/// GET `/file` from the built-in viewer's server at `addr` (HTTP/1.0: the server closes after the
+/// The path the viewer's server serves a file at.
+fn url_path(file: &str) -> &str {
+    file.strip_suffix(".html").filter(|f| f.starts_with("signed-")).unwrap_or(file)
+}
+
+/// The body of a `Transfer-Encoding: chunked` reply.
+fn dechunk(mut body: &[u8]) -> Option<Vec<u8>> {
+    let mut out = Vec::new();
+    loop {
+        let end = body.windows(2).position(|w| w == b"\r\n")?;
+        let size = usize::from_str_radix(std::str::from_utf8(&body[..end]).ok()?.split(';').next()?.trim(), 16).ok()?;
+        body = &body[end + 2..];
+        if size == 0 {
+            return Some(out);
+        }
+        out.extend_from_slice(body.get(..size)?);
+        body = body.get(size + 2..)?;
+    }
+}
+
+/// GET `file` from the built-in viewer's server at `addr` (HTTP/1.0: the server closes after the
 /// body).
 fn fetch(addr: &str, file: &'static str) -> Result<Vec<u8>, AssetsError> {
     let err = |detail: String| AssetsError::Fetch { file, detail };
     let mut s = std::net::TcpStream::connect(addr).map_err(|e| err(e.to_string()))?;
     s.set_read_timeout(Some(Duration::from_secs(10))).map_err(|e| err(e.to_string()))?;
-    write!(s, "GET /{file} HTTP/1.0\r\nHost: {addr}\r\n\r\n").map_err(|e| err(e.to_string()))?;
+    write!(s, "GET /{} HTTP/1.0\r\nHost: {addr}\r\n\r\n", url_path(file)).map_err(|e| err(e.to_string()))?;
     let mut reply = Vec::new();
     s.read_to_end(&mut reply).map_err(|e| err(e.to_string()))?;
     let split = reply.windows(4).position(|w| w == b"\r\n\r\n").ok_or_else(|| err("no HTTP header".into()))?;
@@ -42,7 +62,21 @@ fn fetch(addr: &str, file: &'static str) -> Result<Vec<u8>, AssetsError> {
     if !head.lines().next().is_some_and(|l| l.contains(" 200")) {
         return Err(err(head.lines().next().unwrap_or_default().to_string()));
     }
-    Ok(reply[split + 4..].to_vec())
+    let body = &reply[split + 4..];
+    let header = |name: &str| {
+        head.lines().find_map(|l| l.split_once(':').filter(|(k, _)| k.eq_ignore_ascii_case(name)).map(|(_, v)| v.trim().to_string()))
+    };
+    let body = if header("transfer-encoding").is_some_and(|v| v.eq_ignore_ascii_case("chunked")) {
+        dechunk(body).ok_or_else(|| err("a malformed chunked body".into()))?
+    } else {
+        body.to_vec()
+    };
+    if let Some(n) = header("rerun-final-length").and_then(|v| v.parse::<usize>().ok()) {
+        if n != body.len() {
+            return Err(err(format!("{} bytes, the server announced {n}", body.len())));
+        }
+    }
+    Ok(body)
 }
 
 /// The page without its links to the internet and with a policy that allows only `self` and the
@@ -105,6 +139,14 @@ pub fn write_archive(path: &Path, stream_origin: &str) -> Result<(), AssetsError
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn chunked_bodies_are_joined_and_truncated_ones_refused() {
+        assert_eq!(dechunk(b"3\r\nabc\r\n2;x=1\r\nde\r\n0\r\n\r\n"), Some(b"abcde".to_vec()));
+        assert_eq!(dechunk(b"5\r\nab"), None);
+        assert_eq!(url_path("signed-in.html"), "signed-in");
+        assert_eq!(url_path("index.html"), "index.html");
+    }
 
     #[test]
     fn the_page_loses_its_font_links_and_gains_a_policy_naming_the_stream() {

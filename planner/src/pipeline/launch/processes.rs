@@ -119,9 +119,10 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 report: Some(files.estimator.clone()),
                 rt_priority: opt.rt_priority,
                 resume: true,
-                // The planner, the controller and the launcher's recorder (and the link): no state
-                // is lost.
-                wait_subscribers: 3 + usize::from(link.is_some()),
+                // The planner, the controller and the launcher's recorder: no state is lost. (The
+                // off-board link subscribes only after the first command: a link that cannot
+                // start must not hold the vehicle.)
+                wait_subscribers: 3,
                 ..EstimatorArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
             };
             if let Some(s) = opt.seed {
