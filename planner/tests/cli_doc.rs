@@ -29,6 +29,8 @@ fn rendered() -> String {
     section(&mut out, "mock_px4", runtime::cli::MockPx4Args::command());
     section(&mut out, "estimator_stub", runtime::cli::EstimatorArgs::command());
     section(&mut out, "controller_stub", runtime::cli::ControllerArgs::command());
+    section(&mut out, "sar_link", runtime::cli::LinkArgs::command());
+    section(&mut out, "sar_station (planner station)", runtime::cli::StationArgs::command());
     out.trim_end().to_string() + "\n"
 }
 

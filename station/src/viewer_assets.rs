@@ -12,8 +12,16 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// The files of the viewer (the names `re_web_viewer_server` reads from an archive).
-const FILES: [&str; 8] =
-    ["index.html", "favicon.ico", "apple-touch-icon.png", "sw.js", "re_viewer.js", "re_viewer_bg.wasm", "signed-in.html", "signed-out.html"];
+const FILES: [&str; 8] = [
+    "index.html",
+    "favicon.ico",
+    "apple-touch-icon.png",
+    "sw.js",
+    "re_viewer.js",
+    "re_viewer_bg.wasm",
+    "signed-in.html",
+    "signed-out.html",
+];
 
 /// A failure to build the archive.
 #[derive(Debug, thiserror::Error)]

@@ -9,10 +9,12 @@
 
 mod link;
 mod px4;
+mod station;
 mod stubs;
 
 pub use link::{valid_vehicle_id, LinkArgs};
 pub use px4::{parse_assumed_limits, BridgeArgs, MockPx4Args};
+pub use station::StationArgs;
 pub use stubs::{ControllerArgs, EstimatorArgs};
 
 use std::process::ExitCode;

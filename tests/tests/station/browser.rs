@@ -56,8 +56,8 @@ fn n(v: &Value, k: &str) -> u64 {
 }
 
 /// During a mission, the live page draws the vehicle, the map's boxes and the coverage: the
-/// screenshot holds many more pixels of their colours than the empty viewer's, and the page asked
-/// nothing of any host off the loopback. `SAR_UPDATE_SCREENSHOT=1` keeps the screenshot as
+/// screenshot holds many more pixels of their colours than the empty viewer's, and no request of
+/// the page left for a host off the loopback. `SAR_UPDATE_SCREENSHOT=1` keeps the screenshot as
 /// docs/station-live.png.
 #[test]
 fn chromium_shows_the_vehicle_the_boxes_and_the_coverage_live() {
@@ -92,7 +92,11 @@ fn chromium_shows_the_vehicle_the_boxes_and_the_coverage_live() {
         assert!(n(&live, key) > n(&empty, key) + margin, "{what} is not drawn: {key} live {live} vs empty {empty}");
     }
     assert!(n(&live, "coverage_red") + n(&live, "coverage_green") > n(&empty, "coverage_red") + n(&empty, "coverage_green") + 200);
+    // The stock viewer asks rerun's servers and a font service; the station's page makes the
+    // browser refuse every such request before it leaves (its content policy).
     for v in [&empty, &live] {
-        assert_eq!(v["off_loopback_requests"], serde_json::json!([]), "the page asked a host off the loopback: {v}");
+        let requests = v["off_loopback_requests"].as_array().expect("a list");
+        let left: Vec<&Value> = requests.iter().filter(|r| r["outcome"] != "refused by the content policy").collect();
+        assert!(left.is_empty(), "the page reached a host off the loopback: {left:?}");
     }
 }

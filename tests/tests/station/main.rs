@@ -214,9 +214,8 @@ fn the_station_and_the_link_die_mid_mission_and_the_vehicle_flies_on() {
     for p in ["planner", "controller", "estimator"] {
         assert_eq!(u(restarts, &[p]), 0, "{p}: {restarts}");
     }
-    let r = second.wait_report(Duration::from_secs(10), |r| u(r, &["vehicles", "uav1", "topics", "state", "link_restarts"]) >= 1);
     second.stop();
-    let r = if r.is_null() { second.report() } else { second.report() };
+    let r = second.report();
     let v = &r["vehicles"]["uav1"];
     assert!(u(v, &["map_objects"]) == 1 && u(v, &["faces"]) >= 4, "the second station caught up with the map and the coverage: {r}");
     assert!(u(v, &["topics", "state", "link_restarts"]) >= 1, "it saw the restarted link: {r}");
