@@ -18,20 +18,23 @@ use zenoh::Wait;
 
 const FIG5: &str = "scenarios/paper-fig5.toml";
 
-/// A mission with the link, watched by a station: everything the vehicle publishes arrives, is
+/// A mission with the link, watched by a station, both with the shipped security configuration
+/// (authentication, access control on both ends): everything the vehicle publishes arrives, is
 /// accepted and is shown; the station and the link hold sockets on loopback only, and the station
 /// drops nothing.
 #[test]
 fn a_mission_with_the_link_reaches_the_station_over_loopback_only() {
     let dir = Dir::new("mission");
-    let station = Station::start(&dir.0, "a", None, &["--record", dir.0.join("mission.rrd").to_str().unwrap()]);
+    let record = dir.0.join("mission.rrd");
+    let station =
+        Station::start(&dir.0, "a", None, &["--zenoh-config", "config/zenoh/station.json5", "--record", record.to_str().unwrap()]);
     let prefix = format!("sartest_link_{}_", std::process::id());
     let mut launch = start_launch(
         &dir.0,
         "a",
         &prefix,
         FIG5,
-        &["--tick-ms", "100", "--max-steps", "60", "--link", "zenoh", "--link-connect", &station.endpoint],
+        &["--tick-ms", "100", "--max-steps", "60", "--link", "zenoh:config/zenoh/vehicle.json5", "--link-connect", &station.endpoint],
     );
     let pgid = launch.id() as i32;
     let mut seen = Vec::new();
@@ -56,8 +59,10 @@ fn a_mission_with_the_link_reaches_the_station_over_loopback_only() {
     assert!(off.is_empty(), "sockets off the loopback: {off:?}");
 
     let s = summary(&dir.0, "a");
-    assert_eq!(s["status"], "complete", "{s}");
+    // `incomplete` is the step limit's end (the test flies a part of the mission).
+    assert!(s["status"] == "complete" || s["status"] == "incomplete", "{}", s["status"]);
     let published = u(&s, &["pipeline", "states_published"]);
+    eprintln!("mission: {} sockets seen, all on loopback: {seen:?}", seen.len());
     let r = station.wait_report(Duration::from_secs(10), |r| u(r, &["vehicles", "uav1", "topics", "state", "accepted"]) + 2 >= published);
     let v = &r["vehicles"]["uav1"];
     let accepted = u(v, &["topics", "state", "accepted"]);
@@ -71,7 +76,7 @@ fn a_mission_with_the_link_reaches_the_station_over_loopback_only() {
         assert_eq!(v["topics"][t]["drops"], serde_json::json!({}), "{t}: {r}");
     }
     assert_eq!(u(&r, &["foreign_keys"]), 0);
-    assert!(dir.0.join("mission.rrd").metadata().map(|m| m.len()).unwrap_or(0) > 1000, "the recording was written");
+    assert!(record.metadata().map(|m| m.len()).unwrap_or(0) > 1000, "the recording was written");
     let link: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.0.join("run-a/link_report.json")).expect("link report")).expect("JSON");
     assert!(u(&link, &["topics", "state", "published"]) >= accepted, "{link}");
@@ -157,6 +162,10 @@ fn peers_that_misbehave_under_a_vehicles_prefix_are_refused_or_counted_and_dropp
         u(d, &["invalid_non_finite"]) + u(d, &["size"]) + u(d, &["stale"]) + u(d, &["envelope"]) + u(d, &["out_of_order"]) == 5
     });
     let t = &r["vehicles"]["uav1"]["topics"]["state"];
+    eprintln!(
+        "misbehaving peers: the station's counts for sar/uav1/state: {t}; topics of uav1: {:?}",
+        r["vehicles"]["uav1"]["topics"].as_object().map(|o| o.keys().collect::<Vec<_>>())
+    );
     assert_eq!(u(t, &["accepted"]), 2, "the vehicle's two good samples, nothing of the others: {r}");
     for reason in ["invalid_non_finite", "size", "stale", "envelope", "out_of_order"] {
         assert_eq!(u(t, &["drops", reason]), 1, "{reason}: {r}");
@@ -208,7 +217,8 @@ fn the_station_and_the_link_die_mid_mission_and_the_vehicle_flies_on() {
     let (status, mut second) = status;
     assert!(status.success(), "launch: {status}\n{}", std::fs::read_to_string(dir.0.join("launch-a.log")).unwrap_or_default());
     let s = summary(&dir.0, "a");
-    assert_eq!(s["status"], "complete", "{s}");
+    // `incomplete` is the step limit's end (the test flies a part of the mission).
+    assert!(s["status"] == "complete" || s["status"] == "incomplete", "{}", s["status"]);
     let restarts = &s["pipeline"]["restarts"];
     assert_eq!(u(restarts, &["link"]), 1, "{restarts}");
     for p in ["planner", "controller", "estimator"] {
@@ -217,6 +227,17 @@ fn the_station_and_the_link_die_mid_mission_and_the_vehicle_flies_on() {
     second.stop();
     let r = second.report();
     let v = &r["vehicles"]["uav1"];
+    eprintln!(
+        "faults: mission {} in {} steps, deadline misses {}, restarts {restarts}; the second station accepted {} states, {} maps, {} coverage samples, saw {} link restart(s), dropped {}",
+        s["status"],
+        u(&s, &["assessment_steps"]) + u(&s, &["search_steps"]),
+        u(&s, &["deadline_misses"]),
+        u(v, &["topics", "state", "accepted"]),
+        u(v, &["topics", "map", "accepted"]),
+        u(v, &["topics", "coverage", "accepted"]),
+        u(v, &["topics", "state", "link_restarts"]),
+        v["topics"]["state"]["drops"]
+    );
     assert!(u(v, &["map_objects"]) == 1 && u(v, &["faces"]) >= 4, "the second station caught up with the map and the coverage: {r}");
     assert!(u(v, &["topics", "state", "link_restarts"]) >= 1, "it saw the restarted link: {r}");
     assert!(u(v, &["topics", "state", "accepted"]) > 10, "{r}");

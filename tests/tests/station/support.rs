@@ -36,7 +36,6 @@ impl Drop for Dir {
 pub struct Station {
     pub child: Child,
     pub endpoint: String,
-    pub web_port: u16,
     pub report: PathBuf,
     pub url: String,
 }
@@ -73,7 +72,7 @@ impl Station {
             let log = std::fs::read_to_string(dir.join(format!("station-{tag}.log"))).unwrap_or_default();
             panic!("the station printed no viewer URL within 60 s:\n{log}")
         });
-        Station { child, endpoint, web_port, report, url }
+        Station { child, endpoint, report, url }
     }
 
     pub fn pid(&self) -> i32 {
