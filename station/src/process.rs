@@ -139,6 +139,24 @@ fn write_report(path: &std::path::Path, r: &StationReport) -> Result<(), Station
     runtime::write_atomic(path, &json).map_err(|source| StationError::Report { path: path.to_path_buf(), source })
 }
 
+/// The viewer's layout: the 3D view of the mission takes most of the page, the status panels and
+/// the plots beside it; the viewer's own side panels are hidden and its timeline collapsed.
+fn layout() -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::components::PanelState;
+    use rerun::blueprint::{
+        Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
+    };
+    let side = Vertical::new([
+        TextDocumentView::new("status").with_origin("status").into(),
+        TimeSeriesView::new("metrics").with_origin("metrics").into(),
+    ]);
+    let root = Horizontal::new([Spatial3DView::new("mission").with_origin("world").into(), side.into()]).with_column_shares([3.0, 1.0]);
+    Blueprint::new(root)
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Hidden))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Hidden))
+        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
+}
+
 /// `sar_station ...`: until SIGINT / SIGTERM or `--duration-s`.
 pub fn run(args: StationArgs) -> Result<(), StationError> {
     let s = StationSettings::new(args)?;
@@ -177,6 +195,7 @@ pub fn run(args: StationArgs) -> Result<(), StationError> {
     let _ = std::fs::remove_file(&archive);
     let _web = web?;
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()).map_err(|e| StationError::Viewer(e.to_string()))?;
+    layout().send(&rec, rerun::blueprint::BlueprintActivation::default()).map_err(|e| StationError::Viewer(e.to_string()))?;
 
     let config = zenoh_config::load(Role::Station, a.zenoh_config.as_deref(), a.listen.as_deref())?;
     let session = zenoh::open(config).wait().map_err(|e| StationError::Zenoh(format!("cannot open the session: {e}")))?;

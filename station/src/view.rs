@@ -80,9 +80,9 @@ impl VehicleView {
 
     /// Draws what `a` changes.
     pub fn apply(&mut self, rec: &RecordingStream, a: &Accepted) -> Result<(), rerun::RecordingStreamError> {
-        if let Some(s) = &self.state {
-            rec.set_duration_secs("mission_time", s.sim_time_s);
-        }
+        // A map or a plan that comes before the first state is put at the mission's start: data off
+        // the timeline would not show on it.
+        rec.set_duration_secs("mission_time", self.state.map_or(0.0, |s| s.sim_time_s));
         match a.payload {
             Payload::State(s) => {
                 self.states += 1;
@@ -117,13 +117,15 @@ impl VehicleView {
                 if self.map.is_some_and(|old| old.version == m.version) {
                     return Ok(());
                 }
-                let (centres, halves): (Vec<_>, Vec<_>) =
-                    m.objects[..m.object_count as usize].iter().map(|o| box_of(o.bounds.min, o.bounds.max)).unzip();
+                // Half a metre out: the edges stay visible around the faces' coverage slabs.
+                let grown = |o: &interfaces::WireObject| box_of(o.bounds.min.map(|v| v - 0.5), o.bounds.max.map(|v| v + 0.5));
+                let (centres, halves): (Vec<_>, Vec<_>) = m.objects[..m.object_count as usize].iter().map(grown).unzip();
                 let labels: Vec<String> = (0..m.object_count).map(|i| format!("object {i}")).collect();
                 rec.log(
                     self.path("map/objects"),
                     &rerun::Boxes3D::from_centers_and_half_sizes(centres, halves)
                         .with_colors([[255, 165, 0, 255]])
+                        .with_radii([0.35])
                         .with_fill_mode(rerun::FillMode::MajorWireframe)
                         .with_labels(labels),
                 )?;

@@ -48,8 +48,12 @@ const counts = await page.evaluate(async (b64) => {
   const g = c.getContext("2d");
   g.drawImage(img, 0, 0);
   const d = g.getImageData(0, 0, c.width, c.height).data;
-  const n = { vehicle_blue: 0, object_orange: 0, coverage_red: 0, coverage_green: 0, pixels: d.length / 4 };
+  // Only the 3D view (the station's layout: the left three quarters below the top bar).
+  const n = { vehicle_blue: 0, object_orange: 0, coverage_red: 0, coverage_green: 0, pixels: 0 };
   for (let i = 0; i < d.length; i += 4) {
+    const [x, y] = [(i / 4) % c.width, Math.floor(i / 4 / c.width)];
+    if (x > 0.7 * c.width || y < 0.08 * c.height || y > 0.92 * c.height) continue;
+    n.pixels++;
     const [r, gg, b] = [d[i], d[i + 1], d[i + 2]];
     if (r < 90 && gg > 100 && gg < 190 && b > 200) n.vehicle_blue++;
     if (r > 200 && gg > 110 && gg < 200 && b < 70) n.object_orange++;

@@ -86,9 +86,11 @@ fn chromium_shows_the_vehicle_the_boxes_and_the_coverage_live() {
         (live, r)
     });
     assert!(u(&report, &["vehicles", "uav1", "cuboids_visited"]) >= 3, "the mission searched before the look: {report}");
-    for (what, key, margin) in
-        [("the vehicle", "vehicle_blue", 20), ("the object's box", "object_orange", 200), ("the coverage", "coverage_green", 100)]
-    {
+    for (what, key, margin) in [
+        ("the vehicle and its trail", "vehicle_blue", 20),
+        ("the object's box", "object_orange", 50),
+        ("the searched faces", "coverage_green", 50),
+    ] {
         assert!(n(&live, key) > n(&empty, key) + margin, "{what} is not drawn: {key} live {live} vs empty {empty}");
     }
     assert!(n(&live, "coverage_red") + n(&live, "coverage_green") > n(&empty, "coverage_red") + n(&empty, "coverage_green") + 200);

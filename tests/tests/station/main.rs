@@ -189,8 +189,8 @@ fn the_station_and_the_link_die_mid_mission_and_the_vehicle_flies_on() {
         &dir.0,
         "a",
         &prefix,
-        FIG5,
-        &["--tick-ms", "100", "--max-steps", "150", "--link", "zenoh", "--link-connect", &endpoint],
+        "scenarios/integrated-fig6.toml",
+        &["--tick-ms", "250", "--link", "zenoh", "--link-connect", &endpoint],
     );
     let pgid = launch.id() as i32;
     let status = under_watchdog(pgid, Duration::from_secs(200), "the launch under faults", || {
@@ -238,7 +238,7 @@ fn the_station_and_the_link_die_mid_mission_and_the_vehicle_flies_on() {
         u(v, &["topics", "state", "link_restarts"]),
         v["topics"]["state"]["drops"]
     );
-    assert!(u(v, &["map_objects"]) == 1 && u(v, &["faces"]) >= 4, "the second station caught up with the map and the coverage: {r}");
+    assert!(u(v, &["map_objects"]) >= 1 && u(v, &["faces"]) >= 4, "the second station caught up with the map and the coverage: {r}");
     assert!(u(v, &["topics", "state", "link_restarts"]) >= 1, "it saw the restarted link: {r}");
     assert!(u(v, &["topics", "state", "accepted"]) > 10, "{r}");
 }
