@@ -78,6 +78,9 @@ impl DropReason {
 }
 
 /// A sample that passed every check.
+// Received one at a time and moved once into the view: boxing would allocate per sample for
+// nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Payload {
     State(StateSample),
@@ -107,6 +110,13 @@ impl Accepted {
         };
         self.vehicle_now_ns.saturating_sub(stamped)
     }
+}
+
+/// A dropped sample: whose (when the key names a vehicle and a topic of the allow-list) and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refused {
+    pub from: Option<(VehicleId, Topic)>,
+    pub reason: DropReason,
 }
 
 /// Per vehicle and topic: the order check and the counts.
@@ -141,10 +151,10 @@ impl Inbox {
         payload: &[u8],
         attachment: Option<&[u8]>,
         now_realtime_ns: u64,
-    ) -> Result<(VehicleId, Accepted), (Option<(VehicleId, Topic)>, DropReason)> {
+    ) -> Result<(VehicleId, Accepted), Refused> {
         let Some((vehicle, topic)) = parse_key(key) else {
             self.foreign_keys += 1;
-            return Err((None, DropReason::Key));
+            return Err(Refused { from: None, reason: DropReason::Key });
         };
         let counters = self.topics.entry((vehicle.clone(), topic)).or_default();
         match check(&self.settings, counters, topic, payload, attachment, now_realtime_ns) {
@@ -155,7 +165,7 @@ impl Inbox {
             }
             Err(d) => {
                 *counters.drops.entry(d.as_str()).or_default() += 1;
-                Err((Some((vehicle, topic)), d))
+                Err(Refused { from: Some((vehicle, topic)), reason: d })
             }
         }
     }
@@ -225,7 +235,7 @@ mod tests {
     }
 
     fn drop_of(inbox: &mut Inbox, key: &str, payload: &[u8], att: Option<&[u8]>) -> Option<DropReason> {
-        inbox.receive(key, payload, att, NOW).err().map(|(_, d)| d)
+        inbox.receive(key, payload, att, NOW).err().map(|r| r.reason)
     }
 
     #[test]
