@@ -170,8 +170,11 @@ pub fn run(args: StationArgs) -> Result<(), StationError> {
     let memory_limit = rerun::MemoryLimit::from_bytes(a.memory_limit_mib * 1024 * 1024);
     // The page's own origin may read the stream (the default allows only localhost and rerun's
     // site; a station bound to a ground-network address serves a page of that origin).
-    let server =
-        rerun::ServerOptions { memory_limit, cors_allowed_origins: vec![format!("http://{}:{}", a.bind, a.web_port)], ..Default::default() };
+    let server = rerun::ServerOptions {
+        memory_limit,
+        cors_allowed_origins: vec![format!("http://{}:{}", a.bind, a.web_port)],
+        ..Default::default()
+    };
     let grpc = rerun::grpc_server::GrpcServerSink::new(&a.bind, a.grpc_port, server).map_err(|e| StationError::Viewer(e.to_string()))?;
     let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = vec![Box::new(grpc)];
     if let Some(path) = &a.record {

@@ -1,6 +1,6 @@
 // Opens the station's viewer in headless Chromium, waits for it to draw, saves a screenshot and
 // prints one JSON line: the counts of pixels of the colours the station draws with (the vehicle's
-// blue, the objects' orange, the coverage's red to green) and every request to a host off the
+// blue, the objects' orange, the faces' coverage colours from red to green) and every request to a host off the
 // loopback. Usage: node view_check.mjs URL SCREENSHOT.png WAIT_MS
 import { chromium } from "playwright-core";
 import { mkdtempSync } from "node:fs";
@@ -49,7 +49,7 @@ const counts = await page.evaluate(async (b64) => {
   g.drawImage(img, 0, 0);
   const d = g.getImageData(0, 0, c.width, c.height).data;
   // Only the 3D view (the station's layout: the left three quarters below the top bar).
-  const n = { vehicle_blue: 0, object_orange: 0, coverage_red: 0, coverage_green: 0, pixels: 0 };
+  const n = { vehicle_blue: 0, object_orange: 0, coverage: 0, coverage_red: 0, coverage_green: 0, pixels: 0 };
   for (let i = 0; i < d.length; i += 4) {
     const [x, y] = [(i / 4) % c.width, Math.floor(i / 4 / c.width)];
     if (x > 0.7 * c.width || y < 0.08 * c.height || y > 0.92 * c.height) continue;
@@ -57,6 +57,9 @@ const counts = await page.evaluate(async (b64) => {
     const [r, gg, b] = [d[i], d[i + 1], d[i + 2]];
     if (r < 90 && gg > 100 && gg < 190 && b > 200) n.vehicle_blue++;
     if (r > 200 && gg > 110 && gg < 200 && b < 70) n.object_orange++;
+    // The faces' colours run from red (none searched) over olive to green (all): (230 (1 - f), 60 + 160 f, 40).
+    const orange = r > 200 && gg > 110 && gg < 200 && b < 70;
+    if (!orange && b < 90 && r + gg > 150 && Math.abs(r + gg * 230 / 160 - 316) < 90) n.coverage++;
     if (r > 170 && gg < 110 && b < 80) n.coverage_red++;
     if (gg > 150 && r < 140 && b < 110) n.coverage_green++;
   }

@@ -89,11 +89,10 @@ fn chromium_shows_the_vehicle_the_boxes_and_the_coverage_live() {
     for (what, key, margin) in [
         ("the vehicle and its trail", "vehicle_blue", 20),
         ("the object's box", "object_orange", 50),
-        ("the searched faces", "coverage_green", 50),
+        ("the faces' coverage", "coverage", 500),
     ] {
         assert!(n(&live, key) > n(&empty, key) + margin, "{what} is not drawn: {key} live {live} vs empty {empty}");
     }
-    assert!(n(&live, "coverage_red") + n(&live, "coverage_green") > n(&empty, "coverage_red") + n(&empty, "coverage_green") + 200);
     // The stock viewer asks rerun's servers and a font service; the station's page makes the
     // browser refuse every such request before it leaves (its content policy).
     for v in [&empty, &live] {
