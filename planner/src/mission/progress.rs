@@ -30,10 +30,10 @@ pub fn coverage_sample(visits: &Visits, map_version: u32, camera_fov_deg: f64) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::cuboids::SearchCuboid;
-    use crate::model::geometry::Aabb;
-    use crate::scenario::Face;
     use interfaces::validate::validate_coverage;
+    use world::model::cuboids::SearchCuboid;
+    use world::model::geometry::Aabb;
+    use world::scenario::Face;
 
     fn cuboid(object: usize, face: Face, x: f64) -> SearchCuboid {
         let bounds = Aabb { min: [x, 0.0, 0.0], max: [x + 1.0, 1.0, 1.0] };

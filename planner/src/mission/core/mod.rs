@@ -16,15 +16,15 @@ use super::credit::{CameraCredit, Credit};
 use super::estimate::{EstimateMargins, PositionFilter, SIGMA_STEP_M};
 use super::fallback::{Fallback, HeldPlan, Trajectory};
 use super::jobs::{Job, Outcome, StepJob};
-use super::options::PlannerOptions;
-use super::safety::is_safe;
+use super::options::{PlannerOptions, ReplanFrom};
 use super::visits::Visits;
 use crate::assessment::AssessmentPlan;
-use crate::model::dynamics::{AgentModel, AgentState};
-use crate::model::geometry::{Aabb, Vec3};
-use crate::scenario::{check_search_cuboids, Scenario};
+use crate::safety::is_safe;
 use crate::search::{Plan, PlanSource, Unreachable};
 use world::limits::LimitsInForce;
+use world::model::dynamics::{AgentModel, AgentState};
+use world::model::geometry::{Aabb, Vec3};
+use world::scenario::{check_search_cuboids, Scenario};
 
 mod assessment_flight;
 mod estimate_input;
@@ -113,6 +113,10 @@ pub struct MissionRecord {
     /// the latest reason (the map before them stays in force).
     pub maps_refused: usize,
     pub map_refused_reason: Option<String>,
+    /// With re-planning from the reference: P2 solves started from the previous plan's state, and
+    /// states too far from it that started one from the measured state again.
+    pub reference_starts: usize,
+    pub reference_resyncs: usize,
 }
 
 struct Flight {
@@ -181,6 +185,9 @@ pub struct MissionCore {
     limits: LimitsInForce,
     /// The worker has not been told of [`Self::limits`] yet.
     limits_dirty: bool,
+    /// The state the last solved plan predicted for the next sequence (re-planning from the
+    /// reference; consumed by that sequence's state).
+    reference_next: Option<(u64, AgentState)>,
 }
 
 /// Why [`MissionCore::set_limits`] refused new limits.
@@ -234,9 +241,14 @@ impl MissionCore {
             record: MissionRecord::default(),
             filter: PositionFilter::default(),
             estimate_sigma_m: 0.0,
-            margins: EstimateMargins::default(),
+            margins: EstimateMargins {
+                keep_out_extra_m: options.replan_from.tracking_allowance_m(),
+                target_shrink_m: options.replan_from.tracking_allowance_m(),
+                ..EstimateMargins::default()
+            },
             limits: LimitsInForce::of_scenario(&scenario.agent),
             limits_dirty: false,
+            reference_next: None,
             scenario,
             options,
         }
@@ -270,7 +282,7 @@ impl MissionCore {
 
     /// P1 re-plans in real time: the solve gets `time_limit_s` and the plan takes over
     /// `lookahead` states after the one it was started at (the vehicle flies on meanwhile).
-    pub(crate) fn set_replan_timing(&mut self, lookahead: u64, time_limit_s: f64) {
+    pub fn set_replan_timing(&mut self, lookahead: u64, time_limit_s: f64) {
         self.assessment.lookahead = lookahead.max(1);
         self.assessment.replan_time_limit_s = time_limit_s;
     }
@@ -364,7 +376,7 @@ impl MissionCore {
         if map.version <= self.map_version() {
             return false;
         }
-        let scn = super::scenario_on_map(&self.scenario, map);
+        let scn = world::map::scenario_on_map(&self.scenario, map);
         if let Err(e) = check_search_cuboids(&scn.objects, scn.camera.fov_deg) {
             self.record.maps_refused += 1;
             self.record.map_refused_reason = Some(format!("map version {} refused: object[{}].distance: {e}", map.version, e.object));
@@ -402,6 +414,7 @@ impl MissionCore {
     pub fn on_measured_state(&mut self, sequence: u64, measured: AgentState, position_sigma_m: f64) -> Option<Command> {
         let state = self.estimate(sequence, &measured, position_sigma_m);
         self.latest_state = Some((sequence, state));
+        let planning = self.planning_state(sequence, &state);
         if let Some(c) = &mut self.camera {
             // The footprint credit keeps the same margin against the estimate's error as the
             // cuboid credit: k filtered sigmas (`mission::estimate`).
@@ -432,7 +445,7 @@ impl MissionCore {
                 }
             }
             MissionPhase::FlyingAssessment => Some(self.assessment_command(sequence, &state)),
-            MissionPhase::Searching => self.search_state(sequence, state),
+            MissionPhase::Searching => self.search_state(sequence, state, planning),
             MissionPhase::Done => Some(self.hold(sequence, &state, FallbackCause::MissionDone)),
         }
     }
@@ -552,7 +565,7 @@ impl MissionCore {
         let (sequence, state) = self.awaiting.take()?;
         match self.phase {
             MissionPhase::FlyingAssessment => Some(self.assessment_command(sequence, &state)),
-            MissionPhase::Searching => self.search_state(sequence, state),
+            MissionPhase::Searching => self.search_state(sequence, state, state),
             _ => Some(self.hold(sequence, &state, FallbackCause::Preparing)),
         }
     }
