@@ -83,12 +83,16 @@ impl SolverSettings {
 }
 
 /// Which HiGHS settings a P2 solve uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverProfile {
     /// HiGHS' defaults (deterministic: one thread, fixed seed): the model solved off the shelf.
+    // `--highs-profile defaults` on the command line; the reports' name is accepted too.
+    #[cfg_attr(feature = "clap", value(name = "defaults", alias = "highs-defaults"))]
     HighsDefaults,
-    /// [`SolverSettings::real_time`].
+    /// Tuned for the per-tick P2 solves: no heuristics or restarts that re-find a warm start
+    /// (`SolverSettings::real_time`).
     RealTime,
 }
 
@@ -187,6 +191,19 @@ fn model_status_name(status: HighsModelStatus) -> &'static str {
         HighsModelStatus::ReachedMemoryLimit => "ReachedMemoryLimit",
         HighsModelStatus::Optimal => "Optimal without a feasible point",
         _ => "Unknown",
+    }
+}
+
+impl From<SolveStatus> for runtime::run_report::P1Status {
+    fn from(s: SolveStatus) -> Self {
+        use runtime::run_report::P1Status;
+        match s {
+            SolveStatus::Optimal => P1Status::Optimal,
+            SolveStatus::TimeLimited => P1Status::TimeLimited,
+            SolveStatus::TimeLimitNoSolution => P1Status::TimeLimitNoSolution,
+            SolveStatus::Infeasible => P1Status::Infeasible,
+            SolveStatus::SolverError(_) => P1Status::SolverError,
+        }
     }
 }
 
