@@ -10,6 +10,7 @@
 //! - [`fallback`]: the one fallback (checked by the one safety check, `crate::safety`).
 //! - [`visits`]: `V(n)`, owned by the core; [`credit`]: what earns it (a position in the cuboid, or its cell imaged).
 //! - [`estimate`]: the filtered position and the margins against its error.
+//! - [`progress`]: the search progress per face, for the ground station.
 //! - [`summary`]: the mission summary (coverage, clearance and first contact, status, reasons).
 
 pub mod core;
@@ -18,6 +19,7 @@ pub mod estimate;
 pub mod fallback;
 pub mod jobs;
 pub mod options;
+pub mod progress;
 pub mod summary;
 pub mod visits;
 

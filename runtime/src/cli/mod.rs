@@ -7,10 +7,14 @@
 //! comma-separated value (`--origin 1,2,3`), a list of strings is the flag repeated. Each struct's
 //! round trip (`parse(to_argv(x)) == x`) is tested with every field away from its default.
 
+mod link;
 mod px4;
+mod station;
 mod stubs;
 
+pub use link::{valid_vehicle_id, LinkArgs};
 pub use px4::{parse_assumed_limits, BridgeArgs, MockPx4Args};
+pub use station::StationArgs;
 pub use stubs::{ControllerArgs, EstimatorArgs};
 
 use std::path::PathBuf;

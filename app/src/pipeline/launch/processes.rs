@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use runtime::cli::{BridgeArgs, ControllerArgs, EstimatorArgs, MockPx4Args, ProcessFlags};
+use runtime::cli::{BridgeArgs, ControllerArgs, EstimatorArgs, LinkArgs, MockPx4Args, ProcessFlags};
 use runtime::process::ProcessSpec;
 
 use super::Options;
@@ -70,6 +70,15 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
     let exe = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
     let bin_dir = exe.parent().ok_or("no binary directory")?.to_path_buf();
     let scenario = opt.scenario_path.clone();
+    // The off-board link runs off the IPC core, beside the solver, at normal priority.
+    let link = opt.link.as_ref().map(|config| LinkArgs {
+        vehicle: opt.link_vehicle.clone(),
+        zenoh_config: config.clone(),
+        connect: opt.link_connect.clone(),
+        cpus: Some(solver_cpus.clone()).filter(|c| !c.is_empty()),
+        report: Some(files.planner.with_file_name("link_report.json")),
+        ..LinkArgs::new(&opt.prefix)
+    });
     // Every process gets the run's flags; only the report differs.
     let run = ProcessFlags {
         deadline_fraction: opt.deadline_fraction,
@@ -112,7 +121,9 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 sensing_range,
                 process: reporting(&files.estimator),
                 resume: true,
-                // The planner, the controller and the launcher's recorder: no state is lost.
+                // The planner, the controller and the launcher's recorder: no state is lost. (The
+                // off-board link subscribes only after the first command: a link that cannot
+                // start must not hold the vehicle.)
                 wait_subscribers: 3,
                 ..EstimatorArgs::new(scenario.clone(), &opt.prefix, opt.tick_ms)
             };
@@ -188,6 +199,9 @@ pub(crate) fn specs(opt: &Options, scn: &Scenario, files: &RunFiles, solver_cpus
                 });
             }
         }
+    }
+    if let Some(link) = &link {
+        specs.push(ProcessSpec::new("link", bin_dir.join("sar_link"), link));
     }
     Ok(specs)
 }
