@@ -10,14 +10,16 @@
 //! `--load F` burns the fraction F of one core on a second thread (duty cycle of 10 ms), standing in
 //! for a real estimator's CPU use.
 
+use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, StateSample, LAYOUT_VERSION};
+use iceoryx2::waitset::{WaitSetGuard, WaitSetRunResult};
+use interfaces::services::{Sender, Topic};
+use interfaces::{monotonic_ns, services, ActuationSample, ActuationSource, MapSample, StateSample, LAYOUT_VERSION};
 use runtime::cli::EstimatorArgs;
 use runtime::inbox::{Inbox, InboxSettings};
 use runtime::resume_point::{resume_point_path, ResumePoint, WORDS as RESUME_WORDS};
@@ -25,10 +27,14 @@ use runtime::run_report::{
     close_flight_log, flight_log_path, record, write_json, AppliedSource, EstimatorRecord, EstimatorReport, EstimatorTick, FlightLog,
     Histogram,
 };
+use runtime::wait::{DeadlineTimer, Waiter};
 use world::model::dynamics::{AgentModel, AgentState};
 use world::scenario::Scenario;
 
 mod map_only;
+mod mapping;
+
+use mapping::MapOutput;
 
 fn main() -> ExitCode {
     runtime::cli::run_main("estimator", |a: EstimatorArgs| if a.map_only { map_only::run(&a) } else { run(&a) })
@@ -114,100 +120,228 @@ fn spawn_load(fraction: f64, stop: Arc<AtomicBool>) -> Option<std::thread::JoinH
 fn run(a: &EstimatorArgs) -> Result<(), String> {
     a.validate()?;
     let scn = Scenario::load(&a.scenario).map_err(|e| e.to_string())?;
-    let (prefix, tick_ms, load, sensing_range) = (&a.process.prefix, a.process.tick_ms, a.load, a.sensing_range);
-    let report_path = a.process.report.clone();
-    let startup_timeout = Duration::from_secs_f64(a.startup_timeout_s);
-    let (wait_subscribers, max_ticks) = (a.wait_subscribers, a.max_ticks.unwrap_or(u64::MAX));
-    let tick = Duration::from_secs_f64(tick_ms * 1e-3);
+    let tick = Duration::from_secs_f64(a.process.tick_ms * 1e-3);
     let tick_ns = u64::try_from(tick.as_nanos()).unwrap_or(u64::MAX);
 
-    let node = services::create_node("estimator", prefix).map_err(|e| e.to_string())?;
+    let node = services::create_node("estimator", &a.process.prefix).map_err(|e| e.to_string())?;
     let state_topic = services::state(&node).map_err(|e| e.to_string())?;
     let map_topic = services::map(&node).map_err(|e| e.to_string())?;
     let state_tx = state_topic.sender().map_err(|e| e.to_string())?;
     let map_tx = map_topic.sender().map_err(|e| e.to_string())?;
-    // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
-    let actuation_in =
-        Inbox::<ActuationSample>::open(&node, "estimator", InboxSettings::watched(tick_ns.saturating_mul(2))).map_err(|e| e.to_string())?;
-    let waitset = services::waitset().map_err(|e| e.to_string())?;
-    let _guard = actuation_in.attach(&waitset).map_err(|e| e.to_string())?;
-    let waiter = runtime::wait::Waiter::new(a.wake.mode()).map_err(|e| e.to_string())?;
-    let _timer_guard = waiter.attach(&waitset).map_err(|e| e.to_string())?;
-    // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
-    let tick_timer = runtime::wait::DeadlineTimer::new().map_err(|e| e.to_string())?;
-    let _tick_guard = tick_timer.attach(&waitset).map_err(|e| e.to_string())?;
-
-    // Start the clock only once the planner and the controller listen (no state is lost).
-    let t0 = Instant::now();
-    while state_topic.subscriber_count() < wait_subscribers || map_topic.subscriber_count() < 1 {
-        if t0.elapsed() > startup_timeout {
-            return Err(format!("{} of {wait_subscribers} state subscribers after {startup_timeout:?}", state_topic.subscriber_count()));
-        }
-        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(10)) {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => return Ok(()),
-            _ => {}
-        }
-        let _ = actuation_in.discard();
+    let inputs = Inputs::open(&node, a, tick_ns)?;
+    let _guards = inputs.attach()?;
+    if !inputs.await_listeners(&state_topic, &map_topic, a)? {
+        return Ok(());
     }
 
     let stop = Arc::new(AtomicBool::new(false));
-    let load_thread = spawn_load(load, stop.clone());
+    let load_thread = spawn_load(a.load, stop.clone());
     // After spawning the load thread: it must not inherit the real-time policy.
     runtime::realtime::apply(runtime::realtime::Role::Estimator, a.process.rt_priority);
-    // A restarted stub (`--resume`, as the launcher's supervisor starts it) flies on from the last
-    // state its predecessor published, with the sequence after it: the vehicle neither teleports
-    // nor rewinds. That state is in the resume point (every publication is stored there); the
-    // flight log, which loses up to its last second on a kill, is only the fallback.
-    let mut resume_point = match &report_path {
-        Some(p) => Some(ResumePoint::open(&resume_point_path(p)).map_err(|e| e.to_string())?),
-        None => None,
-    };
-    let resumed: Option<(EstimatorTick, Option<u64>)> = if a.resume {
-        let from_point = resume_point.as_ref().and_then(|r| r.load()).map(decode_resume);
-        let from_log = report_path.as_ref().and_then(|p| runtime::run_report::last_estimator_tick(&flight_log_path(p)));
-        match (from_point, from_log) {
-            (Some(p), Some(l)) if l.sequence > p.0.sequence => Some((l, None)),
-            (Some(p), _) => Some(p),
-            (None, l) => l.map(|l| (l, None)),
-        }
-    } else {
-        None
-    };
-    if let Some((t, _)) = &resumed {
-        eprintln!("[estimator] resuming after state {} at {:?}", t.sequence, t.position);
+    let map = MapOutput::new("estimator", &scn, a.sensing_range, map_tx);
+    let mut est = Estimator::start(a, &scn, state_tx, map)?;
+    eprintln!(
+        "[estimator] running (prefix {}, tick {} ms, dT {} s, load {})",
+        a.process.prefix, a.process.tick_ms, est.plant.agent.dt, a.load
+    );
+    est.begin()?;
+    let result = est.fly(&inputs, tick_ns, a.max_ticks.unwrap_or(u64::MAX));
+    stop.store(true, Ordering::Relaxed);
+    if let Some(t) = load_thread {
+        let _ = t.join();
     }
-    let noise_state = resumed.as_ref().and_then(|r| r.1).unwrap_or(a.seed);
-    let resumed = resumed.map(|r| r.0);
-    let mut plant = Plant {
-        agent: scn.agent_model(),
-        x: resumed.as_ref().map_or(AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity }, |t| AgentState {
+    est.finish(&inputs.actuation, a.process.report.as_deref())?;
+    result
+}
+
+/// What the loop waits on: the actuations, the wake-up mode's timer and the tick's.
+struct Inputs {
+    actuation: Inbox<ActuationSample>,
+    waitset: WaitSet<ipc::Service>,
+    waiter: Waiter,
+    tick_timer: DeadlineTimer,
+}
+
+impl Inputs {
+    fn open(node: &Node<ipc::Service>, a: &EstimatorArgs, tick_ns: u64) -> Result<Self, String> {
+        // A dead controller is reported (the plant brakes meanwhile: missing_actuations).
+        let settings = InboxSettings::watched(tick_ns.saturating_mul(2));
+        let actuation = Inbox::<ActuationSample>::open(node, "estimator", settings).map_err(|e| e.to_string())?;
+        let waitset = services::waitset().map_err(|e| e.to_string())?;
+        let waiter = Waiter::new(a.wake.mode()).map_err(|e| e.to_string())?;
+        // The tick is due at a nanosecond time; the WaitSet's own timeout is whole milliseconds.
+        let tick_timer = DeadlineTimer::new().map_err(|e| e.to_string())?;
+        Ok(Inputs { actuation, waitset, waiter, tick_timer })
+    }
+
+    /// Keep the guards while waiting.
+    fn attach(&self) -> Result<Vec<WaitSetGuard<'_, '_, ipc::Service>>, String> {
+        let mut guards = vec![self.actuation.attach(&self.waitset).map_err(|e| e.to_string())?];
+        guards.extend(self.waiter.attach(&self.waitset).map_err(|e| e.to_string())?);
+        guards.push(self.tick_timer.attach(&self.waitset).map_err(|e| e.to_string())?);
+        Ok(guards)
+    }
+
+    /// Start the clock only once the planner and the controller listen (no state is lost).
+    /// False when a termination request came first.
+    fn await_listeners(&self, state: &Topic<StateSample>, map: &Topic<MapSample>, a: &EstimatorArgs) -> Result<bool, String> {
+        let (wanted, timeout) = (a.wait_subscribers, Duration::from_secs_f64(a.startup_timeout_s));
+        let t0 = Instant::now();
+        while state.subscriber_count() < wanted || map.subscriber_count() < 1 {
+            if t0.elapsed() > timeout {
+                return Err(format!("{} of {wanted} state subscribers after {timeout:?}", state.subscriber_count()));
+            }
+            match self.waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(10)) {
+                Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => return Ok(false),
+                _ => {}
+            }
+            let _ = self.actuation.discard();
+        }
+        Ok(true)
+    }
+
+    /// Waits for an actuation or the tick due at `due_ns`; false on a termination request.
+    fn wait(&self, due_ns: u64, expected_ns: Option<u64>) -> Result<bool, String> {
+        let timeout = Duration::from_nanos(due_ns.saturating_sub(monotonic_ns()));
+        self.tick_timer.arm_at(due_ns);
+        // The timer wakes the WaitSet at the tick; its own timeout (1 ms later) is the backstop.
+        let waited = self.waiter.wait(&self.waitset, timeout + Duration::from_millis(1), expected_ns, || self.actuation.has_samples());
+        self.tick_timer.disarm();
+        match waited {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => Ok(false),
+            Ok(_) => Ok(true),
+            Err(e) => Err(format!("waitset: {e:?}")),
+        }
+    }
+}
+
+/// The plant, its outputs and its books.
+struct Estimator {
+    plant: Plant,
+    map: MapOutput,
+    state_tx: Sender<StateSample>,
+    /// Every published state is stored here (see [`resumed_state`]).
+    resume_point: Option<ResumePoint>,
+    /// Per-sample records go to the flight log; only the report's summaries stay in memory.
+    log: Option<FlightLog>,
+    report: EstimatorReport,
+    tick_jitter: Histogram,
+    /// Of the state published last.
+    sequence: u64,
+}
+
+impl Estimator {
+    /// The plant at the scenario's start, or where a predecessor left it (`--resume`).
+    fn start(a: &EstimatorArgs, scn: &Scenario, state_tx: Sender<StateSample>, map: MapOutput) -> Result<Self, String> {
+        let report_path = a.process.report.as_deref();
+        let resume_point = match report_path {
+            Some(p) => Some(ResumePoint::open(&resume_point_path(p)).map_err(|e| e.to_string())?),
+            None => None,
+        };
+        let resumed = if a.resume { resumed_state(resume_point.as_ref(), report_path) } else { None };
+        if let Some((t, _)) = &resumed {
+            eprintln!("[estimator] resuming after state {} at {:?}", t.sequence, t.position);
+        }
+        let noise_state = resumed.as_ref().and_then(|r| r.1).unwrap_or(a.seed);
+        let resumed = resumed.map(|r| r.0);
+        let x = resumed.as_ref().map_or(AgentState { position: scn.agent.start, velocity: scn.agent.start_velocity }, |t| AgentState {
             position: t.position,
             velocity: t.velocity,
-        }),
-        noise: Noise { state: noise_state },
-        process_sigma_v: a.process_noise,
-        measurement_sigma_p: a.measurement_noise,
-    };
-    // A mission with an assessment maps as it flies; one without knows its map (Figs. 5-6).
-    let mut mapping = world::reveal::MapReveal::new(&scn, scn.assessment.is_some().then_some(sensing_range));
-    let mut report = EstimatorReport { load_fraction: load, ..Default::default() };
-    // Per-sample records go to the flight log; only these summaries stay in memory.
-    let mut log = match &report_path {
-        Some(path) => Some(
-            FlightLog::open(&flight_log_path(path), resumed.is_some()).map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?,
-        ),
-        None => None,
-    };
-    let mut tick_jitter = Histogram::new();
-    let mut latest: Option<ActuationSample> = None;
-    let mut sequence = resumed.as_ref().map_or(0, |t| t.sequence + 1);
+        });
+        let plant = Plant {
+            agent: scn.agent_model(),
+            x,
+            noise: Noise { state: noise_state },
+            process_sigma_v: a.process_noise,
+            measurement_sigma_p: a.measurement_noise,
+        };
+        let log = match report_path {
+            Some(path) => Some(
+                FlightLog::open(&flight_log_path(path), resumed.is_some())
+                    .map_err(|e| format!("{}: {e}", flight_log_path(path).display()))?,
+            ),
+            None => None,
+        };
+        Ok(Estimator {
+            plant,
+            map,
+            state_tx,
+            resume_point,
+            log,
+            report: EstimatorReport { load_fraction: a.load, ..Default::default() },
+            tick_jitter: Histogram::new(),
+            sequence: resumed.as_ref().map_or(0, |t| t.sequence + 1),
+        })
+    }
 
-    let mut publish_state = |plant: &mut Plant,
-                             sequence: u64,
-                             report: &mut EstimatorReport,
-                             log: &mut Option<FlightLog>,
-                             applied: ([f64; 3], AppliedSource)|
-     -> Result<(), String> {
+    /// The first map and the first state, before the clock runs.
+    fn begin(&mut self) -> Result<(), String> {
+        let start = self.plant.x.position;
+        self.map.reveal(&start, &mut self.report)?;
+        self.publish_state(([0.0; 3], AppliedSource::None))
+    }
+
+    /// The IPC loop: one plant step per tick, until SIGTERM, `max_ticks` or an error.
+    fn fly(&mut self, inputs: &Inputs, tick_ns: u64, max_ticks: u64) -> Result<(), String> {
+        let mut latest: Option<ActuationSample> = None;
+        // The actuation answering a state is expected right after it (spin-then-block waits for it).
+        let mut published_ns = monotonic_ns();
+        let mut next_tick_ns = monotonic_ns().saturating_add(tick_ns);
+        while self.sequence < max_ticks {
+            if !inputs.wait(next_tick_ns, latest.is_none().then_some(published_ns))? {
+                break;
+            }
+            inputs
+                .actuation
+                .receive(|d| {
+                    record(&mut self.log, &EstimatorRecord::ActuationLatency { us: d.latency_us });
+                    if d.sample.state_sequence == self.sequence {
+                        latest = Some(d.sample);
+                    }
+                })
+                .map_err(|e| e.to_string())?;
+            inputs.actuation.check_liveness(monotonic_ns());
+            let now = monotonic_ns();
+            if now < next_tick_ns {
+                continue;
+            }
+            let us = (now - next_tick_ns) as f64 * 1e-3;
+            self.tick_jitter.record(us);
+            record(&mut self.log, &EstimatorRecord::TickJitter { us });
+            // Keep the schedule; after a long stall (more than a tick behind) restart it from now.
+            next_tick_ns = next_tick_ns.saturating_add(tick_ns);
+            if next_tick_ns < now {
+                next_tick_ns = now.saturating_add(tick_ns);
+            }
+            let applied = self.applied(latest.take());
+            self.plant.advance(&applied.0);
+            self.sequence += 1;
+            self.publish_state(applied)?;
+            published_ns = monotonic_ns();
+            self.map.update_connections();
+            let position = self.plant.x.position;
+            self.map.reveal(&position, &mut self.report)?;
+        }
+        Ok(())
+    }
+
+    /// The force for this step: the actuation answering the last state, if it came.
+    fn applied(&mut self, latest: Option<ActuationSample>) -> ([f64; 3], AppliedSource) {
+        match latest {
+            Some(act) if act.state_sequence == self.sequence => {
+                let source = if act.source == ActuationSource::Hold as u32 { AppliedSource::Hold } else { AppliedSource::Command };
+                (act.force, source)
+            }
+            _ => {
+                // No actuation for this step: the vehicle's own failsafe brakes to hover.
+                self.report.missing_actuations += 1;
+                (self.plant.agent.braking_control(&self.plant.x), AppliedSource::Missing)
+            }
+        }
+    }
+
+    fn publish_state(&mut self, applied: ([f64; 3], AppliedSource)) -> Result<(), String> {
+        let (plant, sequence) = (&mut self.plant, self.sequence);
         let m = plant.measured();
         let s = StateSample {
             layout_version: LAYOUT_VERSION,
@@ -220,8 +354,8 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
             // The stub knows its error: the measurement noise it adds (the velocity is the plant's).
             position_sigma_m: plant.measurement_sigma_p,
         };
-        state_tx.send(&s).map_err(|e| e.to_string())?;
-        report.states_published += 1;
+        self.state_tx.send(&s).map_err(|e| e.to_string())?;
+        self.report.states_published += 1;
         let tick = EstimatorTick {
             sequence,
             sim_time_s: s.sim_time_s,
@@ -230,119 +364,42 @@ fn run(a: &EstimatorArgs) -> Result<(), String> {
             applied_force: applied.0,
             applied_source: applied.1,
         };
-        if let Some(r) = resume_point.as_mut() {
+        if let Some(r) = self.resume_point.as_mut() {
             r.store(&encode_resume(&tick, plant.noise.state));
         }
-        record(log, &EstimatorRecord::Tick(tick));
+        record(&mut self.log, &EstimatorRecord::Tick(tick));
         Ok(())
-    };
-    let mut reveal = |position: &[f64; 3], report: &mut EstimatorReport| -> Result<(), String> {
-        let Some(mut m) = mapping.update(position) else { return Ok(()) };
-        m.monotonic_ns = monotonic_ns();
-        map_tx.send(&m).map_err(|e| e.to_string())?;
-        let (objects, obstacles) = mapping.revealed();
-        report.maps_published += 1;
-        report.map_version = m.version;
-        report.objects_revealed = objects;
-        report.obstacles_revealed = obstacles;
-        eprintln!(
-            "[estimator] map v{}: {} of {} objects, {} of {} obstacles",
-            m.version,
-            objects,
-            scn.objects.len(),
-            obstacles,
-            scn.obstacles.len()
-        );
-        Ok(())
-    };
+    }
 
-    eprintln!("[estimator] running (prefix {prefix}, tick {tick_ms} ms, dT {} s, load {load})", plant.agent.dt);
-    let start = plant.x.position;
-    reveal(&start, &mut report)?;
-    publish_state(&mut plant, sequence, &mut report, &mut log, ([0.0; 3], AppliedSource::None))?;
-    // The actuation answering a state is expected right after it (spin-then-block waits for it).
-    let mut published_ns = monotonic_ns();
-    let mut next_tick_ns = monotonic_ns().saturating_add(tick_ns);
-    let mut result = Ok(());
-    while sequence < max_ticks {
-        let timeout = Duration::from_nanos(next_tick_ns.saturating_sub(monotonic_ns()));
-        let expected = latest.is_none().then_some(published_ns);
-        tick_timer.arm_at(next_tick_ns);
-        // The timer wakes the WaitSet at the tick; its own timeout (1 ms later) is the backstop.
-        let waited = waiter.wait(&waitset, timeout + Duration::from_millis(1), expected, || actuation_in.has_samples());
-        tick_timer.disarm();
-        match waited {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
-            Ok(_) => {}
-            Err(e) => {
-                result = Err(format!("waitset: {e:?}"));
-                break;
-            }
+    /// Completes the report with the inbox's books and writes it.
+    fn finish(mut self, actuation: &Inbox<ActuationSample>, report_path: Option<&Path>) -> Result<(), String> {
+        let report = &mut self.report;
+        actuation.add_rejections_to(&mut report.rejected);
+        report.actuation_outages = actuation.outages();
+        report.publisher_restarts = actuation.publisher_restarts();
+        report.tick_jitter = self.tick_jitter.summary();
+        report.actuation_latency = actuation.latency();
+        report.flight_log = close_flight_log(self.log.take(), "estimator");
+        if let Some(path) = report_path {
+            write_json(path, &*report).map_err(|e| format!("{}: {e}", path.display()))?;
         }
-        let drained = actuation_in.receive(|d| {
-            record(&mut log, &EstimatorRecord::ActuationLatency { us: d.latency_us });
-            if d.sample.state_sequence == sequence {
-                latest = Some(d.sample);
-            }
-        });
-        if let Err(e) = drained {
-            result = Err(e.to_string());
-            break;
-        }
-        actuation_in.check_liveness(monotonic_ns());
-        let now = monotonic_ns();
-        if now < next_tick_ns {
-            continue;
-        }
-        let us = (now - next_tick_ns) as f64 * 1e-3;
-        tick_jitter.record(us);
-        record(&mut log, &EstimatorRecord::TickJitter { us });
-        // Keep the schedule; after a long stall (more than a tick behind) restart it from now.
-        next_tick_ns = next_tick_ns.saturating_add(tick_ns);
-        if next_tick_ns < now {
-            next_tick_ns = now.saturating_add(tick_ns);
-        }
-        let applied = match latest.take() {
-            Some(act) if act.state_sequence == sequence => {
-                let source = if act.source == ActuationSource::Hold as u32 { AppliedSource::Hold } else { AppliedSource::Command };
-                (act.force, source)
-            }
-            _ => {
-                // No actuation for this step: the vehicle's own failsafe brakes to hover.
-                report.missing_actuations += 1;
-                (plant.agent.braking_control(&plant.x), AppliedSource::Missing)
-            }
-        };
-        plant.advance(&applied.0);
-        sequence += 1;
-        if let Err(e) = publish_state(&mut plant, sequence, &mut report, &mut log, applied) {
-            result = Err(e);
-            break;
-        }
-        published_ns = monotonic_ns();
-        // A restarted planner gets the current map (published only on change) at once.
-        map_tx.update_connections();
-        let position = plant.x.position;
-        if let Err(e) = reveal(&position, &mut report) {
-            result = Err(e);
-            break;
-        }
+        eprintln!("[estimator] stopped after {} states, {} missing actuations", report.states_published, report.missing_actuations);
+        Ok(())
     }
-    stop.store(true, Ordering::Relaxed);
-    if let Some(t) = load_thread {
-        let _ = t.join();
+}
+
+/// A restarted stub (`--resume`, as the launcher's supervisor starts it) flies on from the last
+/// state its predecessor published, with the sequence after it: the vehicle neither teleports nor
+/// rewinds. That state is in the resume point (every publication is stored there); the flight
+/// log, which loses up to its last second on a kill, is only the fallback.
+fn resumed_state(resume_point: Option<&ResumePoint>, report_path: Option<&Path>) -> Option<(EstimatorTick, Option<u64>)> {
+    let from_point = resume_point.and_then(|r| r.load()).map(decode_resume);
+    let from_log = report_path.and_then(|p| runtime::run_report::last_estimator_tick(&flight_log_path(p)));
+    match (from_point, from_log) {
+        (Some(p), Some(l)) if l.sequence > p.0.sequence => Some((l, None)),
+        (Some(p), _) => Some(p),
+        (None, l) => l.map(|l| (l, None)),
     }
-    actuation_in.add_rejections_to(&mut report.rejected);
-    report.actuation_outages = actuation_in.outages();
-    report.publisher_restarts = actuation_in.publisher_restarts();
-    report.tick_jitter = tick_jitter.summary();
-    report.actuation_latency = actuation_in.latency();
-    report.flight_log = close_flight_log(log.take(), "estimator");
-    if let Some(path) = &report_path {
-        write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    eprintln!("[estimator] stopped after {} states, {} missing actuations", report.states_published, report.missing_actuations);
-    result
 }
 
 /// The resume point's record of one published state: its tick and the noise generator's state.

@@ -6,11 +6,13 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use interfaces::{monotonic_ns, services, StateSample};
+use interfaces::{services, StateSample};
 use runtime::cli::EstimatorArgs;
 use runtime::inbox::{Inbox, InboxSettings};
 use runtime::run_report::{write_json, EstimatorReport};
 use world::scenario::Scenario;
+
+use crate::mapping::MapOutput;
 
 pub fn run(a: &EstimatorArgs) -> Result<(), String> {
     a.validate()?;
@@ -20,61 +22,43 @@ pub fn run(a: &EstimatorArgs) -> Result<(), String> {
     let state_in = Inbox::<StateSample>::open(&node, "mapper", InboxSettings::unsequenced()).map_err(|e| e.to_string())?;
     let waitset = services::waitset().map_err(|e| e.to_string())?;
     let _guard = state_in.attach(&waitset).map_err(|e| e.to_string())?;
-    // A mission with an assessment maps as it flies; one without knows its map (Figs. 5-6).
-    let mut mapping = world::reveal::MapReveal::new(&scn, scn.assessment.is_some().then_some(a.sensing_range));
+    let mut map = MapOutput::new("mapper", &scn, a.sensing_range, map_tx);
     let mut report = EstimatorReport::default();
-    let publish = |m: Option<interfaces::MapSample>, report: &mut EstimatorReport, mapping: &world::reveal::MapReveal| {
-        let Some(mut m) = m else { return Ok::<(), String>(()) };
-        m.monotonic_ns = monotonic_ns();
-        map_tx.send(&m).map_err(|e| e.to_string())?;
-        let (objects, obstacles) = mapping.revealed();
-        (report.maps_published, report.map_version, report.objects_revealed, report.obstacles_revealed) =
-            (report.maps_published + 1, m.version, objects, obstacles);
-        eprintln!(
-            "[mapper] map v{}: {objects} of {} objects, {obstacles} of {} obstacles",
-            m.version,
-            scn.objects.len(),
-            scn.obstacles.len()
-        );
-        Ok(())
-    };
     // Until the vehicle's first state, the scenario's start is where it is.
-    let first = mapping.update(&scn.agent.start);
-    publish(first, &mut report, &mapping)?;
+    map.reveal(&scn.agent.start, &mut report)?;
     eprintln!("[mapper] running (prefix {}, sensing range {} m): mapping from the published states", a.process.prefix, a.sensing_range);
-    let mut result = Ok(());
-    loop {
-        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(500)) {
-            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => break,
-            Ok(_) => {}
-            Err(e) => {
-                result = Err(format!("waitset: {e:?}"));
-                break;
-            }
-        }
-        let mut newest = None;
-        let drained = state_in.receive(|d| {
-            if d.sample.valid == 1 {
-                newest = Some(d.sample.position);
-            }
-        });
-        if let Err(e) = drained {
-            result = Err(e.to_string());
-            break;
-        }
-        if let Some(p) = newest {
-            let m = mapping.update(&p);
-            if let Err(e) = publish(m, &mut report, &mapping) {
-                result = Err(e);
-                break;
-            }
-        }
-        // A (re)started planner gets the current map (published only on change) at once.
-        map_tx.update_connections();
-    }
+    let result = follow(&state_in, &waitset, &mut map, &mut report);
     state_in.add_rejections_to(&mut report.rejected);
     if let Some(path) = &a.process.report {
         write_json(path, &report).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     result
+}
+
+/// Maps from the newest valid state of each wake-up, until SIGTERM or an error.
+fn follow(
+    state_in: &Inbox<StateSample>,
+    waitset: &WaitSet<ipc::Service>,
+    map: &mut MapOutput,
+    report: &mut EstimatorReport,
+) -> Result<(), String> {
+    loop {
+        match waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(500)) {
+            Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => return Ok(()),
+            Ok(_) => {}
+            Err(e) => return Err(format!("waitset: {e:?}")),
+        }
+        let mut newest = None;
+        state_in
+            .receive(|d| {
+                if d.sample.valid == 1 {
+                    newest = Some(d.sample.position);
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        if let Some(p) = newest {
+            map.reveal(&p, report)?;
+        }
+        map.update_connections();
+    }
 }
