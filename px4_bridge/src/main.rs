@@ -3,6 +3,7 @@
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::Duration;
 
 use clap::Parser as _;
@@ -10,11 +11,11 @@ use px4_bridge::args::Args;
 use px4_bridge::frames::Origin;
 use px4_bridge::geometry::Geometry;
 use px4_bridge::limits::VehicleLimits;
-use px4_bridge::link::{self, Address};
+use px4_bridge::link::{self, Address, LinkRx, LinkTx};
 use px4_bridge::mode::{ModeConfig, ModeMachine};
 use px4_bridge::px4_modes::Px4Mode;
 use px4_bridge::report::BridgeReport;
-use px4_bridge::setpoint::{StreamConfig, Streamer};
+use px4_bridge::setpoint::{StreamConfig, StreamResult, Streamer};
 use px4_bridge::shared::Shared;
 use px4_bridge::vehicle::VehicleLink;
 use px4_bridge::{ipc, report};
@@ -115,66 +116,16 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     let address = Address::parse(&a.mavlink)?;
     let (rx, tx) = link::open(&address, Duration::from_millis(100)).map_err(|e| format!("{}: {e}", a.mavlink))?;
     let now = interfaces::monotonic_ns();
-    let tick_ns = c.timing.tick_ns();
-    let mode_cfg = ModeConfig {
-        prime_ns: secs_ns(a.prime_s),
-        max_attempts: a.max_attempts.max(1),
-        arm: a.arm,
-        planner_loss_ns: secs_ns(a.planner_loss_s),
-        heartbeat_loss_ns: secs_ns(a.heartbeat_loss_s),
-        takeover_from: c.takeover_from.clone(),
-        handback_timeout_ns: secs_ns(a.handback_timeout_s),
-        param_timeout_ns: secs_ns(a.param_timeout_s),
-        assumed_limits: c.assumed,
-        takeoff_altitude_m: c.takeoff_altitude_m,
-        geometry: c.geometry,
-        max_tracking_error_m: a.max_tracking_error_m,
-        tracking_error_ns: tick_ns * a.tracking_error_ticks.max(1) as u64,
-        own_sysid: a.sysid.map(|s| s as u8),
-        own_compid: a.compid,
-        ..Default::default()
-    };
+    let mode_cfg = mode_config(a, &c);
     // Before the threads are spawned, so that their stacks are locked too.
     let memory_locked = !a.no_lock_memory
         && runtime::realtime::lock_memory()
             .map_err(|e| eprintln!("[px4_bridge] note: memory not locked ({e}); a memory-hungry neighbour can stall the stream"))
             .is_ok();
     let shared = Arc::new(Shared::new(ModeMachine::new(mode_cfg, now)));
-    let stream_cfg = StreamConfig {
-        period_ns: secs_ns(1.0 / a.setpoint_hz),
-        plan_dt_s: a.plan_dt_s.unwrap_or(a.process.tick_ms * 1e-3),
-        deadline_offset_ns: c.timing.deadline_offset_ns(),
-        origin: c.origin,
-        geometry: c.geometry,
-        sysid: a.sysid,
-        compid: a.compid,
-        state_hz: a.state_hz,
-    };
-    let link_thread = {
-        let (shared, tx) = (shared.clone(), tx.clone());
-        let v = VehicleLink::new(c.origin, a.autopilot_sysid);
-        let rt = a.process.rt_priority;
-        std::thread::Builder::new()
-            .name("mavlink-rx".into())
-            .spawn(move || {
-                px4_bridge::realtime::raise("link thread", rt);
-                v.run(rx, tx, shared)
-            })
-            .map_err(|e| e.to_string())?
-    };
-    let stream_thread = {
-        let s = Streamer::new(stream_cfg, tx, shared.clone());
-        let rt = a.process.rt_priority;
-        std::thread::Builder::new()
-            .name("setpoints".into())
-            .spawn(move || {
-                px4_bridge::realtime::raise("setpoint thread", rt);
-                s.run()
-            })
-            .map_err(|e| e.to_string())?
-    };
+    let (link_thread, stream_thread) = spawn_threads(a, &c, rx, tx, &shared)?;
     px4_bridge::realtime::raise("IPC thread", a.process.rt_priority);
-    let ipc_cfg = ipc::IpcConfig { prefix: a.process.prefix.clone(), tick_ns, dt_s: a.process.tick_ms * 1e-3 };
+    let ipc_cfg = ipc::IpcConfig { prefix: a.process.prefix.clone(), tick_ns: c.timing.tick_ns(), dt_s: a.process.tick_ms * 1e-3 };
     let ipc_result = ipc::run(&ipc_cfg, &shared, || {
         eprintln!(
             "[px4_bridge] ready (prefix {}, {}, tick {} ms, setpoints {} Hz)",
@@ -190,6 +141,84 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     link_thread.join().map_err(|_| "the link thread panicked".to_string())?;
     let ipc = ipc_result?;
 
+    let rep = final_report(a, memory_locked, &shared, &stream, &ipc);
+    say_stopped(&rep);
+    if let Some(path) = &a.process.report {
+        report::write(path, &rep).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    // No takeover: a failure of the run, said in a sentence (the launcher ends the mission on it).
+    match &rep.takeover_refusal {
+        Some(r) if rep.final_phase == runtime::run_report::bridge::FinalPhase::Refused => Err(format!("takeover refused: {}", r.reason)),
+        _ => Ok(()),
+    }
+}
+
+fn mode_config(a: &Args, c: &Checked) -> ModeConfig {
+    ModeConfig {
+        prime_ns: secs_ns(a.prime_s),
+        max_attempts: a.max_attempts.max(1),
+        arm: a.arm,
+        planner_loss_ns: secs_ns(a.planner_loss_s),
+        heartbeat_loss_ns: secs_ns(a.heartbeat_loss_s),
+        takeover_from: c.takeover_from.clone(),
+        handback_timeout_ns: secs_ns(a.handback_timeout_s),
+        param_timeout_ns: secs_ns(a.param_timeout_s),
+        assumed_limits: c.assumed,
+        takeoff_altitude_m: c.takeoff_altitude_m,
+        geometry: c.geometry,
+        max_tracking_error_m: a.max_tracking_error_m,
+        tracking_error_ns: c.timing.tick_ns() * a.tracking_error_ticks.max(1) as u64,
+        own_sysid: a.sysid.map(|s| s as u8),
+        own_compid: a.compid,
+        ..Default::default()
+    }
+}
+
+/// The link thread (reads the autopilot) and the setpoint thread (streams the setpoints, runs
+/// the mode machine).
+fn spawn_threads(
+    a: &Args,
+    c: &Checked,
+    rx: LinkRx,
+    tx: LinkTx,
+    shared: &Arc<Shared>,
+) -> Result<(JoinHandle<()>, JoinHandle<StreamResult>), String> {
+    let stream_cfg = StreamConfig {
+        period_ns: secs_ns(1.0 / a.setpoint_hz),
+        plan_dt_s: a.plan_dt_s.unwrap_or(a.process.tick_ms * 1e-3),
+        deadline_offset_ns: c.timing.deadline_offset_ns(),
+        origin: c.origin,
+        geometry: c.geometry,
+        sysid: a.sysid,
+        compid: a.compid,
+        state_hz: a.state_hz,
+    };
+    let rt = a.process.rt_priority;
+    let link_thread = {
+        let (shared, tx) = (shared.clone(), tx.clone());
+        let v = VehicleLink::new(c.origin, a.autopilot_sysid);
+        std::thread::Builder::new()
+            .name("mavlink-rx".into())
+            .spawn(move || {
+                px4_bridge::realtime::raise("link thread", rt);
+                v.run(rx, tx, shared)
+            })
+            .map_err(|e| e.to_string())?
+    };
+    let s = Streamer::new(stream_cfg, tx, shared.clone());
+    let stream_thread = std::thread::Builder::new()
+        .name("setpoints".into())
+        .spawn(move || {
+            px4_bridge::realtime::raise("setpoint thread", rt);
+            s.run()
+        })
+        .map_err(|e| e.to_string())?;
+    Ok((link_thread, stream_thread))
+}
+
+/// The bridge's report from what the threads measured; the mode machine's last log lines are
+/// printed once the shared state is unlocked.
+fn final_report(a: &Args, memory_locked: bool, shared: &Shared, stream: &StreamResult, ipc: &ipc::IpcResult) -> BridgeReport {
     let mut st = shared.lock();
     let last_lines = st.machine.take_log();
     let m = &st.machine;
@@ -246,6 +275,10 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
     for line in last_lines {
         eprintln!("{line}");
     }
+    rep
+}
+
+fn say_stopped(rep: &BridgeReport) {
     let s = &rep.setpoint_stream;
     let handback = rep.handback.as_ref().map_or("no hand-back".to_string(), |h| {
         format!(
@@ -266,12 +299,4 @@ fn run(a: &Args, c: Checked) -> Result<(), String> {
         rep.states_refused_stale,
         rep.commands_flown
     );
-    if let Some(path) = &a.process.report {
-        report::write(path, &rep).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    // No takeover: a failure of the run, said in a sentence (the launcher ends the mission on it).
-    match &rep.takeover_refusal {
-        Some(r) if rep.final_phase == runtime::run_report::bridge::FinalPhase::Refused => Err(format!("takeover refused: {}", r.reason)),
-        _ => Ok(()),
-    }
 }
