@@ -35,10 +35,11 @@ fn drawn_rules(doc: &str) -> Rules {
 }
 
 /// The resolved graph and the workspace members' ids.
-fn metadata() -> (Graph, Vec<String>) {
+/// `cargo metadata` of the workspace, resolved for this machine's platform only: the other
+/// platforms' crates (Windows' console crates, Android's) were never fetched, and they are not part
+/// of any binary built here.
+fn resolved_metadata() -> Value {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    // This machine's platform only: the other platforms' crates (Windows' console crates) were
-    // never fetched, and they are not part of any binary built here.
     let rustc = Command::new("rustc").arg("-vV").output().expect("rustc -vV");
     let host =
         String::from_utf8_lossy(&rustc.stdout).lines().find_map(|l| l.strip_prefix("host: ").map(str::to_string)).expect("host triple");
@@ -48,7 +49,11 @@ fn metadata() -> (Graph, Vec<String>) {
         .output()
         .expect("cargo metadata runs");
     assert!(out.status.success(), "cargo metadata: {}", String::from_utf8_lossy(&out.stderr));
-    let m: Value = serde_json::from_slice(&out.stdout).expect("metadata JSON");
+    serde_json::from_slice(&out.stdout).expect("metadata JSON")
+}
+
+fn metadata() -> (Graph, Vec<String>) {
+    let m = resolved_metadata();
     let names: BTreeMap<String, String> = m["packages"]
         .as_array()
         .expect("packages")
@@ -167,13 +172,7 @@ fn only_the_link_and_the_station_link_zenoh_and_only_the_station_links_rerun() {
     // rerun's `analytics` feature (its usage reports) is off for every crate that links rerun. Its
     // `re_analytics` crate is still linked (through the viewer's login code, which the station
     // never runs; docs/station.md), and only a call to that code starts it.
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .current_dir(repo_root())
-        .args(["metadata", "--format-version", "1", "--offline"])
-        .output()
-        .expect("cargo metadata runs");
-    let m: Value = serde_json::from_slice(&out.stdout).expect("metadata JSON");
+    let m = resolved_metadata();
     let rerun_features: Vec<&str> = m["resolve"]["nodes"]
         .as_array()
         .expect("nodes")
